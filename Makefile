@@ -1,0 +1,112 @@
+# sdc build. Plain GNU make; configurations: config=release (default) | debug | sanitize.
+#   make                  library (static + shared), the sdc program, sdc.pc
+#   make test             build and run the test suite (prints "N passed, N failed")
+#   make check            test suite in release and sanitize configurations
+#   make bench            build the benchmarks (run them from bench/)
+#   make install PREFIX=/usr/local DESTDIR=
+# Sources are discovered by glob: src/<module>/*.c is the library, tools/sdc/*.c the CLI,
+# tests/test_*.c one test program each, bench/*.c one benchmark program each.
+
+config  ?= release
+PREFIX  ?= /usr/local
+DESTDIR ?=
+VERSION := 0.1.0
+
+CC      ?= cc
+CXX     ?= c++
+BUILD   := build/$(config)
+
+WARN    := -Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Wno-unused-parameter
+BASE    := -std=c11 -D_POSIX_C_SOURCE=200809L -fPIC -fopenmp -Iinclude -Isrc $(WARN)
+ifeq ($(config),release)
+  OPT := -O2 -g -DNDEBUG
+else ifeq ($(config),debug)
+  OPT := -O0 -g3
+else ifeq ($(config),sanitize)
+  OPT := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+else
+  $(error unknown config '$(config)': use release, debug or sanitize)
+endif
+CFLAGS_ALL := $(BASE) $(OPT) $(CFLAGS)
+LDFLAGS_ALL := -fopenmp $(filter -fsanitize=%,$(OPT)) $(LDFLAGS)
+LIBS    := -lm
+
+LIB_SRC   := $(sort $(wildcard src/*/*.c))
+LIB_OBJ   := $(LIB_SRC:%.c=$(BUILD)/%.o)
+TOOL_SRC  := $(sort $(wildcard tools/sdc/*.c))
+TOOL_OBJ  := $(TOOL_SRC:%.c=$(BUILD)/%.o)
+TEST_SRC  := $(sort $(wildcard tests/test_*.c))
+TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
+TESTLIB_SRC := $(sort $(wildcard tests/support/*.c))
+TESTLIB_OBJ := $(TESTLIB_SRC:%.c=$(BUILD)/%.o)
+BENCH_SRC := $(sort $(wildcard bench/*.c))
+BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
+GEN_SRC   := $(sort $(wildcard tools/gen/*.c))
+GEN_BIN   := $(GEN_SRC:tools/gen/%.c=$(BUILD)/gen/%)
+
+STATIC  := $(BUILD)/libsdc.a
+SHARED  := $(BUILD)/libsdc.so.$(VERSION)
+PROG    := $(BUILD)/sdc
+PC      := $(BUILD)/sdc.pc
+
+.PHONY: all lib test check bench gen install clean
+.SECONDARY:
+all: lib $(PROG) $(PC) gen
+lib: $(STATIC) $(SHARED)
+gen: $(GEN_BIN)
+
+$(BUILD)/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -MMD -MP -c $< -o $@
+
+$(STATIC): $(LIB_OBJ)
+	@mkdir -p $(dir $@)
+	rm -f $@ && ar rcs $@ $^
+
+$(SHARED): $(LIB_OBJ)
+	$(CC) -shared -Wl,-soname,libsdc.so.0 -o $@ $^ $(LDFLAGS_ALL) $(LIBS)
+	ln -sf libsdc.so.$(VERSION) $(BUILD)/libsdc.so.0
+	ln -sf libsdc.so.$(VERSION) $(BUILD)/libsdc.so
+
+$(PROG): $(TOOL_OBJ) $(STATIC)
+	$(CC) -o $@ $(TOOL_OBJ) $(STATIC) $(LDFLAGS_ALL) $(LIBS)
+
+$(BUILD)/tests/%: $(BUILD)/tests/%.o $(TESTLIB_OBJ) $(STATIC)
+	$(CC) -o $@ $< $(TESTLIB_OBJ) $(STATIC) $(LDFLAGS_ALL) $(LIBS)
+
+$(BUILD)/bench/%: $(BUILD)/bench/%.o $(STATIC)
+	$(CC) -o $@ $< $(STATIC) $(LDFLAGS_ALL) $(LIBS)
+
+$(BUILD)/gen/%: $(BUILD)/tools/gen/%.o $(STATIC)
+	@mkdir -p $(dir $@)
+	$(CC) -o $@ $< $(STATIC) $(LDFLAGS_ALL) $(LIBS)
+
+$(PC): sdc.pc.in Makefile
+	@mkdir -p $(dir $@)
+	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(VERSION)|g' sdc.pc.in > $@
+
+# The test runner: every tests/test_* program prints "N passed, N failed" as its last line;
+# tests/run.sh runs them (and the CLI tests) and prints the total.
+test: $(TEST_BIN) $(PROG) gen
+	@SDC_BUILD=$(BUILD) sh tests/run.sh $(TEST_BIN)
+
+check:
+	$(MAKE) config=release test
+	$(MAKE) config=sanitize test
+
+bench: $(BENCH_BIN) $(PROG) gen
+
+install: all
+	install -d $(DESTDIR)$(PREFIX)/include/sdc $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/bin
+	install -m 644 include/sdc/*.h $(DESTDIR)$(PREFIX)/include/sdc/
+	install -m 644 $(STATIC) $(DESTDIR)$(PREFIX)/lib/
+	install -m 755 $(SHARED) $(DESTDIR)$(PREFIX)/lib/
+	ln -sf libsdc.so.$(VERSION) $(DESTDIR)$(PREFIX)/lib/libsdc.so.0
+	ln -sf libsdc.so.$(VERSION) $(DESTDIR)$(PREFIX)/lib/libsdc.so
+	install -m 644 $(PC) $(DESTDIR)$(PREFIX)/lib/pkgconfig/sdc.pc
+	install -m 755 $(PROG) $(DESTDIR)$(PREFIX)/bin/sdc
+
+clean:
+	rm -rf build
+
+-include $(LIB_OBJ:.o=.d) $(TOOL_OBJ:.o=.d) $(TEST_BIN:=.d) $(BENCH_BIN:=.d) $(TESTLIB_OBJ:.o=.d)

@@ -1,0 +1,71 @@
+/* sdc/grid.h - signed distance grids and their file formats.
+ *
+ * An sdc_grid holds float32 values at nx*ny*nz nodes, x slowest: the value of node (i,j,k) is
+ * values[(i*ny + j)*nz + k], the layout of a C-order numpy array of shape (nx, ny, nz). Node
+ * (i,j,k) sits at world position origin + spacing * (i,j,k). The SDF is negative inside.
+ *
+ * Formats read (all readers are safe for untrusted input: sizes are validated against the real
+ * input size before anything is allocated, and every failure fills `diag`):
+ *  - NumPy .npy, header versions 1.0, 2.0 and 3.0; dtypes <f4 >f4 <f8 >f8 (float64 is converted);
+ *    C or Fortran order; 3-D arrays only. A .npy carries no geometry: the reader sets the NDC
+ *    convention, the grid spanning [-0.5, 0.5]^3 with spacing 1/(n-1) per axis, and
+ *    has_geometry = 0.
+ *  - SDFGen/NDC binary .sdf: text lines "#sdf 1", "dim NX NY NZ", "data", then NX*NY*NZ float32
+ *    little-endian values, x slowest. No geometry (as .npy).
+ *  - Batty's SDFGen text .sdf: "NI NJ NK", "OX OY OZ", "DX", then NI*NJ*NK values with i
+ *    fastest. Carries geometry (has_geometry = 1).
+ * Non-finite values, dimensions < 2 in any axis, and more than SDC_GRID_MAX_NODES nodes are
+ * errors. */
+#ifndef SDC_GRID_H
+#define SDC_GRID_H
+
+#include <stddef.h>
+#include "sdc/status.h"
+#include "sdc/io.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Largest grid accepted: 2^31 nodes (8 GiB of float32, more than 1290^3). */
+#define SDC_GRID_MAX_NODES ((size_t)1 << 31)
+
+typedef struct sdc_grid {
+    size_t nx, ny, nz;   /* node counts per axis, each >= 2 */
+    double origin[3];    /* world position of node (0,0,0) */
+    double spacing[3];   /* world distance between neighbouring nodes, per axis, > 0 */
+    int has_geometry;    /* 1 if origin/spacing came from the file, 0 if defaulted */
+    float *values;       /* nx*ny*nz values, x slowest; owned by the grid */
+} sdc_grid;
+
+/* Allocates a grid of nx*ny*nz zero values with the default geometry ([-0.5,0.5]^3).
+ * On failure *g is zeroed. Free with sdc_grid_free. */
+sdc_status sdc_grid_init(sdc_grid *g, size_t nx, size_t ny, size_t nz);
+/* Frees the values and zeroes *g. Safe on a zeroed grid. */
+void sdc_grid_free(sdc_grid *g);
+/* Sets origin and spacing so the grid spans [lo, hi] per axis (hi > lo), has_geometry = 1. */
+sdc_status sdc_grid_set_bounds(sdc_grid *g, const double lo[3], const double hi[3]);
+
+static inline size_t sdc_grid_index(const sdc_grid *g, size_t i, size_t j, size_t k)
+{
+    return (i * g->ny + j) * g->nz + k;
+}
+
+/* Readers. On success *g owns new storage; on failure *g is zeroed and diag says why.
+ * The _mem variants parse a buffer (not retained). */
+sdc_status sdc_grid_read_npy_mem(sdc_grid *g, const void *data, size_t size, sdc_diag *diag);
+sdc_status sdc_grid_read_sdf_mem(sdc_grid *g, const void *data, size_t size, sdc_diag *diag);
+/* Reads a file, choosing the format by content (".npy" magic, "#sdf" header, else SDFGen text). */
+sdc_status sdc_grid_read(sdc_grid *g, const char *path, sdc_diag *diag);
+
+/* Writers: .npy (version 1.0, '<f4', C order, shape (nx,ny,nz)) and the NDC binary .sdf.
+ * Neither stores geometry. The path variants write atomically (sdc/io.h). */
+sdc_status sdc_grid_write_npy_sink(const sdc_grid *g, sdc_sink *sink);
+sdc_status sdc_grid_write_npy(const sdc_grid *g, const char *path, sdc_diag *diag);
+sdc_status sdc_grid_write_sdf_sink(const sdc_grid *g, sdc_sink *sink);
+sdc_status sdc_grid_write_sdf(const sdc_grid *g, const char *path, sdc_diag *diag);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,99 @@
+/* sdc/mesh.h - indexed triangle meshes, their file formats and topology statistics.
+ *
+ * An sdc_mesh holds nv float32 vertices (xyz interleaved) and nt triangles of uint32 vertex
+ * indices, counter-clockwise seen from outside (outward normals by the right-hand rule).
+ *
+ * Formats read (safe for untrusted input; every failure fills `diag` with line/offset):
+ *  - OBJ: v and f records; polygons fan-triangulated; negative (relative) indices; v/vt/vn
+ *    forms; vt, vn, groups, materials and other records ignored.
+ *  - PLY: ascii, binary_little_endian, binary_big_endian; any vertex property order (x, y, z
+ *    picked by name, any scalar type); face list "vertex_indices" or "vertex_index" with any
+ *    count and index types; other elements and properties skipped.
+ *  - STL: ascii and binary (told apart by content, not by the "solid" prefix alone); vertices
+ *    welded by exact position.
+ *  - OFF: optional comments, polygons fan-triangulated, optional colour columns ignored.
+ * Formats written: OBJ (text), binary little-endian PLY, binary STL, OFF (text).
+ * Index out of range, non-finite coordinates and more than 2^32-1 vertices are errors. Faces
+ * with fewer than 3 vertices are errors; degenerate triangles (repeated index) are kept. */
+#ifndef SDC_MESH_H
+#define SDC_MESH_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "sdc/status.h"
+#include "sdc/io.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct sdc_mesh {
+    size_t nv;          /* vertex count */
+    size_t nt;          /* triangle count */
+    float *verts;       /* nv*3 floats, owned */
+    uint32_t *tris;     /* nt*3 indices < nv, owned */
+    size_t cap_v, cap_t; /* allocated capacity (vertices, triangles) */
+} sdc_mesh;
+
+/* Zero-initialising an sdc_mesh gives a valid empty mesh. */
+void sdc_mesh_free(sdc_mesh *m);
+/* Ensures capacity for at least nv vertices and nt triangles (keeps contents). */
+sdc_status sdc_mesh_reserve(sdc_mesh *m, size_t nv, size_t nt);
+/* Appends; amortised O(1). Index validity is the caller's contract. */
+sdc_status sdc_mesh_push_vertex(sdc_mesh *m, float x, float y, float z);
+sdc_status sdc_mesh_push_triangle(sdc_mesh *m, uint32_t a, uint32_t b, uint32_t c);
+/* Bounding box of the vertices; returns SDC_ERR_INVALID for an empty mesh. */
+sdc_status sdc_mesh_bounds(const sdc_mesh *m, double lo[3], double hi[3]);
+
+typedef enum sdc_mesh_format {
+    SDC_MESH_FORMAT_UNKNOWN = 0,
+    SDC_MESH_FORMAT_OBJ,
+    SDC_MESH_FORMAT_PLY,
+    SDC_MESH_FORMAT_STL,
+    SDC_MESH_FORMAT_OFF
+} sdc_mesh_format;
+
+/* Format from a path's extension (case-insensitive .obj .ply .stl .off), else UNKNOWN. */
+sdc_mesh_format sdc_mesh_format_from_path(const char *path);
+
+/* Readers. On success *m owns new storage; on failure *m is zeroed. */
+sdc_status sdc_mesh_read_obj_mem(sdc_mesh *m, const void *data, size_t size, sdc_diag *diag);
+sdc_status sdc_mesh_read_ply_mem(sdc_mesh *m, const void *data, size_t size, sdc_diag *diag);
+sdc_status sdc_mesh_read_stl_mem(sdc_mesh *m, const void *data, size_t size, sdc_diag *diag);
+sdc_status sdc_mesh_read_off_mem(sdc_mesh *m, const void *data, size_t size, sdc_diag *diag);
+sdc_status sdc_mesh_read_mem(sdc_mesh *m, sdc_mesh_format fmt, const void *data, size_t size,
+                             sdc_diag *diag);
+/* Reads a file; the format comes from the extension, else from the content. */
+sdc_status sdc_mesh_read(sdc_mesh *m, const char *path, sdc_diag *diag);
+
+/* Writers (sink front ends, and an atomic path front end choosing by extension). */
+sdc_status sdc_mesh_write_obj_sink(const sdc_mesh *m, sdc_sink *sink);
+sdc_status sdc_mesh_write_ply_sink(const sdc_mesh *m, sdc_sink *sink);
+sdc_status sdc_mesh_write_stl_sink(const sdc_mesh *m, sdc_sink *sink);
+sdc_status sdc_mesh_write_off_sink(const sdc_mesh *m, sdc_sink *sink);
+sdc_status sdc_mesh_write_sink(const sdc_mesh *m, sdc_mesh_format fmt, sdc_sink *sink);
+sdc_status sdc_mesh_write(const sdc_mesh *m, const char *path, sdc_diag *diag);
+
+/* Topology statistics, by undirected edge (a pair of vertex indices):
+ *  boundary edges: used by exactly one triangle; nonmanifold edges: used by three or more;
+ *  misoriented edges: used by exactly two triangles traversing it in the same direction;
+ *  components: connected components of triangles sharing a vertex (isolated vertices are not
+ *  counted); euler: V - E + F over referenced vertices; degenerate: triangles with a repeated
+ *  index. A closed, oriented 2-manifold has boundary = nonmanifold = misoriented = 0. */
+typedef struct sdc_mesh_topology {
+    size_t edges;
+    size_t boundary_edges;
+    size_t nonmanifold_edges;
+    size_t misoriented_edges;
+    size_t components;
+    size_t degenerate_triangles;
+    size_t referenced_vertices;
+    long long euler;
+} sdc_mesh_topology;
+
+sdc_status sdc_mesh_topology_compute(const sdc_mesh *m, sdc_mesh_topology *out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,11 @@
+/* sdc/sdc.h - umbrella header: signed distance grids to triangle meshes. */
+#ifndef SDC_SDC_H
+#define SDC_SDC_H
+#include "sdc/status.h"
+#include "sdc/io.h"
+#include "sdc/grid.h"
+#include "sdc/mesh.h"
+#include "sdc/analytic.h"
+#include "sdc/mc.h"
+#include "sdc/dual.h"
+#endif

@@ -1,0 +1,42 @@
+/* sdc/status.h - result codes and parser diagnostics.
+ *
+ * Every fallible sdc function returns an sdc_status. SDC_OK is 0, so `if (st) goto fail;` works.
+ * The library never exits, never prints and never reads the environment: callers decide what to
+ * tell the user, using sdc_status_str() and, for parsers, the sdc_diag filled on failure. */
+#ifndef SDC_STATUS_H
+#define SDC_STATUS_H
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum sdc_status {
+    SDC_OK = 0,              /* success */
+    SDC_ERR_NOMEM = 1,       /* an allocation failed */
+    SDC_ERR_IO = 2,          /* a file could not be opened, read, written or renamed */
+    SDC_ERR_FORMAT = 3,      /* input data is malformed (truncated, bad header, bad index) */
+    SDC_ERR_INVALID = 4,     /* an argument is invalid (NULL, out of range, inconsistent sizes) */
+    SDC_ERR_NUMERIC = 5,     /* input holds NaN/Inf, or a computation lost all precision */
+    SDC_ERR_UNSUPPORTED = 6, /* well-formed input we do not handle (e.g. complex dtype, 4-D array) */
+    SDC_ERR_RANGE = 7        /* a size exceeds what sdc accepts (too many nodes, indices > 2^32) */
+} sdc_status;
+
+/* One line of English for a status ("out of memory", ...). Never NULL. */
+const char *sdc_status_str(sdc_status st);
+
+/* Diagnostic filled by parsers and writers on failure (and left untouched on success).
+ * Pass NULL where no diagnostic is wanted. `line` is 1-based for text formats and 0 when not
+ * applicable; `offset` is the byte offset into the input where the problem was found, -1 if not
+ * applicable. `msg` is a NUL-terminated English sentence without a trailing newline. */
+typedef struct sdc_diag {
+    char msg[256];
+    long line;
+    long long offset;
+} sdc_diag;
+
+#ifdef __cplusplus
+}
+#endif
+#endif

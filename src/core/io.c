@@ -1,0 +1,211 @@
+/* Byte sinks, memory buffers, whole-file reads and atomic file writes. */
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include "sdc/io.h"
+#include "core/diag.h"
+
+static sdc_status membuf_write(void *ctx, const void *data, size_t n)
+{
+    sdc_membuf *b = ctx;
+    if (n == 0) return SDC_OK;
+    if (n > b->cap - b->size) {
+        size_t need, cap = b->cap ? b->cap : 4096;
+        if (!sdc__add_ok(b->size, n, &need)) return SDC_ERR_NOMEM;
+        while (cap < need) {
+            if (cap > (size_t)-1 / 2) { cap = need; break; }
+            cap *= 2;
+        }
+        unsigned char *p = realloc(b->data, cap);
+        if (!p) return SDC_ERR_NOMEM;
+        b->data = p;
+        b->cap = cap;
+    }
+    memcpy(b->data + b->size, data, n);
+    b->size += n;
+    return SDC_OK;
+}
+
+sdc_sink sdc_membuf_sink(sdc_membuf *buf)
+{
+    sdc_sink s = { membuf_write, buf };
+    return s;
+}
+
+void sdc_membuf_free(sdc_membuf *buf)
+{
+    if (!buf) return;
+    free(buf->data);
+    buf->data = NULL;
+    buf->size = buf->cap = 0;
+}
+
+/* A buffered file sink: stdio would do, but we want write errors reported at the call. */
+typedef struct file_sink {
+    int fd;
+    int failed;
+    int err;
+    size_t used;
+    unsigned char buf[1 << 16];
+} file_sink;
+
+static sdc_status fd_write_all(file_sink *f, const unsigned char *p, size_t n)
+{
+    while (n > 0) {
+        ssize_t w = write(f->fd, p, n);
+        if (w < 0) {
+            if (errno == EINTR) continue;
+            f->failed = 1;
+            f->err = errno;
+            return SDC_ERR_IO;
+        }
+        p += w;
+        n -= (size_t)w;
+    }
+    return SDC_OK;
+}
+
+static sdc_status file_flush(file_sink *f)
+{
+    sdc_status st = fd_write_all(f, f->buf, f->used);
+    f->used = 0;
+    return st;
+}
+
+static sdc_status file_write(void *ctx, const void *data, size_t n)
+{
+    file_sink *f = ctx;
+    const unsigned char *p = data;
+    if (f->failed) return SDC_ERR_IO;
+    if (n > sizeof f->buf - f->used) {
+        sdc_status st = file_flush(f);
+        if (st) return st;
+        if (n >= sizeof f->buf) return fd_write_all(f, p, n);
+    }
+    memcpy(f->buf + f->used, p, n);
+    f->used += n;
+    return SDC_OK;
+}
+
+sdc_status sdc_write_atomic(const char *path,
+                            sdc_status (*emit)(sdc_sink *sink, const void *ctx),
+                            const void *ctx, sdc_diag *diag)
+{
+    if (!path || !*path || !emit)
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no output path given");
+    size_t len = strlen(path);
+    char *tmp = malloc(len + 32);
+    file_sink *f = malloc(sizeof *f);
+    if (!tmp || !f) {
+        free(tmp);
+        free(f);
+        return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory writing '%s'", path);
+    }
+    /* The temporary lives in the destination's directory so rename() is atomic. */
+    snprintf(tmp, len + 32, "%s.tmp-XXXXXX", path);
+    int fd = mkstemp(tmp);
+    if (fd < 0) {
+        int e = errno;
+        free(f);
+        sdc_status st = sdc__fail(diag, SDC_ERR_IO, 0, -1, "cannot create '%s': %s", tmp,
+                                  strerror(e));
+        free(tmp);
+        return st;
+    }
+    f->fd = fd;
+    f->failed = 0;
+    f->err = 0;
+    f->used = 0;
+    sdc_sink sink = { file_write, f };
+    sdc_status st = emit(&sink, ctx);
+    if (st == SDC_OK) st = file_flush(f);
+    if (st == SDC_OK && fsync(fd) != 0 && errno != EINVAL) {
+        f->failed = 1;
+        f->err = errno;
+        st = SDC_ERR_IO;
+    }
+    /* mkstemp creates 0600; give the file the usual permissions (umask applies). */
+    if (st == SDC_OK) {
+        mode_t um = umask(0);
+        umask(um);
+        if (fchmod(fd, 0666 & ~um) != 0) { /* not fatal */ }
+    }
+    if (close(fd) != 0 && st == SDC_OK) {
+        f->failed = 1;
+        f->err = errno;
+        st = SDC_ERR_IO;
+    }
+    if (st == SDC_OK && rename(tmp, path) != 0) {
+        f->failed = 1;
+        f->err = errno;
+        st = SDC_ERR_IO;
+    }
+    if (st != SDC_OK) {
+        unlink(tmp);
+        if (f->failed)
+            sdc__fail(diag, SDC_ERR_IO, 0, -1, "cannot write '%s': %s", path, strerror(f->err));
+        else if (diag)
+            sdc__fail(diag, st, 0, -1, "cannot write '%s': %s", path, sdc_status_str(st));
+    }
+    free(f);
+    free(tmp);
+    return st;
+}
+
+sdc_status sdc_read_file(const char *path, size_t max_size, unsigned char **data, size_t *size,
+                         sdc_diag *diag)
+{
+    *data = NULL;
+    *size = 0;
+    if (!path || !*path) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no input path given");
+    int fd = open(path, O_RDONLY);
+    if (fd < 0)
+        return sdc__fail(diag, SDC_ERR_IO, 0, -1, "cannot open '%s': %s", path, strerror(errno));
+    struct stat sb;
+    if (fstat(fd, &sb) != 0) {
+        int e = errno;
+        close(fd);
+        return sdc__fail(diag, SDC_ERR_IO, 0, -1, "cannot stat '%s': %s", path, strerror(e));
+    }
+    if (S_ISDIR(sb.st_mode)) {
+        close(fd);
+        return sdc__fail(diag, SDC_ERR_IO, 0, -1, "'%s' is a directory", path);
+    }
+    if (!S_ISREG(sb.st_mode)) {
+        close(fd);
+        return sdc__fail(diag, SDC_ERR_IO, 0, -1, "'%s' is not a regular file", path);
+    }
+    if ((unsigned long long)sb.st_size > (unsigned long long)max_size) {
+        close(fd);
+        return sdc__fail(diag, SDC_ERR_RANGE, 0, -1, "'%s' is %lld bytes, more than the limit of %zu",
+                         path, (long long)sb.st_size, max_size);
+    }
+    size_t n = (size_t)sb.st_size;
+    unsigned char *buf = malloc(n + 1);
+    if (!buf) {
+        close(fd);
+        return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory reading '%s' (%zu bytes)", path, n);
+    }
+    size_t got = 0;
+    while (got < n) {
+        ssize_t r = read(fd, buf + got, n - got);
+        if (r < 0) {
+            if (errno == EINTR) continue;
+            int e = errno;
+            free(buf);
+            close(fd);
+            return sdc__fail(diag, SDC_ERR_IO, 0, -1, "cannot read '%s': %s", path, strerror(e));
+        }
+        if (r == 0) break; /* file shrank while reading: parse what we have */
+        got += (size_t)r;
+    }
+    close(fd);
+    buf[got] = 0;
+    *data = buf;
+    *size = got;
+    return SDC_OK;
+}

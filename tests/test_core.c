@@ -1,0 +1,103 @@
+/* Core: status strings, memory sinks, atomic writes, whole-file reads, analytic shapes. */
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+#include <math.h>
+#include <sys/stat.h>
+#include "sdc/sdc.h"
+#include "support/check.h"
+
+static void test_status_strings(void)
+{
+    for (int s = 0; s <= SDC_ERR_RANGE; s++) CHECK(strlen(sdc_status_str((sdc_status)s)) > 0);
+    CHECK(strcmp(sdc_status_str((sdc_status)99), "unknown status") == 0);
+}
+
+static void test_membuf(void)
+{
+    sdc_membuf b = { 0 };
+    sdc_sink s = sdc_membuf_sink(&b);
+    char chunk[1000];
+    memset(chunk, 'x', sizeof chunk);
+    for (int i = 0; i < 100; i++) CHECK(s.write(s.ctx, chunk, sizeof chunk) == SDC_OK);
+    CHECK(b.size == 100000);
+    sdc_membuf_free(&b);
+    CHECK(b.data == NULL && b.size == 0);
+}
+
+static sdc_status emit_hello(sdc_sink *sink, const void *ctx)
+{
+    return sink->write(sink->ctx, ctx, strlen(ctx));
+}
+static sdc_status emit_fail(sdc_sink *sink, const void *ctx)
+{
+    sdc_status st = sink->write(sink->ctx, "partial", 7);
+    return st ? st : SDC_ERR_NUMERIC;
+}
+
+static void test_atomic_write(void)
+{
+    char dir[] = "/tmp/sdc-test-XXXXXX";
+    CHECK(mkdtemp(dir) != NULL);
+    char path[256];
+    snprintf(path, sizeof path, "%s/out.txt", dir);
+    sdc_diag d = { { 0 }, 0, 0 };
+    CHECK(sdc_write_atomic(path, emit_hello, "hello", &d) == SDC_OK);
+    unsigned char *data;
+    size_t n;
+    CHECK(sdc_read_file(path, 100, &data, &n, &d) == SDC_OK);
+    CHECK(n == 5 && memcmp(data, "hello", 5) == 0 && data[5] == 0);
+    free(data);
+    /* A failing writer leaves the old file untouched and no temporary behind. */
+    CHECK(sdc_write_atomic(path, emit_fail, NULL, &d) == SDC_ERR_NUMERIC);
+    CHECK(sdc_read_file(path, 100, &data, &n, &d) == SDC_OK);
+    CHECK(n == 5 && memcmp(data, "hello", 5) == 0);
+    free(data);
+    /* Size limit is checked before reading. */
+    CHECK(sdc_read_file(path, 4, &data, &n, &d) == SDC_ERR_RANGE);
+    CHECK(strstr(d.msg, "limit") != NULL);
+    /* Missing file and directory. */
+    char missing[300];
+    snprintf(missing, sizeof missing, "%s/nope", dir);
+    CHECK(sdc_read_file(missing, 100, &data, &n, &d) == SDC_ERR_IO);
+    CHECK(strstr(d.msg, "nope") != NULL);
+    CHECK(sdc_read_file(dir, 100, &data, &n, &d) == SDC_ERR_IO);
+    /* Unwritable destination directory. */
+    snprintf(missing, sizeof missing, "%s/no/such/dir/x", dir);
+    CHECK(sdc_write_atomic(missing, emit_hello, "x", &d) == SDC_ERR_IO);
+    unlink(path);
+    CHECK(rmdir(dir) == 0); /* fails if a temporary was left behind */
+}
+
+static void test_shapes(void)
+{
+    double c[3] = { 0, 0, 0 };
+    double p0[3] = { 0, 0, 0 }, p1[3] = { 0.35, 0, 0 };
+    CHECK(sdc_shape_eval(SDC_SHAPE_SPHERE, c, p0) < 0);
+    CHECK(fabs(sdc_shape_eval(SDC_SHAPE_SPHERE, c, p1)) < 1e-12);
+    double pt[3] = { 0.28 + 0.12, 0, 0 };
+    CHECK(fabs(sdc_shape_eval(SDC_SHAPE_TORUS, c, pt)) < 1e-12);
+    CHECK(sdc_shape_eval(SDC_SHAPE_TORUS, c, p0) > 0);
+    double pb[3] = { 0.3, 0.1, 0.1 };
+    CHECK(fabs(sdc_shape_eval(SDC_SHAPE_BOX, c, pb)) < 1e-12);
+    CHECK(sdc_shape_eval(SDC_SHAPE_CSG, c, p0) > 0); /* the cylinder is removed */
+    sdc_shape s;
+    CHECK(sdc_shape_parse("torus", &s) == SDC_OK && s == SDC_SHAPE_TORUS);
+    CHECK(sdc_shape_parse("blob", &s) == SDC_ERR_INVALID);
+    sdc_grid g;
+    CHECK(sdc_grid_init(&g, 9, 9, 9) == SDC_OK);
+    CHECK(sdc_grid_fill_shape(&g, SDC_SHAPE_SPHERE, NULL) == SDC_OK);
+    CHECK(g.values[sdc_grid_index(&g, 4, 4, 4)] < 0 && g.values[0] > 0);
+    sdc_grid_free(&g);
+    CHECK(sdc_grid_init(&g, 1, 9, 9) == SDC_ERR_INVALID);
+    CHECK(sdc_grid_init(&g, (size_t)1 << 20, (size_t)1 << 20, 4) == SDC_ERR_RANGE);
+}
+
+int main(void)
+{
+    RUN(test_status_strings);
+    RUN(test_membuf);
+    RUN(test_atomic_write);
+    RUN(test_shapes);
+    return check_report();
+}

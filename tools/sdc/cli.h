@@ -1,0 +1,22 @@
+/* The sdc command line: subcommands and shared helpers. Each subcommand lives in its own
+ * tools/sdc/cmd_<name>.c and is listed in main.c's table. A subcommand returns the process
+ * exit status: 0 on success, 1 on a runtime failure (bad file, I/O), 2 on a usage error. */
+#ifndef SDC_CLI_H
+#define SDC_CLI_H
+
+#include "sdc/sdc.h"
+
+int cmd_mesh(int argc, char **argv);
+int cmd_info(int argc, char **argv);
+
+/* Prints "sdc: error: <message>" to stderr. */
+void cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+/* Prints "sdc: error: <what>: <diag or status>" for a failed library call. */
+void cli_error_status(const char *what, sdc_status st, const sdc_diag *diag);
+/* Strict number parsing: the whole string must be a number in [lo, hi]. 0 on success. */
+int cli_parse_long(const char *s, long lo, long hi, long *out);
+int cli_parse_double(const char *s, double *out);
+/* True if s is "-h" or "--help". */
+int cli_is_help(const char *s);
+
+#endif
