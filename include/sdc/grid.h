@@ -58,12 +58,30 @@ sdc_status sdc_grid_read_sdf_mem(sdc_grid *g, const void *data, size_t size, sdc
 /* Reads a file, choosing the format by content (".npy" magic, "#sdf" header, else SDFGen text). */
 sdc_status sdc_grid_read(sdc_grid *g, const char *path, sdc_diag *diag);
 
+/* As sdc_grid_read, on a buffer: ".npy" magic (first byte 0x93) -> sdc_grid_read_npy_mem,
+ * anything else -> sdc_grid_read_sdf_mem (which tells "#sdf" binary from SDFGen text). */
+sdc_status sdc_grid_read_mem(sdc_grid *g, const void *data, size_t size, sdc_diag *diag);
+
 /* Writers: .npy (version 1.0, '<f4', C order, shape (nx,ny,nz)) and the NDC binary .sdf.
  * Neither stores geometry. The path variants write atomically (sdc/io.h). */
 sdc_status sdc_grid_write_npy_sink(const sdc_grid *g, sdc_sink *sink);
 sdc_status sdc_grid_write_npy(const sdc_grid *g, const char *path, sdc_diag *diag);
 sdc_status sdc_grid_write_sdf_sink(const sdc_grid *g, sdc_sink *sink);
 sdc_status sdc_grid_write_sdf(const sdc_grid *g, const char *path, sdc_diag *diag);
+
+/* Summary of a grid at an iso-level (what `sdc info` prints). */
+typedef struct sdc_grid_summary {
+    size_t nodes;             /* nx*ny*nz */
+    size_t cells;             /* (nx-1)*(ny-1)*(nz-1) */
+    double min, max;          /* smallest and largest finite value (0, 0 if there is none) */
+    size_t nonfinite;         /* NaN/Inf nodes (always 0 for a grid returned by a reader) */
+    size_t inside;            /* nodes with value < level (NaN counts as outside) */
+    size_t sign_change_cells; /* cells whose 8 corners are not all inside or all outside */
+} sdc_grid_summary;
+
+/* Computes *out for g at `level` (finite). OpenMP-parallel over x slabs; the result does not
+ * depend on the thread count. SDC_ERR_INVALID for a NULL/empty grid or a non-finite level. */
+sdc_status sdc_grid_stats(const sdc_grid *g, double level, sdc_grid_summary *out);
 
 #ifdef __cplusplus
 }

@@ -8,6 +8,9 @@
 
 int cmd_mesh(int argc, char **argv);
 int cmd_info(int argc, char **argv);
+int cmd_gen(int argc, char **argv);
+
+#define SDC_VERSION_STRING "0.1.0"
 
 /* Prints "sdc: error: <message>" to stderr. */
 void cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
@@ -18,5 +21,14 @@ int cli_parse_long(const char *s, long lo, long hi, long *out);
 int cli_parse_double(const char *s, double *out);
 /* True if s is "-h" or "--help". */
 int cli_is_help(const char *s);
+/* Number of processors (the default --threads). */
+int cli_default_threads(void);
+/* Monotonic clock in seconds. */
+double cli_now(void);
+/* Parses the six numbers after argv[i] ("--bounds") into lo/hi; prints the error and returns -1
+ * on failure. */
+int cli_parse_bounds(char **argv, int argc, int i, double lo[3], double hi[3]);
+/* Reads a grid file, printing the error on failure; applies lo/hi bounds when both non-NULL. */
+int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double *hi);
 
 #endif

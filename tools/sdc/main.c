@@ -1,2 +1,51 @@
+/* sdc: the command-line front end. Dispatches to one subcommand per tools/sdc/cmd_*.c. */
 #include <stdio.h>
-int main(void) { return 0; }
+#include <string.h>
+#include "cli.h"
+
+typedef struct command {
+    const char *name;
+    int (*run)(int argc, char **argv);
+    const char *summary;
+} command;
+
+static const command commands[] = {
+    { "mesh", cmd_mesh, "mesh a signed distance grid (.npy, .sdf) into a triangle mesh" },
+    { "info", cmd_info, "describe a grid or mesh file" },
+    { "gen", cmd_gen, "write an analytic SDF grid (sphere, torus, box, csg)" },
+};
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "sdc %s - signed distance grids to triangle meshes\n"
+            "\n"
+            "usage: sdc COMMAND [ARGS...]\n"
+            "       sdc COMMAND --help\n"
+            "\n"
+            "commands:\n",
+            SDC_VERSION_STRING);
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        fprintf(f, "  %-6s %s\n", commands[i].name, commands[i].summary);
+    fprintf(f, "\nexit status: 0 success, 1 failure (bad input, I/O), 2 usage error\n");
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        usage(stderr);
+        return 2;
+    }
+    if (cli_is_help(argv[1]) || strcmp(argv[1], "help") == 0) {
+        usage(stdout);
+        return 0;
+    }
+    if (strcmp(argv[1], "--version") == 0) {
+        printf("sdc %s\n", SDC_VERSION_STRING);
+        return 0;
+    }
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        if (strcmp(argv[1], commands[i].name) == 0) return commands[i].run(argc - 1, argv + 1);
+    cli_error("unknown command '%s' (run 'sdc --help' for the list)", argv[1]);
+    return 2;
+}

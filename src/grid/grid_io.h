@@ -1,0 +1,52 @@
+/* Internal: helpers shared by the grid readers and writers (npy.c, sdffile.c, grid_read.c).
+ * Implemented in grid_read.c. */
+#ifndef SDC__GRID_IO_H
+#define SDC__GRID_IO_H
+
+#include <stdint.h>
+#include <string.h>
+#include "sdc/grid.h"
+
+/* Explicit little/big-endian decoding from bytes (no alignment or host-order assumptions). */
+static inline uint32_t sdc__u32le(const unsigned char *p)
+{
+    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+static inline uint32_t sdc__u32be(const unsigned char *p)
+{
+    return (uint32_t)p[3] | (uint32_t)p[2] << 8 | (uint32_t)p[1] << 16 | (uint32_t)p[0] << 24;
+}
+static inline float sdc__f32_bits(uint32_t u)
+{
+    float f;
+    memcpy(&f, &u, sizeof f);
+    return f;
+}
+
+/* Checks node counts from a file: each axis >= 2 (SDC_ERR_UNSUPPORTED otherwise), product
+ * without overflow and <= SDC_GRID_MAX_NODES (SDC_ERR_RANGE). `what` names the format in the
+ * message. On success *nodes = nx*ny*nz. */
+sdc_status sdc__grid_check_dims(const size_t dims[3], size_t *nodes, const char *what,
+                                sdc_diag *diag);
+
+/* Validates a grid about to be written: SDC_ERR_INVALID for a NULL/empty/oversized grid,
+ * SDC_ERR_NUMERIC (with *bad = linear index of the first non-finite value) for NaN/Inf. */
+sdc_status sdc__grid_check_writable(const sdc_grid *g, size_t *bad);
+
+/* Fills diag for a failed sdc__grid_check_writable when writing `path` (or "memory"). */
+sdc_status sdc__grid_write_fail(const sdc_grid *g, sdc_status st, size_t bad, const char *path,
+                                sdc_diag *diag);
+
+/* Writes all values as float32 little-endian, x slowest, in fixed-size chunks. */
+sdc_status sdc__grid_write_f32le(const sdc_grid *g, sdc_sink *sink);
+
+/* Linear index -> (i, j, k) for a grid of ny*nz nodes per x slab. */
+static inline void sdc__grid_node(size_t ny, size_t nz, size_t idx, size_t *i, size_t *j,
+                                  size_t *k)
+{
+    *k = idx % nz;
+    *j = idx / nz % ny;
+    *i = idx / nz / ny;
+}
+
+#endif

@@ -1,0 +1,90 @@
+#!/bin/sh
+# End-to-end tests of the sdc program: usage errors, bad files, every output format, atomic
+# outputs, determinism across thread counts. Prints "N passed, N failed".
+set -u
+SDC=${SDC:-${SDC_BUILD:-build/release}/sdc}
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+pass=0; fail=0
+ok()  { pass=$((pass + 1)); }
+bad() { fail=$((fail + 1)); echo "FAIL: $*" >&2; }
+# expect CODE CMD...: runs CMD, checks the exit status, keeps stderr in $T/err
+expect() {
+    code=$1; shift
+    "$@" >"$T/out" 2>"$T/err"; rc=$?
+    if [ "$rc" -eq "$code" ]; then ok; else bad "exit $rc (want $code): $*"; cat "$T/err" >&2; fi
+}
+# says WORD: the last command's stderr mentions WORD
+says() { if grep -q -- "$1" "$T/err"; then ok; else bad "stderr lacks '$1'"; cat "$T/err" >&2; fi; }
+
+expect 0 "$SDC" --help
+expect 2 "$SDC"
+expect 2 "$SDC" frobnicate; says "unknown command"
+expect 0 "$SDC" mesh --help
+expect 0 "$SDC" info --help
+expect 0 "$SDC" gen --help
+
+expect 0 "$SDC" gen sphere --res 24 -o "$T/sphere.npy"
+expect 0 "$SDC" gen torus --res 24 -o "$T/torus.sdf"
+expect 2 "$SDC" gen blob --res 24 -o "$T/x.npy"; says "unknown shape"
+expect 2 "$SDC" gen sphere --res 0 -o "$T/x.npy"; says "res"
+expect 2 "$SDC" gen sphere --res 24 -o "$T/x.txt"
+
+# usage errors of mesh
+expect 2 "$SDC" mesh "$T/sphere.npy"; says "no output"
+expect 2 "$SDC" mesh -o "$T/a.obj"; says "no input"
+expect 2 "$SDC" mesh "$T/sphere.npy" -o "$T/a.xyz"; says "format"
+expect 2 "$SDC" mesh "$T/sphere.npy" -o "$T/a.obj" --method xx; says "unknown method"
+expect 2 "$SDC" mesh "$T/sphere.npy" -o "$T/a.obj" --level nan; says "level"
+expect 2 "$SDC" mesh "$T/sphere.npy" -o "$T/a.obj" --threads 0; says "threads"
+expect 2 "$SDC" mesh "$T/sphere.npy" -o "$T/a.obj" --bounds 0 0 0 1 1; says "bounds"
+expect 2 "$SDC" mesh "$T/sphere.npy" -o "$T/a.obj" --bounds 1 0 0 0 1 1; says "bounds"
+expect 2 "$SDC" mesh "$T/sphere.npy" -o "$T/a.obj" --clamp; says "clamp"
+expect 2 "$SDC" mesh "$T/sphere.npy" -o "$T/a.obj" --bogus; says "unknown option"
+
+# bad input files: missing, empty, garbage, truncated
+expect 1 "$SDC" mesh "$T/missing.npy" -o "$T/a.obj"; says "missing.npy"
+: > "$T/empty.npy"
+expect 1 "$SDC" mesh "$T/empty.npy" -o "$T/a.obj"; says "empty.npy"
+printf 'hello world\n' > "$T/garbage.npy"
+expect 1 "$SDC" mesh "$T/garbage.npy" -o "$T/a.obj"; says "garbage.npy"
+head -c 1000 "$T/sphere.npy" > "$T/trunc.npy"
+expect 1 "$SDC" mesh "$T/trunc.npy" -o "$T/a.obj"; says "trunc.npy"
+expect 1 "$SDC" mesh "$T" -o "$T/a.obj"
+
+# every format, both methods
+for m in mc dc; do
+    for ext in obj ply stl off; do
+        expect 0 "$SDC" mesh "$T/sphere.npy" -o "$T/s-$m.$ext" --method $m --quiet
+        expect 0 "$SDC" info "$T/s-$m.$ext"
+    done
+done
+expect 0 "$SDC" mesh "$T/torus.sdf" -o "$T/t.ply" --method dc --clamp
+says "triangles"
+expect 0 "$SDC" info "$T/sphere.npy"; grep -q "sign-chang" "$T/out" && ok || bad "info grid lacks sign-change count"
+expect 0 "$SDC" info "$T/s-mc.obj"; grep -q "boundary" "$T/out" && ok || bad "info mesh lacks boundary edges"
+
+# atomic output: a failing run leaves an existing output untouched
+printf 'precious\n' > "$T/keep.obj"
+expect 1 "$SDC" mesh "$T/garbage.npy" -o "$T/keep.obj"
+if [ "$(cat "$T/keep.obj")" = "precious" ]; then ok; else bad "existing output was overwritten"; fi
+expect 1 "$SDC" mesh "$T/sphere.npy" -o "$T/nodir/x.obj"; says "nodir"
+if ls "$T" | grep -q tmp; then bad "temporary file left behind"; else ok; fi
+
+# empty level set: a warning and an empty mesh, not a crash
+expect 0 "$SDC" mesh "$T/sphere.npy" -o "$T/e.obj" --level 5; says "empty"
+
+# identical bytes for 1 and 2 threads
+for m in mc dc; do
+    "$SDC" mesh "$T/torus.sdf" -o "$T/t1-$m.ply" --method $m --threads 1 --quiet
+    "$SDC" mesh "$T/torus.sdf" -o "$T/t2-$m.ply" --method $m --threads 2 --quiet
+    if cmp -s "$T/t1-$m.ply" "$T/t2-$m.ply"; then ok; else bad "$m output differs between 1 and 2 threads"; fi
+done
+
+# --bounds moves the mesh
+"$SDC" mesh "$T/sphere.npy" -o "$T/b.obj" --bounds 10 10 10 11 11 11 --quiet
+"$SDC" info "$T/b.obj" > "$T/binfo" 2>&1
+if grep -q "10\.[0-9]" "$T/binfo"; then ok; else bad "--bounds not applied"; cat "$T/binfo" >&2; fi
+
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]

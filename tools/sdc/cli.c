@@ -1,0 +1,118 @@
+/* Shared helpers of the sdc subcommands. */
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+#include "cli.h"
+
+void cli_error(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    fputs("sdc: error: ", stderr);
+    vfprintf(stderr, fmt, ap);
+    fputc('\n', stderr);
+    va_end(ap);
+}
+
+void cli_error_status(const char *what, sdc_status st, const sdc_diag *diag)
+{
+    if (diag && diag->msg[0]) {
+        if (diag->line > 0)
+            cli_error("%s: line %ld: %s", what, diag->line, diag->msg);
+        else
+            cli_error("%s: %s", what, diag->msg);
+    } else {
+        cli_error("%s: %s", what, sdc_status_str(st));
+    }
+}
+
+int cli_parse_long(const char *s, long lo, long hi, long *out)
+{
+    if (!s || !*s) return -1;
+    char *end;
+    errno = 0;
+    long v = strtol(s, &end, 10);
+    if (errno || *end || v < lo || v > hi) return -1;
+    *out = v;
+    return 0;
+}
+
+int cli_parse_double(const char *s, double *out)
+{
+    if (!s || !*s) return -1;
+    char *end;
+    errno = 0;
+    double v = strtod(s, &end);
+    if (errno || *end || !isfinite(v)) return -1;
+    *out = v;
+    return 0;
+}
+
+int cli_is_help(const char *s)
+{
+    return s && (strcmp(s, "-h") == 0 || strcmp(s, "--help") == 0);
+}
+
+int cli_default_threads(void)
+{
+#ifdef _OPENMP
+    int n = omp_get_num_procs();
+    return n > 0 ? n : 1;
+#else
+    return 1;
+#endif
+}
+
+double cli_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+int cli_parse_bounds(char **argv, int argc, int i, double lo[3], double hi[3])
+{
+    if (i + 6 >= argc) {
+        cli_error("--bounds needs six numbers: XMIN YMIN ZMIN XMAX YMAX ZMAX");
+        return -1;
+    }
+    double v[6];
+    for (int k = 0; k < 6; k++)
+        if (cli_parse_double(argv[i + 1 + k], &v[k])) {
+            cli_error("--bounds: '%s' is not a finite number", argv[i + 1 + k]);
+            return -1;
+        }
+    for (int a = 0; a < 3; a++) {
+        lo[a] = v[a];
+        hi[a] = v[a + 3];
+        if (!(hi[a] > lo[a])) {
+            cli_error("--bounds: max must exceed min on every axis (axis %c: %g >= %g)", "xyz"[a],
+                      lo[a], hi[a]);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double *hi)
+{
+    sdc_diag d = { { 0 }, 0, -1 };
+    sdc_status st = sdc_grid_read(g, path, &d);
+    if (st) {
+        cli_error_status(path, st, &d);
+        return -1;
+    }
+    if (lo && hi && sdc_grid_set_bounds(g, lo, hi) != SDC_OK) {
+        cli_error("%s: cannot apply --bounds", path);
+        sdc_grid_free(g);
+        return -1;
+    }
+    return 0;
+}

@@ -1,0 +1,131 @@
+/* sdc mesh IN -o OUT: grid to triangle mesh. */
+#include <stdio.h>
+#include <string.h>
+#include "cli.h"
+
+static void mesh_usage(FILE *f)
+{
+    fprintf(f,
+            "usage: sdc mesh IN -o OUT [--method mc|dc] [--level L] [--clamp]\n"
+            "                [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX] [--threads N] [--quiet]\n"
+            "\n"
+            "Meshes the level set of a signed distance grid (negative inside).\n"
+            "  IN              .npy (float32/float64, 3-D) or .sdf (NDC binary or SDFGen text)\n"
+            "  -o OUT          output mesh; the extension picks the format: .obj .ply .stl .off\n"
+            "  --method M      mc: Marching Cubes (Lewiner MC33, topologically consistent)\n"
+            "                  dc: Dual Contouring (QEF from grid gradients)   [default: mc]\n"
+            "  --level L       iso-level [default: 0]\n"
+            "  --clamp         dc only: keep every vertex inside its cell\n"
+            "  --bounds ...    world box the grid spans (node 0 at MIN, last node at MAX);\n"
+            "                  default: the file's geometry, or [-0.5,0.5]^3 for files without\n"
+            "  --threads N     worker threads [default: all processors]; output is identical\n"
+            "  --quiet         no statistics on stderr\n");
+}
+
+int cmd_mesh(int argc, char **argv)
+{
+    const char *in = NULL, *out = NULL, *method = "mc";
+    double level = 0.0, lo[3], hi[3];
+    int clamp = 0, have_bounds = 0, quiet = 0;
+    long threads = cli_default_threads();
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (cli_is_help(a)) {
+            mesh_usage(stdout);
+            return 0;
+        } else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) {
+            if (++i >= argc) { cli_error("%s needs a file name", a); return 2; }
+            out = argv[i];
+        } else if (strcmp(a, "--method") == 0) {
+            if (++i >= argc) { cli_error("--method needs mc or dc"); return 2; }
+            method = argv[i];
+        } else if (strcmp(a, "--level") == 0) {
+            if (++i >= argc || cli_parse_double(argv[i], &level)) {
+                cli_error("--level needs a finite number");
+                return 2;
+            }
+        } else if (strcmp(a, "--clamp") == 0) {
+            clamp = 1;
+        } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
+            quiet = 1;
+        } else if (strcmp(a, "--threads") == 0) {
+            if (++i >= argc || cli_parse_long(argv[i], 1, 1024, &threads)) {
+                cli_error("--threads needs an integer in 1..1024");
+                return 2;
+            }
+        } else if (strcmp(a, "--bounds") == 0) {
+            if (cli_parse_bounds(argv, argc, i, lo, hi)) return 2;
+            have_bounds = 1;
+            i += 6;
+        } else if (a[0] == '-' && a[1]) {
+            cli_error("mesh: unknown option '%s' (see 'sdc mesh --help')", a);
+            return 2;
+        } else if (!in) {
+            in = a;
+        } else {
+            cli_error("mesh: more than one input ('%s' and '%s')", in, a);
+            return 2;
+        }
+    }
+    if (!in || !out) {
+        cli_error("mesh: %s", !in ? "no input grid given" : "no output given (-o OUT)");
+        mesh_usage(stderr);
+        return 2;
+    }
+    int is_dc = strcmp(method, "dc") == 0;
+    if (!is_dc && strcmp(method, "mc") != 0) {
+        cli_error("mesh: unknown method '%s' (use mc or dc)", method);
+        return 2;
+    }
+    if (clamp && !is_dc) {
+        cli_error("mesh: --clamp applies to --method dc only");
+        return 2;
+    }
+    if (sdc_mesh_format_from_path(out) == SDC_MESH_FORMAT_UNKNOWN) {
+        cli_error("mesh: cannot tell the output format of '%s' (use .obj, .ply, .stl or .off)", out);
+        return 2;
+    }
+    sdc_grid g;
+    if (cli_read_grid(in, &g, have_bounds ? lo : NULL, have_bounds ? hi : NULL)) return 1;
+    sdc_mesh m = { 0 };
+    sdc_status st;
+    char stats[256] = "";
+    double t0 = cli_now();
+    if (is_dc) {
+        sdc_dc_options o = { (float)level, clamp, 0.0, (int)threads };
+        sdc_dc_stats s;
+        st = sdc_dc_extract(&g, &o, &m, &s);
+        if (!st)
+            snprintf(stats, sizeof stats, "dc: %zu cells, %zu QEF fallbacks, %zu %s", s.cells,
+                     s.fallbacks, s.clamped, clamp ? "clamped" : "outside their cell");
+    } else {
+        sdc_mc_options o = { (float)level, (int)threads };
+        sdc_mc_stats s;
+        st = sdc_mc_extract(&g, &o, &m, &s);
+        if (!st)
+            snprintf(stats, sizeof stats, "mc: %zu active cells, %zu interior vertices",
+                     s.cells_active, s.interior_vertices);
+    }
+    double t1 = cli_now();
+    sdc_grid_free(&g);
+    if (st) {
+        cli_error("%s: meshing failed: %s", in, sdc_status_str(st));
+        sdc_mesh_free(&m);
+        return 1;
+    }
+    if (m.nt == 0 && !quiet)
+        fprintf(stderr, "sdc: warning: %s: the level set is empty (no sign change at level %g); "
+                        "writing an empty mesh\n", in, level);
+    sdc_diag d = { { 0 }, 0, -1 };
+    st = sdc_mesh_write(&m, out, &d);
+    if (st) {
+        cli_error_status(out, st, &d);
+        sdc_mesh_free(&m);
+        return 1;
+    }
+    if (!quiet)
+        fprintf(stderr, "sdc: %s -> %s: %zu vertices, %zu triangles in %.1f ms (%s)\n", in, out,
+                m.nv, m.nt, 1e3 * (t1 - t0), stats);
+    sdc_mesh_free(&m);
+    return 0;
+}
