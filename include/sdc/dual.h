@@ -1,18 +1,23 @@
 /* sdc/dual.h - dual (Dual Contouring) connectivity and the classic Dual Contouring mesher.
  *
- * Connectivity (shared by DC, NDC and SDC; REFERENCE.md "Dual Contouring connectivity"):
- * a node is inside when its value < level. A cell (i,j,k), spanning nodes i..i+1 per axis, is
- * active when its 8 corners are not all on the same side; each active cell gets one vertex.
- * Every interior grid edge (all 4 incident cells inside the grid) whose endpoints are on
- * different sides emits one quad over its 4 incident cells, split into two triangles along a
- * fixed diagonal, counter-clockwise seen from outside.
+ * Connectivity (shared by DC, NDC and SDC; REFERENCE.md "Dual Contouring connectivity",
+ * conventions in docs/dc.md): a node is inside when its value < level, so a node exactly at
+ * the level is outside. A cell (i,j,k), spanning nodes i..i+1 per axis, is active when its 8
+ * corners are not all on the same side; each active cell gets one vertex. Every interior grid
+ * edge (all 4 incident cells inside the grid) whose endpoints are on different sides emits one
+ * quad over its 4 incident cells, split into two triangles along a fixed diagonal,
+ * counter-clockwise seen from outside (outward normals for an SDF negative inside).
  *
  * Dual Contouring (Ju et al. 2002, as the SDC paper's baseline on SDF grids): Hermite data from
  * the grid (the linear zero crossing on each sign-changing edge and the normalised central-
  * difference gradient interpolated there), one QEF per active cell solved centred on the mass
  * point with a symmetric eigen decomposition and a relative eigenvalue cutoff; a cell whose QEF
  * is degenerate falls back to the mass point. Vertices are unconstrained by default; with
- * clamp = 1 they are clamped into their cells. */
+ * clamp = 1 they are clamped into their cells.
+ *
+ * All functions are deterministic: the output is bitwise identical for any thread count.
+ * Grid values must be finite (the grid readers guarantee it); a NaN or infinity is
+ * SDC_ERR_NUMERIC. */
 #ifndef SDC_DUAL_H
 #define SDC_DUAL_H
 
@@ -25,45 +30,85 @@ extern "C" {
 #endif
 
 /* One quad of the dual mesh: the interior sign-changing grid edge it crosses and its four
- * cells (indices into sdc_dual.cells), ordered so that the triangles (q[0],q[1],q[2]) and
- * (q[0],q[2],q[3]) are counter-clockwise seen from outside. */
+ * cells (indices into sdc_dual.cells). For an edge along `axis` with transverse axes
+ * u = (axis+1)%3, v = (axis+2)%3 and lower endpoint n, the cells are A = n - e_u - e_v,
+ * B = n - e_u, C = n, D = n - e_v (a cell named by its lowest node). q = (A,B,C,D) when the
+ * lower endpoint is outside, (A,D,C,B) when it is inside; the triangles are (q[0],q[1],q[2])
+ * and (q[0],q[2],q[3]), so the diagonal is always A-C and both are counter-clockwise seen from
+ * outside. For an x-edge this is REFERENCE.md's a=(i,j-1,k-1), b=(i,j-1,k), c=(i,j,k),
+ * d=(i,j,k-1). */
 typedef struct sdc_dual_quad {
     uint32_t q[4];
-    uint32_t node[3];   /* lower endpoint of the edge (node indices) */
-    uint8_t axis;       /* 0 = x, 1 = y, 2 = z */
+    uint32_t node[3];     /* lower endpoint of the edge (node indices) */
+    uint8_t axis;         /* 0 = x, 1 = y, 2 = z */
     uint8_t lower_inside; /* 1 if the lower endpoint is inside (value < level) */
 } sdc_dual_quad;
 
 typedef struct sdc_dual {
+    size_t dims[3];         /* node counts (nx, ny, nz) of the grid it was built from */
+    float level;            /* the level it was built at */
     size_t ncells;          /* active cells */
     uint32_t *cells;        /* ncells*3 cell coordinates (i,j,k), in x-slowest linear order */
     size_t nquads;
-    sdc_dual_quad *quads;   /* in a deterministic order (see docs/conventions.md) */
+    sdc_dual_quad *quads;   /* ordered by the lower endpoint's x-slowest node index, then by
+                             * axis (x, y, z): the order of a scan over nodes */
 } sdc_dual;
 
-/* Builds the connectivity of g at `level`. Identical for any thread count. */
+/* Builds the connectivity of g at `level` with up to `threads` OpenMP threads (<= 0 means 1).
+ * On success *out owns new arrays (free with sdc_dual_free); on failure *out is zeroed (its
+ * previous contents are not freed). Returns SDC_ERR_INVALID for NULL arguments, an empty grid
+ * or a non-finite level, SDC_ERR_NUMERIC for a non-finite grid value, SDC_ERR_NOMEM.
+ * Working memory besides the output: about 2.5 bits per node (sign and active-cell bit sets
+ * and a rank index over them; 5 MB at 256^3), no dense per-cell map. Output: 12 bytes per
+ * active cell, 32 per quad. */
 sdc_status sdc_dual_build(const sdc_grid *g, float level, int threads, sdc_dual *out);
+/* Frees the arrays and zeroes *d. Safe on a zeroed sdc_dual and on NULL. */
 void sdc_dual_free(sdc_dual *d);
-/* Index of cell (i,j,k) in d->cells, or -1 if it is not active (binary search). */
+/* Index of cell (i,j,k) in d->cells, or -1 if it is not active (binary search, O(log n)). */
 long long sdc_dual_find_cell(const sdc_dual *d, uint32_t i, uint32_t j, uint32_t k);
 /* Makes a mesh from per-cell vertex positions (ncells*3 floats, world coordinates): vertex c of
- * the mesh is cell c, triangles 2 per quad in quad order. *out is replaced. */
+ * the mesh is cell c, triangles 2 per quad in quad order, (q[0],q[1],q[2]) then
+ * (q[0],q[2],q[3]). Any previous contents of *out are freed (it must be a valid mesh, e.g.
+ * zero-initialised); on failure *out is left empty. */
 sdc_status sdc_dual_to_mesh(const sdc_dual *d, const float *cell_verts, sdc_mesh *out);
+
+/* Default relative eigenvalue cutoff: 0.01 on the eigenvalues of A^T A is 0.1 on the singular
+ * values of A (docs/dc.md has the measurements behind the choice). */
+#define SDC_DC_DEFAULT_CUTOFF 0.01
 
 typedef struct sdc_dc_options {
     float level;       /* iso-level (0 for an SDF) */
     int clamp;         /* 1: clamp each vertex into its cell */
-    double cutoff;     /* relative eigenvalue cutoff of the QEF solve (default 0.1 if <= 0) */
-    int threads;       /* <= 0 means 1 */
+    double cutoff;     /* relative eigenvalue cutoff of the QEF solve: eigenvalues of A^T A
+                        * below cutoff * the largest are dropped; <= 0 (or NaN) means
+                        * SDC_DC_DEFAULT_CUTOFF; > 1 drops all (every cell falls back) */
+    int threads;       /* OpenMP threads; <= 0 means 1 */
 } sdc_dc_options;
 
 typedef struct sdc_dc_stats {
     size_t cells;       /* active cells (= vertices) */
-    size_t quads;
-    size_t fallbacks;   /* cells that used the mass point because the QEF was degenerate */
-    size_t clamped;     /* cells whose QEF solution left the cell (clamped if opt->clamp) */
+    size_t quads;       /* quads (triangles = 2 * quads) */
+    size_t fallbacks;   /* cells that used the mass point because the QEF was degenerate
+                         * (every eigenvalue dropped, or a non-finite solution) */
+    size_t clamped;     /* cells whose solution left the cell (clamped if opt->clamp) */
 } sdc_dc_stats;
 
+/* DC vertex of every active cell of d (built from g at opt->level): writes d->ncells*3 floats,
+ * world coordinates, to cell_verts (caller-owned). stats (may be NULL) gets cells, quads,
+ * fallbacks, clamped. Returns SDC_ERR_INVALID for NULL arguments or a d that does not match g
+ * (dims, level). Allocates nothing. */
+sdc_status sdc_dc_solve(const sdc_grid *g, const sdc_dual *d, const sdc_dc_options *opt,
+                        float *cell_verts, sdc_dc_stats *stats);
+
+/* The mass point of every active cell (the mean of its edge crossings, inside the cell): the
+ * vertex DC falls back to, and a baseline of its own. Same contract as sdc_dc_solve;
+ * opt->cutoff and opt->clamp are not used; stats->fallbacks and clamped are 0. */
+sdc_status sdc_dc_mass_points(const sdc_grid *g, const sdc_dual *d, const sdc_dc_options *opt,
+                              float *cell_verts, sdc_dc_stats *stats);
+
+/* Dual Contouring of g: sdc_dual_build + sdc_dc_solve + sdc_dual_to_mesh. Any previous
+ * contents of *out are freed; on failure *out is left empty. stats may be NULL. opt may be
+ * NULL (level 0, defaults). The mesh is in world coordinates (origin + spacing * index). */
 sdc_status sdc_dc_extract(const sdc_grid *g, const sdc_dc_options *opt, sdc_mesh *out,
                           sdc_dc_stats *stats);
 

@@ -6,16 +6,20 @@
  *
  * Formats read (all readers are safe for untrusted input: sizes are validated against the real
  * input size before anything is allocated, and every failure fills `diag`):
- *  - NumPy .npy, header versions 1.0, 2.0 and 3.0; dtypes <f4 >f4 <f8 >f8 (float64 is converted);
- *    C or Fortran order; 3-D arrays only. A .npy carries no geometry: the reader sets the NDC
+ *  - NumPy .npy, header versions 1.0, 2.0 and 3.0; dtypes <f4 >f4 <f8 >f8 (float64 is converted;
+ *    a value beyond the float32 range is an error); '=f4' (byte order not recorded), integer,
+ *    float16, complex and structured dtypes are SDC_ERR_UNSUPPORTED; C or Fortran order (Fortran
+ *    is transposed to x slowest); 3-D arrays only; the data must fill the rest of the file
+ *    exactly. A .npy carries no geometry: the reader sets the NDC
  *    convention, the grid spanning [-0.5, 0.5]^3 with spacing 1/(n-1) per axis, and
  *    has_geometry = 0.
  *  - SDFGen/NDC binary .sdf: text lines "#sdf 1", "dim NX NY NZ", "data", then NX*NY*NZ float32
  *    little-endian values, x slowest. No geometry (as .npy).
  *  - Batty's SDFGen text .sdf: "NI NJ NK", "OX OY OZ", "DX", then NI*NJ*NK values with i
  *    fastest. Carries geometry (has_geometry = 1).
- * Non-finite values, dimensions < 2 in any axis, and more than SDC_GRID_MAX_NODES nodes are
- * errors. */
+ * Non-finite values (SDC_ERR_NUMERIC, naming the first bad node), dimensions < 2 in any axis
+ * (SDC_ERR_UNSUPPORTED), and more than SDC_GRID_MAX_NODES nodes (SDC_ERR_RANGE) are errors;
+ * malformed or truncated input is SDC_ERR_FORMAT. docs/formats.md has the details. */
 #ifndef SDC_GRID_H
 #define SDC_GRID_H
 
@@ -62,8 +66,10 @@ sdc_status sdc_grid_read(sdc_grid *g, const char *path, sdc_diag *diag);
  * anything else -> sdc_grid_read_sdf_mem (which tells "#sdf" binary from SDFGen text). */
 sdc_status sdc_grid_read_mem(sdc_grid *g, const void *data, size_t size, sdc_diag *diag);
 
-/* Writers: .npy (version 1.0, '<f4', C order, shape (nx,ny,nz)) and the NDC binary .sdf.
- * Neither stores geometry. The path variants write atomically (sdc/io.h). */
+/* Writers: .npy (version 1.0, '<f4', C order, shape (nx,ny,nz), the bytes np.save writes) and
+ * the NDC binary .sdf. Neither stores geometry. A grid with NULL values or < 2 nodes on an axis
+ * is SDC_ERR_INVALID, one with a non-finite value SDC_ERR_NUMERIC, both before any byte is
+ * written. The path variants write atomically (sdc/io.h) and fill diag. */
 sdc_status sdc_grid_write_npy_sink(const sdc_grid *g, sdc_sink *sink);
 sdc_status sdc_grid_write_npy(const sdc_grid *g, const char *path, sdc_diag *diag);
 sdc_status sdc_grid_write_sdf_sink(const sdc_grid *g, sdc_sink *sink);

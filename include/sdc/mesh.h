@@ -56,7 +56,19 @@ typedef enum sdc_mesh_format {
 /* Format from a path's extension (case-insensitive .obj .ply .stl .off), else UNKNOWN. */
 sdc_mesh_format sdc_mesh_format_from_path(const char *path);
 
-/* Readers. On success *m owns new storage; on failure *m is zeroed. */
+/* Format from the first bytes of a file's content: "ply" magic; binary STL (84 + 50 n bytes)
+ * or a "solid" line; an [ST][C][N]OFF keyword; OBJ records (v, vn, vt, f, o, g, #, ...);
+ * else UNKNOWN. Reads at most `size` bytes. */
+sdc_mesh_format sdc_mesh_format_from_content(const void *data, size_t size);
+
+/* Checks what every writer requires: nv < 2^32, every index < nv, every coordinate finite.
+ * Returns SDC_OK, SDC_ERR_INVALID (with diag naming the first bad triangle or vertex) or
+ * SDC_ERR_RANGE. */
+sdc_status sdc_mesh_validate(const sdc_mesh *m, sdc_diag *diag);
+
+/* Readers. On success *m owns new storage (its previous contents are not freed: pass an empty
+ * or zeroed mesh); on failure *m is zeroed. `data` need not be NUL-terminated; nothing outside
+ * [data, data + size) is read. Text-format messages start with "line N: ". */
 sdc_status sdc_mesh_read_obj_mem(sdc_mesh *m, const void *data, size_t size, sdc_diag *diag);
 sdc_status sdc_mesh_read_ply_mem(sdc_mesh *m, const void *data, size_t size, sdc_diag *diag);
 sdc_status sdc_mesh_read_stl_mem(sdc_mesh *m, const void *data, size_t size, sdc_diag *diag);
@@ -66,7 +78,13 @@ sdc_status sdc_mesh_read_mem(sdc_mesh *m, sdc_mesh_format fmt, const void *data,
 /* Reads a file; the format comes from the extension, else from the content. */
 sdc_status sdc_mesh_read(sdc_mesh *m, const char *path, sdc_diag *diag);
 
-/* Writers (sink front ends, and an atomic path front end choosing by extension). */
+/* Writers (sink front ends, and an atomic path front end choosing by extension). Each refuses
+ * a mesh failing sdc_mesh_validate before writing anything. Text floats use the fewest of 7,
+ * 8 or 9 significant digits that read back to the same float, so every format round-trips
+ * vertices bit-exactly. PLY: binary_little_endian, float x y z, "list uchar int
+ * vertex_indices" (so nv <= 2^31). STL: binary, per-face normals from the vertices (zero for
+ * degenerate triangles), 80-byte header not starting with "solid". sdc_mesh_write fails with
+ * SDC_ERR_INVALID for an extension other than .obj .ply .stl .off. */
 sdc_status sdc_mesh_write_obj_sink(const sdc_mesh *m, sdc_sink *sink);
 sdc_status sdc_mesh_write_ply_sink(const sdc_mesh *m, sdc_sink *sink);
 sdc_status sdc_mesh_write_stl_sink(const sdc_mesh *m, sdc_sink *sink);

@@ -3,6 +3,8 @@
 #ifndef SDC__GRID_IO_H
 #define SDC__GRID_IO_H
 
+#include <float.h>
+#include <math.h>
 #include <stdint.h>
 #include <string.h>
 #include "sdc/grid.h"
@@ -21,6 +23,16 @@ static inline float sdc__f32_bits(uint32_t u)
     float f;
     memcpy(&f, &u, sizeof f);
     return f;
+}
+
+/* double -> float32 with round-to-nearest, done without an out-of-range cast: values above
+ * FLT_MAX but below the midpoint 2^128 - 2^103 round to +-FLT_MAX (so FLT_MAX printed with 9
+ * digits reads back); returns 0 for NaN, Inf and values that would round to infinity. */
+static inline int sdc__to_f32(double v, float *out)
+{
+    if (!isfinite(v) || fabs(v) >= 0x1.ffffffp+127) return 0;
+    *out = fabs(v) > FLT_MAX ? (v < 0 ? -FLT_MAX : FLT_MAX) : (float)v;
+    return 1;
 }
 
 /* Checks node counts from a file: each axis >= 2 (SDC_ERR_UNSUPPORTED otherwise), product

@@ -103,9 +103,6 @@ sdc_status sdc_grid_read(sdc_grid *g, const char *path, sdc_diag *diag)
     sdc_diag d = { { 0 }, 0, -1 };
     st = sdc_grid_read_mem(g, data, size, &d);
     free(data);
-    if (st && diag) {
-        *diag = d;
-        snprintf(diag->msg, sizeof diag->msg, "'%s': %s", path, d.msg);
-    }
+    if (st) sdc__fail(diag, st, d.line, d.offset, "'%s': %s", path, d.msg);
     return st;
 }

@@ -24,7 +24,10 @@ void cli_error(const char *fmt, ...)
 void cli_error_status(const char *what, sdc_status st, const sdc_diag *diag)
 {
     if (diag && diag->msg[0]) {
-        if (diag->line > 0)
+        /* Readers and writers that know the path already name it (and the line). */
+        if (what && strncmp(diag->msg, what, strlen(what)) == 0)
+            cli_error("%s", diag->msg);
+        else if (diag->line > 0 && strncmp(diag->msg, "line ", 5) != 0)
             cli_error("%s: line %ld: %s", what, diag->line, diag->msg);
         else
             cli_error("%s: %s", what, diag->msg);

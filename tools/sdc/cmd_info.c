@@ -23,6 +23,18 @@ static int has_ext(const char *p, const char *ext)
     return n > e && strcasecmp(p + n - e, ext) == 0;
 }
 
+/* Writes s as a JSON string literal (quotes, backslashes and control characters escaped). */
+static void json_string(const char *s)
+{
+    putchar('"');
+    for (const unsigned char *p = (const unsigned char *)s; *p; p++) {
+        if (*p == '"' || *p == '\\') printf("\\%c", *p);
+        else if (*p < 0x20) printf("\\u%04x", *p);
+        else putchar(*p);
+    }
+    putchar('"');
+}
+
 static int info_grid(const char *path, double level, int json)
 {
     sdc_grid g;
@@ -38,11 +50,13 @@ static int info_grid(const char *path, double level, int json)
     size_t dims[3] = { g.nx, g.ny, g.nz };
     for (int a = 0; a < 3; a++) hi[a] = g.origin[a] + g.spacing[a] * (double)(dims[a] - 1);
     if (json) {
-        printf("{\"kind\": \"grid\", \"file\": \"%s\", \"dims\": [%zu, %zu, %zu], "
+        printf("{\"kind\": \"grid\", \"file\": ");
+        json_string(path);
+        printf(", \"dims\": [%zu, %zu, %zu], "
                "\"origin\": [%.17g, %.17g, %.17g], \"spacing\": [%.17g, %.17g, %.17g], "
                "\"geometry_from_file\": %s, \"min\": %.9g, \"max\": %.9g, \"level\": %.9g, "
                "\"nodes\": %zu, \"inside_nodes\": %zu, \"cells\": %zu, \"sign_change_cells\": %zu}\n",
-               path, g.nx, g.ny, g.nz, g.origin[0], g.origin[1], g.origin[2], g.spacing[0],
+               g.nx, g.ny, g.nz, g.origin[0], g.origin[1], g.origin[2], g.spacing[0],
                g.spacing[1], g.spacing[2], g.has_geometry ? "true" : "false", s.min, s.max, level,
                s.nodes, s.inside, s.cells, s.sign_change_cells);
     } else {
@@ -82,12 +96,14 @@ static int info_mesh(const char *path, int json)
     int closed = m.nt > 0 && t.boundary_edges == 0 && t.nonmanifold_edges == 0 &&
                  t.misoriented_edges == 0;
     if (json) {
-        printf("{\"kind\": \"mesh\", \"file\": \"%s\", \"vertices\": %zu, \"triangles\": %zu, "
+        printf("{\"kind\": \"mesh\", \"file\": ");
+        json_string(path);
+        printf(", \"vertices\": %zu, \"triangles\": %zu, "
                "\"bbox_min\": [%.9g, %.9g, %.9g], \"bbox_max\": [%.9g, %.9g, %.9g], "
                "\"edges\": %zu, \"boundary_edges\": %zu, \"nonmanifold_edges\": %zu, "
                "\"misoriented_edges\": %zu, \"degenerate_triangles\": %zu, \"components\": %zu, "
                "\"euler\": %lld, \"watertight\": %s}\n",
-               path, m.nv, m.nt, lo[0], lo[1], lo[2], hi[0], hi[1], hi[2], t.edges,
+               m.nv, m.nt, lo[0], lo[1], lo[2], hi[0], hi[1], hi[2], t.edges,
                t.boundary_edges, t.nonmanifold_edges, t.misoriented_edges,
                t.degenerate_triangles, t.components, t.euler, closed ? "true" : "false");
     } else {

@@ -1,0 +1,121 @@
+/* sdc/sdf.h - exact signed distance grids from triangle meshes.
+ *
+ * sdc_sdf_from_mesh samples, at every node of a regular grid, the exact Euclidean distance to
+ * the nearest triangle (double precision, stored as float32) with the sign of the generalised
+ * winding number w (Barill et al. 2018): a node is inside, and gets a negative value, iff
+ * w >= 0.5. For a closed, consistently oriented mesh w is 1 inside and 0 outside; for meshes
+ * with holes, duplicated or flipped faces and polygon soups w degrades gracefully.
+ *
+ * How the sign is found (SDC_SDF_SIGN_AUTO): if every undirected edge of the mesh is traversed
+ * as often in one direction as in the other (a closed 2-cycle: watertight and consistently
+ * oriented, non-manifold and self-intersecting meshes included), w is an integer that changes
+ * only across the surface, so two neighbouring nodes p, q with |d(p)| + |d(q)| > |p - q| (their
+ * distance balls cover the segment, which therefore misses the surface) have the same sign.
+ * Nodes are joined into components by that rule and w is evaluated (hierarchically, exactly
+ * near the surface) once per component. Otherwise w is evaluated at every node. Both are exact
+ * decisions up to the far-field error of the hierarchical sum (beta = 2, second order), which
+ * is far below 0.5 for closed meshes; see docs/sdf.md.
+ *
+ * Normalisation (sdc_sdf_normalize): x' = scale * x + translate with the centre of the
+ * bounding box of the referenced vertices mapped to the origin and the bounding sphere (radius
+ * = half the box diagonal) scaled to radius 0.5 - margin, so with the NDC domain [-0.5, 0.5]^3
+ * the surface stays at least `margin` inside every face of the grid. margin is a fraction of
+ * the grid's side (default 1/32: 2 cells at 64^3, 1 at 32^3), independent of the resolution,
+ * so grids of one shape at several resolutions share one transform. */
+#ifndef SDC_SDF_H
+#define SDC_SDF_H
+
+#include <stddef.h>
+#include "sdc/status.h"
+#include "sdc/io.h"
+#include "sdc/grid.h"
+#include "sdc/mesh.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define SDC_SDF_DEFAULT_MARGIN (1.0 / 32.0)
+
+/* x' = scale * x + translate; the inverse is x = (x' - translate) / scale. */
+typedef struct sdc_sdf_transform {
+    double scale;
+    double translate[3];
+} sdc_sdf_transform;
+
+/* The grid to sample: nodes[a] >= 2 nodes per axis spanning [lo[a], hi[a]] (node i at
+ * lo + (hi - lo) * i / (nodes - 1)), in the transformed (x') coordinates. */
+typedef struct sdc_sdf_domain {
+    size_t nodes[3];
+    double lo[3], hi[3];
+} sdc_sdf_domain;
+
+typedef enum sdc_sdf_sign {
+    SDC_SDF_SIGN_AUTO = 0,    /* propagate when the mesh is a closed 2-cycle, else SIGN_WINDING */
+    SDC_SDF_SIGN_WINDING = 1, /* evaluate the winding number at every node */
+    SDC_SDF_SIGN_NONE = 2     /* unsigned distance */
+} sdc_sdf_sign;
+
+typedef struct sdc_sdf_options {
+    int threads;          /* OpenMP threads; <= 0 means 1. Results do not depend on it. */
+    double beta;          /* far-field criterion of the winding number; <= 0 means 2 */
+    sdc_sdf_sign sign;
+} sdc_sdf_options;
+
+typedef struct sdc_sdf_stats {
+    int closed;              /* 1 if the mesh is a closed 2-cycle (see above) */
+    sdc_sdf_sign sign_used;  /* SIGN_AUTO resolved to the method used: AUTO = propagated */
+    size_t components;       /* sign components (propagation), else 0 */
+    size_t winding_evals;    /* winding number evaluations */
+    size_t inside;           /* nodes marked inside */
+    size_t bvh_nodes;
+} sdc_sdf_stats;
+
+/* Defaults: threads 1, beta 2, SIGN_AUTO. */
+void sdc_sdf_options_default(sdc_sdf_options *opt);
+
+/* NDC domain: res cells per axis (res + 1 nodes), [-0.5, 0.5]^3. SDC_ERR_INVALID for res < 1,
+ * SDC_ERR_RANGE if (res + 1)^3 exceeds SDC_GRID_MAX_NODES. */
+sdc_status sdc_sdf_domain_ndc(sdc_sdf_domain *dom, size_t res);
+
+/* The normalising transform described above. margin in [0, 0.5). Errors: SDC_ERR_INVALID (no
+ * triangles, bad margin, index out of range), SDC_ERR_NUMERIC (non-finite vertex, or all
+ * referenced vertices coincide). */
+sdc_status sdc_sdf_normalize(const sdc_mesh *m, double margin, sdc_sdf_transform *xf,
+                             sdc_diag *diag);
+
+/* Fills *out (initialised here; the caller frees it with sdc_grid_free) with the signed
+ * distance of mesh m, mapped by xf (NULL = identity), at the nodes of dom. out's geometry is
+ * dom's (has_geometry = 1), in transformed coordinates. stats may be NULL.
+ * Errors (out zeroed, diag says why): SDC_ERR_INVALID (NULL, no triangles, bad domain or
+ * transform), SDC_ERR_FORMAT (an index out of range), SDC_ERR_NUMERIC (non-finite vertex),
+ * SDC_ERR_RANGE (too many nodes or triangles), SDC_ERR_NOMEM. Identical bytes for any
+ * thread count. */
+sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
+                             const sdc_sdf_domain *dom, const sdc_sdf_options *opt,
+                             sdc_grid *out, sdc_sdf_stats *stats, sdc_diag *diag);
+
+/* Is m a closed 2-cycle (every undirected edge used equally often in both directions; edges of
+ * repeated-index triangles ignored)? Returns 1 or 0; 0 also for invalid input. */
+int sdc_sdf_mesh_is_closed(const sdc_mesh *m);
+
+/* The JSON sidecar written next to a grid (format in docs/sdf.md, version 1). */
+typedef struct sdc_sdf_meta {
+    const char *source;        /* source mesh path (may be NULL) */
+    size_t triangles, vertices;
+    size_t res;                /* cells per axis (nodes - 1 of axis 0) */
+    sdc_sdf_domain domain;
+    sdc_sdf_transform transform;
+    int normalized;            /* 1 if the transform came from sdc_sdf_normalize */
+    double margin;             /* the margin used (normalized only) */
+    sdc_sdf_stats stats;
+} sdc_sdf_meta;
+
+sdc_status sdc_sdf_write_meta_sink(const sdc_sdf_meta *meta, sdc_sink *sink);
+/* Writes atomically (sdc/io.h). */
+sdc_status sdc_sdf_write_meta(const sdc_sdf_meta *meta, const char *path, sdc_diag *diag);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,386 @@
+/* NumPy .npy reader and writer.
+ *
+ * File layout (NumPy format versions 1.0, 2.0, 3.0):
+ *   bytes 0-5   magic "\x93NUMPY"
+ *   bytes 6-7   major, minor version: (1,0), (2,0) or (3,0)
+ *   then        header length HLEN: uint16 LE (v1) or uint32 LE (v2, v3)
+ *   then        HLEN bytes: a Python dict literal, e.g.
+ *               {'descr': '<f4', 'fortran_order': False, 'shape': (65, 65, 65), }
+ *               padded with spaces and ended by '\n' (ASCII for v1/v2, UTF-8 for v3)
+ *   then        the array data, prod(shape) items of dtype descr, C or Fortran order.
+ * The dict is parsed as the small subset of Python literals NumPy writes (strings, True/False,
+ * tuples of integers), with any key order, whitespace and trailing commas. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "sdc/grid.h"
+#include "core/diag.h"
+#include "grid/grid_io.h"
+
+#define NPY_MAGIC "\x93NUMPY"
+#define NPY_MAGIC_LEN 6
+
+/* ---- header dict parser ------------------------------------------------------------------ */
+
+typedef struct npy_parser {
+    const unsigned char *p, *end; /* cursor and end of the header text */
+    const unsigned char *file;    /* start of the file, for byte offsets in diagnostics */
+    sdc_diag *diag;
+} npy_parser;
+
+typedef struct npy_header {
+    int have_descr, have_fortran, have_shape;
+    char descr[32];     /* the dtype string as written (truncated for the message if longer) */
+    size_t descr_len;   /* its real length */
+    int fortran;        /* 1 if fortran_order is True */
+    size_t ndim;        /* number of shape entries */
+    size_t shape[3];    /* the first three entries */
+} npy_header;
+
+static long long npy_off(const npy_parser *ps)
+{
+    return (long long)(ps->p - ps->file);
+}
+
+static sdc_status npy_bad(npy_parser *ps, const char *what)
+{
+    return sdc__fail(ps->diag, SDC_ERR_FORMAT, 0, npy_off(ps),
+                     "malformed .npy header at byte %lld: %s", npy_off(ps), what);
+}
+
+static void npy_skip_ws(npy_parser *ps)
+{
+    while (ps->p < ps->end && (*ps->p == ' ' || *ps->p == '\t' || *ps->p == '\n' ||
+                               *ps->p == '\r' || *ps->p == '\f' || *ps->p == '\v'))
+        ps->p++;
+}
+
+static int npy_peek(const npy_parser *ps)
+{
+    return ps->p < ps->end ? *ps->p : -1;
+}
+
+/* A Python string literal without escapes: optional u/U prefix, '...' or "...". */
+static sdc_status npy_string(npy_parser *ps, const unsigned char **s, size_t *len)
+{
+    if (npy_peek(ps) == 'u' || npy_peek(ps) == 'U') ps->p++;
+    int q = npy_peek(ps);
+    if (q != '\'' && q != '"') return npy_bad(ps, "expected a quoted string");
+    ps->p++;
+    const unsigned char *start = ps->p;
+    while (ps->p < ps->end && *ps->p != q) {
+        if (*ps->p == '\\') return npy_bad(ps, "escape sequences in strings are not supported");
+        if (*ps->p == '\n') return npy_bad(ps, "unterminated string");
+        ps->p++;
+    }
+    if (ps->p >= ps->end) return npy_bad(ps, "unterminated string");
+    *s = start;
+    *len = (size_t)(ps->p - start);
+    ps->p++;
+    return SDC_OK;
+}
+
+static int npy_word(npy_parser *ps, const char *w)
+{
+    size_t n = strlen(w);
+    if ((size_t)(ps->end - ps->p) < n || memcmp(ps->p, w, n) != 0) return 0;
+    /* Must not run on into an identifier ("Truely"). */
+    if ((size_t)(ps->end - ps->p) > n) {
+        int c = ps->p[n];
+        if ((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_')
+            return 0;
+    }
+    ps->p += n;
+    return 1;
+}
+
+/* A non-negative decimal integer (Python 2 reprs may end in 'L'). */
+static sdc_status npy_uint(npy_parser *ps, size_t *out)
+{
+    const unsigned char *start = ps->p;
+    size_t v = 0;
+    int overflow = 0;
+    if (npy_peek(ps) < '0' || npy_peek(ps) > '9') return npy_bad(ps, "expected an integer in 'shape'");
+    while (ps->p < ps->end && *ps->p >= '0' && *ps->p <= '9') {
+        size_t d = (size_t)(*ps->p - '0');
+        if (v > ((size_t)-1 - d) / 10) overflow = 1;
+        else v = v * 10 + d;
+        ps->p++;
+    }
+    if (npy_peek(ps) == 'L' || npy_peek(ps) == 'l') ps->p++;
+    if (overflow) {
+        int n = (int)(ps->p - start);
+        return sdc__fail(ps->diag, SDC_ERR_RANGE, 0, (long long)(start - ps->file),
+                         ".npy shape entry %.*s is too large", n > 40 ? 40 : n,
+                         (const char *)start);
+    }
+    *out = v;
+    return SDC_OK;
+}
+
+/* '(' [int (',' int)* [',']] ')'. A single entry needs its comma, as in Python. */
+static sdc_status npy_shape(npy_parser *ps, npy_header *h)
+{
+    if (npy_peek(ps) != '(') return npy_bad(ps, "'shape' must be a tuple");
+    ps->p++;
+    h->ndim = 0;
+    int comma_after_last = 0;
+    for (;;) {
+        npy_skip_ws(ps);
+        if (npy_peek(ps) == ')') {
+            ps->p++;
+            break;
+        }
+        size_t v = 0;
+        sdc_status st = npy_uint(ps, &v);
+        if (st) return st;
+        if (h->ndim < 3) h->shape[h->ndim] = v;
+        h->ndim++;
+        comma_after_last = 0;
+        npy_skip_ws(ps);
+        if (npy_peek(ps) == ',') {
+            ps->p++;
+            comma_after_last = 1;
+        } else if (npy_peek(ps) != ')') {
+            return npy_bad(ps, "expected ',' or ')' in 'shape'");
+        }
+    }
+    if (h->ndim == 1 && !comma_after_last) return npy_bad(ps, "'shape' (n) is not a tuple");
+    return SDC_OK;
+}
+
+static sdc_status npy_parse_dict(npy_parser *ps, npy_header *h)
+{
+    sdc_status st;
+    memset(h, 0, sizeof *h);
+    npy_skip_ws(ps);
+    if (npy_peek(ps) != '{') return npy_bad(ps, "expected '{'");
+    ps->p++;
+    for (;;) {
+        npy_skip_ws(ps);
+        if (npy_peek(ps) == '}') {
+            ps->p++;
+            break;
+        }
+        const unsigned char *key;
+        size_t klen;
+        const unsigned char *key_at = ps->p;
+        if ((st = npy_string(ps, &key, &klen))) return st;
+        npy_skip_ws(ps);
+        if (npy_peek(ps) != ':') return npy_bad(ps, "expected ':' after a key");
+        ps->p++;
+        npy_skip_ws(ps);
+        int *have;
+        if (klen == 5 && memcmp(key, "descr", 5) == 0) {
+            have = &h->have_descr;
+        } else if (klen == 13 && memcmp(key, "fortran_order", 13) == 0) {
+            have = &h->have_fortran;
+        } else if (klen == 5 && memcmp(key, "shape", 5) == 0) {
+            have = &h->have_shape;
+        } else {
+            int n = klen > 40 ? 40 : (int)klen;
+            return sdc__fail(ps->diag, SDC_ERR_FORMAT, 0, (long long)(key_at - ps->file),
+                             "malformed .npy header: unknown key '%.*s' (expected 'descr', "
+                             "'fortran_order', 'shape')", n, (const char *)key);
+        }
+        if (*have) {
+            ps->p = key_at;
+            return npy_bad(ps, "duplicate key");
+        }
+        *have = 1;
+        if (have == &h->have_descr) {
+            if (npy_peek(ps) == '[')
+                return sdc__fail(ps->diag, SDC_ERR_UNSUPPORTED, 0, npy_off(ps),
+                                 "unsupported .npy dtype: structured (record) arrays are not "
+                                 "supported; sdc reads '<f4', '>f4', '<f8', '>f8'");
+            const unsigned char *s;
+            size_t n;
+            if ((st = npy_string(ps, &s, &n))) return st;
+            h->descr_len = n;
+            size_t m = n < sizeof h->descr - 1 ? n : sizeof h->descr - 1;
+            for (size_t t = 0; t < m; t++) /* printable copy for messages */
+                h->descr[t] = (s[t] >= 0x20 && s[t] < 0x7f) ? (char)s[t] : '?';
+            h->descr[m] = 0;
+        } else if (have == &h->have_fortran) {
+            if (npy_word(ps, "True")) h->fortran = 1;
+            else if (npy_word(ps, "False")) h->fortran = 0;
+            else return npy_bad(ps, "'fortran_order' must be True or False");
+        } else {
+            if ((st = npy_shape(ps, h))) return st;
+        }
+        npy_skip_ws(ps);
+        if (npy_peek(ps) == ',') {
+            ps->p++;
+        } else if (npy_peek(ps) != '}') {
+            return npy_bad(ps, "expected ',' or '}'");
+        }
+    }
+    npy_skip_ws(ps);
+    if (ps->p != ps->end) return npy_bad(ps, "unexpected text after the header dict");
+    if (!h->have_descr) return npy_bad(ps, "no 'descr' key");
+    if (!h->have_fortran) return npy_bad(ps, "no 'fortran_order' key");
+    if (!h->have_shape) return npy_bad(ps, "no 'shape' key");
+    return SDC_OK;
+}
+
+/* ---- reader ------------------------------------------------------------------------------ */
+
+static double npy_item(const unsigned char *q, int size, int big)
+{
+    if (size == 4) return sdc__f32_bits(big ? sdc__u32be(q) : sdc__u32le(q));
+    uint64_t lo = big ? sdc__u32be(q + 4) : sdc__u32le(q);
+    uint64_t hi = big ? sdc__u32be(q) : sdc__u32le(q + 4);
+    uint64_t u = hi << 32 | lo;
+    double d;
+    memcpy(&d, &u, sizeof d);
+    return d;
+}
+
+sdc_status sdc_grid_read_npy_mem(sdc_grid *g, const void *data, size_t size, sdc_diag *diag)
+{
+    if (!g) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no grid given");
+    memset(g, 0, sizeof *g);
+    if (!data && size) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no input given");
+    const unsigned char *b = data;
+    if (size == 0) return sdc__fail(diag, SDC_ERR_FORMAT, 0, 0, "empty .npy input");
+    size_t mlen = size < NPY_MAGIC_LEN ? size : NPY_MAGIC_LEN;
+    if (memcmp(b, NPY_MAGIC, mlen) != 0)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, 0, "not a .npy file (no \\x93NUMPY magic)");
+    if (size < NPY_MAGIC_LEN + 2)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)size,
+                         "truncated .npy file: %zu bytes, no room for the version", size);
+    int major = b[6], minor = b[7];
+    if (!((major == 1 || major == 2 || major == 3) && minor == 0))
+        return sdc__fail(diag, SDC_ERR_UNSUPPORTED, 0, 6,
+                         "unsupported .npy format version %d.%d (sdc reads 1.0, 2.0, 3.0)", major,
+                         minor);
+    size_t lenbytes = major == 1 ? 2 : 4, hstart = 8 + lenbytes;
+    if (size < hstart)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)size,
+                         "truncated .npy file: %zu bytes, shorter than the %zu-byte preamble",
+                         size, hstart);
+    size_t hlen = major == 1 ? (size_t)(b[8] | b[9] << 8) : (size_t)sdc__u32le(b + 8);
+    if (hlen > size - hstart)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)size,
+                         "truncated .npy file: header declares %zu bytes but only %zu follow",
+                         hlen, size - hstart);
+    npy_parser ps = { b + hstart, b + hstart + hlen, b, diag };
+    npy_header h;
+    sdc_status st = npy_parse_dict(&ps, &h);
+    if (st) return st;
+
+    int item, big;
+    const char *d = h.descr;
+    if (h.descr_len == 3 && (d[0] == '<' || d[0] == '>') && d[1] == 'f' &&
+        (d[2] == '4' || d[2] == '8')) {
+        big = d[0] == '>';
+        item = d[2] == '4' ? 4 : 8;
+    } else if (h.descr_len == 3 && (d[0] == '=' || d[0] == '|') && d[1] == 'f' &&
+               (d[2] == '4' || d[2] == '8')) {
+        /* '=' means "the writer's native order", which the file does not record. */
+        return sdc__fail(diag, SDC_ERR_UNSUPPORTED, 0, -1,
+                         "unsupported .npy dtype '%s': byte order not stated (sdc reads '<f4', "
+                         "'>f4', '<f8', '>f8')", d);
+    } else {
+        return sdc__fail(diag, SDC_ERR_UNSUPPORTED, 0, -1,
+                         "unsupported .npy dtype '%s%s' (sdc reads float32/float64: '<f4', "
+                         "'>f4', '<f8', '>f8')", d, h.descr_len >= sizeof h.descr ? "..." : "");
+    }
+    if (h.ndim != 3)
+        return sdc__fail(diag, SDC_ERR_UNSUPPORTED, 0, -1,
+                         "unsupported .npy array: %zu-D (shape has %zu entries); sdc reads 3-D "
+                         "arrays only", h.ndim, h.ndim);
+    size_t nodes, need;
+    if ((st = sdc__grid_check_dims(h.shape, &nodes, ".npy", diag))) return st;
+    size_t off = hstart + hlen, have = size - off;
+    if (!sdc__mul_ok(nodes, (size_t)item, &need))
+        return sdc__fail(diag, SDC_ERR_RANGE, 0, -1, ".npy data size overflows");
+    if (have < need)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)size,
+                         "truncated .npy data: expected %zu bytes (%zu x %zu x %zu x %d), got %zu",
+                         need, h.shape[0], h.shape[1], h.shape[2], item, have);
+    if (have > need)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)(off + need),
+                         ".npy file has %zu unexpected bytes after the %zu data bytes",
+                         have - need, need);
+
+    st = sdc_grid_init(g, h.shape[0], h.shape[1], h.shape[2]);
+    if (st)
+        return sdc__fail(diag, st, 0, -1, "cannot allocate a %zu x %zu x %zu grid: %s",
+                         h.shape[0], h.shape[1], h.shape[2], sdc_status_str(st));
+    const unsigned char *src = b + off;
+    size_t nx = g->nx, ny = g->ny, nz = g->nz;
+    /* Output is C order (x slowest). A Fortran-order file stores node (i,j,k) at item
+     * i + nx*(j + ny*k); we walk the output in order so the first bad node reported is the
+     * first in C order either way. */
+    for (size_t i = 0; i < nx; i++)
+        for (size_t j = 0; j < ny; j++)
+            for (size_t k = 0; k < nz; k++) {
+                size_t o = (i * ny + j) * nz + k;
+                size_t s = h.fortran ? i + nx * (j + ny * k) : o;
+                double v = npy_item(src + s * (size_t)item, item, big);
+                if (!sdc__to_f32(v, &g->values[o])) {
+                    sdc_grid_free(g);
+                    return sdc__fail(diag, SDC_ERR_NUMERIC, 0, (long long)(off + s * (size_t)item),
+                                     isfinite(v) ? ".npy value %g at node (%zu,%zu,%zu) is "
+                                                   "outside the float32 range"
+                                                 : ".npy holds a non-finite value (%g) at node "
+                                                   "(%zu,%zu,%zu)",
+                                     v, i, j, k);
+                }
+            }
+    return SDC_OK;
+}
+
+/* ---- writer ------------------------------------------------------------------------------ */
+
+/* NumPy's writer: the dict with sorted keys and a trailing ", ", then spare spaces so the
+ * first axis can grow to 21 digits in place, then spaces to make the preamble plus header a
+ * multiple of 64 bytes, then '\n'. (If already aligned NumPy adds a full 64 spaces.) */
+sdc_status sdc_grid_write_npy_sink(const sdc_grid *g, sdc_sink *sink)
+{
+    size_t bad;
+    sdc_status st = sdc__grid_check_writable(g, &bad);
+    if (st) return st;
+    if (!sink || !sink->write) return SDC_ERR_INVALID;
+    char dict[160];
+    int n = snprintf(dict, sizeof dict,
+                     "{'descr': '<f4', 'fortran_order': False, 'shape': (%zu, %zu, %zu), }",
+                     g->nx, g->ny, g->nz);
+    char digits[32];
+    int nd = snprintf(digits, sizeof digits, "%zu", g->nx);
+    if (n < 0 || nd < 0) return SDC_ERR_INVALID;
+    size_t growth = nd < 21 ? (size_t)(21 - nd) : 0;
+    size_t hlen = (size_t)n + growth + 1;
+    size_t pad = 64 - (10 + hlen) % 64;
+    size_t total = hlen + pad; /* < 400: fits version 1.0's uint16 */
+    unsigned char hdr[512];
+    memcpy(hdr, NPY_MAGIC, NPY_MAGIC_LEN);
+    hdr[6] = 1;
+    hdr[7] = 0;
+    hdr[8] = (unsigned char)(total & 0xff);
+    hdr[9] = (unsigned char)(total >> 8);
+    memcpy(hdr + 10, dict, (size_t)n);
+    memset(hdr + 10 + n, ' ', growth + pad);
+    hdr[10 + total - 1] = '\n';
+    st = sink->write(sink->ctx, hdr, 10 + total);
+    if (st) return st;
+    return sdc__grid_write_f32le(g, sink);
+}
+
+static sdc_status npy_emit(sdc_sink *sink, const void *ctx)
+{
+    return sdc_grid_write_npy_sink(ctx, sink);
+}
+
+sdc_status sdc_grid_write_npy(const sdc_grid *g, const char *path, sdc_diag *diag)
+{
+    sdc_status st = sdc_write_atomic(path, npy_emit, g, diag);
+    if (st == SDC_ERR_INVALID || st == SDC_ERR_NUMERIC) {
+        size_t bad;
+        sdc_status c = sdc__grid_check_writable(g, &bad);
+        if (c) return sdc__grid_write_fail(g, c, bad, path ? path : "(null)", diag);
+    }
+    return st;
+}

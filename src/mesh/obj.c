@@ -1,0 +1,162 @@
+/* Wavefront OBJ: the geometry subset (v and f records).
+ *
+ * Reader: "v x y z [w|r g b]" (extra columns ignored); "f a b c ..." with each entry "i",
+ * "i/t", "i//n" or "i/t/n"; indices are 1-based, negative ones relative to the vertices read so
+ * far (-1 is the last). Polygons are fan-triangulated (a, b, c), (a, c, d), ... Every other
+ * record (vt vn vp g o s usemtl mtllib l p, unknown ones) is ignored; '#' starts a comment; a
+ * '\' before the newline continues the line; CRLF is accepted. A positive index may refer to a
+ * vertex defined later in the file: indices are checked against the final vertex count, and
+ * the error names the line with the largest offending index. */
+#include <stdlib.h>
+#include <string.h>
+#include "sdc/mesh.h"
+#include "mesh/mesh_io.h"
+
+static void skip_rest(sdc__text *t)
+{
+    const char *tok;
+    while (sdc__text_token(t, &tok)) {
+    }
+}
+
+sdc_status sdc_mesh_read_obj_mem(sdc_mesh *out, const void *data, size_t size, sdc_diag *diag)
+{
+    if (!out) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no mesh given");
+    memset(out, 0, sizeof *out);
+    if (!data && size) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no data given");
+    sdc_mesh m = { 0 };
+    sdc__text t;
+    sdc__text_init(&t, data, size, '#', 1);
+    uint32_t *poly = NULL;
+    size_t poly_cap = 0;
+    unsigned long long max_index = 0; /* largest positive (1-based) index seen */
+    long max_line = 0;
+    long long max_offset = -1;
+    sdc_status st = SDC_OK;
+
+    while (sdc__text_skip_space(&t)) {
+        const char *tok;
+        size_t len = sdc__text_token(&t, &tok);
+        if (len == 1 && tok[0] == 'v') {
+            float xyz[3];
+            for (int a = 0; a < 3; a++) {
+                st = sdc__text_float(&t, "vertex coordinate", &xyz[a], diag);
+                if (st) goto fail;
+            }
+            if (m.nv >= UINT32_MAX) {
+                st = sdc__text_fail(&t, diag, SDC_ERR_RANGE, "more than 2^32-1 vertices");
+                goto fail;
+            }
+            st = sdc_mesh_push_vertex(&m, xyz[0], xyz[1], xyz[2]);
+            if (st) goto nomem;
+        } else if (len == 1 && tok[0] == 'f') {
+            size_t n = 0;
+            const char *e;
+            size_t elen;
+            while ((elen = sdc__text_token(&t, &e)) != 0) {
+                size_t ilen = 0;
+                while (ilen < elen && e[ilen] != '/') ilen++;
+                long long i;
+                st = sdc__parse_int(&t, e, ilen, "face vertex index", &i, diag);
+                if (st) goto fail;
+                uint32_t v;
+                if (i == 0) {
+                    st = sdc__text_fail(&t, diag, SDC_ERR_FORMAT,
+                                        "face vertex index 0 is invalid (OBJ indices start at 1)");
+                    goto fail;
+                } else if (i < 0) {
+                    if ((unsigned long long)-i > m.nv) {
+                        st = sdc__text_fail(&t, diag, SDC_ERR_FORMAT,
+                                            "relative face index %lld refers before the first "
+                                            "vertex (%zu vertices so far)", i, m.nv);
+                        goto fail;
+                    }
+                    v = (uint32_t)(m.nv - (size_t)-i);
+                } else {
+                    if ((unsigned long long)i > UINT32_MAX) {
+                        st = sdc__text_fail(&t, diag, SDC_ERR_FORMAT,
+                                            "face vertex index %lld is out of range", i);
+                        goto fail;
+                    }
+                    if ((unsigned long long)i > max_index) {
+                        max_index = (unsigned long long)i;
+                        max_line = t.line;
+                        max_offset = (long long)(e - t.begin);
+                    }
+                    v = (uint32_t)(i - 1);
+                }
+                if (n == poly_cap) {
+                    size_t cap = poly_cap ? 2 * poly_cap : 16;
+                    uint32_t *q = realloc(poly, cap * sizeof *q);
+                    if (!q) goto nomem;
+                    poly = q;
+                    poly_cap = cap;
+                }
+                poly[n++] = v;
+            }
+            if (n < 3) {
+                st = sdc__text_fail(&t, diag, SDC_ERR_FORMAT,
+                                    "face with %zu vertices (at least 3 needed)", n);
+                goto fail;
+            }
+            for (size_t k = 1; k + 1 < n; k++) {
+                st = sdc_mesh_push_triangle(&m, poly[0], poly[k], poly[k + 1]);
+                if (st) goto nomem;
+            }
+        }
+        skip_rest(&t);
+    }
+    if (max_index > m.nv) {
+        st = sdc__fail(diag, SDC_ERR_FORMAT, max_line, max_offset,
+                       "line %ld: face vertex index %llu is out of range (%zu vertices)", max_line,
+                       max_index, m.nv);
+        goto fail;
+    }
+    free(poly);
+    *out = m;
+    return SDC_OK;
+nomem:
+    st = sdc__text_fail(&t, diag, SDC_ERR_NOMEM, "out of memory");
+fail:
+    free(poly);
+    sdc_mesh_free(&m);
+    return st;
+}
+
+sdc_status sdc_mesh_write_obj_sink(const sdc_mesh *m, sdc_sink *sink)
+{
+    if (!sink || !sink->write) return SDC_ERR_INVALID;
+    sdc_status st = sdc_mesh_validate(m, NULL);
+    if (st) return st;
+    sdc__out *o = malloc(sizeof *o);
+    if (!o) return SDC_ERR_NOMEM;
+    sdc__out_init(o, sink);
+    sdc__out_str(o, "# written by sdc: ");
+    sdc__out_uint(o, m->nv);
+    sdc__out_str(o, " vertices, ");
+    sdc__out_uint(o, m->nt);
+    sdc__out_str(o, " triangles\n");
+    for (size_t i = 0; i < m->nv && o->st == SDC_OK; i++) {
+        const float *p = m->verts + 3 * i;
+        sdc__out_str(o, "v ");
+        sdc__out_float(o, p[0]);
+        sdc__out_u8(o, ' ');
+        sdc__out_float(o, p[1]);
+        sdc__out_u8(o, ' ');
+        sdc__out_float(o, p[2]);
+        sdc__out_u8(o, '\n');
+    }
+    for (size_t i = 0; i < m->nt && o->st == SDC_OK; i++) {
+        const uint32_t *f = m->tris + 3 * i;
+        sdc__out_str(o, "f ");
+        sdc__out_uint(o, (unsigned long long)f[0] + 1);
+        sdc__out_u8(o, ' ');
+        sdc__out_uint(o, (unsigned long long)f[1] + 1);
+        sdc__out_u8(o, ' ');
+        sdc__out_uint(o, (unsigned long long)f[2] + 1);
+        sdc__out_u8(o, '\n');
+    }
+    st = sdc__out_finish(o);
+    free(o);
+    return st;
+}

@@ -1,0 +1,434 @@
+/* sdc_eval: a predicted mesh against a ground-truth mesh (definitions in docs/metrics.md).
+ *
+ * Legend: n samples per mesh; "pg" = from prediction samples to the ground truth, "gp" = from
+ * GT samples to the prediction. Passes, in order: normalise, sample both surfaces, k-d trees
+ * over the sample sets (nearest sample: CD, NC, F1), edge points and their sets (ECD, edge
+ * F1), BVHs over the meshes (exact nearest surface point: p2s, LSD-A, edge-to-surface,
+ * LSD-P), occupancy grids (IoU), then per-mesh statistics (SI, angles, topology). */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include "sdc/metrics.h"
+#include "sdc/geom.h"
+#include "sdc/sdf.h"
+#include "core/diag.h"
+#include "metrics/metrics_internal.h"
+
+typedef struct xform {
+    double s, t[3];
+} xform;
+
+static sdc_status check_mesh(const sdc_mesh *m, const char *which, sdc_diag *diag)
+{
+    if (!m) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no %s mesh", which);
+    if (m->nt == 0)
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the %s mesh is empty (no triangles)",
+                         which);
+    sdc_diag d;
+    memset(&d, 0, sizeof d);
+    sdc_status st = sdc_mesh_validate(m, &d);
+    if (st) return sdc__fail(diag, st, 0, -1, "the %s mesh is invalid: %s", which, d.msg);
+    if (m->nt >= UINT32_MAX)
+        return sdc__fail(diag, SDC_ERR_RANGE, 0, -1, "the %s mesh has too many triangles", which);
+    return SDC_OK;
+}
+
+/* Bounding box of the referenced vertices under x -> s x + t. */
+static void ref_bounds(const sdc_mesh *m, const xform *x, double lo[3], double hi[3])
+{
+    for (int a = 0; a < 3; a++) {
+        lo[a] = INFINITY;
+        hi[a] = -INFINITY;
+    }
+    for (size_t i = 0; i < 3 * m->nt; i++) {
+        const float *p = m->verts + 3 * (size_t)m->tris[i];
+        for (int a = 0; a < 3; a++) {
+            double v = x->s * (double)p[a] + x->t[a];
+            lo[a] = fmin(lo[a], v);
+            hi[a] = fmax(hi[a], v);
+        }
+    }
+}
+
+/* Mean of sqrt(d2[i]) over i (deterministic). */
+static double mean_sqrt(const double *d2, size_t n, double *tmp, int threads)
+{
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (long long i = 0; i < (long long)n; i++) tmp[i] = sqrt(d2[i]);
+    return sdc__sum(tmp, n, threads) / (double)n;
+}
+
+static double mean_of(const double *x, size_t n, int threads)
+{
+    return sdc__sum(x, n, threads) / (double)n;
+}
+
+static size_t count_below(const double *d2, size_t n, double tau)
+{
+    size_t c = 0;
+    for (size_t i = 0; i < n; i++) c += sqrt(d2[i]) < tau;
+    return c;
+}
+
+static double f1_of(double p, double r)
+{
+    return p + r > 0 ? 2 * p * r / (p + r) : 0.0;
+}
+
+/* Nearest-sample distances both ways between point sets a (na) and b (nb): d2_ab[i] for a[i]
+ * to b, d2_ba for b to a, with the nearest indices when the idx arrays are non-NULL. */
+static sdc_status nearest_both(const double *a, size_t na, const double *b, size_t nb,
+                               int threads, double *d2_ab, size_t *idx_ab, double *d2_ba,
+                               size_t *idx_ba)
+{
+    sdc_kdtree ta, tb;
+    sdc_status st = sdc_kdtree_build(&ta, a, na);
+    if (st) return st;
+    st = sdc_kdtree_build(&tb, b, nb);
+    if (st) {
+        sdc_kdtree_free(&ta);
+        return st;
+    }
+    st = sdc_kdtree_nearest_many(&tb, a, na, INFINITY, threads, idx_ab, d2_ab);
+    if (!st) st = sdc_kdtree_nearest_many(&ta, b, nb, INFINITY, threads, idx_ba, d2_ba);
+    sdc_kdtree_free(&ta);
+    sdc_kdtree_free(&tb);
+    return st;
+}
+
+/* Gathers the flagged points of p (n) into out; returns the count. */
+static size_t gather(const double *p, const uint8_t *flag, size_t n, double *out)
+{
+    size_t k = 0;
+    for (size_t i = 0; i < n; i++)
+        if (flag[i]) {
+            memcpy(out + 3 * k, p + 3 * i, 3 * sizeof *out);
+            k++;
+        }
+    return k;
+}
+
+/* Occupancy of mesh m (mapped by x) at the nodes of dom: inside = negative signed distance
+ * (generalised winding number >= 0.5, sdc/sdf.h). Writes occ[node]. */
+static sdc_status occupancy(const sdc_mesh *m, const xform *x, const sdc_sdf_domain *dom,
+                            double beta, int threads, uint8_t *occ, sdc_diag *diag)
+{
+    sdc_sdf_transform xf = { x->s, { x->t[0], x->t[1], x->t[2] } };
+    sdc_sdf_options o;
+    sdc_sdf_options_default(&o);
+    o.threads = threads;
+    o.beta = beta;
+    o.sign = SDC_SDF_SIGN_AUTO;
+    sdc_grid g;
+    sdc_status st = sdc_sdf_from_mesh(m, &xf, dom, &o, &g, NULL, diag);
+    if (st) return st;
+    size_t n = g.nx * g.ny * g.nz;
+    for (size_t i = 0; i < n; i++) occ[i] = g.values[i] < 0;
+    sdc_grid_free(&g);
+    return SDC_OK;
+}
+
+sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_options *opt,
+                    sdc_eval_result *out, sdc_diag *diag)
+{
+    if (!out) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no result");
+    sdc_status st = check_mesh(pred, "predicted", diag);
+    if (!st) st = check_mesh(gt, "ground-truth", diag);
+    if (st) return st;
+    sdc_eval_options o;
+    memset(&o, 0, sizeof o);
+    if (opt) o = *opt;
+    if (o.samples == 0) o.samples = 100000;
+    if (o.threads <= 0) o.threads = 1;
+    if (!(o.f1_tau > 0)) o.f1_tau = 0.003;
+    if (!(o.edge_radius > 0)) o.edge_radius = 0.004;
+    if (!(o.edge_cos > 0)) o.edge_cos = 0.2;
+    if (o.lsdp_res <= 0) o.lsdp_res = 64;
+    if (!(o.lsdp_band > 0)) o.lsdp_band = 2;
+    if (o.iou_res <= 0) o.iou_res = 64;
+    if (!(o.winding_beta > 0)) o.winding_beta = 2;
+    if (!(o.margin > 0)) o.margin = SDC_SDF_DEFAULT_MARGIN;
+    if (o.samples >= UINT32_MAX || o.lsdp_res > 1024 || o.iou_res < 2 || o.iou_res > 1024 ||
+        !isfinite(o.f1_tau) || !isfinite(o.edge_radius) || !isfinite(o.lsdp_band) ||
+        !(o.margin < 0.5))
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "an evaluation option is out of range");
+    const int th = o.threads;
+    const size_t n = o.samples;
+
+    sdc_eval_result r;
+    memset(&r, 0, sizeof r);
+    xform xp = { 1, { 0, 0, 0 } }, xg = xp;
+    if (o.normalize == SDC_EVAL_NORMALIZE_GT_DIAG) {
+        double lo[3], hi[3];
+        ref_bounds(gt, &xg, lo, hi);
+        double d2 = 0;
+        for (int a = 0; a < 3; a++) d2 += (hi[a] - lo[a]) * (hi[a] - lo[a]);
+        if (!(d2 > 0))
+            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
+                             "the ground-truth mesh has an empty bounding box");
+        xg.s = 1.0 / sqrt(d2);
+        for (int a = 0; a < 3; a++) xg.t[a] = -0.5 * (lo[a] + hi[a]) * xg.s;
+        xp = xg;
+    } else if (o.normalize == SDC_EVAL_NORMALIZE_GT_SDF) {
+        sdc_sdf_transform xf;
+        st = sdc_sdf_normalize(gt, o.margin, &xf, diag);
+        if (st) return st;
+        xg.s = xf.scale;
+        for (int a = 0; a < 3; a++) xg.t[a] = xf.translate[a];
+    } else if (o.normalize != SDC_EVAL_NORMALIZE_NONE) {
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "unknown normalisation %d",
+                         (int)o.normalize);
+    }
+    r.samples = n;
+    r.pred_scale = xp.s;
+    r.gt_scale = xg.s;
+    memcpy(r.pred_translate, xp.t, sizeof xp.t);
+    memcpy(r.gt_translate, xg.t, sizeof xg.t);
+
+    double *gp = NULL, *gn = NULL, *pp = NULL, *pn = NULL; /* samples, normals */
+    double *d2_pg = NULL, *d2_gp = NULL, *tmp = NULL, *s2_pg = NULL, *s2_gp = NULL;
+    size_t *i_pg = NULL, *i_gp = NULL;
+    uint8_t *ef_p = NULL, *ef_g = NULL, *occ_p = NULL, *occ_g = NULL;
+    double *ep = NULL, *eg = NULL, *nodes = NULL, *nd2 = NULL;
+    sdc_bvh bp, bg;
+    memset(&bp, 0, sizeof bp);
+    memset(&bg, 0, sizeof bg);
+
+    st = SDC_ERR_NOMEM;
+    gp = malloc(n * 3 * sizeof *gp);
+    gn = malloc(n * 3 * sizeof *gn);
+    pp = malloc(n * 3 * sizeof *pp);
+    pn = malloc(n * 3 * sizeof *pn);
+    d2_pg = malloc(n * sizeof *d2_pg);
+    d2_gp = malloc(n * sizeof *d2_gp);
+    s2_pg = malloc(n * sizeof *s2_pg);
+    s2_gp = malloc(n * sizeof *s2_gp);
+    tmp = malloc(n * sizeof *tmp);
+    i_pg = malloc(n * sizeof *i_pg);
+    i_gp = malloc(n * sizeof *i_gp);
+    ef_p = malloc(n);
+    ef_g = malloc(n);
+    if (!gp || !gn || !pp || !pn || !d2_pg || !d2_gp || !s2_pg || !s2_gp || !tmp || !i_pg ||
+        !i_gp || !ef_p || !ef_g)
+        goto nomem;
+
+    /* Samples: the GT's stream (0) depends only on the seed. */
+    st = sdc_surface_sample(gt, n, o.seed, 0, xg.s, xg.t, th, gp, gn, NULL);
+    if (st) {
+        sdc__fail(diag, st, 0, -1, "cannot sample the ground-truth mesh: %s",
+                  st == SDC_ERR_INVALID ? "it has zero surface area" : sdc_status_str(st));
+        goto fail;
+    }
+    st = sdc_surface_sample(pred, n, o.seed, 1, xp.s, xp.t, th, pp, pn, NULL);
+    if (st) {
+        sdc__fail(diag, st, 0, -1, "cannot sample the predicted mesh: %s",
+                  st == SDC_ERR_INVALID ? "it has zero surface area" : sdc_status_str(st));
+        goto fail;
+    }
+
+    /* Sample to sample. */
+    st = nearest_both(pp, n, gp, n, th, d2_pg, i_pg, d2_gp, i_gp);
+    if (st) goto lib_fail;
+    r.cd_pred_to_gt = mean_sqrt(d2_pg, n, tmp, th);
+    r.cd_gt_to_pred = mean_sqrt(d2_gp, n, tmp, th);
+    r.cd = r.cd_pred_to_gt + r.cd_gt_to_pred;
+    r.cd_squared = mean_of(d2_pg, n, th) + mean_of(d2_gp, n, th);
+#pragma omp parallel for num_threads(th) schedule(static)
+    for (long long i = 0; i < (long long)n; i++) {
+        const double *a = pn + 3 * i, *b = gn + 3 * i_pg[i];
+        tmp[i] = fabs(a[0] * b[0] + a[1] * b[1] + a[2] * b[2]);
+    }
+    double nc_pg = mean_of(tmp, n, th);
+#pragma omp parallel for num_threads(th) schedule(static)
+    for (long long i = 0; i < (long long)n; i++) {
+        const double *a = gn + 3 * i, *b = pn + 3 * i_gp[i];
+        tmp[i] = fabs(a[0] * b[0] + a[1] * b[1] + a[2] * b[2]);
+    }
+    r.nc = 0.5 * (nc_pg + mean_of(tmp, n, th));
+    r.precision = (double)count_below(d2_pg, n, o.f1_tau) / (double)n;
+    r.recall = (double)count_below(d2_gp, n, o.f1_tau) / (double)n;
+    r.f1 = f1_of(r.precision, r.recall);
+
+    /* Sample to surface. */
+    st = sdc_bvh_build_mesh(&bg, gt, xg.s, xg.t, NULL, diag);
+    if (!st) st = sdc_bvh_build_mesh(&bp, pred, xp.s, xp.t, NULL, diag);
+    if (!st) st = sdc_bvh_nearest_many(&bg, pp, n, INFINITY, th, s2_pg, NULL, NULL);
+    if (!st) st = sdc_bvh_nearest_many(&bp, gp, n, INFINITY, th, s2_gp, NULL, NULL);
+    if (st) goto lib_fail;
+    r.p2s_pred_to_gt = mean_sqrt(s2_pg, n, tmp, th);
+    r.p2s_gt_to_pred = mean_sqrt(s2_gp, n, tmp, th);
+    r.p2s = r.p2s_pred_to_gt + r.p2s_gt_to_pred;
+    r.lsd_a = r.p2s_gt_to_pred;
+
+    /* Edge points. */
+    st = sdc__edge_points(pp, pn, n, o.edge_radius, o.edge_cos, th, ef_p, &r.edge_pred);
+    if (!st) st = sdc__edge_points(gp, gn, n, o.edge_radius, o.edge_cos, th, ef_g, &r.edge_gt);
+    if (st) goto lib_fail;
+    r.edge_precision = r.edge_recall = r.edge_f1 = r.edge_to_surface = NAN;
+    if (r.edge_gt == 0) {
+        r.ecd_case = SDC_ECD_NO_GT_EDGES;
+        r.ecd = 0.0;
+    } else {
+        size_t k = 0;
+        for (size_t i = 0; i < n; i++)
+            if (ef_g[i]) tmp[k++] = sqrt(s2_gp[i]);
+        r.edge_to_surface = mean_of(tmp, k, th);
+        if (r.edge_pred == 0) {
+            r.ecd_case = SDC_ECD_NO_PRED_EDGES;
+            r.ecd = NAN;
+            r.edge_recall = 0.0;
+            r.edge_f1 = 0.0;
+        } else {
+            st = SDC_ERR_NOMEM;
+            ep = malloc(r.edge_pred * 3 * sizeof *ep);
+            eg = malloc(r.edge_gt * 3 * sizeof *eg);
+            if (!ep || !eg) goto nomem;
+            gather(pp, ef_p, n, ep);
+            gather(gp, ef_g, n, eg);
+            /* Reuse d2_pg / d2_gp (their first edge_* entries) for the edge sets. */
+            st = nearest_both(ep, r.edge_pred, eg, r.edge_gt, th, d2_pg, NULL, d2_gp, NULL);
+            if (st) goto lib_fail;
+            r.ecd_case = SDC_ECD_OK;
+            r.ecd = mean_sqrt(d2_pg, r.edge_pred, tmp, th) + mean_sqrt(d2_gp, r.edge_gt, tmp, th);
+            r.edge_precision = (double)count_below(d2_pg, r.edge_pred, o.f1_tau) / (double)r.edge_pred;
+            r.edge_recall = (double)count_below(d2_gp, r.edge_gt, o.f1_tau) / (double)r.edge_gt;
+            r.edge_f1 = f1_of(r.edge_precision, r.edge_recall);
+        }
+    }
+
+    /* The evaluation cube: the GT's bounding box, centred, side 1.1 x its largest extent. */
+    {
+        double lo[3], hi[3], ext = 0;
+        ref_bounds(gt, &xg, lo, hi);
+        for (int a = 0; a < 3; a++) ext = fmax(ext, hi[a] - lo[a]);
+        if (!(ext > 0)) ext = 1;
+        double side = 1.1 * ext;
+        for (int a = 0; a < 3; a++) r.grid_lo[a] = 0.5 * (lo[a] + hi[a]) - 0.5 * side;
+        r.grid_cell = side / o.lsdp_res;
+
+        r.lsd_p = NAN;
+        if (!(o.skip & SDC_EVAL_SKIP_LSDP)) {
+            const size_t R1 = (size_t)o.lsdp_res + 1, nn = R1 * R1 * R1;
+            st = SDC_ERR_NOMEM;
+            nodes = malloc(nn * 3 * sizeof *nodes);
+            nd2 = malloc(nn * sizeof *nd2);
+            if (!nodes || !nd2) goto nomem;
+            for (size_t i = 0; i < R1; i++)
+                for (size_t j = 0; j < R1; j++)
+                    for (size_t k = 0; k < R1; k++) {
+                        double *q = nodes + 3 * ((i * R1 + j) * R1 + k);
+                        q[0] = r.grid_lo[0] + (double)i * r.grid_cell;
+                        q[1] = r.grid_lo[1] + (double)j * r.grid_cell;
+                        q[2] = r.grid_lo[2] + (double)k * r.grid_cell;
+                    }
+            st = sdc_bvh_nearest_many(&bg, nodes, nn, o.lsdp_band * r.grid_cell, th, nd2, NULL,
+                                      NULL);
+            if (st) goto lib_fail;
+            /* Compact the band nodes (in node order) and their |d_gt|. */
+            size_t nb = 0;
+            for (size_t q = 0; q < nn; q++)
+                if (isfinite(nd2[q])) {
+                    memmove(nodes + 3 * nb, nodes + 3 * q, 3 * sizeof *nodes);
+                    nd2[nb] = sqrt(nd2[q]);
+                    nb++;
+                }
+            r.lsd_p_nodes = nb;
+            if (nb) {
+                double *dp = malloc(nb * sizeof *dp);
+                st = SDC_ERR_NOMEM;
+                if (!dp) goto nomem;
+                st = sdc_bvh_nearest_many(&bp, nodes, nb, INFINITY, th, dp, NULL, NULL);
+                if (st) {
+                    free(dp);
+                    goto lib_fail;
+                }
+                for (size_t q = 0; q < nb; q++) dp[q] = fabs(nd2[q] - sqrt(dp[q]));
+                r.lsd_p = mean_of(dp, nb, th);
+                free(dp);
+            }
+        }
+
+        r.iou = NAN;
+        if (!(o.skip & SDC_EVAL_SKIP_IOU)) {
+            const size_t R = (size_t)o.iou_res, nv = R * R * R;
+            double hv = side / (double)R;
+            sdc_sdf_domain dom;
+            for (int a = 0; a < 3; a++) {
+                dom.nodes[a] = R;
+                dom.lo[a] = r.grid_lo[a] + 0.5 * hv;
+                dom.hi[a] = r.grid_lo[a] + side - 0.5 * hv;
+            }
+            st = SDC_ERR_NOMEM;
+            occ_p = malloc(nv);
+            occ_g = malloc(nv);
+            if (!occ_p || !occ_g) goto nomem;
+            st = occupancy(pred, &xp, &dom, o.winding_beta, th, occ_p, diag);
+            if (!st) st = occupancy(gt, &xg, &dom, o.winding_beta, th, occ_g, diag);
+            if (st) goto fail;
+            size_t a = 0, b = 0, both = 0, any = 0;
+            for (size_t q = 0; q < nv; q++) {
+                a += occ_p[q];
+                b += occ_g[q];
+                both += occ_p[q] & occ_g[q];
+                any += occ_p[q] | occ_g[q];
+            }
+            r.occupied_pred = a;
+            r.occupied_gt = b;
+            r.occupied_both = both;
+            r.iou = any ? (double)both / (double)any : NAN;
+        }
+    }
+
+    /* The meshes themselves. */
+    r.pred_vertices = pred->nv;
+    r.pred_triangles = pred->nt;
+    r.gt_vertices = gt->nv;
+    r.gt_triangles = gt->nt;
+    if (!(o.skip & SDC_EVAL_SKIP_SI)) {
+        st = sdc_si_count(pred, th, &r.si_pred, NULL, NULL);
+        if (st) goto lib_fail;
+        r.si_done = 1;
+        if (!(o.skip & SDC_EVAL_SKIP_GT_SI)) {
+            st = sdc_si_count(gt, th, &r.si_gt, NULL, NULL);
+            if (st) goto lib_fail;
+            r.si_gt_done = 1;
+        }
+    }
+    st = sdc_angle_stats_compute(pred, th, &r.angles_pred);
+    if (!st) st = sdc_angle_stats_compute(gt, th, &r.angles_gt);
+    if (!st) st = sdc_mesh_topology_compute(pred, &r.topo_pred);
+    if (!st) st = sdc_mesh_topology_compute(gt, &r.topo_gt);
+    if (st) goto lib_fail;
+
+    *out = r;
+    st = SDC_OK;
+    goto done;
+nomem:
+    st = SDC_ERR_NOMEM;
+lib_fail:
+    sdc__fail(diag, st, 0, -1, "evaluation failed: %s", sdc_status_str(st));
+fail:
+done:
+    sdc_bvh_free(&bp);
+    sdc_bvh_free(&bg);
+    free(gp);
+    free(gn);
+    free(pp);
+    free(pn);
+    free(d2_pg);
+    free(d2_gp);
+    free(s2_pg);
+    free(s2_gp);
+    free(tmp);
+    free(i_pg);
+    free(i_gp);
+    free(ef_p);
+    free(ef_g);
+    free(ep);
+    free(eg);
+    free(nodes);
+    free(nd2);
+    free(occ_p);
+    free(occ_g);
+    return st;
+}

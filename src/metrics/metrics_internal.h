@@ -1,0 +1,29 @@
+/* Internal helpers shared by the metric files. */
+#ifndef SDC__METRICS_INTERNAL_H
+#define SDC__METRICS_INTERNAL_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "sdc/status.h"
+
+/* Sums are taken over fixed chunks of this many items, reduced in chunk order, so they do
+ * not depend on the thread count. */
+#define SDC__SUM_CHUNK 4096
+
+/* Deterministic sum of x[0..n) (see above). */
+double sdc__sum(const double *x, size_t n, int threads);
+
+/* Uniform double in [0, 1) for (key, counter): splitmix64's finaliser of
+ * key + (counter + 1) * 0x9E3779B97F4A7C15. */
+double sdc__uniform(uint64_t key, uint64_t counter);
+/* The key of (seed, stream): splitmix64 finaliser of seed + finaliser(stream). */
+uint64_t sdc__stream_key(uint64_t seed, uint64_t stream);
+
+/* Edge points (NDC's rule): flag[i] = 1 if some sample j != i within distance r (<= r) has
+ * |cos(n_i, n_j)| < cos_thr, else 0. Uses a hashed uniform grid of cell size >= r (sorted
+ * cell keys, binary search; a small structure of its own because the k-d tree of sdc/geom.h
+ * answers nearest-neighbour queries, not radius queries). */
+sdc_status sdc__edge_points(const double *pts, const double *nrm, size_t n, double r,
+                            double cos_thr, int threads, uint8_t *flag, size_t *count);
+
+#endif

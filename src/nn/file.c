@@ -1,0 +1,273 @@
+/* Model files (docs/model-format.md): versioned, little-endian, serialised field by field,
+ * validated before any allocation, CRC-32 protected, written atomically. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include "sdc/nn.h"
+#include "nn/nn_internal.h"
+#include "core/diag.h"
+
+#define MAGIC "SDCNNMOD"
+#define VERSION 1u
+#define FLAG_OPT 1u
+
+uint32_t sdc__crc32(uint32_t crc, const void *data, size_t n)
+{
+    /* Bitwise-table-free CRC-32 would be slow on 1 MB; a 256-entry table built per call is
+     * cheap next to the data (kept local: no global state). */
+    uint32_t table[256];
+    for (uint32_t i = 0; i < 256; i++) {
+        uint32_t c = i;
+        for (int k = 0; k < 8; k++) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+        table[i] = c;
+    }
+    const unsigned char *p = data;
+    crc = ~crc;
+    for (size_t i = 0; i < n; i++) crc = table[(crc ^ p[i]) & 0xFF] ^ (crc >> 8);
+    return ~crc;
+}
+
+/* A sink that keeps a running CRC of what passes through. */
+typedef struct crc_sink {
+    sdc_sink *inner;
+    uint32_t crc;
+} crc_sink;
+
+static sdc_status crc_write(void *ctx, const void *data, size_t n)
+{
+    crc_sink *c = ctx;
+    c->crc = sdc__crc32(c->crc, data, n);
+    return c->inner->write(c->inner->ctx, data, n);
+}
+
+static sdc_status put_u32(sdc_sink *s, uint32_t v)
+{
+    unsigned char b[4] = { (unsigned char)v, (unsigned char)(v >> 8), (unsigned char)(v >> 16),
+                           (unsigned char)(v >> 24) };
+    return s->write(s->ctx, b, 4);
+}
+static sdc_status put_u64(sdc_sink *s, uint64_t v)
+{
+    sdc_status st = put_u32(s, (uint32_t)v);
+    return st ? st : put_u32(s, (uint32_t)(v >> 32));
+}
+static uint32_t f2u(float f)
+{
+    uint32_t u;
+    memcpy(&u, &f, 4);
+    return u;
+}
+static float u2f(uint32_t u)
+{
+    float f;
+    memcpy(&f, &u, 4);
+    return f;
+}
+static sdc_status put_floats(sdc_sink *s, const float *x, size_t n)
+{
+    unsigned char buf[4096];
+    size_t used = 0;
+    for (size_t i = 0; i < n; i++) {
+        uint32_t u = f2u(x[i]);
+        buf[used++] = (unsigned char)u;
+        buf[used++] = (unsigned char)(u >> 8);
+        buf[used++] = (unsigned char)(u >> 16);
+        buf[used++] = (unsigned char)(u >> 24);
+        if (used == sizeof buf) {
+            sdc_status st = s->write(s->ctx, buf, used);
+            if (st) return st;
+            used = 0;
+        }
+    }
+    return used ? s->write(s->ctx, buf, used) : SDC_OK;
+}
+
+sdc_status sdc_nn_model_write_sink(const sdc_nn_model *m, int with_optimizer, sdc_sink *sink)
+{
+    if (!m || !m->params || !sink || sdc_nn_config_check(&m->cfg)) return SDC_ERR_INVALID;
+    int opt = with_optimizer && m->m && m->v;
+    crc_sink cs = { sink, 0 };
+    sdc_sink s = { crc_write, &cs };
+    const sdc_nn_config *c = &m->cfg;
+    sdc_status st = s.write(s.ctx, MAGIC, 8);
+    if (!st) st = put_u32(&s, VERSION);
+    if (!st) st = put_u32(&s, opt ? FLAG_OPT : 0);
+    if (!st) st = put_u32(&s, (uint32_t)c->nlayers);
+    if (!st) st = put_u32(&s, (uint32_t)c->channels[0]);
+    for (int i = 0; i < c->nlayers && !st; i++) {
+        st = put_u32(&s, (uint32_t)c->kernel[i]);
+        if (!st) st = put_u32(&s, (uint32_t)c->channels[i + 1]);
+    }
+    if (!st) st = put_u32(&s, (uint32_t)c->head);
+    if (!st) st = put_u32(&s, f2u(c->head_scale));
+    if (!st) st = put_u32(&s, f2u(c->leaky_slope));
+    if (!st) st = put_u32(&s, f2u(c->input_clip));
+    if (!st) st = put_u32(&s, f2u(c->pad_value));
+    if (!st) st = put_u64(&s, (uint64_t)m->nparams);
+    if (!st) st = put_floats(&s, m->params, m->nparams);
+    if (opt) {
+        if (!st) st = put_u64(&s, (uint64_t)m->step);
+        if (!st) st = put_floats(&s, m->m, m->nparams);
+        if (!st) st = put_floats(&s, m->v, m->nparams);
+    }
+    if (!st) st = put_u32(sink, cs.crc);
+    return st;
+}
+
+static sdc_status emit_model(sdc_sink *sink, const void *ctx)
+{
+    const void *const *a = ctx;
+    return sdc_nn_model_write_sink(a[0], *(const int *)a[1], sink);
+}
+
+sdc_status sdc_nn_model_write(const sdc_nn_model *m, int with_optimizer, const char *path,
+                              sdc_diag *diag)
+{
+    if (!m || !m->params) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no model to write");
+    const void *ctx[2] = { m, &with_optimizer };
+    return sdc_write_atomic(path, emit_model, ctx, diag);
+}
+
+static uint32_t get_u32(const unsigned char *p)
+{
+    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+static uint64_t get_u64(const unsigned char *p)
+{
+    return (uint64_t)get_u32(p) | (uint64_t)get_u32(p + 4) << 32;
+}
+
+static int get_floats(float *x, const unsigned char *p, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        x[i] = u2f(get_u32(p + 4 * i));
+        if (!isfinite(x[i])) return 0;
+    }
+    return 1;
+}
+
+sdc_status sdc_nn_model_read_mem(sdc_nn_model *m, const void *data, size_t size,
+                                 sdc_diag *diag)
+{
+    if (!m) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no model given");
+    memset(m, 0, sizeof *m);
+    if (!data && size) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no data given");
+    const unsigned char *p = data;
+    if (size < 24)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)size,
+                         "model file truncated: %zu bytes, the header needs at least 24", size);
+    if (memcmp(p, MAGIC, 8) != 0)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, 0, "not an sdc model file (bad magic)");
+    uint32_t version = get_u32(p + 8), flags = get_u32(p + 12), L = get_u32(p + 16);
+    if (version != VERSION)
+        return sdc__fail(diag, SDC_ERR_UNSUPPORTED, 0, 8,
+                         "model file version %u is not supported (this is version %u)",
+                         version, VERSION);
+    if (flags & ~FLAG_OPT)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, 12, "unknown flags 0x%x in model file", flags);
+    if (L < 1 || L > SDC_NN_MAX_LAYERS)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, 16, "model has %u layers (allowed 1..%d)", L,
+                         SDC_NN_MAX_LAYERS);
+    size_t hdr = 24 + 8 * (size_t)L + 20 + 8;
+    if (size < hdr)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)size,
+                         "model file truncated: %zu bytes, the header needs %zu", size, hdr);
+    sdc_nn_config cfg;
+    memset(&cfg, 0, sizeof cfg);
+    cfg.nlayers = (int)L;
+    uint32_t c0 = get_u32(p + 20);
+    if (c0 != 1)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, 20, "model input has %u channels (must be 1)", c0);
+    cfg.channels[0] = 1;
+    size_t off = 24;
+    for (uint32_t i = 0; i < L; i++, off += 8) {
+        uint32_t k = get_u32(p + off), oc = get_u32(p + off + 4);
+        if (k != 1 && k != 3)
+            return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)off,
+                             "layer %u has kernel size %u (must be 1 or 3)", i, k);
+        if (oc < 1 || oc > SDC_NN_MAX_CHANNELS)
+            return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)off + 4,
+                             "layer %u has %u output channels (allowed 1..%d)", i, oc,
+                             SDC_NN_MAX_CHANNELS);
+        cfg.kernel[i] = (int)k;
+        cfg.channels[i + 1] = (int)oc;
+    }
+    uint32_t head = get_u32(p + off);
+    cfg.head = head == 1 ? SDC_NN_HEAD_SIGMOID : SDC_NN_HEAD_LINEAR;
+    cfg.head_scale = u2f(get_u32(p + off + 4));
+    cfg.leaky_slope = u2f(get_u32(p + off + 8));
+    cfg.input_clip = u2f(get_u32(p + off + 12));
+    cfg.pad_value = u2f(get_u32(p + off + 16));
+    if (head > 1)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)off, "unknown head type %u", head);
+    if (sdc_nn_config_check(&cfg))
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)off + 4,
+                         "invalid hyper-parameters (head scale, leaky slope, clip or padding)");
+    off += 20;
+    size_t want = sdc_nn_config_param_count(&cfg);
+    uint64_t np = get_u64(p + off);
+    if (np != (uint64_t)want)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)off,
+                         "model declares %llu parameters, its layers need %zu",
+                         (unsigned long long)np, want);
+    off += 8;
+    /* want <= 16 * 27 * 1024 * 1024 + ...: these products cannot overflow size_t. */
+    int opt = (flags & FLAG_OPT) != 0;
+    size_t total = off + 4 * want + (opt ? 8 + 8 * want : 0) + 4;
+    if (size < total)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)size,
+                         "model file truncated: %zu bytes, expected %zu", size, total);
+    if (size > total)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)total,
+                         "model file has %zu trailing bytes after the checksum", size - total);
+    uint32_t crc = sdc__crc32(0, p, total - 4), stored = get_u32(p + total - 4);
+    if (crc != stored)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)(total - 4),
+                         "model file checksum mismatch (stored 0x%08x, computed 0x%08x): the "
+                         "file is corrupt", stored, crc);
+    sdc_status st = sdc_nn_model_init(m, &cfg);
+    if (st) return sdc__fail(diag, st, 0, -1, "cannot allocate the model");
+    if (!get_floats(m->params, p + off, want)) {
+        sdc_nn_model_free(m);
+        return sdc__fail(diag, SDC_ERR_NUMERIC, 0, (long long)off, "model has non-finite weights");
+    }
+    off += 4 * want;
+    if (opt) {
+        uint64_t step = get_u64(p + off);
+        if (step > (uint64_t)1 << 62) {
+            sdc_nn_model_free(m);
+            return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)off, "bad optimiser step count");
+        }
+        off += 8;
+        st = sdc_nn_model_alloc_train(m);
+        if (st) {
+            sdc_nn_model_free(m);
+            return sdc__fail(diag, st, 0, -1, "cannot allocate the optimiser state");
+        }
+        m->step = (long long)step;
+        if (!get_floats(m->m, p + off, want) || !get_floats(m->v, p + off + 4 * want, want)) {
+            sdc_nn_model_free(m);
+            return sdc__fail(diag, SDC_ERR_NUMERIC, 0, (long long)off,
+                             "model has non-finite optimiser state");
+        }
+        for (size_t i = 0; i < want; i++)
+            if (m->v[i] < 0.0f) {
+                sdc_nn_model_free(m);
+                return sdc__fail(diag, SDC_ERR_NUMERIC, 0, (long long)(off + 4 * want),
+                                 "model has a negative second moment");
+            }
+    }
+    return SDC_OK;
+}
+
+sdc_status sdc_nn_model_read(sdc_nn_model *m, const char *path, sdc_diag *diag)
+{
+    if (m) memset(m, 0, sizeof *m);
+    unsigned char *data;
+    size_t size;
+    sdc_status st = sdc_read_file(path, SDC_MAX_FILE_BYTES, &data, &size, diag);
+    if (st) return st;
+    st = sdc_nn_model_read_mem(m, data, size, diag);
+    free(data);
+    return st;
+}

@@ -1,0 +1,367 @@
+/* The model: configuration, flat parameter/gradient/Adam blocks, initialisation, Adam, and the
+ * network's forward pass (a straight list of op calls) and backward pass (the same, reversed). */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include "sdc/nn.h"
+#include "nn/nn_internal.h"
+#include "core/diag.h"
+
+void sdc_nn_config_ndc(sdc_nn_config *cfg, int width, sdc_nn_head head)
+{
+    memset(cfg, 0, sizeof *cfg);
+    cfg->nlayers = 6;
+    static const int k[6] = { 3, 3, 3, 1, 1, 1 };
+    cfg->channels[0] = 1;
+    for (int i = 0; i < 6; i++) {
+        cfg->kernel[i] = k[i];
+        cfg->channels[i + 1] = i == 5 ? 3 : width;
+    }
+    cfg->leaky_slope = 0.01f;
+    cfg->head = head;
+    cfg->head_scale = 10.0f;
+    cfg->input_clip = 2.0f;
+    cfg->pad_value = 10.0f;
+}
+
+sdc_status sdc_nn_config_check(const sdc_nn_config *cfg)
+{
+    if (!cfg || cfg->nlayers < 1 || cfg->nlayers > SDC_NN_MAX_LAYERS) return SDC_ERR_INVALID;
+    if (cfg->channels[0] != 1) return SDC_ERR_INVALID;
+    for (int i = 0; i < cfg->nlayers; i++) {
+        if (cfg->kernel[i] != 1 && cfg->kernel[i] != 3) return SDC_ERR_INVALID;
+        if (cfg->channels[i + 1] < 1 || cfg->channels[i + 1] > SDC_NN_MAX_CHANNELS)
+            return SDC_ERR_INVALID;
+    }
+    if (cfg->head != SDC_NN_HEAD_LINEAR && cfg->head != SDC_NN_HEAD_SIGMOID)
+        return SDC_ERR_INVALID;
+    if (!(isfinite(cfg->leaky_slope) && cfg->leaky_slope > 0.0f && cfg->leaky_slope <= 1.0f))
+        return SDC_ERR_INVALID;
+    if (!(isfinite(cfg->head_scale) && cfg->head_scale > 0.0f)) return SDC_ERR_INVALID;
+    if (!(isfinite(cfg->input_clip) && cfg->input_clip > 0.0f)) return SDC_ERR_INVALID;
+    if (!isfinite(cfg->pad_value)) return SDC_ERR_INVALID;
+    return SDC_OK;
+}
+
+int sdc_nn_config_conv3_count(const sdc_nn_config *cfg)
+{
+    int k = 0;
+    for (int i = 0; i < cfg->nlayers && i < SDC_NN_MAX_LAYERS; i++) k += cfg->kernel[i] == 3;
+    return k;
+}
+
+static size_t layout(const sdc_nn_config *cfg, size_t *w_off, size_t *b_off)
+{
+    /* Channels <= 1024 and 16 layers: no overflow possible. */
+    size_t off = 0;
+    for (int i = 0; i < cfg->nlayers; i++) {
+        size_t kk = cfg->kernel[i] == 3 ? 27 : 1;
+        if (w_off) w_off[i] = off;
+        off += kk * (size_t)cfg->channels[i] * (size_t)cfg->channels[i + 1];
+        if (b_off) b_off[i] = off;
+        off += (size_t)cfg->channels[i + 1];
+    }
+    return off;
+}
+
+size_t sdc_nn_config_param_count(const sdc_nn_config *cfg)
+{
+    if (sdc_nn_config_check(cfg)) return 0;
+    return layout(cfg, NULL, NULL);
+}
+
+void sdc_nn_model_free(sdc_nn_model *m)
+{
+    if (!m) return;
+    free(m->params);
+    free(m->grads);
+    free(m->m);
+    free(m->v);
+    memset(m, 0, sizeof *m);
+}
+
+sdc_status sdc_nn_model_init(sdc_nn_model *m, const sdc_nn_config *cfg)
+{
+    if (!m) return SDC_ERR_INVALID;
+    memset(m, 0, sizeof *m);
+    sdc_status st = sdc_nn_config_check(cfg);
+    if (st) return st;
+    m->cfg = *cfg;
+    m->nparams = layout(cfg, m->w_off, m->b_off);
+    m->params = calloc(m->nparams, sizeof(float));
+    if (!m->params) { sdc_nn_model_free(m); return SDC_ERR_NOMEM; }
+    return SDC_OK;
+}
+
+sdc_status sdc_nn_model_alloc_train(sdc_nn_model *m)
+{
+    if (!m || !m->params) return SDC_ERR_INVALID;
+    if (!m->grads) m->grads = calloc(m->nparams, sizeof(float));
+    if (!m->m) m->m = calloc(m->nparams, sizeof(float));
+    if (!m->v) m->v = calloc(m->nparams, sizeof(float));
+    if (!m->grads || !m->m || !m->v) return SDC_ERR_NOMEM;
+    return SDC_OK;
+}
+
+void sdc_nn_model_zero_grad(sdc_nn_model *m)
+{
+    if (m && m->grads) memset(m->grads, 0, m->nparams * sizeof(float));
+}
+
+/* ---- PCG32 (M. O'Neill, "PCG: a family of simple fast space-efficient statistically good
+ * algorithms for random number generation", 2014): 64-bit LCG state, XSH-RR output. */
+uint32_t sdc__pcg32_next(sdc__pcg32 *r)
+{
+    uint64_t old = r->state;
+    r->state = old * 6364136223846793005ULL + r->inc;
+    uint32_t xs = (uint32_t)(((old >> 18) ^ old) >> 27);
+    uint32_t rot = (uint32_t)(old >> 59);
+    return (xs >> rot) | (xs << ((32 - rot) & 31));
+}
+
+void sdc__pcg32_seed(sdc__pcg32 *r, uint64_t seed, uint64_t seq)
+{
+    r->state = 0;
+    r->inc = (seq << 1) | 1u;
+    sdc__pcg32_next(r);
+    r->state += seed;
+    sdc__pcg32_next(r);
+}
+
+void sdc_nn_model_init_params(sdc_nn_model *m, uint64_t seed)
+{
+    /* PyTorch's Conv3d.reset_parameters: kaiming_uniform_(a = sqrt(5)) gives the bound
+     * gain*sqrt(3/fan_in) with gain = sqrt(2/(1+5)), i.e. 1/sqrt(fan_in); the bias uses the
+     * same bound. u = (r >> 8) * 2^-24 in [0,1), value = bound * (2u - 1). */
+    sdc__pcg32 rng;
+    sdc__pcg32_seed(&rng, seed, 0x5dc);
+    for (int i = 0; i < m->cfg.nlayers; i++) {
+        size_t kk = m->cfg.kernel[i] == 3 ? 27 : 1;
+        size_t fan_in = kk * (size_t)m->cfg.channels[i];
+        float bound = (float)(1.0 / sqrt((double)fan_in));
+        for (size_t p = m->w_off[i]; p < m->b_off[i] + (size_t)m->cfg.channels[i + 1]; p++) {
+            float u = (float)(sdc__pcg32_next(&rng) >> 8) * (1.0f / 16777216.0f);
+            m->params[p] = bound * (2.0f * u - 1.0f);
+        }
+    }
+}
+
+void sdc_nn_adam_default(sdc_nn_adam *opt)
+{
+    opt->beta1 = 0.9f;
+    opt->beta2 = 0.999f;
+    opt->eps = 1e-8f;
+    opt->weight_decay = 0.0f;
+}
+
+sdc_status sdc_nn_adam_step(sdc_nn_model *m, const sdc_nn_adam *opt, float lr)
+{
+    if (!m || !opt || !m->grads || !m->m || !m->v) return SDC_ERR_INVALID;
+    /* torch.optim.Adam: g += wd*p; m = b1 m + (1-b1) g; v = b2 v + (1-b2) g^2;
+     * p -= lr/(1-b1^t) * m / (sqrt(v)/sqrt(1-b2^t) + eps), t = step + 1. */
+    long long t = m->step + 1;
+    double bc1 = 1.0 - pow((double)opt->beta1, (double)t);
+    double bc2 = 1.0 - pow((double)opt->beta2, (double)t);
+    float step_size = (float)(lr / bc1);
+    float bc2_sqrt = (float)sqrt(bc2);
+    float b1 = opt->beta1, b2 = opt->beta2, eps = opt->eps, wd = opt->weight_decay;
+    for (size_t i = 0; i < m->nparams; i++) {
+        float g = m->grads[i] + wd * m->params[i];
+        m->m[i] = b1 * m->m[i] + (1.0f - b1) * g;
+        m->v[i] = b2 * m->v[i] + (1.0f - b2) * g * g;
+        float denom = sqrtf(m->v[i]) / bc2_sqrt + eps;
+        m->params[i] -= step_size * m->m[i] / denom;
+    }
+    m->step = t;
+    return SDC_OK;
+}
+
+float sdc_nn_lr_step(float base, long epoch, long every, float factor)
+{
+    if (every <= 0 || epoch < 0) return base;
+    return (float)((double)base * pow((double)factor, (double)(epoch / every)));
+}
+
+float sdc_nn_grid_scale(const sdc_grid *g)
+{
+    double a = g->spacing[0], b = g->spacing[1], c = g->spacing[2];
+    double mx = fmax(a, fmax(b, c)), mn = fmin(a, fmin(b, c));
+    if (mx - mn <= 1e-6 * mx) return (float)(1.0 / a);
+    return (float)(3.0 / (a + b + c));
+}
+
+/* ---- workspace ------------------------------------------------------------------------- */
+
+/* Level of layer i's output: the number of 3^3 layers up to and including i. */
+static int out_level(const sdc_nn_config *cfg, int i)
+{
+    int l = 0;
+    for (int j = 0; j <= i; j++) l += cfg->kernel[j] == 3;
+    return l;
+}
+
+static int ws_sizes(const sdc_nn_model *m, const sdc_nn_plan *plan, int train, size_t *act,
+                    size_t *bufcap, size_t *total)
+{
+    const sdc_nn_config *cfg = &m->cfg;
+    size_t big = plan->n[0], sum = 0, t;
+    for (int i = 0; i < cfg->nlayers; i++) {
+        if (!sdc__mul_ok(plan->n[out_level(cfg, i)], (size_t)cfg->channels[i + 1], &t))
+            return 0;
+        act[i] = t;
+        if (t > big) big = t;
+        if (!sdc__add_ok(sum, t, &sum)) return 0;
+    }
+    *bufcap = big;
+    /* x, 2 buffers, and in training every activation and dx */
+    size_t floats = plan->n[0];
+    if (!sdc__add_ok(floats, big, &floats) || !sdc__add_ok(floats, big, &floats)) return 0;
+    if (train && (!sdc__add_ok(floats, sum, &floats) || !sdc__add_ok(floats, plan->n[0], &floats)))
+        return 0;
+    if (!sdc__mul_ok(floats, sizeof(float), total)) return 0;
+    return 1;
+}
+
+size_t sdc_nn_ws_bytes(const sdc_nn_model *m, const sdc_nn_plan *plan, int train)
+{
+    size_t act[SDC_NN_MAX_LAYERS], cap, total;
+    if (!ws_sizes(m, plan, train, act, &cap, &total)) return 0;
+    return total;
+}
+
+void sdc_nn_ws_free(sdc_nn_ws *ws)
+{
+    if (!ws) return;
+    free(ws->x);
+    free(ws->dx);
+    free(ws->buf[0]);
+    free(ws->buf[1]);
+    if (ws->train)
+        for (int i = 0; i < SDC_NN_MAX_LAYERS; i++) free(ws->act[i]);
+    memset(ws, 0, sizeof *ws);
+}
+
+sdc_status sdc_nn_ws_init(sdc_nn_ws *ws, const sdc_nn_model *m, const sdc_nn_plan *plan,
+                          int train)
+{
+    if (!ws) return SDC_ERR_INVALID;
+    memset(ws, 0, sizeof *ws);
+    if (!m || !plan || plan->nlevels != sdc_nn_config_conv3_count(&m->cfg) + 1)
+        return SDC_ERR_INVALID;
+    size_t act[SDC_NN_MAX_LAYERS], cap, total;
+    if (!ws_sizes(m, plan, train, act, &cap, &total)) return SDC_ERR_RANGE;
+    ws->train = train ? 1 : 0;
+    ws->x = malloc((plan->n[0] ? plan->n[0] : 1) * sizeof(float));
+    ws->buf[0] = malloc((cap ? cap : 1) * sizeof(float));
+    ws->buf[1] = malloc((cap ? cap : 1) * sizeof(float));
+    if (!ws->x || !ws->buf[0] || !ws->buf[1]) goto fail;
+    for (int i = 0; i < m->cfg.nlayers; i++) {
+        ws->cap[i] = act[i];
+        if (train) {
+            ws->act[i] = malloc((act[i] ? act[i] : 1) * sizeof(float));
+            if (!ws->act[i]) goto fail;
+        }
+    }
+    if (train) {
+        ws->dx = malloc((plan->n[0] ? plan->n[0] : 1) * sizeof(float));
+        if (!ws->dx) goto fail;
+    }
+    return SDC_OK;
+fail:
+    sdc_nn_ws_free(ws);
+    return SDC_ERR_NOMEM;
+}
+
+/* ---- forward / backward ---------------------------------------------------------------- */
+
+static sdc_status check_run(const sdc_nn_model *m, const sdc_nn_plan *plan,
+                            const sdc_nn_ws *ws, const sdc_grid *g)
+{
+    if (!m || !m->params || !plan || !ws || !ws->x || !g || !g->values) return SDC_ERR_INVALID;
+    if (plan->nlevels != sdc_nn_config_conv3_count(&m->cfg) + 1) return SDC_ERR_INVALID;
+    if (plan->nx != g->nx || plan->ny != g->ny || plan->nz != g->nz) return SDC_ERR_INVALID;
+    for (int i = 0; i < m->cfg.nlayers; i++)
+        if (ws->cap[i] != plan->n[out_level(&m->cfg, i)] * (size_t)m->cfg.channels[i + 1])
+            return SDC_ERR_INVALID;
+    return SDC_OK;
+}
+
+sdc_status sdc_nn_forward(const sdc_nn_model *m, const sdc_nn_plan *plan, sdc_nn_ws *ws,
+                          const sdc_grid *g, float scale, float *out, int threads)
+{
+    sdc_status st = check_run(m, plan, ws, g);
+    if (st) return st;
+    if (!isfinite(scale) || !(scale > 0.0f)) return SDC_ERR_INVALID;
+    const sdc_nn_config *cfg = &m->cfg;
+    const float *p = m->params;
+    int L = cfg->nlayers;
+    sdc_nn_input_forward(ws->x, g, plan, scale, cfg->input_clip, cfg->pad_value, threads);
+    const float *in = ws->x;
+    for (int i = 0; i < L; i++) {
+        int lev = out_level(cfg, i), C = cfg->channels[i], OC = cfg->channels[i + 1];
+        size_t n = plan->n[lev];
+        float *o = ws->train ? ws->act[i] : ws->buf[i & 1];
+        if (i == L - 1 && out && !ws->train) o = out;
+        if (cfg->kernel[i] == 3) sdc_nn_conv3_forward(o, in, p + m->w_off[i], plan, lev, C, OC, threads);
+        else sdc_nn_conv1_forward(o, in, p + m->w_off[i], n, C, OC, threads);
+        sdc_nn_bias_forward(o, p + m->b_off[i], n, OC, threads);
+        if (i < L - 1) sdc_nn_leaky_forward(o, o, n * (size_t)OC, cfg->leaky_slope, threads);
+        else if (cfg->head == SDC_NN_HEAD_SIGMOID)
+            sdc_nn_sigmoid_forward(o, o, n * (size_t)OC, cfg->head_scale, threads);
+        in = o;
+    }
+    if (out && ws->train)
+        memcpy(out, ws->act[L - 1], ws->cap[L - 1] * sizeof(float));
+    return SDC_OK;
+}
+
+sdc_status sdc_nn_backward(sdc_nn_model *m, const sdc_nn_plan *plan, sdc_nn_ws *ws,
+                           const sdc_grid *g, float scale, const float *dout, float *dvalues,
+                           int threads)
+{
+    sdc_status st = check_run(m, plan, ws, g);
+    if (st) return st;
+    if (!ws->train || !m->grads || !dout) return SDC_ERR_INVALID;
+    const sdc_nn_config *cfg = &m->cfg;
+    int L = cfg->nlayers;
+    for (int l = 0; l + 1 < plan->nlevels; l++)
+        if (!plan->inv[l]) return SDC_ERR_INVALID;
+    /* d = gradient w.r.t. the last layer's pre-head output. */
+    float *d = ws->buf[(L - 1) & 1];
+    size_t mlast = ws->cap[L - 1];
+    if (cfg->head == SDC_NN_HEAD_SIGMOID) {
+        memset(d, 0, mlast * sizeof(float));
+        sdc_nn_sigmoid_backward(d, dout, ws->act[L - 1], mlast, cfg->head_scale, threads);
+    } else {
+        memcpy(d, dout, mlast * sizeof(float));
+    }
+    for (int i = L - 1; i >= 0; i--) {
+        int lev = out_level(cfg, i), C = cfg->channels[i], OC = cfg->channels[i + 1];
+        size_t n = plan->n[lev];
+        /* d is the gradient w.r.t. layer i's conv+bias output. */
+        const float *in = i > 0 ? ws->act[i - 1] : ws->x;
+        float *din = NULL;
+        if (i > 0 || dvalues) {
+            din = i > 0 ? ws->buf[(i - 1) & 1] : ws->dx;
+            size_t nin = i > 0 ? ws->cap[i - 1] : plan->n[0];
+            memset(din, 0, nin * sizeof(float));
+        }
+        sdc_nn_bias_backward(m->grads + m->b_off[i], d, n, OC, threads);
+        if (cfg->kernel[i] == 3)
+            st = sdc_nn_conv3_backward(din, m->grads + m->w_off[i], d, in, m->params + m->w_off[i],
+                                       plan, lev, C, OC, threads);
+        else
+            st = sdc_nn_conv1_backward(din, m->grads + m->w_off[i], d, in, m->params + m->w_off[i],
+                                       n, C, OC, threads);
+        if (st) return st;
+        if (i > 0) {
+            /* through layer i-1's LeakyReLU, in place */
+            sdc_nn_leaky_backward(din, din, ws->act[i - 1], ws->cap[i - 1], cfg->leaky_slope,
+                                  threads);
+            d = din;
+        }
+    }
+    if (dvalues)
+        sdc_nn_input_backward(dvalues, ws->dx, g, plan, scale, cfg->input_clip, threads);
+    return SDC_OK;
+}

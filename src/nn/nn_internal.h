@@ -1,0 +1,65 @@
+/* Internal to the neural core: the gathered GEMM and the dense double-precision reference. */
+#ifndef SDC__NN_INTERNAL_H
+#define SDC__NN_INTERNAL_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "sdc/nn.h"
+
+/* GEMM kernels. */
+enum { SDC__GEMM_AUTO = 0, SDC__GEMM_SCALAR = 1, SDC__GEMM_AVX2 = 2, SDC__GEMM_AVX512 = 3 };
+/* 1 if this CPU (and build) can run the AVX2+FMA / AVX-512F kernel. The AVX-512 kernel covers
+ * 64-column panels and gives the same bits as the AVX2 one (one FMA per term, same order). */
+int sdc__gemm_have_avx2(void);
+int sdc__gemm_have_avx512(void);
+
+/* Gathered GEMM:  C[m][n] (+)= sum_{p<P} sum_{t<K} A[m][p][t] * B[p*K + t][n]
+ * arows [M][P]: pointer to the K contiguous floats of segment p of row m.
+ * B [(P*K)][ldb] row-major (n < N <= ldb), C [M][ldc]. accumulate = 0 overwrites C.
+ * The sum for each C element runs p = 0.., t = 0.. in order, whatever the blocking. */
+void sdc__gemm_gather(size_t M, size_t N, size_t P, size_t K, const float *const *arows,
+                      const float *B, size_t ldb, float *C, size_t ldc, int accumulate,
+                      int impl);
+
+/* CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320, as zlib's crc32). */
+uint32_t sdc__crc32(uint32_t crc, const void *data, size_t n);
+
+/* PCG32 (XSH-RR). */
+typedef struct sdc__pcg32 { uint64_t state, inc; } sdc__pcg32;
+void sdc__pcg32_seed(sdc__pcg32 *r, uint64_t seed, uint64_t seq);
+uint32_t sdc__pcg32_next(sdc__pcg32 *r);
+
+/* ---- Dense reference (double, channels-last, x slowest). -------------------------------
+ * A dense volume of X*Y*Z sites with C channels is [X][Y][Z][C]. */
+
+/* Valid conv with kernel ks (1 or 3): out [X-ks+1][Y-ks+1][Z-ks+1][OC], in [X][Y][Z][C],
+ * w [ks^3][C][OC] (the sparse layout). No bias. */
+void sdc__ref_conv_forward(double *out, const double *in, const double *w, size_t X, size_t Y,
+                           size_t Z, int C, int OC, int ks);
+void sdc__ref_conv_backward(double *din, double *dw, const double *dout, const double *in,
+                            const double *w, size_t X, size_t Y, size_t Z, int C, int OC,
+                            int ks);
+
+/* The whole network, densely, in double: the input padded by K nodes, every layer valid.
+ * params in the model's flat layout (double). out [nx][ny][nz][OC_last] (NDC's output volume:
+ * voxel (i,j,k) = cell (i,j,k); the last voxel per axis is outside the grid's cells).
+ * The reference keeps every activation in `ref` for backward. */
+typedef struct sdc__ref_net {
+    sdc_nn_config cfg;
+    size_t nx, ny, nz;
+    size_t dim[SDC_NN_MAX_LAYERS + 1][3]; /* dims of the input (0) and of each layer's output */
+    double *x;                            /* padded, clipped input */
+    double *pre[SDC_NN_MAX_LAYERS];       /* conv + bias */
+    double *act[SDC_NN_MAX_LAYERS];       /* after activation / head */
+} sdc__ref_net;
+
+int sdc__ref_net_forward(sdc__ref_net *r, const sdc_nn_config *cfg, const size_t *w_off,
+                         const size_t *b_off, const double *params, const double *values,
+                         size_t nx, size_t ny, size_t nz, double scale);
+/* dout [nx][ny][nz][OC_last]; accumulates into dparams and dvalues (may be NULL). */
+int sdc__ref_net_backward(sdc__ref_net *r, const size_t *w_off, const size_t *b_off,
+                          const double *params, const double *dout, double *dparams,
+                          double *dvalues, double scale, const double *values);
+void sdc__ref_net_free(sdc__ref_net *r);
+
+#endif
