@@ -238,7 +238,8 @@ static void test_smooth_accuracy(void)
                 CHECKF(worst < lim, "%s: worst |sdf| %.4f cells, mean %.5f", what, worst,
                        sum / m.nv);
                 if (s == SDC_SHAPE_SPHERE) {
-                    double vol = signed_volume(&m), ex = 4.0 / 3.0 * 3.14159265358979323846 * 0.35 * 0.35 * 0.35;
+                    const double pi = 3.14159265358979323846;
+                    double vol = signed_volume(&m), ex = 4.0 / 3.0 * pi * 0.35 * 0.35 * 0.35;
                     CHECKF(fabs(vol / ex - 1) < (n < 30 ? 0.03 : 0.01), "%s: volume %g vs %g",
                            what, vol, ex);
                 }
@@ -371,7 +372,8 @@ static void test_clamp(void)
         sdc_grid g = shape_grid((sdc_shape)s, 29, off);
         sdc_dual d;
         CHECK(sdc_dual_build(&g, 0, 1, &d) == SDC_OK);
-        float *v0 = malloc(d.ncells * 3 * sizeof(float)), *v1 = malloc(d.ncells * 3 * sizeof(float));
+        float *v0 = malloc(d.ncells * 3 * sizeof(float));
+        float *v1 = malloc(d.ncells * 3 * sizeof(float));
         sdc_dc_options o = { 0.0f, 0, 0.0, 1 };
         sdc_dc_stats s0, s1;
         CHECK(sdc_dc_solve(&g, &d, &o, v0, &s0) == SDC_OK);

@@ -90,10 +90,24 @@ typedef struct sdc_bvh_expansion {
     double t2[18];
 } sdc_bvh_expansion;
 
+/* Query form of a node (what the nearest-triangle search reads: one 64-byte record): a box
+ * in the frame `axis` (rows, orthonormal up to float rounding), lo/hi bounding the projections
+ * of the node's vertices on each row (rounded outward), and the node's first/count. For nearly
+ * coplanar nodes (|sum of area vectors| >= half their total area) the frame's first row is the
+ * mean normal: such a thin oriented box prunes the many coplanar triangles beside the nearest
+ * one that an axis-aligned box of a tilted face cannot. Other nodes use the identity frame
+ * (their axis-aligned box). */
+typedef struct sdc_bvh_qnode {
+    float axis[9];
+    float lo[3], hi[3];
+    uint32_t first, count;
+} sdc_bvh_qnode;
+
 typedef struct sdc_bvh {
     size_t n_nodes;          /* nodes[0] is the root */
     size_t n_tris;           /* triangles (slots) */
     sdc_bvh_node *nodes;     /* n_nodes, owned */
+    sdc_bvh_qnode *qnodes;   /* n_nodes, owned */
     double *tri_verts;       /* n_tris * 9: the three vertices of each slot, owned */
     uint32_t *tri_index;     /* n_tris: original triangle index of each slot, owned */
     sdc_bvh_expansion *expansion; /* n_nodes, or NULL until sdc_bvh_prepare_winding */

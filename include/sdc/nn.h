@@ -139,8 +139,8 @@ sdc_status sdc_nn_conv1_backward(float *din, float *dw, const float *dout, const
 void sdc_nn_bias_forward(float *x, const float *b, size_t n, int C, int threads);
 void sdc_nn_bias_backward(float *db, const float *dout, size_t n, int C, int threads);
 /* y = x > 0 ? x : slope*x over m values (out may alias in). Backward from the output y (same
- * sign as x): dx += dy * (y > 0 ? 1 : slope) (dx may alias dy only if it held 0 before: then
- * it is overwritten, which is what the model does). */
+ * sign as x): dx += dy * (y > 0 ? 1 : slope); with dx == dy the gradient is transformed in
+ * place instead (dx = dy * (y > 0 ? 1 : slope)), which is what the model does. */
 void sdc_nn_leaky_forward(float *out, const float *in, size_t m, float slope, int threads);
 void sdc_nn_leaky_backward(float *dx, const float *dy, const float *y, size_t m, float slope,
                            int threads);

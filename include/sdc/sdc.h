@@ -8,4 +8,5 @@
 #include "sdc/analytic.h"
 #include "sdc/mc.h"
 #include "sdc/dual.h"
+#include "sdc/nn.h"
 #endif

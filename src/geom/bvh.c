@@ -21,6 +21,7 @@ typedef struct build_ctx {
     const build_item *items;
     uint32_t *order;     /* triangle ids, partitioned in place */
     sdc_bvh_node *nodes;
+    uint32_t *range;     /* per node: first slot and end slot (2 entries) */
     size_t n_nodes, cap_nodes;
     int leaf_size, bins;
     size_t depth;
@@ -82,7 +83,8 @@ static size_t split_range(build_ctx *b, size_t s, size_t e, size_t depth)
     if (b->bins > 1) {
         int nb = b->bins;
         double best_cost = INFINITY;
-        for (int a = 0; a < 3; a++) {
+        /* Only along the widest centroid axis: a third of the cost, nearly the same trees. */
+        for (int a = axis; a == axis; a++) {
             double ext = chi[a] - clo[a];
             if (!(ext > 0)) continue;
             double k = nb / ext;
@@ -181,10 +183,12 @@ static void build_tree(build_ctx *b, size_t nt)
     while (sp) {
         task t = stack[--sp];
         sdc_bvh_node *nd = &b->nodes[t.node];
-        set_node_box(b, nd, t.s, t.e);
+        b->range[2 * t.node] = (uint32_t)t.s;
+        b->range[2 * t.node + 1] = (uint32_t)t.e;
         if (t.depth > b->depth) b->depth = t.depth;
         size_t n = t.e - t.s;
         if (n <= (size_t)b->leaf_size) {
+            set_node_box(b, nd, t.s, t.e);
             nd->first = (uint32_t)t.s;
             nd->count = (uint32_t)n;
             continue;
@@ -196,6 +200,65 @@ static void build_tree(build_ctx *b, size_t nt)
         nd->count = 0;
         stack[sp++] = (task){ l + 1, t.s + nl, t.e, t.depth + 1 };
         stack[sp++] = (task){ l, t.s, t.s + nl, t.depth + 1 };
+    }
+    /* Internal boxes bottom-up (children follow their parent in the array). */
+    for (size_t i = b->n_nodes; i-- > 0;) {
+        sdc_bvh_node *nd = &b->nodes[i];
+        if (nd->count) continue;
+        const sdc_bvh_node *c0 = &b->nodes[nd->first], *c1 = c0 + 1;
+        for (int a = 0; a < 3; a++) {
+            nd->lo[a] = c0->lo[a] < c1->lo[a] ? c0->lo[a] : c1->lo[a];
+            nd->hi[a] = c0->hi[a] > c1->hi[a] ? c0->hi[a] : c1->hi[a];
+        }
+    }
+}
+
+/* Oriented box of slots [s, e) (see sdc_bvh_qnode). The frame is rounded to float first and
+ * the projections use the rounded axes, so lo/hi bound exactly what the query computes. */
+static void node_obb(const sdc_bvh *bvh, uint32_t s, uint32_t e, const double N[3], double A,
+                     sdc_bvh_qnode *o)
+{
+    double ln = sqrt(N[0] * N[0] + N[1] * N[1] + N[2] * N[2]);
+    memset(o, 0, sizeof *o);
+    /* Large nodes keep their axis-aligned box: projecting every vertex of every large flat
+     * node would cost O(n log n) at build time for little pruning near the root. */
+    if (!(A > 0) || !(ln >= 0.5 * A) || e - s > 256) {
+        o->axis[0] = o->axis[4] = o->axis[8] = 1;
+        return;
+    }
+    double ax[3][3];
+    for (int a = 0; a < 3; a++) ax[0][a] = N[a] / ln;
+    /* Second axis: the world axis least aligned with the normal, made orthogonal to it. */
+    int k = 0;
+    for (int a = 1; a < 3; a++)
+        if (fabs(ax[0][a]) < fabs(ax[0][k])) k = a;
+    double t[3] = { 0, 0, 0 };
+    t[k] = 1;
+    double dt = ax[0][k];
+    for (int a = 0; a < 3; a++) t[a] -= dt * ax[0][a];
+    double lt = sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+    for (int a = 0; a < 3; a++) ax[1][a] = t[a] / lt;
+    ax[2][0] = ax[0][1] * ax[1][2] - ax[0][2] * ax[1][1];
+    ax[2][1] = ax[0][2] * ax[1][0] - ax[0][0] * ax[1][2];
+    ax[2][2] = ax[0][0] * ax[1][1] - ax[0][1] * ax[1][0];
+    for (int r = 0; r < 3; r++)
+        for (int a = 0; a < 3; a++) o->axis[3 * r + a] = (float)ax[r][a];
+    double lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
+    for (uint32_t q = s; q < e; q++) {
+        const double *v = bvh->tri_verts + 9 * (size_t)q;
+        for (int c = 0; c < 3; c++)
+            for (int r = 0; r < 3; r++) {
+                const float *f = o->axis + 3 * r;
+                double x = (double)f[0] * v[3 * c] + (double)f[1] * v[3 * c + 1] + (double)f[2] * v[3 * c + 2];
+                if (x < lo[r]) lo[r] = x;
+                if (x > hi[r]) hi[r] = x;
+            }
+    }
+    for (int r = 0; r < 3; r++) {
+        /* Outward by a relative 1e-12 as well, for the rounding of the projection itself. */
+        double pad = 1e-12 * (fabs(lo[r]) + fabs(hi[r]));
+        o->lo[r] = round_down(lo[r] - pad);
+        o->hi[r] = round_up(hi[r] + pad);
     }
 }
 
@@ -231,12 +294,14 @@ sdc_status sdc_bvh_build(sdc_bvh *bvh, const double *verts, size_t nv, const uin
     b.order = malloc(nt * sizeof *b.order);
     b.cap_nodes = 2 * nt;
     b.nodes = malloc(b.cap_nodes * sizeof *b.nodes);
+    b.range = malloc(2 * b.cap_nodes * sizeof *b.range);
     bvh->tri_verts = malloc(nt * 9 * sizeof(double));
     bvh->tri_index = malloc(nt * sizeof(uint32_t));
-    if (!items || !b.order || !b.nodes || !bvh->tri_verts || !bvh->tri_index) {
+    if (!items || !b.order || !b.nodes || !b.range || !bvh->tri_verts || !bvh->tri_index) {
         free(items);
         free(b.order);
         free(b.nodes);
+        free(b.range);
         sdc_bvh_free(bvh);
         return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory building a BVH of %zu triangles", nt);
     }
@@ -268,6 +333,55 @@ sdc_status sdc_bvh_build(sdc_bvh *bvh, const double *verts, size_t nv, const uin
     bvh->n_nodes = b.n_nodes;
     bvh->n_tris = nt;
     bvh->depth = b.depth;
+    bvh->qnodes = malloc(b.n_nodes * sizeof *bvh->qnodes);
+    if (!bvh->qnodes) {
+        free(b.range);
+        sdc_bvh_free(bvh);
+        return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory building a BVH of %zu triangles", nt);
+    }
+    /* Area vectors (twice) and total areas bottom-up, then the frames of the flat nodes. */
+    double *na = malloc(4 * b.n_nodes * sizeof *na);
+    if (!na) {
+        free(b.range);
+        sdc_bvh_free(bvh);
+        return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory building a BVH of %zu triangles", nt);
+    }
+    for (size_t i = b.n_nodes; i-- > 0;) {
+        const sdc_bvh_node *nd = &bvh->nodes[i];
+        double *x = na + 4 * i;
+        x[0] = x[1] = x[2] = x[3] = 0;
+        if (nd->count) {
+            for (uint32_t q = nd->first; q < nd->first + nd->count; q++) {
+                const double *v = bvh->tri_verts + 9 * (size_t)q;
+                double u[3], w[3], c[3];
+                for (int a = 0; a < 3; a++) {
+                    u[a] = v[3 + a] - v[a];
+                    w[a] = v[6 + a] - v[a];
+                }
+                c[0] = u[1] * w[2] - u[2] * w[1];
+                c[1] = u[2] * w[0] - u[0] * w[2];
+                c[2] = u[0] * w[1] - u[1] * w[0];
+                for (int a = 0; a < 3; a++) x[a] += c[a];
+                x[3] += sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+            }
+        } else {
+            const double *c0 = na + 4 * (size_t)nd->first, *c1 = c0 + 4;
+            for (int a = 0; a < 4; a++) x[a] = c0[a] + c1[a];
+        }
+    }
+    for (size_t i = 0; i < b.n_nodes; i++) {
+        sdc_bvh_qnode *q = &bvh->qnodes[i];
+        const sdc_bvh_node *nd = &bvh->nodes[i];
+        node_obb(bvh, b.range[2 * i], b.range[2 * i + 1], na + 4 * i, na[4 * i + 3], q);
+        if (q->axis[0] == 1 && q->axis[4] == 1 && q->axis[8] == 1 && q->axis[1] == 0) {
+            memcpy(q->lo, nd->lo, sizeof q->lo);
+            memcpy(q->hi, nd->hi, sizeof q->hi);
+        }
+        q->first = nd->first;
+        q->count = nd->count;
+    }
+    free(na);
+    free(b.range);
     return SDC_OK;
 }
 
@@ -302,6 +416,7 @@ void sdc_bvh_free(sdc_bvh *bvh)
 {
     if (!bvh) return;
     free(bvh->nodes);
+    free(bvh->qnodes);
     free(bvh->tri_verts);
     free(bvh->tri_index);
     free(bvh->expansion);
@@ -320,6 +435,32 @@ static inline double box_dist2(const sdc_bvh_node *n, const double p[3])
         d2 += d * d;
     }
     return d2;
+}
+
+/* Lower bound of the squared distance from p to anything below a node: the distance to its
+ * (oriented) box. The float frame is orthonormal to about 1e-7, so the bound is shrunk by
+ * 1e-6 to stay a true lower bound. */
+static inline double node_dist2(const sdc_bvh_qnode *o, const double p[3])
+{
+    double e2 = 0;
+    if (o->axis[1] == 0 && o->axis[0] == 1 && o->axis[4] == 1) {
+        /* Identity frame (exact in float): a plain axis-aligned box, no shrink needed. */
+        for (int r = 0; r < 3; r++) {
+            double lo = (double)o->lo[r], hi = (double)o->hi[r], d = 0;
+            if (p[r] < lo) d = lo - p[r];
+            else if (p[r] > hi) d = p[r] - hi;
+            e2 += d * d;
+        }
+        return e2;
+    }
+    for (int r = 0; r < 3; r++) {
+        const float *f = o->axis + 3 * r;
+        double x = (double)f[0] * p[0] + (double)f[1] * p[1] + (double)f[2] * p[2], d = 0;
+        if (x < (double)o->lo[r]) d = (double)o->lo[r] - x;
+        else if (x > (double)o->hi[r]) d = x - (double)o->hi[r];
+        e2 += d * d;
+    }
+    return e2 * (1 - 1e-6);
 }
 
 static inline double slot_dist2(const sdc_bvh *bvh, uint32_t s, const double p[3])
@@ -349,7 +490,8 @@ int sdc_bvh_nearest(const sdc_bvh *bvh, const double p[3], double max_dist, uint
     uint32_t stack[2 * SDC_BVH_MAX_DEPTH + 4];
     double sdist[2 * SDC_BVH_MAX_DEPTH + 4];
     size_t sp = 0;
-    double d0 = box_dist2(&bvh->nodes[0], p);
+    const sdc_bvh_qnode *qn = bvh->qnodes;
+    double d0 = node_dist2(&qn[0], p);
     if (d0 <= best) {
         stack[sp] = 0;
         sdist[sp++] = d0;
@@ -357,7 +499,7 @@ int sdc_bvh_nearest(const sdc_bvh *bvh, const double p[3], double max_dist, uint
     while (sp) {
         sp--;
         if (sdist[sp] > best) continue;
-        const sdc_bvh_node *n = &bvh->nodes[stack[sp]];
+        const sdc_bvh_qnode *n = &qn[stack[sp]];
         if (n->count) {
             for (uint32_t s = n->first, e = n->first + n->count; s < e; s++) {
                 double d2 = slot_dist2(bvh, s, p);
@@ -370,7 +512,7 @@ int sdc_bvh_nearest(const sdc_bvh *bvh, const double p[3], double max_dist, uint
             continue;
         }
         uint32_t l = n->first, r = l + 1;
-        double dl = box_dist2(&bvh->nodes[l], p), dr = box_dist2(&bvh->nodes[r], p);
+        double dl = node_dist2(&qn[l], p), dr = node_dist2(&qn[r], p);
         if (dl > dr) {
             uint32_t t = l;
             l = r;

@@ -147,7 +147,31 @@ double sdc_tri_closest_point(const double p[3], const double a[3], const double 
     if (!(nn > 1e-16 * l2 * l2)) return closest_on_edges(p, a, b, c, out);
     double h = dot3(n, ap) / nn;
     double q[3] = { p[0] - h * n[0], p[1] - h * n[1], p[2] - h * n[2] };
-    /* The region tests above are ill-conditioned for slivers: accept the projection only if
+    if (nn >= 1e-6 * l2 * l2) {
+        /* Well-shaped (flatness >= 1e-3): the region tests are reliable to ~1e-10 of the size,
+         * so the projection is the answer. */
+        double dq[3];
+        sub3(dq, p, q);
+        double d2q = dot3(dq, dq);
+        if (out) {
+            double den = va + vb + vc, v = vb / den, w = vc / den;
+            if (v < 0) v = 0;
+            if (w < 0) w = 0;
+            if (v + w > 1) {
+                double sw = v + w;
+                v /= sw;
+                w /= sw;
+            }
+            for (int i = 0; i < 3; i++) out->point[i] = q[i];
+            out->bary[0] = 1 - v - w > 0 ? 1 - v - w : 0;
+            out->bary[1] = v;
+            out->bary[2] = w;
+            out->dist2 = d2q;
+            out->feature = SDC_TRI_FEATURE_FACE;
+        }
+        return d2q;
+    }
+    /* For slivers the region tests above are ill-conditioned: accept the projection only if
      * it lies inside every edge (s_e = n . (edge_e x (q - v_e)) >= 0, twice the signed area of
      * the sub-triangle opposite vertex e+2, hence the barycentrics), else the closest edge
      * point is the answer. This keeps the face case from ever underestimating. */

@@ -2,8 +2,10 @@
  *
  * Cells have side h >= r, so every sample within r of a point lies in the 3^3 cells around
  * the point's cell. Cell coordinates (21 bits per axis, h enlarged if the extent needs more)
- * are packed into a 64-bit key; the samples are sorted by (key, index) and a cell's samples
- * are found by binary search. */
+ * are packed into a 64-bit key (x, y, z from most to least significant); the samples are
+ * sorted by (key, index), so the cells z - 1 .. z + 1 of one (x, y) column are one slot range
+ * found by binary search, and each cell looks up its 9 neighbouring column ranges once for
+ * all its points. */
 #include <math.h>
 #include <stdlib.h>
 #include "metrics/metrics_internal.h"
@@ -56,46 +58,80 @@ sdc_status sdc__edge_points(const double *pts, const double *nrm, size_t n, doub
         ks[i].idx = (uint32_t)i;
     }
     qsort(ks, n, sizeof *ks, cmp_keyed);
+    /* Points and normals in sorted (slot) order, and the runs of equal keys (the cells). */
+    double *sp = malloc(n * 6 * sizeof *sp);
+    size_t *run = malloc((n + 1) * sizeof *run);
+    if (!sp || !run) {
+        free(sp);
+        free(run);
+        free(ks);
+        return SDC_ERR_NOMEM;
+    }
+    size_t nrun = 0;
+    for (size_t s = 0; s < n; s++) {
+        for (int a = 0; a < 3; a++) {
+            sp[6 * s + a] = pts[3 * (size_t)ks[s].idx + a];
+            sp[6 * s + 3 + a] = nrm[3 * (size_t)ks[s].idx + a];
+        }
+        if (s == 0 || ks[s].key != ks[s - 1].key) run[nrun++] = s;
+    }
+    run[nrun] = n;
     const double r2 = r * r;
     long long edges = 0;
-#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : edges)
-    for (long long i = 0; i < (long long)n; i++) {
-        const double *p = pts + 3 * i, *np = nrm + 3 * i;
-        long long c[3];
-        for (int a = 0; a < 3; a++) {
-            double t = floor((p[a] - lo[a]) * inv);
-            c[a] = t < 0 ? 0 : t > AXIS_MAX ? AXIS_MAX : (long long)t;
-        }
-        int found = 0;
-        for (int dx = -1; dx <= 1 && !found; dx++)
-            for (int dy = -1; dy <= 1 && !found; dy++)
-                for (int dz = -1; dz <= 1 && !found; dz++) {
-                    long long x = c[0] + dx, y = c[1] + dy, z = c[2] + dz;
-                    if (x < 0 || y < 0 || z < 0 || x > AXIS_MAX || y > AXIS_MAX || z > AXIS_MAX)
-                        continue;
-                    uint64_t key = pack((uint64_t)x, (uint64_t)y, (uint64_t)z);
-                    size_t a = 0, b = n;
-                    while (a < b) {
-                        size_t mid = a + (b - a) / 2;
-                        if (ks[mid].key < key) a = mid + 1;
-                        else b = mid;
-                    }
-                    for (size_t s = a; s < n && ks[s].key == key; s++) {
-                        size_t j = ks[s].idx;
-                        if (j == (size_t)i) continue;
-                        const double *q = pts + 3 * j, *nq = nrm + 3 * j;
-                        double d0 = q[0] - p[0], d1 = q[1] - p[1], d2 = q[2] - p[2];
-                        if (d0 * d0 + d1 * d1 + d2 * d2 > r2) continue;
-                        double cs = fabs(np[0] * nq[0] + np[1] * nq[1] + np[2] * nq[2]);
-                        if (cs < cos_thr) {
-                            found = 1;
-                            break;
-                        }
+    /* Per cell: the 9 slot ranges of the columns around it (z - 1 .. z + 1 of each (x, y)
+     * neighbour are consecutive keys), then every point of the cell against them. */
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 256) reduction(+ : edges)
+    for (long long c = 0; c < (long long)nrun; c++) {
+        uint64_t key = ks[run[c]].key;
+        long long x = (long long)(key >> (2 * AXIS_BITS)), y = (long long)((key >> AXIS_BITS) & AXIS_MAX),
+                  z = (long long)(key & AXIS_MAX);
+        size_t rlo[9], rhi[9];
+        int nr = 0;
+        for (int dx = -1; dx <= 1; dx++)
+            for (int dy = -1; dy <= 1; dy++) {
+                long long xx = x + dx, yy = y + dy;
+                if (xx < 0 || yy < 0 || xx > AXIS_MAX || yy > AXIS_MAX) continue;
+                uint64_t k0 = pack((uint64_t)xx, (uint64_t)yy, (uint64_t)(z > 0 ? z - 1 : 0));
+                uint64_t k1 = pack((uint64_t)xx, (uint64_t)yy, (uint64_t)(z < AXIS_MAX ? z + 1 : AXIS_MAX));
+                size_t a = 0, b = n;
+                while (a < b) { /* first slot with key >= k0 */
+                    size_t mid = a + (b - a) / 2;
+                    if (ks[mid].key < k0) a = mid + 1;
+                    else b = mid;
+                }
+                size_t e = a;
+                b = n;
+                while (e < b) { /* first slot with key > k1 */
+                    size_t mid = e + (b - e) / 2;
+                    if (ks[mid].key <= k1) e = mid + 1;
+                    else b = mid;
+                }
+                if (e > a) {
+                    rlo[nr] = a;
+                    rhi[nr] = e;
+                    nr++;
+                }
+            }
+        for (size_t s = run[c]; s < run[c + 1]; s++) {
+            const double *p = sp + 6 * s, *np = p + 3;
+            int found = 0;
+            for (int q = 0; q < nr && !found; q++)
+                for (size_t t = rlo[q]; t < rhi[q]; t++) {
+                    if (t == s) continue;
+                    const double *o = sp + 6 * t, *no = o + 3;
+                    double d0 = o[0] - p[0], d1 = o[1] - p[1], d2 = o[2] - p[2];
+                    if (d0 * d0 + d1 * d1 + d2 * d2 > r2) continue;
+                    if (fabs(np[0] * no[0] + np[1] * no[1] + np[2] * no[2]) < cos_thr) {
+                        found = 1;
+                        break;
                     }
                 }
-        flag[i] = (uint8_t)found;
-        edges += found;
+            flag[ks[s].idx] = (uint8_t)found;
+            edges += found;
+        }
     }
+    free(sp);
+    free(run);
     free(ks);
     *count = (size_t)edges;
     return SDC_OK;

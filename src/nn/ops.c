@@ -4,7 +4,9 @@
  * 9 (a,b) pairs of a 3^3 kernel (the 3 z-offsets of a pair are consecutive sites, see
  * sdc_nn_plan.nbr), BLK sites per GEMM block, SB sites per weight-gradient panel.
  * Parallel loops split fixed blocks of sites (or weight rows) among threads; each output
- * element is written by one thread in a fixed order: results do not depend on the thread count. */
+ * element is written by one thread in a fixed order: results do not depend on the thread count
+ * nor on which thread runs a block, so the GEMM loops use dynamic scheduling (on a shared
+ * machine a descheduled thread then does not hold the other one up). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -63,7 +65,7 @@ void sdc_nn_conv3_forward(float *out, const float *in, const float *w, const sdc
     size_t n = plan->n[l];
     const uint32_t *nbr = plan->nbr[l];
     long nblk = (long)((n + BLK - 1) / BLK);
-#pragma omp parallel for schedule(static) num_threads(nthreads(threads))
+#pragma omp parallel for schedule(dynamic, 1) num_threads(nthreads(threads))
     for (long bi = 0; bi < nblk; bi++) {
         const float *rows[BLK * 9];
         size_t s0 = (size_t)bi * BLK, s1 = s0 + BLK < n ? s0 + BLK : n;
@@ -89,7 +91,7 @@ static sdc_status wgrad(float *dw, const float *dout, const float *in, const uin
         float *At = malloc((size_t)CB * SB * sizeof(float));
         const float *rows[64];
         if (!At) fail = 1;
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 1)
         for (long task = 0; task < ntask; task++) {
             if (!At) continue;
             int o = (int)(task / ncb), c0 = (int)(task % ncb) * CB;
@@ -144,7 +146,7 @@ sdc_status sdc_nn_conv3_backward(float *din, float *dw, const float *dout, const
         float *zero = calloc((size_t)OC, sizeof(float));
         if (!wt || !zero) { free(wt); free(zero); return SDC_ERR_NOMEM; }
         long nblk = (long)((nt + BLK - 1) / BLK);
-#pragma omp parallel for schedule(static) num_threads(nthreads(threads))
+#pragma omp parallel for schedule(dynamic, 1) num_threads(nthreads(threads))
         for (long bi = 0; bi < nblk; bi++) {
             const float *rows[BLK * 27];
             size_t t0 = (size_t)bi * BLK, t1 = t0 + BLK < nt ? t0 + BLK : nt;

@@ -619,7 +619,7 @@ def main():
     ap.add_argument("--sources", default="kicad,sh3d,csg,cgal,occt")
     ap.add_argument("--quota", default="",
                     help="per-source candidate caps, e.g. kicad=1500,csg=700 (0 = all)")
-    ap.add_argument("--curv", type=int, default=32, help="gmsh elements per 2*pi of curvature")
+    ap.add_argument("--curv", type=int, default=24, help="gmsh elements per 2*pi of curvature")
     ap.add_argument("--timeout", type=int, default=300, help="seconds per conversion")
     ap.add_argument("--selfx", default="", help="CGAL self-intersection checker binary")
     ap.add_argument("--sdc", default=os.path.join(REPO, "build", "release", "sdc"))

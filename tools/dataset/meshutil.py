@@ -173,6 +173,8 @@ def orient_consistently(f, nv):
     """Flip triangles so that every interior edge is traversed once in each direction.
     Assumes every undirected edge has exactly two incident faces. Returns (f, ok, flipped)."""
     he, fid = _edges(f)
+    if len(np.unique(he[:, 0] * nv + he[:, 1])) == len(he):
+        return f.copy(), True, 0  # already consistent: every directed edge appears once
     lo, hi = np.minimum(he[:, 0], he[:, 1]), np.maximum(he[:, 0], he[:, 1])
     fwd = he[:, 0] < he[:, 1]
     key = lo * nv + hi

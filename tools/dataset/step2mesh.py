@@ -21,9 +21,9 @@ def main(argv):
     ap = argparse.ArgumentParser()
     ap.add_argument("inp")
     ap.add_argument("out")
-    ap.add_argument("--curv", type=int, default=32)
+    ap.add_argument("--curv", type=int, default=24)
     ap.add_argument("--max-rel", type=float, default=1.0 / 16)
-    ap.add_argument("--min-rel", type=float, default=1.0 / 1000)
+    ap.add_argument("--min-rel", type=float, default=1.0 / 200)
     a = ap.parse_args(argv)
     import gmsh
     t0 = time.time()

@@ -243,12 +243,14 @@ def tube(A, B, with_center):
                 if (i, j) not in cost:
                     continue
                 c0 = cost[i, j][0]
-                if i < n:
+                # An annulus needs distinct rungs: start with an A-step, end with a B-step and
+                # never come back to the start rung early (that would pinch the tube).
+                if i < n and not (i + 1 == n and j == 0):
                     extra = 0.0 if (i + 1, j) == (n, m) else rung_cost(A[(i + 1) % n], b(j))
                     c = c0 + extra + area(A[i % n], A[(i + 1) % n], b(j))
                     if c < cost.get((i + 1, j), (INF,))[0] - 1e-12:
                         cost[i + 1, j] = (c, ('A', i, j))
-                if j < m:
+                if j < m and (i, j) != (0, 0) and not (j + 1 == m and i < n):
                     extra = 0.0 if (i, j + 1) == (n, m) else rung_cost(A[i % n], b(j + 1))
                     c = c0 + extra + area(b(j + 1), b(j), A[i % n])
                     if c < cost.get((i, j + 1), (INF,))[0] - 1e-12:
@@ -332,6 +334,7 @@ def build(idx):
                     st['impossible'] = True
         if not interior:
             st['tiles'] = [tiling(loops)]
+            check_closed(st['tiles'][0][0], loops)
             states.append(st)
             continue
         # the interior test: which region may pass through the body, and between which loops
@@ -351,6 +354,8 @@ def build(idx):
         center_tube = sorted(map(len, join)) == [3, 4]
         sep = tiling(loops)
         tub = tiling(loops, join, center_tube)
+        check_closed(sep[0], loops)
+        check_closed(tub[0], loops)
         true_is_tube = case == 7
         st['s'] = 1 if (not true_is_tube) == (R > 0) else -1
         # reference edge of the plane-section test
@@ -377,6 +382,20 @@ def build(idx):
         st['tiles'] = [tub, sep] if true_is_tube else [sep, tub]   # [outcome true, outcome false]
         states.append(st)
     return case, faces, fsign, states
+
+def check_closed(tris, loops):
+    """Every internal edge twice in opposite directions, every loop edge once, in loop order."""
+    d = {}
+    for t in tris:
+        assert len(set(t)) == 3
+        for k in range(3):
+            e = (t[k], t[(k + 1) % 3])
+            d[e] = d.get(e, 0) + 1
+    bound = {(L[i], L[(i + 1) % len(L)]) for L in loops for i in range(len(L))}
+    for (u, v), c in d.items():
+        assert c == 1, (tris, u, v)
+        assert (u, v) in bound or d.get((v, u)) == 1, (tris, u, v)
+    assert bound <= set(d)
 
 def check_orientation():
     # one positive corner at the origin: the triangle's normal must point at the corner
