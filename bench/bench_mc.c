@@ -1,14 +1,16 @@
 /* Benchmark: Marching Cubes 33 (sdc_mc_extract) on analytic grids.
  *
  *   build/release/bench/bench_mc [--runs R] [--sizes 64,128,256] [--threads 1,2]
- *                                [--shapes sphere,torus,csg] [--npy DIR]
+ *                                [--shapes sphere,torus,csg] [--npy DIR] [--fresh]
  *
  * Grids: n nodes per axis on [-0.5, 0.5]^3 (sdc_grid_fill_shape, level 0). For each shape and
  * size it first checks the result (identical bytes for every thread count; at n <= 128 also a
  * closed oriented manifold with the shape's Euler characteristic), then times one warm-up and R
  * runs per thread count and prints the median and minimum milliseconds, Mvoxel/s (grid nodes per
  * second), vertices and triangles. --npy DIR also writes each grid as DIR/<shape>_<n>.npy, the
- * input of bench/compare_mc.py. */
+ * input of bench/compare_mc.py. By default the runs extract into the same sdc_mesh (its storage
+ * is reused); --fresh starts each run from an empty mesh (allocation and first-touch page
+ * faults included, as a one-shot caller sees it). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -69,15 +71,17 @@ int main(int argc, char **argv)
     sdc_shape shapes[8] = { SDC_SHAPE_SPHERE, SDC_SHAPE_TORUS, SDC_SHAPE_CSG };
     int nshapes = 3;
     const char *npy_dir = NULL;
+    int fresh = 0;
     for (int a = 1; a < argc; a++) {
         if (!strcmp(argv[a], "--runs") && a + 1 < argc) runs = atoi(argv[++a]);
         else if (!strcmp(argv[a], "--sizes") && a + 1 < argc) nsizes = parse_ints(argv[++a], sizes, 8);
         else if (!strcmp(argv[a], "--threads") && a + 1 < argc) nthreads = parse_ints(argv[++a], threads, 8);
         else if (!strcmp(argv[a], "--shapes") && a + 1 < argc) nshapes = parse_shapes(argv[++a], shapes, 8);
         else if (!strcmp(argv[a], "--npy") && a + 1 < argc) npy_dir = argv[++a];
+        else if (!strcmp(argv[a], "--fresh")) fresh = 1;
         else {
             fprintf(stderr, "usage: %s [--runs R] [--sizes 64,128,256] [--threads 1,2] "
-                            "[--shapes sphere,torus,csg] [--npy DIR]\n", argv[0]);
+                            "[--shapes sphere,torus,csg] [--npy DIR] [--fresh]\n", argv[0]);
             return 2;
         }
     }
@@ -136,6 +140,7 @@ int main(int argc, char **argv)
                 if (!t) return 1;
                 sdc_mc_extract(&g, &o, &m, NULL); /* warm-up */
                 for (int r = 0; r < runs; r++) {
+                    if (fresh) sdc_mesh_free(&m);
                     double t0 = now_ms();
                     sdc_mc_extract(&g, &o, &m, NULL);
                     t[r] = now_ms() - t0;

@@ -543,6 +543,33 @@ static void test_threads_identical(void)
     }
 }
 
+/* The SSE2 sign-bit path equals the scalar one, for every row length around the word and
+ * vector boundaries and values at, near and across the level (NaN is never above it). */
+static void test_sign_bits_paths(void)
+{
+    uint64_t s = 99, a[8], b[8];
+    float v[300];
+    for (size_t n = 1; n <= 300; n++)
+        for (int rep = 0; rep < 4; rep++) {
+            float level = rep == 3 ? -0.25f : 0.0f;
+            for (size_t k = 0; k < n; k++) {
+                uint64_t r = splitmix(&s);
+                v[k] = r % 13 == 0 ? NAN : r % 7 == 0 ? level : rand_value(r, (int)(r % 4));
+                if (rep == 1) v[k] = 1.0f;
+                if (rep == 2) v[k] = level;
+            }
+            memset(a, 0xff, sizeof a);
+            memset(b, 0, sizeof b);
+            int ra = sdc__mc_sign_bits(v, n, level, a, 1), rb = sdc__mc_sign_bits(v, n, level, b, 0);
+            size_t W = (n + 63) / 64;
+            CHECK(ra == rb && memcmp(a, b, W * sizeof *a) == 0);
+            CHECK(rep != 1 || ra == 1);
+            CHECK(rep != 2 || ra == 0);
+            for (size_t k = 0; k < n; k++) CHECK((int)(b[k / 64] >> (k % 64) & 1) == (v[k] > level));
+            if (n % 64) CHECK(b[W - 1] >> (n % 64) == 0);
+        }
+}
+
 static void test_errors(void)
 {
     sdc_grid g;
@@ -588,6 +615,7 @@ int main(void)
     RUN(test_vertex_per_edge);
     RUN(test_random_closed);
     RUN(test_threads_identical);
+    RUN(test_sign_bits_paths);
     RUN(test_errors);
     return check_report();
 }

@@ -20,6 +20,9 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -43,8 +46,50 @@ typedef struct mc_ctx {
     unsigned char edi[12], edj[12], edk[12], eax[12];
 } mc_ctx;
 
-static inline int popc(uint64_t x) { return __builtin_popcountll(x); }
+/* Baseline x86-64 has no POPCNT instruction and gcc's fallback is a library call; the SWAR
+ * count is inlined. Most words are zero, so callers test for that first. */
+static inline int popc(uint64_t x)
+{
+#if defined(__POPCNT__)
+    return __builtin_popcountll(x);
+#else
+    x = x - ((x >> 1) & 0x5555555555555555ull);
+    x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+    x = (x + (x >> 4)) & 0x0f0f0f0f0f0f0f0full;
+    return (int)((x * 0x0101010101010101ull) >> 56);
+#endif
+}
 static inline int ctz(uint64_t x) { return __builtin_ctzll(x); }
+
+/* Sign bits of one row of n values: bit k of out[k / 64] is set when p[k] > level; bits past n
+ * are zero. Returns 0 if no bit is set, 1 if all n are, 2 otherwise. The SSE2 path (baseline
+ * on x86-64) compares 16 values per step; simd = 0 forces the scalar path (tests compare them). */
+int sdc__mc_sign_bits(const float *p, size_t n, float level, uint64_t *out, int simd)
+{
+    size_t W = (n + 63) / 64, ones = 0;
+    for (size_t w = 0; w < W; w++) {
+        size_t lo = w * 64, hi = lo + 64 < n ? lo + 64 : n, k = lo;
+        uint64_t m = 0;
+#if defined(__SSE2__)
+        if (simd) {
+            __m128 lv = _mm_set1_ps(level);
+            for (; k + 16 <= hi; k += 16) {
+                uint64_t b0 = (uint64_t)_mm_movemask_ps(_mm_cmpgt_ps(_mm_loadu_ps(p + k), lv));
+                uint64_t b1 = (uint64_t)_mm_movemask_ps(_mm_cmpgt_ps(_mm_loadu_ps(p + k + 4), lv));
+                uint64_t b2 = (uint64_t)_mm_movemask_ps(_mm_cmpgt_ps(_mm_loadu_ps(p + k + 8), lv));
+                uint64_t b3 = (uint64_t)_mm_movemask_ps(_mm_cmpgt_ps(_mm_loadu_ps(p + k + 12), lv));
+                m |= (b0 | b1 << 4 | b2 << 8 | b3 << 12) << (k - lo);
+            }
+        }
+#else
+        (void)simd;
+#endif
+        for (; k < hi; k++) m |= (uint64_t)(p[k] > level) << (k - lo);
+        out[w] = m;
+        ones += m ? (size_t)popc(m) : 0;
+    }
+    return ones == 0 ? 0 : ones == n ? 1 : 2;
+}
 
 /* Lewiner's face test: is the face's pair of corners named by the sign of f joined? With
  * f > 0 the question is "are the positive corners joined", with f < 0 "are the non-positive
@@ -203,8 +248,20 @@ static void edge_mask(const mc_ctx *c, size_t i, size_t j, int a, uint64_t *m)
 static size_t mask_count(const uint64_t *m, size_t W)
 {
     size_t n = 0;
-    for (size_t w = 0; w < W; w++) n += (size_t)popc(m[w]);
+    for (size_t w = 0; w < W; w++) n += m[w] ? (size_t)popc(m[w]) : 0;
     return n;
+}
+
+/* True when node rows (i, j), (i+1, j), (i, j+1), (i+1, j+1) (those inside the grid) are all
+ * below or all above the level: then row (i, j) owns no crossed edge and its cells are empty. */
+static int uniform_block(const unsigned char *rs, size_t nx, size_t ny, size_t i, size_t j)
+{
+    unsigned char s = rs[i * ny + j];
+    if (s == 2) return 0;
+    if (i + 1 < nx && rs[(i + 1) * ny + j] != s) return 0;
+    if (j + 1 < ny && rs[i * ny + j + 1] != s) return 0;
+    if (i + 1 < nx && j + 1 < ny && rs[(i + 1) * ny + j + 1] != s) return 0;
+    return 1;
 }
 
 /* Per-thread scratch of the fill pass: for the 4 node rows around a cell row and 3 axes, the
@@ -235,12 +292,13 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
                            sdc_mesh *out, sdc_mc_stats *stats)
 {
     if (!out) return SDC_ERR_INVALID;
-    sdc_mesh_free(out);
     if (stats) memset(stats, 0, sizeof *stats);
-    if (!g || !g->values || g->nx < 2 || g->ny < 2 || g->nz < 2) return SDC_ERR_INVALID;
     sdc_mc_options o = { 0.0f, 1 };
     if (opt) o = *opt;
-    if (!isfinite(o.level)) return SDC_ERR_INVALID;
+    if (!g || !g->values || g->nx < 2 || g->ny < 2 || g->nz < 2 || !isfinite(o.level)) {
+        sdc_mesh_free(out);
+        return SDC_ERR_INVALID;
+    }
     int nth = o.threads > 0 ? o.threads : 1;
 
     mc_ctx c;
@@ -272,34 +330,33 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
     sdc_status st = SDC_ERR_NOMEM;
     size_t nrows = nx * ny, nwords;
     uint64_t *bits = NULL;
+    unsigned char *rstate = NULL;
     size_t *vbase = NULL, *tbase = NULL;
     uint64_t *scratch = NULL;
-    if (!sdc__mul_ok(nrows, W, &nwords)) return SDC_ERR_RANGE;
+    if (!sdc__mul_ok(nrows, W, &nwords)) {
+        sdc_mesh_free(out);
+        return SDC_ERR_RANGE;
+    }
     bits = malloc(nwords * sizeof *bits);
+    rstate = malloc(nrows);
     vbase = malloc((nrows + 1) * sizeof *vbase);
     tbase = malloc((nrows + 1) * sizeof *tbase);
     /* scratch per thread: 12 crossing masks, 12 prefix-count arrays, the active mask */
     size_t per_thread = (12 + 12 + 1) * W;
     scratch = malloc((size_t)nth * per_thread * sizeof *scratch);
-    if (!bits || !vbase || !tbase || !scratch) goto fail;
+    if (!bits || !rstate || !vbase || !tbase || !scratch) goto fail;
     c.bits = bits;
 
-    /* Pass 1: sign bits. */
+    /* Pass 1: sign bits, and per node row whether it is all below (0), all above (1) or
+       mixed (2), so rows far from the surface are skipped in O(1) below. */
     {
         const float *v = g->values;
         const float lv = o.level;
         long long nr = (long long)nrows;
 #pragma omp parallel for schedule(static) num_threads(nth)
-        for (long long r = 0; r < nr; r++) {
-            const float *p = v + (size_t)r * nz;
-            uint64_t *b = bits + (size_t)r * W;
-            for (size_t w = 0; w < W; w++) {
-                size_t lo = w * 64, hi = lo + 64 < nz ? lo + 64 : nz;
-                uint64_t m = 0;
-                for (size_t k = lo; k < hi; k++) m |= (uint64_t)(p[k] > lv) << (k - lo);
-                b[w] = m;
-            }
-        }
+        for (long long r = 0; r < nr; r++)
+            rstate[r] = (unsigned char)sdc__mc_sign_bits(v + (size_t)r * nz, nz, lv,
+                                                         bits + (size_t)r * W, 1);
     }
 
     /* Pass 2: counts per row. */
@@ -318,6 +375,8 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
             for (long long r = 0; r < nr; r++) {
                 size_t i = (size_t)r / ny, j = (size_t)r % ny;
                 size_t nv = 0, nt = 0;
+                vbase[r + 1] = tbase[r + 1] = 0;
+                if (uniform_block(rstate, nx, ny, i, j)) continue;
                 for (int a = 0; a < 3; a++) {
                     edge_mask(&c, i, j, a, m);
                     nv += mask_count(m, W);
@@ -362,7 +421,13 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
         size_t nf;
         if (!sdc__mul_ok(NT, 3, &nf)) goto fail;
     }
-    if (sdc_mesh_reserve(out, NV, NT)) goto fail;
+    /* out's storage is reused when it is large enough (repeated extraction then touches no
+       new pages); otherwise it is replaced */
+    out->nv = out->nt = 0;
+    if (out->cap_v < NV || out->cap_t < NT) {
+        sdc_mesh_free(out);
+        if (sdc_mesh_reserve(out, NV, NT)) goto fail;
+    }
 
     /* Pass 4: fill. */
     int numeric_bad = 0;
@@ -386,6 +451,7 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
             R.act = sc + 24 * W;
 #pragma omp for schedule(dynamic, 16)
             for (long long r = 0; r < nr; r++) {
+                if (vbase[r + 1] == vbase[r] && tbase[r + 1] == tbase[r]) continue;
                 size_t i = (size_t)r / ny, j = (size_t)r % ny;
                 /* masks of the (up to) four node rows around cell row (i, j) */
                 for (int q = 0; q < 4; q++) {
@@ -398,7 +464,7 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
                         uint32_t acc = 0;
                         for (size_t w = 0; w < W; w++) {
                             R.pre[q][a][w] = acc;
-                            acc += (uint32_t)popc(R.mask[q][a][w]);
+                            acc += R.mask[q][a][w] ? (uint32_t)popc(R.mask[q][a][w]) : 0;
                         }
                         R.base[q][a] = (exists ? vbase[qi * ny + qj] : 0) + off;
                         off += acc;
@@ -495,6 +561,7 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
         stats->ambiguous_cells = ambiguous_total;
     }
     free(bits);
+    free(rstate);
     free(vbase);
     free(tbase);
     free(scratch);
@@ -502,6 +569,7 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
 fail:
     sdc_mesh_free(out);
     free(bits);
+    free(rstate);
     free(vbase);
     free(tbase);
     free(scratch);

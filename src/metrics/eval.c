@@ -128,6 +128,35 @@ static sdc_status occupancy(const sdc_mesh *m, const xform *x, const sdc_sdf_dom
     return SDC_OK;
 }
 
+/* Reorders samples (points and normals, n each) by their triangle (a stable counting sort):
+ * neighbouring queries then hit neighbouring tree nodes, which is what the BVH's hint chain
+ * and the caches need. The order is a function of the samples, so results stay deterministic. */
+static sdc_status sort_by_triangle(double *pts, double *nrm, const uint32_t *tri, size_t n,
+                                   size_t nt)
+{
+    size_t *start = calloc(nt + 1, sizeof *start);
+    double *tmp = malloc(n * 6 * sizeof *tmp);
+    if (!start || !tmp) {
+        free(start);
+        free(tmp);
+        return SDC_ERR_NOMEM;
+    }
+    for (size_t i = 0; i < n; i++) start[tri[i] + 1]++;
+    for (size_t t = 0; t < nt; t++) start[t + 1] += start[t];
+    for (size_t i = 0; i < n; i++) {
+        size_t d = start[tri[i]]++;
+        memcpy(tmp + 6 * d, pts + 3 * i, 3 * sizeof *tmp);
+        memcpy(tmp + 6 * d + 3, nrm + 3 * i, 3 * sizeof *tmp);
+    }
+    for (size_t i = 0; i < n; i++) {
+        memcpy(pts + 3 * i, tmp + 6 * i, 3 * sizeof *tmp);
+        memcpy(nrm + 3 * i, tmp + 6 * i + 3, 3 * sizeof *tmp);
+    }
+    free(start);
+    free(tmp);
+    return SDC_OK;
+}
+
 sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_options *opt,
                     sdc_eval_result *out, sdc_diag *diag)
 {
@@ -189,6 +218,7 @@ sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_opt
     double *d2_pg = NULL, *d2_gp = NULL, *tmp = NULL, *s2_pg = NULL, *s2_gp = NULL;
     size_t *i_pg = NULL, *i_gp = NULL;
     uint8_t *ef_p = NULL, *ef_g = NULL, *occ_p = NULL, *occ_g = NULL;
+    uint32_t *stri = NULL;
     double *ep = NULL, *eg = NULL, *nodes = NULL, *nd2 = NULL;
     sdc_bvh bp, bg;
     memset(&bp, 0, sizeof bp);
@@ -208,18 +238,21 @@ sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_opt
     i_gp = malloc(n * sizeof *i_gp);
     ef_p = malloc(n);
     ef_g = malloc(n);
-    if (!gp || !gn || !pp || !pn || !d2_pg || !d2_gp || !s2_pg || !s2_gp || !tmp || !i_pg ||
+    stri = malloc(n * sizeof *stri);
+    if (!stri || !gp || !gn || !pp || !pn || !d2_pg || !d2_gp || !s2_pg || !s2_gp || !tmp || !i_pg ||
         !i_gp || !ef_p || !ef_g)
         goto nomem;
 
     /* Samples: the GT's stream (0) depends only on the seed. */
-    st = sdc_surface_sample(gt, n, o.seed, 0, xg.s, xg.t, th, gp, gn, NULL);
+    st = sdc_surface_sample(gt, n, o.seed, 0, xg.s, xg.t, th, gp, gn, stri);
+    if (!st) st = sort_by_triangle(gp, gn, stri, n, gt->nt);
     if (st) {
         sdc__fail(diag, st, 0, -1, "cannot sample the ground-truth mesh: %s",
                   st == SDC_ERR_INVALID ? "it has zero surface area" : sdc_status_str(st));
         goto fail;
     }
-    st = sdc_surface_sample(pred, n, o.seed, 1, xp.s, xp.t, th, pp, pn, NULL);
+    st = sdc_surface_sample(pred, n, o.seed, 1, xp.s, xp.t, th, pp, pn, stri);
+    if (!st) st = sort_by_triangle(pp, pn, stri, n, pred->nt);
     if (st) {
         sdc__fail(diag, st, 0, -1, "cannot sample the predicted mesh: %s",
                   st == SDC_ERR_INVALID ? "it has zero surface area" : sdc_status_str(st));
@@ -424,6 +457,7 @@ done:
     free(i_gp);
     free(ef_p);
     free(ef_g);
+    free(stri);
     free(ep);
     free(eg);
     free(nodes);

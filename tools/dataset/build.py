@@ -504,32 +504,56 @@ def mesh_item(c):
         if not info["ok"]:
             rec.update(status="rejected", reason=info["reason"])
             return _save(rp, rec, t)
-        if c["source"] == "csg" and info["components"] > 1:
-            rec.update(status="rejected", reason="csg-disconnected")
-            return _save(rp, rec, t)
         mp = os.path.join(cache, "meshes", c["id"] + ".off")
         meshutil.write_off_atomic(mp, v, f)
         rec["triangles"], rec["vertices"] = int(len(f)), int(len(v))
         rec["components"] = info["components"]
         rec["fingerprint"] = meshutil.fingerprint(v, f)
         rec["signature"] = meshutil.shape_signature(v, f)
+        repairs = []
+        if info.get("reoriented_triangles"):
+            repairs.append("reoriented %d triangles" % info["reoriented_triangles"])
+        if info.get("cavities"):
+            repairs.append("%d inner shells face inward" % info["cavities"])
         if CFG["selfx"]:
             t0 = time.time()
+            uni = os.path.join(tmpdir, "union.off")
             try:
-                r = _run([CFG["selfx"], mp], CFG["selfx_timeout"])
+                r = _run([CFG["selfx"], mp, "--union", uni], CFG["selfx_timeout"])
                 out = r.stdout.strip()
+                rec["selfx_note"] = r.stderr.strip()[-200:]
             except subprocess.TimeoutExpired:
                 out = "timeout"
+            if out.startswith("selfx union") and os.path.exists(uni):
+                # overlapping closed shells: replaced by their union (CGAL corefinement)
+                v, f = meshutil.read_mesh(uni)
+                v, f, info2 = meshutil.check_and_repair(v, f)
+                rec["check_union"] = info2
+                if info2["ok"]:
+                    meshutil.write_off_atomic(mp, v, f)
+                    repairs.append("union of %s overlapping shells" % out.split()[-1])
+                    rec["triangles"], rec["vertices"] = int(len(f)), int(len(v))
+                    rec["components"] = info2["components"]
+                    rec["fingerprint"] = meshutil.fingerprint(v, f)
+                    rec["signature"] = meshutil.shape_signature(v, f)
+                    out = "selfx 0"
+                else:
+                    out = "union-bad"
             t["selfx"] = time.time() - t0
             if out != "selfx 0":
                 os.remove(mp)
                 rec.update(status="rejected",
-                           reason={"selfx 1": "self-intersecting",
+                           reason={"selfx 1": "self-intersecting", "union-bad": "self-intersecting",
                                    "timeout": "selfx-timeout"}.get(out, "selfx-failed"))
                 return _save(rp, rec, t)
             rec["selfx_checked"] = True
         else:
             rec["selfx_checked"] = False
+        if c["source"] == "csg" and rec["components"] > 1:
+            os.remove(mp)
+            rec.update(status="rejected", reason="csg-disconnected")
+            return _save(rp, rec, t)
+        rec["repairs"] = "; ".join(repairs)
         rec["mesh"] = os.path.relpath(mp, CFG["out"])
         rec["status"] = "ok"
         return _save(rp, rec, t)
@@ -730,7 +754,7 @@ def main():
         log("warning: no CGAL self-intersection checker (%s): the filter is skipped" % selfx)
         selfx = ""
     CFG.update(cache=cache, out=out, curv=a.curv, timeout=a.timeout, selfx=selfx,
-               selfx_timeout=600, rec_version=1)
+               selfx_timeout=600, rec_version=2)
     if a.retry_rejected:
         for c in sel:
             r = read_json(os.path.join(cache, "items", c["id"] + ".json"))
@@ -808,13 +832,13 @@ def main():
     # ---- manifest + stats
     allres = sorted(set(res + test_res))
     cols = ["id", "split", "group", "source", "package", "package_version", "path", "licence",
-            "triangles", "vertices", "components", "mesh"] + ["grid_%d" % n for n in allres]
+            "triangles", "vertices", "components", "repairs", "mesh"] + ["grid_%d" % n for n in allres]
     lines = ["\t".join(cols)]
     missing = 0
     for r in sorted(kept, key=lambda r: r["id"]):
         row = [r["id"], r["split"], r["group"], r["source"], r["package"], r["version_pkg"],
                r["path"], r["licence"], str(r["triangles"]), str(r["vertices"]),
-               str(r["components"]), r["mesh"]]
+               str(r["components"]), r.get("repairs", ""), r["mesh"]]
         for n in allres:
             want = n in res or (n in test_res and r["split"] == "test")
             g = os.path.join("grids", str(n), r["id"] + ".npy")

@@ -316,15 +316,19 @@ def check_and_repair(v, f, max_components=256):
         if signed_volume(v, g[idx]) < 0:
             g[idx] = g[idx][:, ::-1]
     if ncomp > 1:
+        # shell c is nested in shell d when every probe vertex of c is inside d (overlapping
+        # parts are not nested: some of their vertices are outside)
         depth = np.zeros(ncomp, int)
         for c, idx in enumerate(comps):
-            p = v[g[idx[0]]].mean(0)  # a point on shell c (centroid of one triangle)
+            vs = np.unique(g[idx])
+            probes = v[vs[np.linspace(0, len(vs) - 1, min(16, len(vs))).astype(int)]]
             for d, jdx in enumerate(comps):
-                if d != c and winding_number(v, g[jdx], p) > 0.5:
+                if d != c and all(winding_number(v, g[jdx], p) > 0.5 for p in probes):
                     depth[c] += 1
         for c, idx in enumerate(comps):
             if depth[c] % 2 == 1:
                 g[idx] = g[idx][:, ::-1]
+        info["cavities"] = int((depth % 2 == 1).sum())
     vol = signed_volume(v, g)
     info["volume_rel"] = vol / diag ** 3
     if vol <= 1e-9 * diag ** 3:

@@ -7,7 +7,7 @@
 //       individually non-self-intersecting shells overlap, replace it by their union
 //       (CGAL corefinement, exact predicates) and print "selfx union K" (K shells merged)
 //       after checking that the union itself does not self-intersect; OUT.off is written
-//       to OUT.off.tmp first and renamed.
+//       to OUT.off.tmp.off first and renamed.
 // Exit status 0 when a verdict was printed, 2 when the mesh cannot be read.
 // CGAL::Polygon_mesh_processing::does_self_intersect: triangles sharing a vertex or an edge
 // count only if they also meet elsewhere.
@@ -53,8 +53,10 @@ int main(int argc, char **argv) {
 
     std::vector<Mesh> parts;
     PMP::split_connected_components(m, parts);
-    if (parts.size() < 2)
+    if (parts.size() < 2) {
+        std::cerr << "selfx: no union: one shell\n";
         return verdict("1");
+    }
     for (const Mesh &p : parts) {
         if (!CGAL::is_closed(p) || PMP::does_self_intersect(p) || PMP::volume(p) <= 0) {
             std::cerr << "selfx: no union: a shell " << (!CGAL::is_closed(p) ? "is open"
@@ -79,9 +81,11 @@ int main(int argc, char **argv) {
         acc = std::move(res);
     }
     acc.collect_garbage();
-    if (!CGAL::is_closed(acc) || PMP::does_self_intersect(acc))
+    if (!CGAL::is_closed(acc) || PMP::does_self_intersect(acc)) {
+        std::cerr << "selfx: no union: the union is open or self-intersects\n";
         return verdict("1");
-    std::string tmp = out + ".tmp";
+    }
+    std::string tmp = out + ".tmp.off";  // the writer picks the format by extension
     if (!CGAL::IO::write_polygon_mesh(tmp, acc, CGAL::parameters::stream_precision(17))) {
         std::remove(tmp.c_str());
         return verdict("1");

@@ -267,9 +267,27 @@ def tube(A, B, with_center):
             best = (cost[n, m][0], tris[::-1])
     tris = best[1]
     if with_center:
-        k = max(range(len(tris)), key=lambda t: (area(*tris[t]), -t))
-        u, v, w = tris[k]
-        tris = tris[:k] + [(CENTER, u, v), (CENTER, v, w), (CENTER, w, u)] + tris[k + 1:]
+        # the interior vertex splits the band's worst rung (one inside a face if there is one,
+        # which removes it) or, failing that, its largest triangle; +2 triangles either way
+        rungs = [(t[k], t[(k + 1) % 3]) for t in tris for k in range(3)
+                 if (t[k] in A) != (t[(k + 1) % 3] in A)]
+        worst = max(rungs, key=lambda r: (rung_cost(*r), area(r[0], r[1], CENTER), r))
+        if rung_cost(*worst) > 0:
+            u, v = worst
+            out = []
+            for t in tris:
+                ks = [k for k in range(3) if {t[k], t[(k + 1) % 3]} == {u, v}]
+                if ks:
+                    k = ks[0]
+                    x, y, z = t[k], t[(k + 1) % 3], t[(k + 2) % 3]
+                    out += [(x, CENTER, z), (CENTER, y, z)]
+                else:
+                    out.append(t)
+            tris = out
+        else:
+            k = max(range(len(tris)), key=lambda t: (area(*tris[t]), -t))
+            u, v, w = tris[k]
+            tris = tris[:k] + [(CENTER, u, v), (CENTER, v, w), (CENTER, w, u)] + tris[k + 1:]
     return tris
 
 def tiling(loops, join=None, center_tube=False):

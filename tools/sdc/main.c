@@ -13,6 +13,8 @@ static const command commands[] = {
     { "mesh", cmd_mesh, "mesh a signed distance grid (.npy, .sdf) into a triangle mesh" },
     { "info", cmd_info, "describe a grid or mesh file" },
     { "gen", cmd_gen, "write an analytic SDF grid (sphere, torus, box, csg)" },
+    { "sdf", cmd_sdf, "exact signed distance grid of a triangle mesh (winding-number sign)" },
+    { "eval", cmd_eval, "compare a predicted mesh with a ground truth (CD, NC, ECD, SI, LSD, IoU)" },
 };
 
 static void usage(FILE *f)

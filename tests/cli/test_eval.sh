@@ -1,0 +1,95 @@
+#!/bin/sh
+# End-to-end tests of 'sdc eval': usage errors, bad and empty meshes, one pair (text, JSON,
+# CSV), determinism across thread counts, batch mode over folders and a manifest with bad
+# entries reported and skipped. Prints "N passed, N failed".
+set -u
+SDC=${SDC:-${SDC_BUILD:-build/release}/sdc}
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+pass=0; fail=0
+ok()  { pass=$((pass + 1)); }
+bad() { fail=$((fail + 1)); echo "FAIL: $*" >&2; }
+expect() {
+    code=$1; shift
+    "$@" >"$T/out" 2>"$T/err"; rc=$?
+    if [ "$rc" -eq "$code" ]; then ok; else bad "exit $rc (want $code): $*"; cat "$T/err" >&2; fi
+}
+says()    { if grep -q -- "$1" "$T/err"; then ok; else bad "stderr lacks '$1'"; cat "$T/err" >&2; fi; }
+prints()  { if grep -q -- "$1" "$T/out"; then ok; else bad "stdout lacks '$1'"; cat "$T/out" >&2; fi; }
+
+# A box [-s, s]^3 as an OFF file.
+box() {
+    s=$1
+    printf 'OFF\n8 12 0\n' >"$2"
+    for x in -$s $s; do for y in -$s $s; do for z in -$s $s; do echo "$x $y $z" >>"$2"; done; done; done
+    cat >>"$2" <<'F'
+3 0 1 3
+3 0 3 2
+3 4 6 7
+3 4 7 5
+3 0 4 5
+3 0 5 1
+3 2 3 7
+3 2 7 6
+3 0 2 6
+3 0 6 4
+3 1 5 7
+3 1 7 3
+F
+}
+box 0.3 "$T/a.off"
+box 0.31 "$T/b.off"
+printf 'OFF\n0 0 0\n' >"$T/empty.off"
+printf 'this is not a mesh\n' >"$T/garbage.obj"
+FAST="--samples 5000 --iou-res 16 --lsdp-res 16 --quiet"
+
+expect 0 "$SDC" eval --help; prints "usage: sdc eval"
+expect 2 "$SDC" eval; says "no meshes"
+expect 2 "$SDC" eval "$T/a.off"; says "no ground-truth"
+expect 2 "$SDC" eval "$T/a.off" "$T/b.off" --frob; says "unknown option"
+expect 2 "$SDC" eval "$T/a.off" "$T/b.off" --samples 0; says "samples"
+expect 2 "$SDC" eval "$T/a.off" "$T/b.off" --normalize xx; says "normalize"
+expect 2 "$SDC" eval --pred-dir "$T"; says "gt-dir"
+expect 2 "$SDC" eval --manifest x --pred-dir "$T" --gt-dir "$T"; says "exclude"
+expect 1 "$SDC" eval "$T/empty.off" "$T/a.off" $FAST; says "empty"
+expect 1 "$SDC" eval "$T/a.off" "$T/garbage.obj" $FAST; says "garbage.obj"
+expect 1 "$SDC" eval "$T/a.off" "$T/missing.off" $FAST; says "missing.off"
+
+# One pair: a box against itself, then against a slightly larger box.
+expect 0 "$SDC" eval "$T/a.off" "$T/a.off" $FAST --json
+prints '"iou": 100'; prints '"si": 0'; prints '"p2s": 0'; prints '"watertight": 1'
+expect 0 "$SDC" eval "$T/b.off" "$T/a.off" $FAST --threads 1 --json
+sed 's/"seconds": [^,}]*//' "$T/out" >"$T/j1"
+expect 0 "$SDC" eval "$T/b.off" "$T/a.off" $FAST --threads 2 --json
+sed 's/"seconds": [^,}]*//' "$T/out" >"$T/j2"
+if cmp -s "$T/j1" "$T/j2"; then ok; else bad "JSON differs between 1 and 2 threads"; fi
+# The boxes are 0.01 apart: LSD-A = 10 (x 1e-3).
+if grep -q '"lsd_a": 10[,.]' "$T/j1" || grep -q '"lsd_a": 9\.99' "$T/j1"; then ok; else bad "lsd_a of the boxes"; cat "$T/j1" >&2; fi
+expect 0 "$SDC" eval "$T/b.off" "$T/a.off" $FAST --csv "$T/one.csv"
+prints "lsd_a"
+if [ "$(wc -l <"$T/one.csv")" -eq 2 ] && head -1 "$T/one.csv" | grep -q '^name,pred,gt,status,error,cd,'; then ok; else bad "single-pair CSV"; fi
+
+# Batch over folders: a (ok), b (ok), bad (garbage prediction), lonely (no GT).
+mkdir -p "$T/pred" "$T/gt"
+cp "$T/a.off" "$T/pred/a.off"; cp "$T/b.off" "$T/gt/a.ply.off" 2>/dev/null
+cp "$T/b.off" "$T/pred/b.off"; cp "$T/a.off" "$T/gt/b.off"
+cp "$T/a.off" "$T/gt/a.off"
+cp "$T/garbage.obj" "$T/pred/bad.obj"; cp "$T/a.off" "$T/gt/bad.off"
+cp "$T/a.off" "$T/pred/lonely.off"
+echo "readme" >"$T/pred/README.txt"
+expect 0 "$SDC" eval --pred-dir "$T/pred" --gt-dir "$T/gt" --csv "$T/batch.csv" $FAST
+prints "4 pairs: 2 evaluated, 2 failed"; prints "lonely: no ground-truth"; says "bad: skipped"
+if [ "$(wc -l <"$T/batch.csv")" -eq 5 ] && grep -q '^bad,.*,failed,' "$T/batch.csv" && grep -q '^a,.*,ok,' "$T/batch.csv"; then ok; else bad "batch CSV"; cat "$T/batch.csv" >&2; fi
+expect 0 "$SDC" eval --pred-dir "$T/pred" --gt-dir "$T/gt" --json $FAST
+prints '"ok": 2, "failed": 2'
+
+# Manifest: paths relative to its folder, comments, a line without a TAB.
+printf '# pred\tgt\npred/a.off\tgt/a.off\npred/b.off\tgt/b.off\nno-tab-here\n\n' >"$T/list.tsv"
+expect 0 "$SDC" eval --manifest "$T/list.tsv" $FAST
+prints "3 pairs: 2 evaluated, 1 failed"; prints "TAB"
+expect 1 "$SDC" eval --manifest "$T/nope.tsv" $FAST
+printf '# nothing\n' >"$T/none.tsv"
+expect 1 "$SDC" eval --manifest "$T/none.tsv" $FAST; says "no pairs"
+
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]

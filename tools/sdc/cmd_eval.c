@@ -1,0 +1,736 @@
+/* sdc eval: a predicted mesh against a ground-truth mesh, or a batch of such pairs. */
+#include <ctype.h>
+#include <dirent.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <unistd.h>
+#include "cli.h"
+#include "sdc/metrics.h"
+
+static void eval_usage(FILE *f)
+{
+    fprintf(f,
+            "usage: sdc eval PRED GT [--json] [--csv OUT] [options]\n"
+            "       sdc eval --pred-dir D1 --gt-dir D2 [--csv OUT] [--json] [options]\n"
+            "       sdc eval --manifest FILE [--csv OUT] [--json] [options]\n"
+            "\n"
+            "Compares a predicted mesh with a ground-truth mesh (definitions: docs/metrics.md).\n"
+            "Printed in the paper's units: CD, ECD, LSD and point-to-surface distances x 1e3;\n"
+            "NC, F1, IoU and angle fractions in %%. Batch mode pairs files of the two folders by\n"
+            "stem (a.obj with a.ply, ...) or reads a manifest of 'pred<TAB>gt' lines (paths\n"
+            "relative to the manifest's folder, '#' comments), writes one CSV row per pair and\n"
+            "prints the means; a pair that fails is reported and skipped.\n"
+            "  --samples N        surface samples per mesh [default: 100000]\n"
+            "  --seed S           sampling seed (the GT's samples depend only on it) [default: 0]\n"
+            "  --threads N        worker threads [default: all processors]; results identical\n"
+            "  --normalize M      none: the meshes' coordinates [default]; diag: both meshes\n"
+            "                     scaled so the GT's bounding box has diagonal 1 (NDC); sdf: the\n"
+            "                     GT mapped as 'sdc sdf' normalises it (prediction untouched)\n"
+            "  --margin M         margin of --normalize sdf [default: 1/32]\n"
+            "  --tau T            F1 distance threshold [default: 0.003]\n"
+            "  --edge-radius R    edge-point radius [default: 0.004]\n"
+            "  --edge-cos C       edge-point |cos| threshold [default: 0.2]\n"
+            "  --lsdp-res N       LSD-P grid cells per axis [default: 64]\n"
+            "  --lsdp-band B      LSD-P band half-width in cells [default: 2]\n"
+            "  --iou-res N        IoU voxels per axis [default: 64]\n"
+            "  --no-si            skip self-intersections;  --no-gt-si: of the GT only\n"
+            "  --no-iou           skip IoU;  --no-lsdp: skip LSD-P\n"
+            "  --json             one JSON object (single pair), or the summary as JSON (batch)\n"
+            "  --csv OUT          per-pair CSV (written atomically at the end)\n"
+            "  --quiet            no progress bar\n");
+}
+
+/* ---- the columns: one table for the CSV, the JSON and the text output -------------------- */
+
+typedef enum col_kind { K_DIST, K_PCT, K_INT, K_RAW } col_kind;
+
+typedef struct column {
+    const char *name;
+    col_kind kind; /* K_DIST: x 1e3; K_PCT: x 100; K_INT: a count; K_RAW: as is */
+    const char *what;
+} column;
+
+static const column columns[] = {
+    { "cd", K_DIST, "Chamfer distance, unsquared, sum of the two mean directions (paper)" },
+    { "cd_pred_to_gt", K_DIST, "mean nearest-sample distance, prediction to GT" },
+    { "cd_gt_to_pred", K_DIST, "mean nearest-sample distance, GT to prediction" },
+    { "cd_sq_1e5", K_RAW, "NDC's CD: mean squared distances summed, x 1e5" },
+    { "nc", K_PCT, "normal consistency, mean |cos| both ways" },
+    { "f1", K_PCT, "F1 at tau" },
+    { "precision", K_PCT, "prediction samples within tau of the GT samples" },
+    { "recall", K_PCT, "GT samples within tau of the prediction samples" },
+    { "ecd", K_DIST, "edge Chamfer distance (0 if the GT has no edge points; empty if only the "
+                     "prediction has none)" },
+    { "ecd_case", K_INT, "0 both have edge points, 1 the GT has none, 2 the prediction has none" },
+    { "edge_pred", K_INT, "edge points among the prediction samples" },
+    { "edge_gt", K_INT, "edge points among the GT samples" },
+    { "edge_f1", K_PCT, "F1 of the edge-point sets" },
+    { "edge_to_surface", K_DIST, "mean distance of GT edge points to the predicted surface" },
+    { "p2s", K_DIST, "point-to-surface Chamfer distance (no sampling floor)" },
+    { "p2s_pred_to_gt", K_DIST, "prediction samples to the GT surface" },
+    { "p2s_gt_to_pred", K_DIST, "GT samples to the predicted surface" },
+    { "lsd_a", K_DIST, "LSD-A: GT samples to the predicted surface (paper)" },
+    { "lsd_p", K_DIST, "LSD-P: mean | |d_gt| - |d_pred| | at grid nodes near the GT" },
+    { "lsd_p_nodes", K_INT, "grid nodes of LSD-P" },
+    { "iou", K_PCT, "3D IoU of the occupancy grids" },
+    { "si", K_INT, "self-intersecting triangles of the prediction (incl. degenerate)" },
+    { "si_pairs", K_INT, "intersecting triangle pairs of the prediction" },
+    { "si_degenerate", K_INT, "degenerate (collinear) triangles of the prediction" },
+    { "gt_si", K_INT, "self-intersecting triangles of the GT" },
+    { "pred_vertices", K_INT, "prediction vertices" },
+    { "pred_triangles", K_INT, "prediction triangles" },
+    { "gt_vertices", K_INT, "GT vertices" },
+    { "gt_triangles", K_INT, "GT triangles" },
+    { "angles_lt10", K_PCT, "prediction triangle angles under 10 degrees" },
+    { "angles_lt20", K_PCT, "prediction triangle angles under 20 degrees" },
+    { "angles_lt30", K_PCT, "prediction triangle angles under 30 degrees" },
+    { "min_angle", K_RAW, "smallest prediction triangle angle, degrees" },
+    { "boundary_edges", K_INT, "prediction edges with one triangle" },
+    { "nonmanifold_edges", K_INT, "prediction edges with three or more triangles" },
+    { "watertight", K_INT, "1 if the prediction has no boundary and no non-manifold edge" },
+    { "gt_boundary_edges", K_INT, "GT edges with one triangle" },
+    { "gt_nonmanifold_edges", K_INT, "GT edges with three or more triangles" },
+    { "seconds", K_RAW, "evaluation time" },
+};
+#define NCOL (sizeof columns / sizeof columns[0])
+
+/* Column values in output units; NaN where undefined or skipped. */
+static void values_of(const sdc_eval_result *r, double seconds, double *v)
+{
+    const double nan = NAN;
+    double ang = r->angles_pred.angles ? (double)r->angles_pred.angles : nan;
+    double out[] = {
+        r->cd, r->cd_pred_to_gt, r->cd_gt_to_pred, r->cd_squared * 1e5, r->nc, r->f1,
+        r->precision, r->recall, r->ecd, (double)r->ecd_case, (double)r->edge_pred,
+        (double)r->edge_gt, r->edge_f1, r->edge_to_surface, r->p2s, r->p2s_pred_to_gt,
+        r->p2s_gt_to_pred, r->lsd_a, r->lsd_p, (double)r->lsd_p_nodes, r->iou,
+        r->si_done ? (double)r->si_pred.si : nan, r->si_done ? (double)r->si_pred.pairs : nan,
+        r->si_done ? (double)r->si_pred.degenerate : nan,
+        r->si_gt_done ? (double)r->si_gt.si : nan, (double)r->pred_vertices,
+        (double)r->pred_triangles, (double)r->gt_vertices, (double)r->gt_triangles,
+        (double)r->angles_pred.below[0] / ang, (double)r->angles_pred.below[1] / ang,
+        (double)r->angles_pred.below[2] / ang, r->angles_pred.min_deg,
+        (double)r->topo_pred.boundary_edges, (double)r->topo_pred.nonmanifold_edges,
+        (double)(r->topo_pred.boundary_edges == 0 && r->topo_pred.nonmanifold_edges == 0),
+        (double)r->topo_gt.boundary_edges, (double)r->topo_gt.nonmanifold_edges, seconds,
+    };
+    _Static_assert(sizeof out / sizeof out[0] == NCOL, "one value per column");
+    for (size_t c = 0; c < NCOL; c++) {
+        double x = out[c];
+        if (columns[c].kind == K_DIST) x *= 1e3;
+        else if (columns[c].kind == K_PCT) x *= 100;
+        v[c] = x;
+    }
+}
+
+static void fmt_value(char *buf, size_t n, const column *c, double v)
+{
+    if (!isfinite(v)) snprintf(buf, n, "%s", "");
+    else if (c->kind == K_INT) snprintf(buf, n, "%.0f", v);
+    else snprintf(buf, n, "%.6g", v);
+}
+
+/* ---- output helpers ------------------------------------------------------------------- */
+
+static void json_string(FILE *f, const char *s)
+{
+    fputc('"', f);
+    for (const unsigned char *p = (const unsigned char *)s; *p; p++) {
+        if (*p == '"' || *p == '\\') fprintf(f, "\\%c", *p);
+        else if (*p < 0x20) fprintf(f, "\\u%04x", *p);
+        else fputc(*p, f);
+    }
+    fputc('"', f);
+}
+
+/* CSV field: quoted when it holds a comma, quote or newline. */
+static sdc_status csv_field(sdc_sink *s, const char *x)
+{
+    if (!strpbrk(x, ",\"\n\r")) return s->write(s->ctx, x, strlen(x));
+    sdc_status st = s->write(s->ctx, "\"", 1);
+    for (const char *p = x; *p && !st; p++)
+        st = *p == '"' ? s->write(s->ctx, "\"\"", 2) : s->write(s->ctx, p, 1);
+    return st ? st : s->write(s->ctx, "\"", 1);
+}
+
+static sdc_status csv_put(sdc_sink *s, const char *x)
+{
+    return s->write(s->ctx, x, strlen(x));
+}
+
+static sdc_status emit_buf(sdc_sink *sink, const void *ctx)
+{
+    const sdc_membuf *b = ctx;
+    return b->size ? sink->write(sink->ctx, b->data, b->size) : SDC_OK;
+}
+
+/* ---- one pair ------------------------------------------------------------------------- */
+
+typedef struct pair {
+    char *name, *pred, *gt; /* owned */
+    const char *why;        /* set when the pair could not even be formed (missing GT) */
+} pair;
+
+/* Evaluates one pair: 0 and v filled, or -1 with why (a message). */
+static int eval_pair(const char *pred_path, const char *gt_path, const sdc_eval_options *o,
+                     sdc_eval_result *r, double *v, char *why, size_t nwhy)
+{
+    sdc_mesh p = { 0 }, g = { 0 };
+    sdc_diag d = { { 0 }, 0, -1 };
+    int rc = -1;
+    double t0 = cli_now();
+    sdc_status st = sdc_mesh_read(&p, pred_path, &d);
+    if (st) {
+        snprintf(why, nwhy, "%s: %s", pred_path, d.msg[0] ? d.msg : sdc_status_str(st));
+        goto done;
+    }
+    st = sdc_mesh_read(&g, gt_path, &d);
+    if (st) {
+        snprintf(why, nwhy, "%s: %s", gt_path, d.msg[0] ? d.msg : sdc_status_str(st));
+        goto done;
+    }
+    memset(&d, 0, sizeof d);
+    st = sdc_eval(&p, &g, o, r, &d);
+    if (st) {
+        snprintf(why, nwhy, "%s", d.msg[0] ? d.msg : sdc_status_str(st));
+        goto done;
+    }
+    values_of(r, cli_now() - t0, v);
+    rc = 0;
+done:
+    sdc_mesh_free(&p);
+    sdc_mesh_free(&g);
+    return rc;
+}
+
+static void print_text(const char *pred, const char *gt, const sdc_eval_options *o,
+                       const sdc_eval_result *r, const double *v)
+{
+    printf("%s vs %s (%zu samples per mesh, seed %llu)\n", pred, gt, r->samples,
+           (unsigned long long)o->seed);
+    for (size_t c = 0; c < NCOL; c++) {
+        char buf[64];
+        fmt_value(buf, sizeof buf, &columns[c], v[c]);
+        const char *unit = columns[c].kind == K_DIST ? "x1e-3" : columns[c].kind == K_PCT ? "%" : "";
+        printf("  %-20s %12s %-6s %s\n", columns[c].name, buf[0] ? buf : "-", unit, columns[c].what);
+    }
+    if (r->ecd_case == SDC_ECD_NO_GT_EDGES)
+        printf("note: the ground truth has no edge points: ECD is 0 by convention\n");
+    else if (r->ecd_case == SDC_ECD_NO_PRED_EDGES)
+        printf("note: the prediction has no edge points: ECD is undefined; see edge_to_surface\n");
+}
+
+static void print_json(const char *pred, const char *gt, const sdc_eval_options *o,
+                       const sdc_eval_result *r, const double *v)
+{
+    printf("{\"pred\": ");
+    json_string(stdout, pred);
+    printf(", \"gt\": ");
+    json_string(stdout, gt);
+    printf(", \"samples\": %zu, \"seed\": %llu, \"units\": {\"distances\": 1e-3, \"fractions\": "
+           "\"percent\"}",
+           r->samples, (unsigned long long)o->seed);
+    for (size_t c = 0; c < NCOL; c++) {
+        if (!isfinite(v[c])) printf(", \"%s\": null", columns[c].name);
+        else if (columns[c].kind == K_INT) printf(", \"%s\": %.0f", columns[c].name, v[c]);
+        else printf(", \"%s\": %.9g", columns[c].name, v[c]);
+    }
+    printf("}\n");
+}
+
+/* ---- batch ---------------------------------------------------------------------------- */
+
+static const char *mesh_exts[] = { ".obj", ".ply", ".stl", ".off" };
+
+static int is_mesh_name(const char *s)
+{
+    size_t n = strlen(s);
+    for (size_t e = 0; e < 4; e++)
+        if (n > 4 && strcasecmp(s + n - 4, mesh_exts[e]) == 0) return 1;
+    return 0;
+}
+
+static char *str_dup(const char *s)
+{
+    size_t n = strlen(s) + 1;
+    char *d = malloc(n);
+    if (d) memcpy(d, s, n);
+    return d;
+}
+
+static char *join(const char *dir, const char *name)
+{
+    size_t n = strlen(dir) + strlen(name) + 2;
+    char *p = malloc(n);
+    if (p) snprintf(p, n, "%s%s%s", dir, (*dir && dir[strlen(dir) - 1] != '/') ? "/" : "", name);
+    return p;
+}
+
+static int cmp_str(const void *a, const void *b)
+{
+    return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+/* The mesh files of a folder, sorted by name. Returns the count, or -1. */
+static long list_meshes(const char *dir, char ***out)
+{
+    DIR *d = opendir(dir);
+    if (!d) return -1;
+    char **v = NULL;
+    size_t n = 0, cap = 0;
+    struct dirent *e;
+    while ((e = readdir(d))) {
+        if (e->d_name[0] == '.' || !is_mesh_name(e->d_name)) continue;
+        if (n == cap) {
+            cap = cap ? 2 * cap : 64;
+            char **nv = realloc(v, cap * sizeof *nv);
+            if (!nv) break;
+            v = nv;
+        }
+        if (!(v[n] = str_dup(e->d_name))) break;
+        n++;
+    }
+    closedir(d);
+    if (n) qsort(v, n, sizeof *v, cmp_str);
+    *out = v;
+    return (long)n;
+}
+
+static char *stem_of(const char *name)
+{
+    const char *b = strrchr(name, '/');
+    b = b ? b + 1 : name;
+    char *s = str_dup(b);
+    if (s) {
+        char *dot = strrchr(s, '.');
+        if (dot && dot != s) *dot = 0;
+    }
+    return s;
+}
+
+static int push_pair(pair **v, size_t *n, size_t *cap, char *name, char *pred, char *gt,
+                     const char *why)
+{
+    if (*n == *cap) {
+        *cap = *cap ? 2 * *cap : 64;
+        pair *nv = realloc(*v, *cap * sizeof *nv);
+        if (!nv) return -1;
+        *v = nv;
+    }
+    (*v)[*n].name = name;
+    (*v)[*n].pred = pred;
+    (*v)[*n].gt = gt;
+    (*v)[*n].why = why;
+    (*n)++;
+    return 0;
+}
+
+static long pairs_from_dirs(const char *pd, const char *gd, pair **out)
+{
+    char **pf = NULL, **gf = NULL;
+    long np = list_meshes(pd, &pf), ng = list_meshes(gd, &gf);
+    if (np < 0 || ng < 0) {
+        cli_error("cannot read the folder '%s'", np < 0 ? pd : gd);
+        for (long i = 0; i < np; i++) free(pf[i]);
+        for (long i = 0; i < ng; i++) free(gf[i]);
+        free(pf);
+        free(gf);
+        return -1;
+    }
+    pair *v = NULL;
+    size_t n = 0, cap = 0;
+    for (long i = 0; i < np; i++) {
+        char *stem = stem_of(pf[i]);
+        const char *match = NULL;
+        for (long j = 0; j < ng && !match; j++) {
+            char *gs = stem_of(gf[j]);
+            if (gs && stem && strcmp(gs, stem) == 0) match = gf[j];
+            free(gs);
+        }
+        push_pair(&v, &n, &cap, stem, join(pd, pf[i]), match ? join(gd, match) : NULL,
+                  match ? NULL : "no ground-truth file with this stem");
+    }
+    for (long i = 0; i < np; i++) free(pf[i]);
+    for (long i = 0; i < ng; i++) free(gf[i]);
+    free(pf);
+    free(gf);
+    *out = v;
+    return (long)n;
+}
+
+static long pairs_from_manifest(const char *path, pair **out)
+{
+    unsigned char *data;
+    size_t size;
+    sdc_diag d = { { 0 }, 0, -1 };
+    sdc_status st = sdc_read_file(path, (size_t)1 << 28, &data, &size, &d);
+    if (st) {
+        cli_error_status(path, st, &d);
+        return -1;
+    }
+    char *dir = str_dup(path);
+    char *slash = dir ? strrchr(dir, '/') : NULL;
+    if (slash) slash[1] = 0;
+    else if (dir) dir[0] = 0;
+    pair *v = NULL;
+    size_t n = 0, cap = 0;
+    long line = 0;
+    for (char *s = (char *)data; s && *s;) {
+        char *nl = strchr(s, '\n');
+        if (nl) *nl = 0;
+        line++;
+        size_t len = strlen(s);
+        if (len && s[len - 1] == '\r') s[--len] = 0;
+        char *p = s;
+        while (*p == ' ') p++;
+        if (*p && *p != '#') {
+            char *tab = strchr(p, '\t');
+            if (!tab) {
+                char *name = malloc(32);
+                if (name) snprintf(name, 32, "line %ld", line);
+                push_pair(&v, &n, &cap, name, str_dup(p), NULL,
+                          "manifest line without a TAB between pred and gt");
+            } else {
+                *tab = 0;
+                char *g = tab + 1;
+                char *tab2 = strchr(g, '\t'); /* extra columns are ignored */
+                if (tab2) *tab2 = 0;
+                char *pp = p[0] == '/' ? str_dup(p) : join(dir ? dir : "", p);
+                char *gp = g[0] == '/' ? str_dup(g) : join(dir ? dir : "", g);
+                push_pair(&v, &n, &cap, stem_of(p), pp, gp, g[0] ? NULL : "empty gt path");
+            }
+        }
+        s = nl ? nl + 1 : NULL;
+    }
+    free(dir);
+    free(data);
+    *out = v;
+    return (long)n;
+}
+
+static void progress(size_t done, size_t total, const char *name)
+{
+    int w = 30, fill = total ? (int)(w * done / total) : w;
+    fprintf(stderr, "\r[%.*s%*s] %zu/%zu %-30.30s", fill, "##############################",
+            w - fill, "", done, total, name ? name : "");
+    if (done == total) fputc('\n', stderr);
+    fflush(stderr);
+}
+
+static int run_batch(pair *v, size_t n, const sdc_eval_options *o, const char *csv, int json,
+                     int quiet)
+{
+    sdc_membuf buf = { 0 };
+    sdc_sink s = sdc_membuf_sink(&buf);
+    csv_put(&s, "name,pred,gt,status,error");
+    for (size_t c = 0; c < NCOL; c++) {
+        csv_put(&s, ",");
+        csv_put(&s, columns[c].name);
+    }
+    csv_put(&s, "\n");
+    double *sum = calloc(NCOL, sizeof *sum);
+    size_t *cnt = calloc(NCOL, sizeof *cnt);
+    double *val = malloc(NCOL * sizeof *val);
+    char **why = calloc(n ? n : 1, sizeof *why);
+    if (!sum || !cnt || !val || !why) {
+        cli_error("out of memory");
+        return 1;
+    }
+    size_t ok = 0, failed = 0;
+    int bar = !quiet && isatty(2);
+    for (size_t i = 0; i < n; i++) {
+        if (bar) progress(i, n, v[i].name);
+        char msg[512] = "";
+        sdc_eval_result r;
+        int rc = -1;
+        if (v[i].why) snprintf(msg, sizeof msg, "%s", v[i].why);
+        else if (!v[i].name || !v[i].pred || !v[i].gt) snprintf(msg, sizeof msg, "out of memory");
+        else rc = eval_pair(v[i].pred, v[i].gt, o, &r, val, msg, sizeof msg);
+        csv_field(&s, v[i].name ? v[i].name : "");
+        csv_put(&s, ",");
+        csv_field(&s, v[i].pred ? v[i].pred : "");
+        csv_put(&s, ",");
+        csv_field(&s, v[i].gt ? v[i].gt : "");
+        csv_put(&s, rc ? ",failed," : ",ok,");
+        csv_field(&s, rc ? msg : "");
+        for (size_t c = 0; c < NCOL; c++) {
+            char b[64] = "";
+            if (!rc) fmt_value(b, sizeof b, &columns[c], val[c]);
+            csv_put(&s, ",");
+            csv_put(&s, b);
+            if (!rc && isfinite(val[c])) {
+                sum[c] += val[c];
+                cnt[c]++;
+            }
+        }
+        csv_put(&s, "\n");
+        if (rc) {
+            failed++;
+            why[i] = str_dup(msg);
+            if (bar) fputc('\n', stderr);
+            fprintf(stderr, "sdc: warning: %s: skipped: %s\n", v[i].name ? v[i].name : "?", msg);
+        } else {
+            ok++;
+        }
+    }
+    if (bar) progress(n, n, "");
+    int rc = 0;
+    if (csv) {
+        sdc_diag d = { { 0 }, 0, -1 };
+        sdc_status st = sdc_write_atomic(csv, emit_buf, &buf, &d);
+        if (st) {
+            cli_error_status(csv, st, &d);
+            rc = 1;
+        }
+    }
+    if (json) {
+        printf("{\"pairs\": %zu, \"ok\": %zu, \"failed\": %zu, \"means\": {", n, ok, failed);
+        int first = 1;
+        for (size_t c = 0; c < NCOL; c++) {
+            printf("%s\"%s\": ", first ? "" : ", ", columns[c].name);
+            first = 0;
+            if (cnt[c]) printf("%.9g", sum[c] / (double)cnt[c]);
+            else printf("null");
+        }
+        printf("}, \"defined\": {");
+        for (size_t c = 0; c < NCOL; c++) printf("%s\"%s\": %zu", c ? ", " : "", columns[c].name, cnt[c]);
+        printf("}, \"failures\": [");
+        first = 1;
+        for (size_t i = 0; i < n; i++)
+            if (why[i]) {
+                printf("%s{\"name\": ", first ? "" : ", ");
+                json_string(stdout, v[i].name ? v[i].name : "");
+                printf(", \"why\": ");
+                json_string(stdout, why[i]);
+                printf("}");
+                first = 0;
+            }
+        printf("]}\n");
+    } else {
+        printf("%zu pairs: %zu evaluated, %zu failed\n", n, ok, failed);
+        printf("  %-20s %12s %-6s %s\n", "metric", "mean", "unit", "(pairs where defined)");
+        for (size_t c = 0; c < NCOL; c++) {
+            char b[64] = "-";
+            if (cnt[c]) snprintf(b, sizeof b, "%.6g", sum[c] / (double)cnt[c]);
+            const char *unit = columns[c].kind == K_DIST ? "x1e-3" : columns[c].kind == K_PCT ? "%" : "";
+            printf("  %-20s %12s %-6s", columns[c].name, b, unit);
+            if (cnt[c] != ok) printf(" (%zu of %zu)", cnt[c], ok);
+            printf("\n");
+        }
+        if (failed) {
+            printf("failed:\n");
+            for (size_t i = 0; i < n; i++)
+                if (why[i]) printf("  %s: %s\n", v[i].name ? v[i].name : "?", why[i]);
+        }
+    }
+    for (size_t i = 0; i < n; i++) free(why[i]);
+    free(why);
+    free(sum);
+    free(cnt);
+    free(val);
+    sdc_membuf_free(&buf);
+    return rc;
+}
+
+/* ---- arguments ------------------------------------------------------------------------ */
+
+int cmd_eval(int argc, char **argv)
+{
+    const char *pos[2] = { NULL, NULL }, *pred_dir = NULL, *gt_dir = NULL, *manifest = NULL,
+               *csv = NULL;
+    int npos = 0, json = 0, quiet = 0;
+    sdc_eval_options o;
+    memset(&o, 0, sizeof o);
+    long threads = cli_default_threads();
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        long lv;
+        double dv;
+#define NEED_ARG()                                                  \
+    do {                                                            \
+        if (++i >= argc) {                                          \
+            cli_error("%s needs a value (see 'sdc eval --help')", a); \
+            return 2;                                               \
+        }                                                           \
+    } while (0)
+        if (cli_is_help(a)) {
+            eval_usage(stdout);
+            return 0;
+        } else if (strcmp(a, "--json") == 0) {
+            json = 1;
+        } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
+            quiet = 1;
+        } else if (strcmp(a, "--no-si") == 0) {
+            o.skip |= SDC_EVAL_SKIP_SI;
+        } else if (strcmp(a, "--no-gt-si") == 0) {
+            o.skip |= SDC_EVAL_SKIP_GT_SI;
+        } else if (strcmp(a, "--no-iou") == 0) {
+            o.skip |= SDC_EVAL_SKIP_IOU;
+        } else if (strcmp(a, "--no-lsdp") == 0) {
+            o.skip |= SDC_EVAL_SKIP_LSDP;
+        } else if (strcmp(a, "--pred-dir") == 0) {
+            NEED_ARG();
+            pred_dir = argv[i];
+        } else if (strcmp(a, "--gt-dir") == 0) {
+            NEED_ARG();
+            gt_dir = argv[i];
+        } else if (strcmp(a, "--manifest") == 0) {
+            NEED_ARG();
+            manifest = argv[i];
+        } else if (strcmp(a, "--csv") == 0) {
+            NEED_ARG();
+            csv = argv[i];
+        } else if (strcmp(a, "--samples") == 0) {
+            NEED_ARG();
+            if (cli_parse_long(argv[i], 1, 100000000, &lv)) {
+                cli_error("--samples needs an integer in 1..100000000");
+                return 2;
+            }
+            o.samples = (size_t)lv;
+        } else if (strcmp(a, "--seed") == 0) {
+            NEED_ARG();
+            char *end;
+            unsigned long long s = strtoull(argv[i], &end, 10);
+            if (!*argv[i] || *end || !isdigit((unsigned char)argv[i][0])) {
+                cli_error("--seed needs a non-negative integer");
+                return 2;
+            }
+            o.seed = s;
+        } else if (strcmp(a, "--threads") == 0) {
+            NEED_ARG();
+            if (cli_parse_long(argv[i], 1, 1024, &threads)) {
+                cli_error("--threads needs an integer in 1..1024");
+                return 2;
+            }
+        } else if (strcmp(a, "--normalize") == 0) {
+            NEED_ARG();
+            if (strcmp(argv[i], "none") == 0) o.normalize = SDC_EVAL_NORMALIZE_NONE;
+            else if (strcmp(argv[i], "diag") == 0) o.normalize = SDC_EVAL_NORMALIZE_GT_DIAG;
+            else if (strcmp(argv[i], "sdf") == 0) o.normalize = SDC_EVAL_NORMALIZE_GT_SDF;
+            else {
+                cli_error("--normalize needs none, diag or sdf");
+                return 2;
+            }
+        } else if (strcmp(a, "--lsdp-res") == 0 || strcmp(a, "--iou-res") == 0) {
+            NEED_ARG();
+            if (cli_parse_long(argv[i], 2, 1024, &lv)) {
+                cli_error("%s needs an integer in 2..1024", a);
+                return 2;
+            }
+            if (a[2] == 'l') o.lsdp_res = (int)lv;
+            else o.iou_res = (int)lv;
+        } else if (strcmp(a, "--margin") == 0 || strcmp(a, "--tau") == 0 ||
+                   strcmp(a, "--edge-radius") == 0 || strcmp(a, "--edge-cos") == 0 ||
+                   strcmp(a, "--lsdp-band") == 0) {
+            NEED_ARG();
+            if (cli_parse_double(argv[i], &dv) || !(dv > 0)) {
+                cli_error("%s needs a positive number", a);
+                return 2;
+            }
+            if (strcmp(a, "--margin") == 0) {
+                if (!(dv < 0.5)) {
+                    cli_error("--margin needs a number in (0, 0.5)");
+                    return 2;
+                }
+                o.margin = dv;
+            } else if (strcmp(a, "--tau") == 0) o.f1_tau = dv;
+            else if (strcmp(a, "--edge-radius") == 0) o.edge_radius = dv;
+            else if (strcmp(a, "--edge-cos") == 0) o.edge_cos = dv;
+            else o.lsdp_band = dv;
+        } else if (a[0] == '-' && a[1]) {
+            cli_error("eval: unknown option '%s' (see 'sdc eval --help')", a);
+            return 2;
+        } else if (npos < 2) {
+            pos[npos++] = a;
+        } else {
+            cli_error("eval: more than two meshes given ('%s')", a);
+            return 2;
+        }
+#undef NEED_ARG
+    }
+    o.threads = (int)threads;
+    int batch = pred_dir || gt_dir || manifest;
+    if (batch) {
+        if (npos) {
+            cli_error("eval: give either PRED GT or a batch (--pred-dir/--gt-dir or --manifest)");
+            return 2;
+        }
+        if (manifest && (pred_dir || gt_dir)) {
+            cli_error("eval: --manifest and --pred-dir/--gt-dir exclude each other");
+            return 2;
+        }
+        if (!manifest && (!pred_dir || !gt_dir)) {
+            cli_error("eval: batch mode needs both --pred-dir and --gt-dir");
+            return 2;
+        }
+        pair *v = NULL;
+        long n = manifest ? pairs_from_manifest(manifest, &v) : pairs_from_dirs(pred_dir, gt_dir, &v);
+        if (n < 0) return 1;
+        if (n == 0) {
+            cli_error("eval: no pairs to evaluate (%s)",
+                      manifest ? "the manifest lists none" : "no mesh files in the prediction folder");
+            free(v);
+            return 1;
+        }
+        int rc = run_batch(v, (size_t)n, &o, csv, json, quiet);
+        for (long i = 0; i < n; i++) {
+            free(v[i].name);
+            free(v[i].pred);
+            free(v[i].gt);
+        }
+        free(v);
+        return rc;
+    }
+    if (npos != 2) {
+        cli_error("eval: %s", npos ? "no ground-truth mesh given" : "no meshes given");
+        eval_usage(stderr);
+        return 2;
+    }
+    sdc_eval_result r;
+    double val[NCOL];
+    char why[512];
+    if (eval_pair(pos[0], pos[1], &o, &r, val, why, sizeof why)) {
+        cli_error("%s", why);
+        return 1;
+    }
+    if (json) print_json(pos[0], pos[1], &o, &r, val);
+    else print_text(pos[0], pos[1], &o, &r, val);
+    if (csv) {
+        pair p = { (char *)"", (char *)pos[0], (char *)pos[1], NULL };
+        char *stem = stem_of(pos[0]);
+        p.name = stem ? stem : (char *)"";
+        sdc_membuf buf = { 0 };
+        sdc_sink s = sdc_membuf_sink(&buf);
+        csv_put(&s, "name,pred,gt,status,error");
+        for (size_t c = 0; c < NCOL; c++) {
+            csv_put(&s, ",");
+            csv_put(&s, columns[c].name);
+        }
+        csv_put(&s, "\n");
+        csv_field(&s, p.name);
+        csv_put(&s, ",");
+        csv_field(&s, p.pred);
+        csv_put(&s, ",");
+        csv_field(&s, p.gt);
+        csv_put(&s, ",ok,");
+        for (size_t c = 0; c < NCOL; c++) {
+            char b[64];
+            fmt_value(b, sizeof b, &columns[c], val[c]);
+            csv_put(&s, ",");
+            csv_put(&s, b);
+        }
+        csv_put(&s, "\n");
+        sdc_diag d = { { 0 }, 0, -1 };
+        sdc_status st = sdc_write_atomic(csv, emit_buf, &buf, &d);
+        sdc_membuf_free(&buf);
+        free(stem);
+        if (st) {
+            cli_error_status(csv, st, &d);
+            return 1;
+        }
+    }
+    return 0;
+}

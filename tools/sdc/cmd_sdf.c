@@ -1,0 +1,172 @@
+/* sdc sdf MESH -o OUT --res N: exact signed distance grids from triangle meshes (sdc/sdf.h). */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "cli.h"
+#include "sdc/sdf.h"
+
+static void sdf_usage(FILE *f)
+{
+    fprintf(f,
+            "usage: sdc sdf MESH -o OUT --res N [--no-normalize] [--margin M]\n"
+            "               [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX] [--sign auto|winding|none]\n"
+            "               [--threads T] [-v]\n"
+            "\n"
+            "Samples the exact distance to the nearest triangle of MESH (.obj .ply .stl .off) at the\n"
+            "(N+1)^3 nodes of a grid of N cells per axis, negative inside (generalised winding\n"
+            "number >= 0.5). The grid spans [-0.5,0.5]^3, node (i,j,k) at -0.5 + (i,j,k)/N.\n"
+            "  --res N          cells per axis, 1..1289\n"
+            "  -o OUT           .npy (or .sdf, NDC binary); OUT.json gets the transform (docs/sdf.md)\n"
+            "  --margin M       normalise so the mesh's bounding sphere has radius 0.5 - M\n"
+            "                   (M a fraction of the grid side, [0, 0.5)) [default: 0.03125]\n"
+            "  --no-normalize   keep the mesh's coordinates\n"
+            "  --bounds ...     keep the mesh's coordinates and span this box instead\n"
+            "  --sign MODE      auto (propagate on closed meshes), winding (every node), none\n"
+            "  --threads T      OpenMP threads (the output does not depend on it) [default: all]\n"
+            "  -v               print a summary line\n");
+}
+
+int cmd_sdf(int argc, char **argv)
+{
+    const char *in = NULL, *out = NULL;
+    long res = -1, threads = cli_default_threads();
+    double margin = SDC_SDF_DEFAULT_MARGIN, lo[3], hi[3];
+    int normalize = 1, have_bounds = 0, have_margin = 0, verbose = 0;
+    sdc_sdf_sign sign = SDC_SDF_SIGN_AUTO;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (cli_is_help(a)) {
+            sdf_usage(stdout);
+            return 0;
+        } else if (strcmp(a, "-o") == 0) {
+            if (++i >= argc) { cli_error("sdf: -o needs a file name"); return 2; }
+            out = argv[i];
+        } else if (strcmp(a, "--res") == 0) {
+            if (++i >= argc || cli_parse_long(argv[i], 1, 1289, &res)) {
+                cli_error("sdf: --res needs an integer in 1..1289");
+                return 2;
+            }
+        } else if (strcmp(a, "--margin") == 0) {
+            if (++i >= argc || cli_parse_double(argv[i], &margin) || !(margin >= 0 && margin < 0.5)) {
+                cli_error("sdf: --margin needs a number in [0, 0.5)");
+                return 2;
+            }
+            have_margin = 1;
+        } else if (strcmp(a, "--no-normalize") == 0) {
+            normalize = 0;
+        } else if (strcmp(a, "--bounds") == 0) {
+            if (cli_parse_bounds(argv, argc, i, lo, hi)) return 2;
+            i += 6;
+            have_bounds = 1;
+            normalize = 0;
+        } else if (strcmp(a, "--threads") == 0) {
+            if (++i >= argc || cli_parse_long(argv[i], 1, 1024, &threads)) {
+                cli_error("sdf: --threads needs an integer in 1..1024");
+                return 2;
+            }
+        } else if (strcmp(a, "--sign") == 0) {
+            if (++i >= argc) { cli_error("sdf: --sign needs auto, winding or none"); return 2; }
+            if (strcmp(argv[i], "auto") == 0) sign = SDC_SDF_SIGN_AUTO;
+            else if (strcmp(argv[i], "winding") == 0) sign = SDC_SDF_SIGN_WINDING;
+            else if (strcmp(argv[i], "none") == 0) sign = SDC_SDF_SIGN_NONE;
+            else { cli_error("sdf: --sign needs auto, winding or none (got '%s')", argv[i]); return 2; }
+        } else if (strcmp(a, "-v") == 0 || strcmp(a, "--verbose") == 0) {
+            verbose = 1;
+        } else if (a[0] == '-' && a[1]) {
+            cli_error("sdf: unknown option '%s' (see 'sdc sdf --help')", a);
+            return 2;
+        } else if (!in) {
+            in = a;
+        } else {
+            cli_error("sdf: unexpected argument '%s'", a);
+            return 2;
+        }
+    }
+    if (!in || !out || res < 0) {
+        cli_error("sdf: %s", !in ? "no input mesh given" : !out ? "-o OUT is required" : "--res N is required");
+        return 2;
+    }
+    if (have_margin && !normalize) {
+        cli_error("sdf: --margin applies only to normalised meshes (not with --no-normalize or --bounds)");
+        return 2;
+    }
+    size_t len = strlen(out);
+    int as_sdf = len > 4 && strcmp(out + len - 4, ".sdf") == 0;
+    if (!as_sdf && !(len > 4 && strcmp(out + len - 4, ".npy") == 0)) {
+        cli_error("sdf: output '%s' must end in .npy or .sdf", out);
+        return 2;
+    }
+    char *json = malloc(len + 6);
+    if (!json) { cli_error("sdf: out of memory"); return 1; }
+    snprintf(json, len + 6, "%s.json", out);
+
+    int rc = 1;
+    sdc_mesh m = { 0 };
+    sdc_grid g = { 0 };
+    sdc_diag d = { { 0 }, 0, -1 };
+    sdc_status st = sdc_mesh_read(&m, in, &d);
+    if (st) {
+        cli_error_status(in, st, &d);
+        goto done;
+    }
+    sdc_sdf_meta meta;
+    memset(&meta, 0, sizeof meta);
+    meta.transform.scale = 1;
+    if (normalize) {
+        st = sdc_sdf_normalize(&m, margin, &meta.transform, &d);
+        if (st) {
+            cli_error_status(in, st, &d);
+            goto done;
+        }
+    }
+    st = sdc_sdf_domain_ndc(&meta.domain, (size_t)res);
+    if (!st && have_bounds)
+        for (int a = 0; a < 3; a++) {
+            meta.domain.lo[a] = lo[a];
+            meta.domain.hi[a] = hi[a];
+        }
+    if (st) {
+        cli_error("sdf: --res %ld: %s", res, sdc_status_str(st));
+        rc = 2;
+        goto done;
+    }
+    sdc_sdf_options o;
+    sdc_sdf_options_default(&o);
+    o.threads = (int)threads;
+    o.sign = sign;
+    double t0 = cli_now();
+    st = sdc_sdf_from_mesh(&m, &meta.transform, &meta.domain, &o, &g, &meta.stats, &d);
+    double t1 = cli_now();
+    if (st) {
+        cli_error_status(in, st, &d);
+        goto done;
+    }
+    st = as_sdf ? sdc_grid_write_sdf(&g, out, &d) : sdc_grid_write_npy(&g, out, &d);
+    if (st) {
+        cli_error_status(out, st, &d);
+        goto done;
+    }
+    meta.source = in;
+    meta.triangles = m.nt;
+    meta.vertices = m.nv;
+    meta.res = (size_t)res;
+    meta.normalized = normalize;
+    meta.margin = margin;
+    st = sdc_sdf_write_meta(&meta, json, &d);
+    if (st) {
+        cli_error_status(json, st, &d);
+        goto done;
+    }
+    if (verbose)
+        printf("%s: %zu triangles, %s mesh, sign %s, %zu^3 nodes, %zu inside, %.3f s -> %s (+ %s)\n", in,
+               m.nt, meta.stats.closed ? "closed" : "open",
+               meta.stats.sign_used == SDC_SDF_SIGN_AUTO ? "propagated" :
+               meta.stats.sign_used == SDC_SDF_SIGN_WINDING ? "winding at every node" : "none",
+               (size_t)res + 1, meta.stats.inside, t1 - t0, out, json);
+    rc = 0;
+done:
+    sdc_grid_free(&g);
+    sdc_mesh_free(&m);
+    free(json);
+    return rc;
+}
