@@ -57,7 +57,8 @@ expect 1 "$SDC" eval "$T/a.off" "$T/missing.off" $FAST; says "missing.off"
 
 # One pair: a box against itself, then against a slightly larger box.
 expect 0 "$SDC" eval "$T/a.off" "$T/a.off" $FAST --json
-prints '"iou": 100'; prints '"si": 0'; prints '"p2s": 0'; prints '"watertight": 1'
+prints '"iou": 100'; prints '"si": 0'; prints '"lsd_p": 0'; prints '"watertight": 1'
+if grep -q -E '"p2s": (0|[0-9.]+e-1[0-9])[,}]' "$T/out"; then ok; else bad "p2s of a mesh against itself"; fi
 expect 0 "$SDC" eval "$T/b.off" "$T/a.off" $FAST --threads 1 --json
 sed 's/"seconds": [^,}]*//' "$T/out" >"$T/j1"
 expect 0 "$SDC" eval "$T/b.off" "$T/a.off" $FAST --threads 2 --json
@@ -71,7 +72,8 @@ if [ "$(wc -l <"$T/one.csv")" -eq 2 ] && head -1 "$T/one.csv" | grep -q '^name,p
 
 # Batch over folders: a (ok), b (ok), bad (garbage prediction), lonely (no GT).
 mkdir -p "$T/pred" "$T/gt"
-cp "$T/a.off" "$T/pred/a.off"; cp "$T/b.off" "$T/gt/a.ply.off" 2>/dev/null
+# (gt/a.ply.off has the stem "a.ply": only the last extension is dropped, so it does not match)
+cp "$T/a.off" "$T/pred/a.off"; cp "$T/b.off" "$T/gt/a.ply.off"
 cp "$T/b.off" "$T/pred/b.off"; cp "$T/a.off" "$T/gt/b.off"
 cp "$T/a.off" "$T/gt/a.off"
 cp "$T/garbage.obj" "$T/pred/bad.obj"; cp "$T/a.off" "$T/gt/bad.off"

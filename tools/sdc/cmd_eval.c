@@ -195,7 +195,11 @@ static int eval_pair(const char *pred_path, const char *gt_path, const sdc_eval_
     memset(&d, 0, sizeof d);
     st = sdc_eval(&p, &g, o, r, &d);
     if (st) {
-        snprintf(why, nwhy, "%s", d.msg[0] ? d.msg : sdc_status_str(st));
+        /* Name the file the message is about. */
+        const char *msg = d.msg[0] ? d.msg : sdc_status_str(st);
+        if (strstr(msg, "ground-truth")) snprintf(why, nwhy, "%s: %s", gt_path, msg);
+        else if (strstr(msg, "predicted")) snprintf(why, nwhy, "%s: %s", pred_path, msg);
+        else snprintf(why, nwhy, "%s vs %s: %s", pred_path, gt_path, msg);
         goto done;
     }
     values_of(r, cli_now() - t0, v);
