@@ -9,4 +9,6 @@
 #include "sdc/mc.h"
 #include "sdc/dual.h"
 #include "sdc/nn.h"
+#include "sdc/geom.h"
+#include "sdc/sdf.h"
 #endif

@@ -250,6 +250,7 @@ sdc_status sdc_si_count(const sdc_mesh *m, int threads, sdc_si_result *out, uint
         if (!all) goto fail;
         size_t o = 0;
         for (int t = 0; t < threads; t++) {
+            if (!lists[t].n) continue;
             memcpy(all + 2 * o, lists[t].p, lists[t].n * 2 * sizeof *all);
             o += lists[t].n;
         }

@@ -583,7 +583,8 @@ def sdf_item(job):
     t0 = time.time()
     try:
         r = _run([CFG["sdc"], "sdf", os.path.join(out, mesh), "-o",
-                  os.path.join(tmp, iid + ".npy"), "--res", str(res)], CFG["sdf_timeout"])
+                  os.path.join(tmp, iid + ".npy"), "--res", str(res),
+                  "--threads", str(CFG["sdf_threads"])], CFG["sdf_timeout"])
         dt = time.time() - t0
         if r.returncode != 0 or not os.path.exists(os.path.join(tmp, iid + ".npy")):
             return iid, res, "failed", dt, (r.stderr.strip() or "no output")[-300:]
@@ -647,6 +648,8 @@ def main():
     ap.add_argument("--timeout", type=int, default=300, help="seconds per conversion")
     ap.add_argument("--selfx", default="", help="CGAL self-intersection checker binary")
     ap.add_argument("--sdc", default=os.path.join(REPO, "build", "release", "sdc"))
+    ap.add_argument("--sdf-threads", type=int, default=1,
+                    help="threads per sdc process (--jobs processes run at once)")
     ap.add_argument("--no-sdf", action="store_true", help="stop after the mesh stage")
     ap.add_argument("--keep-eval-variants", action="store_true",
                     help="keep the other members of an evaluation mesh's group")
@@ -801,7 +804,7 @@ def main():
     if not a.no_sdf and not have_sdc:
         log("warning: '%s sdf --help' does not work yet: SDF stage skipped (rerun later)" % a.sdc)
     if have_sdc:
-        CFG.update(sdc=a.sdc, sdf_timeout=1800)
+        CFG.update(sdc=a.sdc, sdf_timeout=1800, sdf_threads=a.sdf_threads)
         jobs = []
         for r in kept:
             for n in res + (test_res if r["split"] == "test" else []):
