@@ -11,4 +11,5 @@
 #include "sdc/nn.h"
 #include "sdc/geom.h"
 #include "sdc/sdf.h"
+#include "sdc/metrics.h"
 #endif
