@@ -468,7 +468,18 @@ def convert(c, tmpdir):
 
 
 def mesh_item(c):
-    """Convert + filter one candidate; returns its record (cached in cache/items/<id>.json)."""
+    """Convert + filter one candidate; returns its record (cached in cache/items/<id>.json).
+    A bad file never stops the build: any error becomes a rejection with its message."""
+    try:
+        return _mesh_item(c)
+    except Exception as e:  # noqa: BLE001
+        rec = {k: c[k] for k in ("id", "source", "package", "path", "group", "licence")}
+        rec.update(version_pkg=c["version"], version=CFG["rec_version"], status="rejected",
+                   reason="error", error="%s: %s" % (type(e).__name__, str(e)[:300]))
+        return _save(os.path.join(CFG["cache"], "items", c["id"] + ".json"), rec, {})
+
+
+def _mesh_item(c):
     cache = CFG["cache"]
     rp = os.path.join(cache, "items", c["id"] + ".json")
     rec = read_json(rp)
