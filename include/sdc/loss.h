@@ -73,9 +73,10 @@ typedef struct sdc_loss_terms {
  * is non-NULL it receives dL/dverts (d->ncells*3 floats, cell units, overwritten). opt may be
  * NULL (defaults). out receives the terms (required).
  * Errors: SDC_ERR_INVALID (NULL, dims or spacing mismatch, a quad's cell index >= ncells, a
- * non-finite vertex), SDC_ERR_NUMERIC (a non-finite grid value on a used node), SDC_ERR_NOMEM.
- * Allocates O(nodes) working memory (4 bytes per node for the quad buckets, 1 for band flags)
- * plus O(band nodes + quads); nothing is kept between calls. On failure *out and grad are
+ * non-finite vertex, quads not in the builder's order), SDC_ERR_NUMERIC (a non-finite value in
+ * either grid), SDC_ERR_RANGE (2^32 nodes or 2^31 quads and more), SDC_ERR_NOMEM.
+ * Allocates working memory per call, nothing kept between calls: 4 bytes per grid node (quad
+ * buckets), about 76 per band node, 112 per quad and 72 per vertex. On failure *out and grad are
  * unspecified. */
 sdc_status sdc_loss_eval(const sdc_grid *input, const sdc_grid *target, const sdc_dual *d,
                          const float *verts, const sdc_loss_options *opt, sdc_loss_terms *out,

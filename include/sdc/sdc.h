@@ -12,4 +12,6 @@
 #include "sdc/geom.h"
 #include "sdc/sdf.h"
 #include "sdc/metrics.h"
+#include "sdc/loss.h"
+#include "sdc/sdcmesh.h"
 #endif

@@ -2,11 +2,12 @@
 #include <stdio.h>
 #include <string.h>
 #include "cli.h"
+#include "sdc/sdcmesh.h"
 
 static void mesh_usage(FILE *f)
 {
     fprintf(f,
-            "usage: sdc mesh IN -o OUT [--method mc|dc] [--level L] [--clamp]\n"
+            "usage: sdc mesh IN -o OUT [--method mc|dc|sdc] [--model FILE] [--level L] [--clamp]\n"
             "                [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX] [--threads N] [--quiet]\n"
             "\n"
             "Meshes the level set of a signed distance grid (negative inside).\n"
@@ -14,6 +15,10 @@ static void mesh_usage(FILE *f)
             "  -o OUT          output mesh; the extension picks the format: .obj .ply .stl .off\n"
             "  --method M      mc: Marching Cubes (Lewiner MC33, topologically consistent)\n"
             "                  dc: Dual Contouring (QEF from grid gradients)   [default: mc]\n"
+            "                  sdc: neural dual contouring with the network of --model\n"
+            "                  (sigmoid head: SDC, vertices strictly inside their cells;\n"
+            "                  linear head: NDC, offsets clipped to the cell)\n"
+            "  --model FILE    sdc only: the vertex network (model file, docs/model-format.md)\n"
             "  --level L       iso-level [default: 0]\n"
             "  --clamp         dc only: keep every vertex inside its cell\n"
             "  --bounds ...    world box the grid spans (node 0 at MIN, last node at MAX);\n"
@@ -24,7 +29,7 @@ static void mesh_usage(FILE *f)
 
 int cmd_mesh(int argc, char **argv)
 {
-    const char *in = NULL, *out = NULL, *method = "mc";
+    const char *in = NULL, *out = NULL, *method = "mc", *model_path = NULL;
     double level = 0.0, lo[3], hi[3];
     int clamp = 0, have_bounds = 0, quiet = 0;
     long threads = cli_default_threads();
@@ -37,8 +42,11 @@ int cmd_mesh(int argc, char **argv)
             if (++i >= argc) { cli_error("%s needs a file name", a); return 2; }
             out = argv[i];
         } else if (strcmp(a, "--method") == 0) {
-            if (++i >= argc) { cli_error("--method needs mc or dc"); return 2; }
+            if (++i >= argc) { cli_error("--method needs mc, dc or sdc"); return 2; }
             method = argv[i];
+        } else if (strcmp(a, "--model") == 0) {
+            if (++i >= argc) { cli_error("--model needs a file name"); return 2; }
+            model_path = argv[i];
         } else if (strcmp(a, "--level") == 0) {
             if (++i >= argc || cli_parse_double(argv[i], &level)) {
                 cli_error("--level needs a finite number");
@@ -72,9 +80,17 @@ int cmd_mesh(int argc, char **argv)
         mesh_usage(stderr);
         return 2;
     }
-    int is_dc = strcmp(method, "dc") == 0;
-    if (!is_dc && strcmp(method, "mc") != 0) {
-        cli_error("mesh: unknown method '%s' (use mc or dc)", method);
+    int is_dc = strcmp(method, "dc") == 0, is_sdc = strcmp(method, "sdc") == 0;
+    if (!is_dc && !is_sdc && strcmp(method, "mc") != 0) {
+        cli_error("mesh: unknown method '%s' (use mc, dc or sdc)", method);
+        return 2;
+    }
+    if (model_path && !is_sdc) {
+        cli_error("mesh: --model applies to --method sdc only");
+        return 2;
+    }
+    if (is_sdc && !model_path) {
+        cli_error("mesh: no default model is built in yet; pass --model FILE");
         return 2;
     }
     if (clamp && !is_dc) {
@@ -85,13 +101,32 @@ int cmd_mesh(int argc, char **argv)
         cli_error("mesh: cannot tell the output format of '%s' (use .obj, .ply, .stl or .off)", out);
         return 2;
     }
+    sdc_nn_model model = { 0 };
+    if (is_sdc) {
+        sdc_diag md = { { 0 }, 0, -1 };
+        sdc_status ms = sdc_nn_model_read(&model, model_path, &md);
+        if (ms) {
+            cli_error_status(model_path, ms, &md);
+            return 1;
+        }
+    }
     sdc_grid g;
-    if (cli_read_grid(in, &g, have_bounds ? lo : NULL, have_bounds ? hi : NULL)) return 1;
+    if (cli_read_grid(in, &g, have_bounds ? lo : NULL, have_bounds ? hi : NULL)) {
+        sdc_nn_model_free(&model);
+        return 1;
+    }
     sdc_mesh m = { 0 };
     sdc_status st;
     char stats[256] = "";
     double t0 = cli_now();
-    if (is_dc) {
+    if (is_sdc) {
+        sdc_sdc_options o = { (float)level, (int)threads };
+        sdc_sdc_stats s;
+        st = sdc_sdc_extract(&g, &model, &o, &m, &s);
+        if (!st)
+            snprintf(stats, sizeof stats, "%s: %zu cells, %zu clipped",
+                     model.cfg.head == SDC_NN_HEAD_SIGMOID ? "sdc" : "ndc", s.cells, s.clipped);
+    } else if (is_dc) {
         sdc_dc_options o = { (float)level, clamp, 0.0, (int)threads };
         sdc_dc_stats s;
         st = sdc_dc_extract(&g, &o, &m, &s);
@@ -108,6 +143,7 @@ int cmd_mesh(int argc, char **argv)
     }
     double t1 = cli_now();
     sdc_grid_free(&g);
+    sdc_nn_model_free(&model);
     if (st) {
         cli_error("%s: meshing failed: %s", in, sdc_status_str(st));
         sdc_mesh_free(&m);

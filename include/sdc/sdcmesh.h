@@ -1,0 +1,105 @@
+/* sdc/sdcmesh.h - the neural dual meshers: SDC (Self-Supervised Dual Contouring, sigmoid head)
+ * and NDC (Neural Dual Contouring, linear head), one vertex per active cell from the sparse CNN
+ * of sdc/nn.h on the dual connectivity of sdc/dual.h.
+ *
+ * Pipeline: the signs of the grid give the connectivity (sdc_dual_build: a node is inside when
+ * value < level); the network is evaluated only at the active cells (sdc_nn_plan_build over
+ * sdc_dual.cells, whose order it shares, so output row c is cell c); the vertex of cell
+ * (i,j,k) is (i,j,k) + offset in cell units, and origin + spacing * that in world units.
+ *  - Sigmoid head (SDC): offset = sigmoid(head_scale * x) is in (0,1) in exact arithmetic, but
+ *    float sigmoid rounds to exactly 0 or 1 beyond |head_scale * x| ~ 17, so the mesher clamps
+ *    offsets to [SDC_SDC_OFFSET_EPS, 1 - SDC_SDC_OFFSET_EPS] and, after rounding the world
+ *    coordinate to float, steps it back inside if rounding put it on the cell's face: every
+ *    vertex is strictly inside its cell (compared in double with origin + spacing * index).
+ *  - Linear head (NDC): offsets are clipped to [0, 1] (NDC's test-time rule), so a vertex may
+ *    lie on its cell's boundary; stats->clipped counts the clipped cells.
+ * The network sees the grid's values minus the level, in cell units (sdc_nn_grid_scale).
+ * Works at any grid size: the network is fully convolutional with a 7^3 window.
+ * Output bytes are identical for any thread count. */
+#ifndef SDC_SDCMESH_H
+#define SDC_SDCMESH_H
+
+#include "sdc/grid.h"
+#include "sdc/mesh.h"
+#include "sdc/dual.h"
+#include "sdc/nn.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Smallest distance (cells) of a sigmoid-head vertex from its cell's faces. */
+#define SDC_SDC_OFFSET_EPS 1e-6
+
+typedef struct sdc_sdc_options {
+    float level;  /* iso-level (0 for an SDF) */
+    int threads;  /* OpenMP threads; <= 0 means 1 */
+} sdc_sdc_options;
+
+typedef struct sdc_sdc_stats {
+    size_t cells;    /* active cells (= vertices) */
+    size_t quads;    /* quads (triangles = 2 * quads) */
+    size_t clipped;  /* cells with an offset component clamped (linear head: outside [0,1];
+                      * sigmoid head: saturated beyond the eps margin) */
+} sdc_sdc_stats;
+
+/* Meshes g with the network `model` (3 outputs; sigmoid head = SDC, linear head = NDC). Any
+ * previous contents of *out are freed; on failure *out is left empty. opt may be NULL (level
+ * 0, 1 thread); stats may be NULL. The mesh is sdc_dual_to_mesh of the predicted vertices, in
+ * world coordinates. Errors: SDC_ERR_INVALID (NULL, a model whose last layer does not have 3
+ * channels, a non-finite level, bad geometry), SDC_ERR_NUMERIC (a non-finite grid value or
+ * network output), SDC_ERR_RANGE (grid larger than the network's site limit), SDC_ERR_NOMEM.
+ * Working memory: the dual connectivity, the sparse plan and the inference activations
+ * (sdc_nn_ws_bytes), plus a shifted copy of the grid when level != 0. */
+sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
+                           const sdc_sdc_options *opt, sdc_mesh *out, sdc_sdc_stats *stats);
+
+/* Vertices from network offsets (ncells*3 each, row c = cell c of d), in cell units:
+ * verts = cells + offsets, with the test-time rule of `head` applied when clip != 0 (sigmoid:
+ * the eps margin; linear: [0,1]); clip = 0 adds the offsets as they are (training: the loss
+ * gradient w.r.t. a vertex is then exactly the gradient w.r.t. its offset). Returns the number
+ * of cells with a clipped component. verts may alias offsets. */
+size_t sdc_sdc_offsets_to_cell(const sdc_dual *d, const float *offsets, sdc_nn_head head,
+                               int clip, float *verts);
+
+/* Cell-unit vertices to world coordinates, origin + spacing * v per axis, computed in double.
+ * With strict != 0, each coordinate that rounding to float put on or outside its cell's face
+ * (v strictly inside in cell units) is stepped back inside with nextafterf; with strict = 0 a
+ * vertex inside or on its closed cell is kept in the closed cell the same way (vertices outside
+ * their cell are converted as they are). n = d->ncells; world may alias cell. */
+void sdc_sdc_cell_to_world(const sdc_grid *g, const sdc_dual *d, const float *cell, int strict,
+                           float *world);
+
+/* ---- Training helper ---------------------------------------------------------------------
+ * One shape's forward pass, laid out for a training step:
+ *   sdc_sdc_frame f;  sdc_sdc_frame_build(&f, model, input, 1, threads);
+ *   sdc_nn_ws ws;     sdc_nn_ws_init(&ws, model, &f.plan, 1);
+ *   sdc_sdc_frame_forward(&f, model, &ws, input, threads);        // f.offsets, f.verts
+ *   sdc_loss_eval(input, target, &f.dual, f.verts, &lo, &terms, f.grad);
+ *   sdc_nn_backward(model, &f.plan, &ws, input, f.scale, f.grad, NULL, threads);
+ * verts = cells + offsets without clipping, so dL/doffset = dL/dverts = f.grad. The level is 0
+ * (an SDF). */
+typedef struct sdc_sdc_frame {
+    sdc_dual dual;        /* connectivity of the input at level 0 */
+    sdc_nn_plan plan;     /* sparse plan over dual.cells (output row c = cell c) */
+    float scale;          /* sdc_nn_grid_scale(input) */
+    float *offsets;       /* dual.ncells*3: the network's outputs after the head */
+    float *verts;         /* dual.ncells*3: cells + offsets (cell units, unclipped) */
+    float *grad;          /* dual.ncells*3: scratch for dL/dverts (the caller fills it) */
+} sdc_sdc_frame;
+
+/* Builds the connectivity and the plan (for_training: with the inverse maps backward needs)
+ * and allocates the three arrays. On failure *f is zeroed. Free with sdc_sdc_frame_free. */
+sdc_status sdc_sdc_frame_build(sdc_sdc_frame *f, const sdc_nn_model *model,
+                               const sdc_grid *input, int for_training, int threads);
+/* Runs the network (ws built for f->plan; training mode keeps activations for backward) and
+ * fills f->offsets and f->verts. SDC_ERR_NUMERIC if an output is not finite. */
+sdc_status sdc_sdc_frame_forward(sdc_sdc_frame *f, const sdc_nn_model *model, sdc_nn_ws *ws,
+                                 const sdc_grid *input, int threads);
+/* Frees everything and zeroes *f. Safe on a zeroed frame and on NULL. */
+void sdc_sdc_frame_free(sdc_sdc_frame *f);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,198 @@
+/* The neural dual meshers SDC and NDC (sdc/sdcmesh.h): dual connectivity from the signs, the
+ * sparse CNN at the active cells, vertex = cell + offset.
+ *
+ * Legend: d the dual connectivity (ncells active cells, sorted i slowest), K the number of 3^3
+ * layers, offsets/verts [ncells][3] with row c = cell c of d (the plan's output cells are the
+ * same sorted set, checked after the plan is built). */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include "sdc/sdcmesh.h"
+#include "core/diag.h"
+
+size_t sdc_sdc_offsets_to_cell(const sdc_dual *d, const float *offsets, sdc_nn_head head,
+                               int clip, float *verts)
+{
+    size_t clipped = 0;
+    double lo = 0.0, hi = 1.0;
+    if (head == SDC_NN_HEAD_SIGMOID) lo = SDC_SDC_OFFSET_EPS, hi = 1.0 - SDC_SDC_OFFSET_EPS;
+    for (size_t c = 0; c < d->ncells; c++) {
+        int cl = 0;
+        for (int a = 0; a < 3; a++) {
+            double o = (double)offsets[3 * c + a];
+            if (clip && (o < lo || o > hi)) {
+                o = o < lo ? lo : hi;
+                cl = 1;
+            }
+            verts[3 * c + a] = (float)((double)d->cells[3 * c + a] + o);
+        }
+        clipped += (size_t)cl;
+    }
+    return clipped;
+}
+
+void sdc_sdc_cell_to_world(const sdc_grid *g, const sdc_dual *d, const float *cell, int strict,
+                           float *world)
+{
+    for (size_t c = 0; c < d->ncells; c++) {
+        for (int a = 0; a < 3; a++) {
+            double v = (double)cell[3 * c + a], o = g->origin[a], h = g->spacing[a];
+            float x = (float)(o + h * v);
+            double i = (double)d->cells[3 * c + a];
+            double lo = o + h * i, hi = o + h * (i + 1.0);
+            /* A few ulps at most; the cap only matters for cells narrower than a float step,
+             * where no float lies strictly inside. */
+            if (strict) {
+                for (int s = 0; s < 16 && (double)x <= lo; s++) x = nextafterf(x, INFINITY);
+                for (int s = 0; s < 16 && (double)x >= hi; s++) x = nextafterf(x, -INFINITY);
+            } else if (v >= i && v <= i + 1.0) {
+                for (int s = 0; s < 16 && (double)x < lo; s++) x = nextafterf(x, INFINITY);
+                for (int s = 0; s < 16 && (double)x > hi; s++) x = nextafterf(x, -INFINITY);
+            }
+            world[3 * c + a] = x;
+        }
+    }
+}
+
+void sdc_sdc_frame_free(sdc_sdc_frame *f)
+{
+    if (!f) return;
+    sdc_dual_free(&f->dual);
+    sdc_nn_plan_free(&f->plan);
+    free(f->offsets);
+    free(f->verts);
+    free(f->grad);
+    memset(f, 0, sizeof *f);
+}
+
+static sdc_status check_model(const sdc_nn_model *m)
+{
+    if (!m || !m->params) return SDC_ERR_INVALID;
+    if (sdc_nn_config_check(&m->cfg)) return SDC_ERR_INVALID;
+    if (m->cfg.channels[m->cfg.nlayers] != 3) return SDC_ERR_INVALID;
+    return SDC_OK;
+}
+
+sdc_status sdc_sdc_frame_build(sdc_sdc_frame *f, const sdc_nn_model *model,
+                               const sdc_grid *input, int for_training, int threads)
+{
+    if (!f) return SDC_ERR_INVALID;
+    memset(f, 0, sizeof *f);
+    sdc_status st = check_model(model);
+    if (st) return st;
+    if (!input || !input->values) return SDC_ERR_INVALID;
+    if (input->nx > SDC_NN_MAX_EXTENT || input->ny > SDC_NN_MAX_EXTENT ||
+        input->nz > SDC_NN_MAX_EXTENT)
+        return SDC_ERR_RANGE;
+    f->scale = sdc_nn_grid_scale(input);
+    if (!isfinite(f->scale) || !(f->scale > 0.0f)) return SDC_ERR_INVALID;
+    st = sdc_dual_build(input, 0.0f, threads, &f->dual);
+    if (st) return st;
+    size_t n = f->dual.ncells;
+    int K = sdc_nn_config_conv3_count(&model->cfg);
+    st = sdc_nn_plan_build(&f->plan, K, input->nx, input->ny, input->nz, f->dual.cells, n,
+                           for_training, threads);
+    if (st) goto fail;
+    /* Output row c must be cell c: both are the sorted, distinct active cells. */
+    if (f->plan.n[K] != n) {
+        st = SDC_ERR_INVALID;
+        goto fail;
+    }
+    for (size_t i = 0; i < 3 * n; i++)
+        if ((uint32_t)f->plan.coords[K][i] != f->dual.cells[i]) {
+            st = SDC_ERR_INVALID;
+            goto fail;
+        }
+    f->offsets = malloc((n ? n : 1) * 3 * sizeof(float));
+    f->verts = malloc((n ? n : 1) * 3 * sizeof(float));
+    f->grad = calloc((n ? n : 1) * 3, sizeof(float));
+    if (!f->offsets || !f->verts || !f->grad) {
+        st = SDC_ERR_NOMEM;
+        goto fail;
+    }
+    return SDC_OK;
+fail:
+    sdc_sdc_frame_free(f);
+    return st;
+}
+
+sdc_status sdc_sdc_frame_forward(sdc_sdc_frame *f, const sdc_nn_model *model, sdc_nn_ws *ws,
+                                 const sdc_grid *input, int threads)
+{
+    if (!f || !ws || !input) return SDC_ERR_INVALID;
+    sdc_status st = check_model(model);
+    if (st) return st;
+    size_t n = f->dual.ncells;
+    if (n == 0) return SDC_OK;
+    if (!f->offsets || !f->verts) return SDC_ERR_INVALID;
+    st = sdc_nn_forward(model, &f->plan, ws, input, f->scale, f->offsets, threads);
+    if (st) return st;
+    for (size_t i = 0; i < 3 * n; i++)
+        if (!isfinite(f->offsets[i])) return SDC_ERR_NUMERIC;
+    sdc_sdc_offsets_to_cell(&f->dual, f->offsets, model->cfg.head, 0, f->verts);
+    return SDC_OK;
+}
+
+sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
+                           const sdc_sdc_options *opt, sdc_mesh *out, sdc_sdc_stats *stats)
+{
+    if (stats) memset(stats, 0, sizeof *stats);
+    if (!out) return SDC_ERR_INVALID;
+    sdc_mesh_free(out);
+    if (!g || !g->values) return SDC_ERR_INVALID;
+    sdc_status st = check_model(model);
+    if (st) return st;
+    sdc_sdc_options o = { 0.0f, 1 };
+    if (opt) o = *opt;
+    if (!isfinite(o.level)) return SDC_ERR_INVALID;
+    int nt = o.threads > 0 ? o.threads : 1;
+    for (int a = 0; a < 3; a++)
+        if (!(g->spacing[a] > 0.0) || !isfinite(g->spacing[a]) || !isfinite(g->origin[a]))
+            return SDC_ERR_INVALID;
+    size_t nnodes = g->nx * g->ny * g->nz;
+    for (size_t i = 0; i < nnodes; i++)
+        if (!isfinite(g->values[i])) return SDC_ERR_NUMERIC;
+
+    sdc_grid shifted = { 0 };
+    const sdc_grid *in = g;
+    sdc_sdc_frame f;
+    memset(&f, 0, sizeof f);
+    sdc_nn_ws ws;
+    memset(&ws, 0, sizeof ws);
+    if (o.level != 0.0f) {
+        /* The network sees value - level; float subtraction keeps every sign (it is 0 only
+         * for value == level), so the connectivity is exactly that of g at the level. */
+        shifted = *g;
+        shifted.values = malloc(nnodes * sizeof(float));
+        if (!shifted.values) return SDC_ERR_NOMEM;
+        for (size_t i = 0; i < nnodes; i++) shifted.values[i] = g->values[i] - o.level;
+        in = &shifted;
+    }
+    st = sdc_sdc_frame_build(&f, model, in, 0, nt);
+    if (st) goto done;
+    size_t n = f.dual.ncells;
+    size_t clipped = 0;
+    if (n) {
+        st = sdc_nn_ws_init(&ws, model, &f.plan, 0);
+        if (st) goto done;
+        st = sdc_sdc_frame_forward(&f, model, &ws, in, nt);
+        if (st) goto done;
+        /* Test-time rule of the head, then world coordinates (strictly inside for SDC). */
+        clipped = sdc_sdc_offsets_to_cell(&f.dual, f.offsets, model->cfg.head, 1, f.verts);
+        sdc_sdc_cell_to_world(g, &f.dual, f.verts, model->cfg.head == SDC_NN_HEAD_SIGMOID,
+                              f.verts);
+    }
+    st = sdc_dual_to_mesh(&f.dual, f.verts, out);
+    if (st) goto done;
+    if (stats) {
+        stats->cells = n;
+        stats->quads = f.dual.nquads;
+        stats->clipped = clipped;
+    }
+done:
+    if (st) sdc_mesh_free(out);
+    sdc_nn_ws_free(&ws);
+    sdc_sdc_frame_free(&f);
+    free(shifted.values);
+    return st;
+}
