@@ -216,13 +216,16 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
 
 /* ---- PNG plot --------------------------------------------------------------------------- */
 
-/* Writes a w*h RGB image (rgb: h rows of w*3 bytes, top row first) as a PNG: 8-bit truecolour,
- * zlib stream of stored (uncompressed) deflate blocks, CRC-32 and Adler-32. */
+/* Writes a w*h RGB image (rgb: h rows of w*3 bytes, top row first) as a PNG: 8-bit palette
+ * when the image has at most 256 colours (8-bit truecolour otherwise), no filtering, a zlib
+ * stream of one fixed-Huffman deflate block whose only matches repeat the previous byte
+ * (run-length coding: a plot shrinks ~50x), CRC-32 and Adler-32; no compression library. */
 sdc_status sdc_train_png_write_sink(const unsigned char *rgb, int w, int h, sdc_sink *sink);
 
-/* A loss-curve figure: the training series (step, value) smoothed and drawn on a log10 axis,
- * and the validation series as points. xs/ys may be NULL when n is 0. Writes `path`
- * atomically. */
+/* A loss-curve figure: the training series (step, value) smoothed (the mean of log10 over
+ * each pixel column) and drawn on a log10 axis, and the validation series as points. x/y may
+ * be NULL when n is 0. Writes `path` atomically by rename, without fsync (a plot can always
+ * be regenerated; see docs/training.md). */
 typedef struct sdc_train_plot_series {
     const double *x, *y;
     size_t n;

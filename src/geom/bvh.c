@@ -8,6 +8,7 @@
 #include <string.h>
 #include "sdc/geom.h"
 #include "core/diag.h"
+#include "geom/big_alloc.h"
 
 #define PI 3.14159265358979323846
 
@@ -290,12 +291,12 @@ sdc_status sdc_bvh_build(sdc_bvh *bvh, const double *verts, size_t nv, const uin
     }
     build_ctx b;
     memset(&b, 0, sizeof b);
-    build_item *items = malloc(nt * sizeof *items);
+    build_item *items = sdc__big_alloc(nt, sizeof *items);
     b.order = malloc(nt * sizeof *b.order);
     b.cap_nodes = 2 * nt;
-    b.nodes = malloc(b.cap_nodes * sizeof *b.nodes);
-    b.range = malloc(2 * b.cap_nodes * sizeof *b.range);
-    bvh->tri_verts = malloc(nt * 9 * sizeof(double));
+    b.nodes = sdc__big_alloc(b.cap_nodes, sizeof *b.nodes);
+    b.range = sdc__big_alloc(2 * b.cap_nodes, sizeof *b.range);
+    bvh->tri_verts = sdc__big_alloc(nt * 9, sizeof(double));
     bvh->tri_index = malloc(nt * sizeof(uint32_t));
     if (!items || !b.order || !b.nodes || !b.range || !bvh->tri_verts || !bvh->tri_index) {
         free(items);
@@ -333,7 +334,7 @@ sdc_status sdc_bvh_build(sdc_bvh *bvh, const double *verts, size_t nv, const uin
     bvh->n_nodes = b.n_nodes;
     bvh->n_tris = nt;
     bvh->depth = b.depth;
-    bvh->qnodes = malloc(b.n_nodes * sizeof *bvh->qnodes);
+    bvh->qnodes = sdc__big_alloc(b.n_nodes, sizeof *bvh->qnodes);
     if (!bvh->qnodes) {
         free(b.range);
         sdc_bvh_free(bvh);
@@ -673,7 +674,7 @@ sdc_status sdc_bvh_prepare_winding(sdc_bvh *bvh)
 {
     if (!bvh || !bvh->n_nodes) return SDC_ERR_INVALID;
     if (bvh->expansion) return SDC_OK;
-    sdc_bvh_expansion *ex = malloc(bvh->n_nodes * sizeof *ex);
+    sdc_bvh_expansion *ex = sdc__big_alloc(bvh->n_nodes, sizeof *ex);
     if (!ex) return SDC_ERR_NOMEM;
     /* Children have higher indices than their parent: sweep backwards. */
     for (size_t i = bvh->n_nodes; i-- > 0;) {

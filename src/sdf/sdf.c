@@ -14,6 +14,8 @@
 #include "sdc/sdf.h"
 #include "sdc/geom.h"
 #include "core/diag.h"
+#include "geom/bvh4.h"
+#include "geom/big_alloc.h"
 
 #define ROWS 8
 
@@ -174,7 +176,7 @@ static inline void node_pos(const sdc_grid *g, size_t i, size_t j, size_t k, dou
 }
 
 /* Unsigned distances into g->values. */
-static void distance_pass(const sdc_bvh *bvh, sdc_grid *g, int threads)
+static void distance_pass(const sdc__bvh4 *bvh, sdc_grid *g, int threads)
 {
     size_t nx = g->nx, ny = g->ny, nz = g->nz;
     size_t bpi = (ny + ROWS - 1) / ROWS; /* blocks per i */
@@ -190,11 +192,9 @@ static void distance_pass(const sdc_bvh *bvh, sdc_grid *g, int threads)
                 size_t k = down ? nz - 1 - kk : kk;
                 double p[3];
                 node_pos(g, i, j, k, p);
-                sdc_bvh_hit h;
-                /* A BVH with triangles always has a nearest one (no cutoff). */
-                sdc_bvh_nearest(bvh, p, INFINITY, hint, &h);
-                hint = h.slot;
-                g->values[sdc_grid_index(g, i, j, k)] = (float)sqrt(h.closest.dist2);
+                double d2;
+                sdc__bvh4_nearest(bvh, p, hint, &hint, &d2);
+                g->values[sdc_grid_index(g, i, j, k)] = (float)sqrt(d2);
             }
         }
     }
@@ -250,7 +250,7 @@ static sdc_status propagate_signs(const sdc_bvh *bvh, sdc_grid *g, double beta, 
                                   sdc_sdf_stats *st)
 {
     size_t nx = g->nx, ny = g->ny, nz = g->nz, n = nx * ny * nz;
-    uint32_t *parent = malloc(n * sizeof *parent);
+    uint32_t *parent = sdc__big_alloc(n, sizeof *parent);
     if (!parent) return SDC_ERR_NOMEM;
     const float *v = g->values;
     for (size_t x = 0; x < n; x++) parent[x] = (uint32_t)x;
@@ -359,7 +359,15 @@ sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
                          dom->nodes[1], dom->nodes[2], sdc_status_str(st));
     }
     sdc_grid_set_bounds(out, dom->lo, dom->hi);
-    distance_pass(&bvh, out, o.threads);
+    sdc__bvh4 b4;
+    st = sdc__bvh4_build(&b4, &bvh, -1);
+    if (st) {
+        sdc_bvh_free(&bvh);
+        sdc_grid_free(out);
+        return sdc__fail(diag, st, 0, -1, "cannot build the query tree: %s", sdc_status_str(st));
+    }
+    distance_pass(&b4, out, o.threads);
+    sdc__bvh4_free(&b4);
 
     s.sign_used = o.sign;
     if (o.sign != SDC_SDF_SIGN_NONE) {

@@ -15,6 +15,7 @@ static const command commands[] = {
     { "gen", cmd_gen, "write an analytic SDF grid (sphere, torus, box, csg)" },
     { "sdf", cmd_sdf, "exact signed distance grid of a triangle mesh (winding-number sign)" },
     { "eval", cmd_eval, "compare a predicted mesh with a ground truth (CD, NC, ECD, SI, LSD, IoU)" },
+    { "train", cmd_train, "train the SDC vertex network on a dataset manifest (self-supervised)" },
 };
 
 static void usage(FILE *f)
