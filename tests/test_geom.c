@@ -6,6 +6,8 @@
 #include <string.h>
 #include "sdc/geom.h"
 #include "support/check.h"
+#include "geom/bvh4.h"
+#include "geom/tri_fast.h"
 
 #define PI 3.14159265358979323846
 
@@ -376,6 +378,118 @@ static void test_bvh_nearest_brute(void)
     CHECKF(badcut == 0, "%d cutoff errors", badcut);
 }
 
+/* The fast four-lane filter (geom/tri_fast.h) against the reference: the lower bound never
+ * exceeds the reference distance (so nothing that could win is skipped), the scalar and AVX2
+ * kernels agree bitwise, and for well-shaped triangles the fast value is tight. Triangles and
+ * queries are also shifted far from the origin and scaled down, to exercise the rounding. */
+static void test_tri4_filter(void)
+{
+    uint64_t s = 7;
+    int have = sdc__geom_have_avx2(), unsound = 0, differ = 0, loose = 0, fast_lanes = 0;
+    for (int it = 0; it < 100000; it++) {
+        sdc__tri4 blk;
+        sdc__tri4_clear(&blk);
+        double v[4][9], p[3];
+        double sc = it % 3 == 0 ? 1e-4 : 1, off = it % 5 == 0 ? 1e3 : 0;
+        for (int l = 0; l < 4; l++) {
+            random_triangle(&s, v[l], v[l] + 3, v[l] + 6);
+            for (int i = 0; i < 9; i++) v[l][i] = off + sc * v[l][i];
+            sdc__tri4_set(&blk, l, v[l], (uint32_t)l);
+        }
+        int l0 = (int)(rng_next(&s) % 4);
+        random_query(&s, v[l0], v[l0] + 3, v[l0] + 6, p);
+        double d2f[4], d2v[4];
+        unsigned m = sdc__tri4_dist2_scalar(&blk, p, 0, d2f);
+        if (have) {
+            unsigned mv = sdc__tri4_dist2_avx2(&blk, p, 0, d2v);
+            if (memcmp(d2f, d2v, sizeof d2f) != 0 || m != mv) differ++;
+        }
+        for (int l = 0; l < 4; l++) {
+            double r2 = sdc_tri_closest_point(p, v[l], v[l] + 3, v[l] + 6, NULL), dr = sqrt(r2);
+            /* Sound: a triangle exactly at the best distance may always beat it. */
+            if (!sdc__tri4_may_beat(d2f[l], blk.slack[l], dr)) {
+                if (unsound++ < 5) fprintf(stderr, "it %d lane %d: fast %.17g ref %.17g slack %g\n", it, l, sqrt(d2f[l]), dr, blk.slack[l]);
+            }
+            if (isfinite(blk.slack[l])) {
+                fast_lanes++;
+                double L = sqrt(fmax(d2pt(v[l], v[l] + 3), fmax(d2pt(v[l] + 3, v[l] + 6), d2pt(v[l] + 6, v[l]))));
+                /* Tight where the coordinates do not dwarf the triangle (off = 0). */
+                if (off == 0 && fabs(sqrt(d2f[l]) - dr) > 1e-9 * (dr + L)) loose++;
+            }
+        }
+        /* The mask is may_beat of each lane in use. */
+        unsigned want = 0;
+        for (int l = 0; l < 4; l++) want |= (unsigned)sdc__tri4_may_beat(d2f[l], blk.slack[l], 0) << l;
+        if (m != want) differ++;
+    }
+    CHECKF(unsound == 0, "%d lanes skipped that could win", unsound);
+    CHECKF(differ == 0, "%d blocks where the AVX2 kernel differs from the scalar one", differ);
+    CHECKF(loose == 0, "%d fast values off by more than 1e-9 (d + L)", loose);
+    CHECKF(fast_lanes > 100000, "only %d lanes took the fast path", fast_lanes);
+    /* Degenerate and non-finite triangles are always sent to the reference. */
+    sdc__tri4 blk;
+    sdc__tri4_clear(&blk);
+    double pt[9] = { 1, 1, 1, 1, 1, 1, 1, 1, 1 }, line[9] = { 0, 0, 0, 1, 0, 0, 2, 0, 0 },
+           nan[9] = { 0, 0, 0, 1, 0, 0, 0, NAN, 0 };
+    sdc__tri4_set(&blk, 0, pt, 0);
+    sdc__tri4_set(&blk, 1, line, 1);
+    sdc__tri4_set(&blk, 2, nan, 2);
+    CHECK(blk.count == 3 && isinf(blk.slack[0]) && isinf(blk.slack[1]) && isinf(blk.slack[2]));
+    double d2f[4], q[3] = { 5, 5, 5 };
+    CHECK(sdc__tri4_dist2_scalar(&blk, q, 0, d2f) == 7);
+}
+
+/* The 4-wide BVH query against brute force: the same squared distance (bitwise) and the
+ * lowest-index triangle, for the scalar and the AVX2 kernels, with and without hints. */
+static void test_bvh4_nearest_brute(void)
+{
+    uint64_t s = 43;
+    const size_t sizes[] = { 1, 2, 5, 37, 600, 3000 };
+    int bad = 0, badhint = 0;
+    for (size_t si = 0; si < sizeof sizes / sizeof sizes[0]; si++) {
+        size_t nt = sizes[si];
+        double *v;
+        uint32_t *f;
+        random_soup(&s, nt, &v, &f);
+        for (int variant = 0; variant < 3; variant++) {
+            sdc_bvh_options o = { variant == 1 ? 1 : 0, variant == 2 ? 13 : 0 };
+            sdc_bvh bvh;
+            CHECK(sdc_bvh_build(&bvh, v, 3 * nt, f, nt, &o, NULL) == SDC_OK);
+            for (int simd = 0; simd < 2; simd++) {
+                sdc__bvh4 t;
+                CHECK(sdc__bvh4_build(&t, &bvh, simd) == SDC_OK);
+                int nq = nt >= 3000 ? 1000 : 400;
+                uint32_t chain = SDC_BVH_NO_HINT;
+                for (int q = 0; q < nq; q++) {
+                    double p[3];
+                    size_t t0 = rng_next(&s) % nt;
+                    random_query(&s, v + 3 * f[3 * t0], v + 3 * f[3 * t0 + 1], v + 3 * f[3 * t0 + 2], p);
+                    double bd2, d2;
+                    size_t bt;
+                    uint32_t slot;
+                    brute_nearest(v, f, nt, p, &bd2, &bt);
+                    sdc__bvh4_nearest(&t, p, SDC_BVH_NO_HINT, &slot, &d2);
+                    if (d2 != bd2 || slot >= nt || bvh.tri_index[slot] != bt) {
+                        if (bad++ < 5)
+                            fprintf(stderr, "nt %zu simd %d: bvh4 %g (%u) brute %g (%zu)\n", nt, t.simd, d2,
+                                    slot < nt ? bvh.tri_index[slot] : 0u, bd2, bt);
+                    }
+                    uint32_t hint = q % 2 ? (uint32_t)(rng_next(&s) % nt) : chain;
+                    sdc__bvh4_nearest(&t, p, hint, &slot, &d2);
+                    if (d2 != bd2 || bvh.tri_index[slot] != bt) badhint++;
+                    chain = slot;
+                }
+                sdc__bvh4_free(&t);
+            }
+            sdc_bvh_free(&bvh);
+        }
+        free(v);
+        free(f);
+    }
+    CHECKF(bad == 0, "%d mismatches", bad);
+    CHECKF(badhint == 0, "%d mismatches with hints", badhint);
+}
+
 static void test_bvh_many_threads(void)
 {
     uint64_t s = 5;
@@ -586,6 +700,8 @@ int main(void)
     RUN(test_closest_point_random);
     RUN(test_solid_angle);
     RUN(test_bvh_nearest_brute);
+    RUN(test_tri4_filter);
+    RUN(test_bvh4_nearest_brute);
     RUN(test_bvh_many_threads);
     RUN(test_bvh_winding);
     RUN(test_winding_expansion_order);
