@@ -14,4 +14,5 @@
 #include "sdc/metrics.h"
 #include "sdc/loss.h"
 #include "sdc/sdcmesh.h"
+#include "sdc/train.h"
 #endif

@@ -13,8 +13,9 @@
  *   6. loss (the hook; the sdc program uses sdc_loss_eval) against the clean TARGET, with
  *      dL/dverts = dL/doffsets fed to sdc_nn_backward, then one Adam step.
  * An epoch visits every (training shape, resolution) pair once in a shuffled order; then the
- * validation pass (loss terms on the val split, clean input, no augmentation; CD/NC of a few
- * val shapes against their ground-truth mesh, or against DC when the manifest has none).
+ * validation pass (loss terms on the val split, clean input, no augmentation, with the same
+ * loss of DC's vertices for comparison; CD/NC of a few val shapes against their ground-truth
+ * mesh, or against DC's mesh when the manifest has none).
  *
  * Files in the run folder DIR (all written atomically except the two CSV logs, which are
  * appended and truncated back to the checkpoint's length on resume):
@@ -22,7 +23,8 @@
  *   checkpoint.sdct  model + Adam state + RNG state + position + log lengths (docs/training.md)
  *   model.sdcnn      the latest model (no optimiser state): `sdc mesh --model`
  *   log.csv          one row per step: step,epoch,lr,loss,loss_d,loss_n,cells,seconds
- *   val.csv          one row per validation: epoch,step,loss,loss_d,loss_n,cd,nc,cd_dc,nc_dc
+ *   val.csv          one row per validation: epoch,step,loss,loss_d,loss_n, the same three
+ *                    for DC's vertices, cd,nc,cd_dc,nc_dc,measured (docs/training.md)
  *   loss.png         loss curves, rewritten after every epoch
  *
  * Determinism: the same data, configuration and seed give the same model bytes; every op
@@ -171,6 +173,7 @@ typedef struct sdc_train_event {
     size_t items, val_items; /* (shape, resolution) pairs per epoch; in the val pass */
     double lr;
     sdc_loss_terms loss;     /* of this step (STEP) or the val mean (VALIDATION) */
+    sdc_loss_terms val_loss_dc; /* VALIDATION: the same mean for DC's vertices (the bar) */
     size_t cells;            /* active cells of this step */
     double seconds;          /* training seconds so far (continues across resumes) */
     double steps_per_s;      /* since this process started */

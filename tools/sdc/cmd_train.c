@@ -1,0 +1,328 @@
+/* sdc train --data MANIFEST --out DIR: self-supervised training of the SDC network. The loop
+ * lives in the library (sdc_train_run); this file parses options, supplies the real loss
+ * (sdc_loss_eval), prints progress and handles the time limit and SIGINT/SIGTERM. */
+#include <errno.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include "cli.h"
+#include "sdc/train.h"
+#include "sdc/loss.h"
+
+static void train_usage(FILE *f)
+{
+    fprintf(f,
+            "usage: sdc train --data MANIFEST --out DIR [--config FILE] [--resume]\n"
+            "                 [--epochs E] [--threads T] [--seed S] [--width W]\n"
+            "                 [--max-shapes N] [--time-limit SECONDS] [--set KEY=VALUE]...\n"
+            "                 [--quiet]\n"
+            "\n"
+            "Trains the SDC vertex network on the train split of a dataset manifest\n"
+            "(docs/dataset.md), validating on its val split after every epoch. docs/training.md\n"
+            "describes the configuration keys, the files written and resuming.\n"
+            "  --data MANIFEST   tab-separated manifest (data/dataset/manifest.tsv)\n"
+            "  --out DIR         run folder (created): config.txt checkpoint.sdct model.sdcnn\n"
+            "                    log.csv val.csv loss.png\n"
+            "  --config FILE     key = value configuration (defaults: docs/training.md)\n"
+            "  --resume          continue DIR's run exactly from its last checkpoint (its\n"
+            "                    config.txt is used; --epochs, --threads, --time-limit and\n"
+            "                    --set of epochs/max_steps/checkpoint_*/val_* may be given)\n"
+            "  --epochs E        epochs in all (overrides the config)\n"
+            "  --threads T       worker threads [default: all processors]\n"
+            "  --seed S          random seed (initialisation, order, augmentation, noise)\n"
+            "  --width W         hidden channels of the network [config default: 64]\n"
+            "  --max-shapes N    use only the first N training shapes\n"
+            "  --time-limit S    stop cleanly (checkpoint) after S seconds; resume later\n"
+            "  --set KEY=VALUE   any configuration key (repeatable)\n"
+            "  --quiet           no progress lines (warnings and errors only)\n"
+            "SIGINT/SIGTERM also stop cleanly at the next step. The same data, seed and config\n"
+            "give the same model bytes, with or without interruptions.\n");
+}
+
+static volatile sig_atomic_t g_signal = 0;
+static void on_signal(int sig) { g_signal = sig; }
+
+typedef struct cli_ctx {
+    double t_start, time_limit, last_print;
+    int quiet;
+    long epochs;
+    int stopped_by;  /* 1: time limit, 2: signal */
+} cli_ctx;
+
+static sdc_status real_loss(void *ctx, const sdc_grid *input, const sdc_grid *target,
+                            const sdc_dual *d, const float *verts, const sdc_loss_options *opt,
+                            sdc_loss_terms *out, float *grad)
+{
+    (void)ctx;
+    return sdc_loss_eval(input, target, d, verts, opt, out, grad);
+}
+
+static void fmt_duration(char *buf, size_t n, double s)
+{
+    if (!isfinite(s) || s < 0) snprintf(buf, n, "?");
+    else if (s < 90) snprintf(buf, n, "%.0fs", s);
+    else if (s < 5400) snprintf(buf, n, "%.0fm%02.0fs", floor(s / 60), fmod(s, 60));
+    else snprintf(buf, n, "%.0fh%02.0fm", floor(s / 3600), floor(fmod(s, 3600) / 60));
+}
+
+static void on_event(void *vctx, const sdc_train_event *ev)
+{
+    cli_ctx *c = vctx;
+    double now = cli_now();
+    switch (ev->kind) {
+    case SDC_TRAIN_EVENT_WARNING:
+        fprintf(stderr, "sdc: warning: %s\n", ev->message);
+        break;
+    case SDC_TRAIN_EVENT_START:
+        if (!c->quiet)
+            fprintf(stderr, "train: %zu items per epoch (shape x resolution), %zu val items, "
+                            "%lld steps in all, starting at step %lld (epoch %ld)\n",
+                    ev->items, ev->val_items, ev->steps_total, ev->step, ev->epoch + 1);
+        break;
+    case SDC_TRAIN_EVENT_STEP:
+        if (!c->quiet && (now - c->last_print >= 5.0 || ev->step == ev->steps_total ||
+                          ev->step % (long long)ev->items == 0)) {
+            char eta[32];
+            double left = (double)(ev->steps_total - ev->step) / ev->steps_per_s;
+            fmt_duration(eta, sizeof eta, left);
+            fprintf(stderr,
+                    "epoch %ld/%ld step %lld/%lld  L %.5f  L_D %.5f  L_N %.4f  lr %.3g  "
+                    "cells %zu  %.2f shapes/s  ETA %s\n",
+                    ev->epoch + 1, c->epochs, ev->step, ev->steps_total, ev->loss.total,
+                    ev->loss.dist, ev->loss.normal, ev->lr, ev->cells, ev->steps_per_s, eta);
+            c->last_print = now;
+        }
+        break;
+    case SDC_TRAIN_EVENT_VALIDATION:
+        if (!c->quiet) {
+            fprintf(stderr, "val epoch %ld: L %.5f  L_D %.5f  L_N %.4f (DC: L %.5f L_D %.5f L_N %.4f; "
+                            "%zu grids)", ev->epoch + 1, ev->loss.total, ev->loss.dist,
+                    ev->loss.normal, ev->val_loss_dc.total, ev->val_loss_dc.dist,
+                    ev->val_loss_dc.normal, ev->val_items);
+            if (ev->val_measured && isfinite(ev->val_cd_dc))
+                fprintf(stderr, "  vs GT: CD %.3f NC %.2f%% (DC: CD %.3f NC %.2f%%; CD x1e3, "
+                                "%zu shapes)",
+                        1e3 * ev->val_cd, 100 * ev->val_nc, 1e3 * ev->val_cd_dc,
+                        100 * ev->val_nc_dc, ev->val_measured);
+            else if (ev->val_measured)
+                fprintf(stderr, "  vs the DC mesh (no GT mesh): CD %.3f NC %.2f%% (CD x1e3, "
+                                "%zu shapes)",
+                        1e3 * ev->val_cd, 100 * ev->val_nc, ev->val_measured);
+            fputc('\n', stderr);
+        }
+        break;
+    case SDC_TRAIN_EVENT_CHECKPOINT:
+        break;
+    }
+}
+
+static int should_stop(void *vctx, long long step)
+{
+    cli_ctx *c = vctx;
+    (void)step;
+    if (g_signal) {
+        c->stopped_by = 2;
+        return SDC_TRAIN_STOP;
+    }
+    if (c->time_limit > 0 && cli_now() - c->t_start >= c->time_limit) {
+        c->stopped_by = 1;
+        return SDC_TRAIN_STOP;
+    }
+    return SDC_TRAIN_CONTINUE;
+}
+
+/* Reads a config file into cfg (on top of its current values); prints errors. */
+static int load_config(const char *path, sdc_train_config *cfg)
+{
+    unsigned char *data = NULL;
+    size_t size = 0;
+    sdc_diag d;
+    memset(&d, 0, sizeof d);
+    sdc_status st = sdc_read_file(path, (size_t)1 << 20, &data, &size, &d);
+    if (st) {
+        cli_error_status(path, st, &d);
+        return -1;
+    }
+    memset(&d, 0, sizeof d);
+    st = sdc_train_config_parse(cfg, (const char *)data, size, &d);
+    free(data);
+    if (st) {
+        cli_error("%s:%ld: %s", path, d.line, d.msg);
+        return -1;
+    }
+    return 0;
+}
+
+#define MAX_SETS 64
+
+int cmd_train(int argc, char **argv)
+{
+    const char *data = NULL, *out = NULL, *config = NULL;
+    const char *sets[MAX_SETS];
+    int nsets = 0, resume = 0, quiet = 0;
+    long threads = cli_default_threads(), epochs = -1, width = -1, max_shapes = -1;
+    double time_limit = 0;
+    const char *seed = NULL;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        int more = i + 1 < argc;
+        if (cli_is_help(a)) {
+            train_usage(stdout);
+            return 0;
+        } else if (strcmp(a, "--data") == 0 && more) {
+            data = argv[++i];
+        } else if ((strcmp(a, "--out") == 0 || strcmp(a, "-o") == 0) && more) {
+            out = argv[++i];
+        } else if (strcmp(a, "--config") == 0 && more) {
+            config = argv[++i];
+        } else if (strcmp(a, "--resume") == 0) {
+            resume = 1;
+        } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
+            quiet = 1;
+        } else if (strcmp(a, "--epochs") == 0) {
+            if (!more || cli_parse_long(argv[++i], 0, 1000000000L, &epochs)) {
+                cli_error("--epochs needs an integer >= 0");
+                return 2;
+            }
+        } else if (strcmp(a, "--threads") == 0) {
+            if (!more || cli_parse_long(argv[++i], 1, 1024, &threads)) {
+                cli_error("--threads needs an integer in 1..1024");
+                return 2;
+            }
+        } else if (strcmp(a, "--width") == 0) {
+            if (!more || cli_parse_long(argv[++i], 1, 1024, &width)) {
+                cli_error("--width needs an integer in 1..1024");
+                return 2;
+            }
+        } else if (strcmp(a, "--max-shapes") == 0) {
+            if (!more || cli_parse_long(argv[++i], 1, 1000000000L, &max_shapes)) {
+                cli_error("--max-shapes needs an integer >= 1");
+                return 2;
+            }
+        } else if (strcmp(a, "--seed") == 0 && more) {
+            seed = argv[++i];
+        } else if (strcmp(a, "--time-limit") == 0) {
+            if (!more || cli_parse_double(argv[++i], &time_limit) || time_limit <= 0) {
+                cli_error("--time-limit needs a positive number of seconds");
+                return 2;
+            }
+        } else if (strcmp(a, "--set") == 0 && more) {
+            if (nsets == MAX_SETS) {
+                cli_error("too many --set options");
+                return 2;
+            }
+            sets[nsets++] = argv[++i];
+        } else if (a[0] == '-' && a[1]) {
+            if (!more && (strcmp(a, "--data") == 0 || strcmp(a, "--out") == 0 ||
+                          strcmp(a, "-o") == 0 || strcmp(a, "--config") == 0 ||
+                          strcmp(a, "--seed") == 0 || strcmp(a, "--set") == 0))
+                cli_error("%s needs a value", a);
+            else
+                cli_error("unknown option '%s' (run 'sdc train --help')", a);
+            return 2;
+        } else {
+            cli_error("unexpected argument '%s' (run 'sdc train --help')", a);
+            return 2;
+        }
+    }
+    if (!data) {
+        cli_error("no manifest given (--data MANIFEST)");
+        return 2;
+    }
+    if (!out) {
+        cli_error("no run folder given (--out DIR)");
+        return 2;
+    }
+    if (resume && (config || width >= 0 || max_shapes >= 0 || seed)) {
+        cli_error("--resume continues the run in %s with its config.txt: --config, --width, "
+                  "--seed and --max-shapes cannot change it", out);
+        return 2;
+    }
+    char path[4096];
+    snprintf(path, sizeof path, "%s/checkpoint.sdct", out);
+    struct stat sb;
+    int have_ckpt = stat(path, &sb) == 0;
+    if (resume && !have_ckpt) {
+        cli_error("%s: no checkpoint to resume from", path);
+        return 1;
+    }
+    if (!resume && have_ckpt) {
+        cli_error("%s already holds a run (checkpoint.sdct): pass --resume to continue it, or "
+                  "choose a new --out", out);
+        return 2;
+    }
+    sdc_train_config cfg;
+    sdc_train_config_default(&cfg);
+    if (resume) {
+        snprintf(path, sizeof path, "%s/config.txt", out);
+        if (load_config(path, &cfg)) return 1;
+    } else if (config && load_config(config, &cfg)) {
+        return 2;
+    }
+    sdc_diag d;
+    memset(&d, 0, sizeof d);
+    char num[32];
+    if (epochs >= 0) cfg.epochs = epochs;
+    if (width >= 0) cfg.width = (int)width;
+    if (max_shapes >= 0) cfg.max_shapes = max_shapes;
+    if (seed && sdc_train_config_set(&cfg, "seed", seed, &d)) {
+        cli_error("--seed: %s", d.msg);
+        return 2;
+    }
+    for (int s = 0; s < nsets; s++) {
+        const char *eq = strchr(sets[s], '=');
+        if (!eq || eq == sets[s] || (size_t)(eq - sets[s]) >= sizeof num) {
+            cli_error("--set needs KEY=VALUE, not '%s'", sets[s]);
+            return 2;
+        }
+        memcpy(num, sets[s], (size_t)(eq - sets[s]));
+        num[eq - sets[s]] = 0;
+        if (sdc_train_config_set(&cfg, num, eq + 1, &d)) {
+            cli_error("--set %s", d.msg);
+            return 2;
+        }
+    }
+    if (sdc_train_config_check(&cfg, &d)) {
+        cli_error("configuration: %s", d.msg);
+        return 2;
+    }
+    if (mkdir(out, 0777) != 0 && errno != EEXIST) {
+        cli_error("cannot create %s: %s", out, strerror(errno));
+        return 1;
+    }
+    cli_ctx c;
+    memset(&c, 0, sizeof c);
+    c.t_start = cli_now();
+    c.last_print = c.t_start;
+    c.time_limit = time_limit;
+    c.quiet = quiet;
+    c.epochs = cfg.epochs;
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    sdc_train_hooks hooks = { real_loss, NULL, on_event, should_stop, &c };
+    sdc_train_result res;
+    memset(&d, 0, sizeof d);
+    sdc_status st = sdc_train_run(data, out, &cfg, resume, (int)threads, &hooks, &res, &d);
+    if (st) {
+        cli_error_status("train", st, &d);
+        return 1;
+    }
+    double el = cli_now() - c.t_start;
+    if (res.finished) {
+        if (!quiet)
+            fprintf(stderr, "train: done, %lld steps in all (%.1f s in this run); model: %s/model.sdcnn\n",
+                    res.steps, el, out);
+    } else {
+        fprintf(stderr, "train: stopped at step %lld (%s) after %.1f s; checkpoint written: "
+                        "continue with 'sdc train --data %s --out %s --resume'\n",
+                res.steps, c.stopped_by == 2 ? "signal" : "time limit", el, data, out);
+    }
+    return 0;
+}
