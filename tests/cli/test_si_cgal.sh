@@ -20,7 +20,9 @@ BIN=$BUILD/si_cgal
 if [ ! -f "$OBJ" ] || [ bench/si_cgal.cpp -nt "$OBJ" ]; then
     g++ -O2 -std=c++17 -Iinclude -c bench/si_cgal.cpp -o "$OBJ" || { echo "0 passed, 1 failed"; exit 1; }
 fi
-g++ -o "$BIN" "$OBJ" "$BUILD/libsdc.a" -fopenmp -lgmp -lmpfr || { echo "0 passed, 1 failed"; exit 1; }
+SAN=""
+case "$BUILD" in *sanitize*) SAN="-fsanitize=address,undefined" ;; esac
+g++ -o "$BIN" "$OBJ" "$BUILD/libsdc.a" $SAN -fopenmp -lgmp -lmpfr || { echo "0 passed, 1 failed"; exit 1; }
 
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
