@@ -11,33 +11,7 @@
 #include <string.h>
 #include <time.h>
 #include "sdc/sdc.h"
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
-static int parse_list(const char *s, int *out, int max)
-{
-    int n = 0;
-    while (*s && n < max) {
-        char *end;
-        long v = strtol(s, &end, 10);
-        if (end == s || v <= 0) return -1;
-        out[n++] = (int)v;
-        s = *end == ',' ? end + 1 : end;
-        if (*end && *end != ',') return -1;
-    }
-    return n;
-}
+#include "bench_util.h"
 
 typedef struct timing {
     double median, min;
@@ -45,7 +19,7 @@ typedef struct timing {
 
 static timing summarise(double *t, int n)
 {
-    qsort(t, (size_t)n, sizeof *t, cmp_double);
+    qsort(t, (size_t)n, sizeof *t, bench_cmp_double);
     timing r = { n % 2 ? t[n / 2] : 0.5 * (t[n / 2 - 1] + t[n / 2]), t[0] };
     return r;
 }
@@ -57,9 +31,9 @@ int main(int argc, char **argv)
         if (!strcmp(argv[a], "--runs") && a + 1 < argc) {
             runs = atoi(argv[++a]);
         } else if (!strcmp(argv[a], "--sizes") && a + 1 < argc) {
-            nsizes = parse_list(argv[++a], sizes, 8);
+            nsizes = bench_parse_ints(argv[++a], sizes, 8);
         } else if (!strcmp(argv[a], "--threads") && a + 1 < argc) {
-            nthreads = parse_list(argv[++a], threads, 8);
+            nthreads = bench_parse_ints(argv[++a], threads, 8);
         } else {
             fprintf(stderr, "usage: %s [--runs R] [--sizes 64,128,256] [--threads 1,2]\n", argv[0]);
             return 2;
@@ -113,9 +87,9 @@ int main(int argc, char **argv)
                 /* connectivity alone */
                 for (int r = -1; r < runs; r++) {
                     sdc_dual d;
-                    double t0 = now_ms();
+                    double t0 = bench_now_ms();
                     sdc_dual_build(&g, 0.0f, threads[ti], &d);
-                    double t1 = now_ms();
+                    double t1 = bench_now_ms();
                     sdc_dual_free(&d);
                     if (r >= 0) t[r] = t1 - t0;
                 }
@@ -125,9 +99,9 @@ int main(int argc, char **argv)
                        mvox / (tc.median * 1e-3), 2 * st.quads, st.cells, "-");
                 /* full DC: connectivity + QEF solve + mesh */
                 for (int r = -1; r < runs; r++) {
-                    double t0 = now_ms();
+                    double t0 = bench_now_ms();
                     sdc_dc_extract(&g, &o, &m, &st);
-                    double t1 = now_ms();
+                    double t1 = bench_now_ms();
                     if (r >= 0) t[r] = t1 - t0;
                 }
                 timing td = summarise(t, runs);

@@ -16,32 +16,7 @@
 #include <string.h>
 #include <time.h>
 #include "sdc/sdc.h"
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
-static int parse_ints(const char *s, int *out, int max)
-{
-    int n = 0;
-    while (*s && n < max) {
-        char *end;
-        long v = strtol(s, &end, 10);
-        if (end == s || v <= 0 || (*end && *end != ',')) return -1;
-        out[n++] = (int)v;
-        s = *end ? end + 1 : end;
-    }
-    return n;
-}
+#include "bench_util.h"
 
 static int parse_shapes(const char *s, sdc_shape *out, int max)
 {
@@ -74,8 +49,8 @@ int main(int argc, char **argv)
     int fresh = 0;
     for (int a = 1; a < argc; a++) {
         if (!strcmp(argv[a], "--runs") && a + 1 < argc) runs = atoi(argv[++a]);
-        else if (!strcmp(argv[a], "--sizes") && a + 1 < argc) nsizes = parse_ints(argv[++a], sizes, 8);
-        else if (!strcmp(argv[a], "--threads") && a + 1 < argc) nthreads = parse_ints(argv[++a], threads, 8);
+        else if (!strcmp(argv[a], "--sizes") && a + 1 < argc) nsizes = bench_parse_ints(argv[++a], sizes, 8);
+        else if (!strcmp(argv[a], "--threads") && a + 1 < argc) nthreads = bench_parse_ints(argv[++a], threads, 8);
         else if (!strcmp(argv[a], "--shapes") && a + 1 < argc) nshapes = parse_shapes(argv[++a], shapes, 8);
         else if (!strcmp(argv[a], "--npy") && a + 1 < argc) npy_dir = argv[++a];
         else if (!strcmp(argv[a], "--fresh")) fresh = 1;
@@ -141,11 +116,11 @@ int main(int argc, char **argv)
                 sdc_mc_extract(&g, &o, &m, NULL); /* warm-up */
                 for (int r = 0; r < runs; r++) {
                     if (fresh) sdc_mesh_free(&m);
-                    double t0 = now_ms();
+                    double t0 = bench_now_ms();
                     sdc_mc_extract(&g, &o, &m, NULL);
-                    t[r] = now_ms() - t0;
+                    t[r] = bench_now_ms() - t0;
                 }
-                qsort(t, (size_t)runs, sizeof *t, cmp_double);
+                qsort(t, (size_t)runs, sizeof *t, bench_cmp_double);
                 double med = runs % 2 ? t[runs / 2] : 0.5 * (t[runs / 2 - 1] + t[runs / 2]);
                 printf("%-7s %5zu %7d %10.2f %10.2f %10.1f %10zu %10zu\n", sdc_shape_name(shapes[si]),
                        n, threads[ti], med, t[0], (double)(n * n * n) / (med * 1e3), m.nv, m.nt);

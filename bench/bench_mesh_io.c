@@ -8,19 +8,7 @@
 #include <string.h>
 #include <time.h>
 #include "sdc/sdc.h"
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
+#include "bench_util.h"
 
 /* A closed torus grid of nu x nv quads, 2 triangles each. */
 static int make_torus(sdc_mesh *m, size_t nu, size_t nv)
@@ -76,16 +64,16 @@ int main(int argc, char **argv)
         for (int r = -1; r < runs; r++) { /* r = -1: warm-up and correctness check */
             sdc_membuf buf = { 0 };
             sdc_sink s = sdc_membuf_sink(&buf);
-            double t0 = now_ms();
+            double t0 = bench_now_ms();
             if (sdc_mesh_write_sink(&m, fmts[f], &s)) return 1;
-            double t1 = now_ms();
+            double t1 = bench_now_ms();
             sdc_mesh back;
             sdc_diag d;
             if (sdc_mesh_read_mem(&back, fmts[f], buf.data, buf.size, &d)) {
                 fprintf(stderr, "%s: %s\n", names[f], d.msg);
                 return 1;
             }
-            double t2 = now_ms();
+            double t2 = bench_now_ms();
             if (r < 0 && !same_geometry(&m, &back)) {
                 fprintf(stderr, "%s: read-back mesh differs\n", names[f]);
                 bad = 1;
@@ -98,8 +86,8 @@ int main(int argc, char **argv)
             sdc_mesh_free(&back);
             sdc_membuf_free(&buf);
         }
-        qsort(tw, (size_t)runs, sizeof *tw, cmp_double);
-        qsort(tr, (size_t)runs, sizeof *tr, cmp_double);
+        qsort(tw, (size_t)runs, sizeof *tw, bench_cmp_double);
+        qsort(tr, (size_t)runs, sizeof *tr, bench_cmp_double);
         double w = tw[runs / 2], rd = tr[runs / 2], mb = (double)bytes / 1e6;
         printf("%-4s %10.1f %10.1f %9.0f %10.1f %9.0f\n", names[f], mb, w, mb / (w * 1e-3), rd,
                mb / (rd * 1e-3));

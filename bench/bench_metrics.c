@@ -9,20 +9,8 @@
 #include <string.h>
 #include <time.h>
 #include "sdc/sdc.h"
+#include "bench_util.h"
 #include "sdc/metrics.h"
-
-static double now(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
-static int cmp_d(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
 
 static int dc_mesh(int res, int clamp, sdc_mesh *m)
 {
@@ -73,26 +61,26 @@ int main(int argc, char **argv)
         }
         if (c == 0) ref = r;
         for (int i = 0; i < runs; i++) {
-            double t0 = now();
+            double t0 = bench_now_s();
             sdc_eval(&pred, &gt, &o, &r, NULL);
-            t[i] = now() - t0;
+            t[i] = bench_now_s() - t0;
             /* The result must not change between runs. */
             if (r.cd != ref.cd || r.nc != ref.nc) {
                 fprintf(stderr, "bench_metrics: results differ between runs\n");
                 return 1;
             }
         }
-        qsort(t, (size_t)runs, sizeof *t, cmp_d);
+        qsort(t, (size_t)runs, sizeof *t, bench_cmp_double);
         printf("%-40s %9.1f ms\n", cfg[c].name, 1e3 * t[runs / 2]);
     }
     for (int i = 0; i < runs; i++) {
         sdc_si_result s;
-        double t0 = now();
+        double t0 = bench_now_s();
         sdc_si_count(&pred, threads, &s, NULL, NULL);
-        t[i] = now() - t0;
+        t[i] = bench_now_s() - t0;
         r.si_pred = s;
     }
-    qsort(t, (size_t)runs, sizeof *t, cmp_d);
+    qsort(t, (size_t)runs, sizeof *t, bench_cmp_double);
     printf("%-40s %9.2f ms  (%zu triangles, %zu pairs tested, si %zu)\n", "sdc_si_count (pred)",
            1e3 * t[runs / 2], pred.nt, r.si_pred.tested, r.si_pred.si);
     printf("reference: cd %.4f nc %.2f f1 %.2f ecd %.4f p2s %.4f lsd-a %.4f lsd-p %.4f iou %.2f "

@@ -20,23 +20,11 @@
 #include <time.h>
 #include <unistd.h>
 #include "sdc/sdc.h"
+#include "bench_util.h"
 #include "sdc/geom.h"
 #include "sdc/sdf.h"
 
 #define PI 3.14159265358979323846
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
 
 typedef struct edge_mid { uint64_t key; uint32_t mid; } edge_mid;
 
@@ -189,7 +177,7 @@ int main(int argc, char **argv)
         pick[c] = (c % 2 && nnear) ? near[rng_next(&seed) % nnear] : rng_next(&seed) % n;
     double maxerr = 0;
     size_t sign_err = 0, sign_amb = 0;
-    double t0 = now();
+    double t0 = bench_now_s();
 #pragma omp parallel for schedule(dynamic, 8) reduction(max : maxerr) reduction(+ : sign_err, sign_amb)
     for (int c = 0; c < check; c++) {
         size_t x = pick[c], i = x / (g.ny * g.nz), j = (x / g.nz) % g.ny, k = x % g.nz;
@@ -209,7 +197,7 @@ int main(int argc, char **argv)
         if (dref < 1e-6 * diag) sign_amb += in != in_ref; /* on the surface: sign immaterial */
         else sign_err += in != in_ref;
     }
-    double tref = now() - t0;
+    double tref = bench_now_s() - t0;
     printf("verify %zu^3 cells: %d check nodes (%zu within 2 cells), brute force %.1f s: max |d - d_ref| = "
            "%.3g = %.3g of the bbox diagonal; sign errors %zu (plus %zu within 1e-6 diag of the surface); "
            "full grid: propagated vs per-node winding signs differ at %zu of %zu nodes; %zu components\n",
@@ -238,12 +226,12 @@ int main(int argc, char **argv)
         sdc_sdf_from_mesh(&m, &xf, &dom, &o, &gg, &st, &d); /* warm-up */
         sdc_grid_free(&gg);
         for (int k = 0; k < R; k++) {
-            double a = now();
+            double a = bench_now_s();
             sdc_sdf_from_mesh(&m, &xf, &dom, &o, &gg, &st, &d);
-            ts[k] = now() - a;
+            ts[k] = bench_now_s() - a;
             sdc_grid_free(&gg);
         }
-        qsort(ts, (size_t)R, sizeof *ts, cmp_double);
+        qsort(ts, (size_t)R, sizeof *ts, bench_cmp_double);
         size_t nodes = (res[r] + 1) * (res[r] + 1) * (res[r] + 1);
         printf("res %zu (%zu nodes), %d threads: median %.1f ms (min %.1f, max %.1f, %d runs), "
                "%.2f Mnodes/s, %zu sign components, %zu inside\n",

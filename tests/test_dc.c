@@ -7,29 +7,10 @@
 #include "sdc/sdc.h"
 #include "dual/qef.h"
 #include "support/check.h"
+#include "support/fixtures.h"
 
 static uint64_t rng_state = 0x243F6A8885A308D3ull;
-static double rnd(void) /* uniform [0,1), splitmix64 */
-{
-    uint64_t z = (rng_state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    z ^= z >> 31;
-    return (double)(z >> 11) / 9007199254740992.0;
-}
-
-static double signed_volume(const sdc_mesh *m)
-{
-    double vol = 0.0;
-    for (size_t t = 0; t < m->nt; t++) {
-        const float *a = m->verts + 3 * m->tris[3 * t], *b = m->verts + 3 * m->tris[3 * t + 1],
-                    *c = m->verts + 3 * m->tris[3 * t + 2];
-        vol += (double)a[0] * ((double)b[1] * c[2] - (double)b[2] * c[1]) -
-               (double)a[1] * ((double)b[0] * c[2] - (double)b[2] * c[0]) +
-               (double)a[2] * ((double)b[0] * c[1] - (double)b[1] * c[0]);
-    }
-    return vol / 6.0;
-}
+static double rnd(void) { return fixture_unit(&rng_state); } /* uniform [0,1) */
 
 static double tri_area2(const sdc_mesh *m, size_t t) /* squared doubled area */
 {
@@ -80,7 +61,7 @@ static void check_closed(const sdc_mesh *m, long long chi, const char *what)
            "%s: boundary %zu misoriented %zu nonmanifold %zu degenerate %zu euler %lld", what,
            t.boundary_edges, t.misoriented_edges, t.nonmanifold_edges, t.degenerate_triangles,
            t.euler);
-    CHECKF(signed_volume(m) > 0, "%s: volume %g", what, signed_volume(m));
+    CHECKF(fixture_signed_volume(m) > 0, "%s: volume %g", what, fixture_signed_volume(m));
 }
 
 static sdc_grid shape_grid(sdc_shape s, size_t n, const double *centre)
@@ -239,7 +220,8 @@ static void test_smooth_accuracy(void)
                        sum / m.nv);
                 if (s == SDC_SHAPE_SPHERE) {
                     const double pi = 3.14159265358979323846;
-                    double vol = signed_volume(&m), ex = 4.0 / 3.0 * pi * 0.35 * 0.35 * 0.35;
+                    double vol = fixture_signed_volume(&m);
+                    double ex = 4.0 / 3.0 * pi * 0.35 * 0.35 * 0.35;
                     CHECKF(fabs(vol / ex - 1) < (n < 30 ? 0.03 : 0.01), "%s: volume %g vs %g",
                            what, vol, ex);
                 }
@@ -609,7 +591,7 @@ static void test_sharp_shapes_topology(void)
             CHECK(sdc_mesh_topology_compute(&m, &t) == SDC_OK);
             CHECKF(t.boundary_edges == 0 && t.misoriented_edges == 0, "%s n=%zu",
                    sdc_shape_name((sdc_shape)s), res[r]);
-            CHECK(signed_volume(&m) > 0);
+            CHECK(fixture_signed_volume(&m) > 0);
             if (t.nonmanifold_edges == 0)
                 CHECKF(t.euler == (s == SDC_SHAPE_BOX ? 2 : 0), "%s n=%zu euler %lld",
                        sdc_shape_name((sdc_shape)s), res[r], t.euler);

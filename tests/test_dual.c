@@ -6,16 +6,10 @@
 #include <string.h>
 #include "sdc/sdc.h"
 #include "support/check.h"
+#include "support/fixtures.h"
 
 static uint64_t rng_state = 0x9E3779B97F4A7C15ull;
-static double rnd(void) /* uniform [0,1), splitmix64 */
-{
-    uint64_t z = (rng_state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    z ^= z >> 31;
-    return (double)(z >> 11) / 9007199254740992.0;
-}
+static double rnd(void) { return fixture_unit(&rng_state); } /* uniform [0,1) */
 
 /* ---- naive reference: every cell, every node and axis, a dense cell map ---- */
 static int node_in(const sdc_grid *g, size_t i, size_t j, size_t k, float level)
@@ -122,19 +116,6 @@ static void cell_centres(const sdc_grid *g, const sdc_dual *d, float *v)
             v[3 * c + a] = (float)(g->origin[a] + g->spacing[a] * (d->cells[3 * c + a] + 0.5));
 }
 
-static double signed_volume(const sdc_mesh *m)
-{
-    double vol = 0.0;
-    for (size_t t = 0; t < m->nt; t++) {
-        const float *a = m->verts + 3 * m->tris[3 * t], *b = m->verts + 3 * m->tris[3 * t + 1],
-                    *c = m->verts + 3 * m->tris[3 * t + 2];
-        vol += (double)a[0] * ((double)b[1] * c[2] - (double)b[2] * c[1]) -
-               (double)a[1] * ((double)b[0] * c[2] - (double)b[2] * c[0]) +
-               (double)a[2] * ((double)b[0] * c[1] - (double)b[1] * c[0]);
-    }
-    return vol / 6.0;
-}
-
 static void centre_mesh(const sdc_grid *g, const sdc_dual *d, sdc_mesh *m)
 {
     float *v = malloc((d->ncells + 1) * 3 * sizeof(float));
@@ -205,7 +186,7 @@ static void test_single_node(void)
         CHECK(sdc_mesh_topology_compute(&m, &t) == SDC_OK);
         CHECK(m.nt == 12 && t.boundary_edges == 0 && t.misoriented_edges == 0 &&
               t.nonmanifold_edges == 0 && t.euler == 2);
-        double vol = signed_volume(&m), cube = g.spacing[0] * g.spacing[1] * g.spacing[2];
+        double vol = fixture_signed_volume(&m), cube = g.spacing[0] * g.spacing[1] * g.spacing[2];
         CHECKF(fabs(vol - (flip ? -cube : cube)) < 1e-6, "flip %d: volume %g, cube %g", flip, vol,
                cube);
         sdc_mesh_free(&m);
@@ -386,7 +367,7 @@ static void test_shape_invariants(void)
                        t.boundary_edges, t.misoriented_edges, t.degenerate_triangles);
                 CHECKF(t.referenced_vertices == d.ncells, "%s n=%zu: %zu of %zu cells used",
                        name, n, t.referenced_vertices, d.ncells);
-                CHECKF(signed_volume(&m) > 0, "%s n=%zu o=%zu", name, n, o);
+                CHECKF(fixture_signed_volume(&m) > 0, "%s n=%zu o=%zu", name, n, o);
                 if (s == SDC_SHAPE_SPHERE || (s == SDC_SHAPE_TORUS && n >= 24)) {
                     long long chi = s == SDC_SHAPE_SPHERE ? 2 : 0;
                     CHECKF(t.nonmanifold_edges == 0 && t.euler == chi && t.components == 1,

@@ -6,21 +6,13 @@
 #include <string.h>
 #include "sdc/geom.h"
 #include "support/check.h"
+#include "support/fixtures.h"
 #include "geom/bvh4.h"
 #include "geom/tri_fast.h"
 
 #define PI 3.14159265358979323846
 
-/* splitmix64: explicit RNG state. */
-static uint64_t rng_next(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
-static double rng_unit(uint64_t *s) { return (double)(rng_next(s) >> 11) * (1.0 / 9007199254740992.0); }
-static double rng_range(uint64_t *s, double lo, double hi) { return lo + (hi - lo) * rng_unit(s); }
+static double rng_range(uint64_t *s, double lo, double hi) { return lo + (hi - lo) * fixture_unit(s); }
 
 static double d2pt(const double *a, const double *b)
 {
@@ -89,11 +81,11 @@ static void random_triangle(uint64_t *s, double *a, double *b, double *c)
         b[i] = rng_range(s, -1, 1);
         c[i] = rng_range(s, -1, 1);
     }
-    switch (rng_next(s) % 9) {
+    switch (fixture_splitmix64(s) % 9) {
     case 0: memcpy(b, a, 3 * sizeof *a); break;                       /* repeated vertex */
     case 1: memcpy(b, a, 3 * sizeof *a); memcpy(c, a, 3 * sizeof *a); break; /* a point */
-    case 2: { double t = rng_unit(s); for (int i = 0; i < 3; i++) c[i] = a[i] + t * (b[i] - a[i]); } break; /* collinear */
-    case 3: { double t = rng_unit(s), e = pow(10, -rng_range(s, 3, 14));
+    case 2: { double t = fixture_unit(s); for (int i = 0; i < 3; i++) c[i] = a[i] + t * (b[i] - a[i]); } break; /* collinear */
+    case 3: { double t = fixture_unit(s), e = pow(10, -rng_range(s, 3, 14));
               for (int i = 0; i < 3; i++) c[i] = a[i] + t * (b[i] - a[i]) + e * rng_range(s, -1, 1); } break; /* sliver */
     case 4: for (int i = 0; i < 3; i++) { b[i] = a[i] + 1e-9 * (b[i] - a[i]); } break; /* tiny edge */
     default: break;
@@ -103,9 +95,9 @@ static void random_triangle(uint64_t *s, double *a, double *b, double *c)
 /* A query point: random, or exactly on a vertex / edge / the face, or in the plane. */
 static void random_query(uint64_t *s, const double *a, const double *b, const double *c, double *p)
 {
-    double u = rng_unit(s), v = rng_unit(s);
+    double u = fixture_unit(s), v = fixture_unit(s);
     if (u + v > 1) { u = 1 - u; v = 1 - v; }
-    switch (rng_next(s) % 8) {
+    switch (fixture_splitmix64(s) % 8) {
     case 0: memcpy(p, a, 3 * sizeof *p); break;
     case 1: memcpy(p, c, 3 * sizeof *p); break;
     case 2: for (int i = 0; i < 3; i++) p[i] = a[i] + u * (b[i] - a[i]); break;
@@ -202,67 +194,6 @@ static void test_closest_point_features(void)
     CHECK(isnan(sdc_tri_closest_point(n, a, b, c, &cl)));
 }
 
-/* Icosphere of radius r about ctr: 20 * 4^level triangles, outward. */
-static void icosphere(int level, double r, const double ctr[3], double **pv, size_t *pnv, uint32_t **pt,
-                      size_t *pnt)
-{
-    const double t = (1 + sqrt(5.0)) / 2;
-    double v0[12][3] = { { -1, t, 0 }, { 1, t, 0 }, { -1, -t, 0 }, { 1, -t, 0 }, { 0, -1, t }, { 0, 1, t },
-                         { 0, -1, -t }, { 0, 1, -t }, { t, 0, -1 }, { t, 0, 1 }, { -t, 0, -1 }, { -t, 0, 1 } };
-    uint32_t f0[20][3] = { { 0, 11, 5 }, { 0, 5, 1 }, { 0, 1, 7 }, { 0, 7, 10 }, { 0, 10, 11 },
-                           { 1, 5, 9 }, { 5, 11, 4 }, { 11, 10, 2 }, { 10, 7, 6 }, { 7, 1, 8 },
-                           { 3, 9, 4 }, { 3, 4, 2 }, { 3, 2, 6 }, { 3, 6, 8 }, { 3, 8, 9 },
-                           { 4, 9, 5 }, { 2, 4, 11 }, { 6, 2, 10 }, { 8, 6, 7 }, { 9, 8, 1 } };
-    size_t nt = 20, nv = 12;
-    size_t maxt = 20, maxv = 12;
-    for (int l = 0; l < level; l++) { maxv += maxt * 3 / 2; maxt *= 4; }
-    double *v = malloc(maxv * 3 * sizeof *v);
-    uint32_t *f = malloc(maxt * 3 * sizeof *f);
-    memcpy(v, v0, sizeof v0);
-    memcpy(f, f0, sizeof f0);
-    for (int l = 0; l < level; l++) {
-        /* Midpoint per edge via a dense (nv x nv) lookup is too big; use a per-edge list. */
-        size_t ne = nt * 3;
-        uint64_t *key = malloc(ne * sizeof *key);
-        uint32_t *mid = malloc(ne * sizeof *mid);
-        size_t nk = 0;
-        uint32_t *nf = malloc(nt * 4 * 3 * sizeof *nf);
-        for (size_t q = 0; q < nt; q++) {
-            uint32_t m[3];
-            for (int e = 0; e < 3; e++) {
-                uint32_t a = f[3 * q + e], b = f[3 * q + (e + 1) % 3];
-                uint64_t k = a < b ? ((uint64_t)a << 32 | b) : ((uint64_t)b << 32 | a);
-                size_t z;
-                for (z = 0; z < nk; z++) if (key[z] == k) break;
-                if (z == nk) {
-                    key[nk] = k;
-                    mid[nk] = (uint32_t)nv;
-                    for (int i = 0; i < 3; i++) v[3 * nv + i] = 0.5 * (v[3 * a + i] + v[3 * b + i]);
-                    nv++;
-                    nk++;
-                }
-                m[e] = mid[z];
-            }
-            uint32_t a = f[3 * q], b = f[3 * q + 1], c = f[3 * q + 2];
-            uint32_t tri[4][3] = { { a, m[0], m[2] }, { m[0], b, m[1] }, { m[2], m[1], c }, { m[0], m[1], m[2] } };
-            memcpy(nf + 12 * q, tri, sizeof tri);
-        }
-        free(key);
-        free(mid);
-        free(f);
-        f = nf;
-        nt *= 4;
-    }
-    for (size_t i = 0; i < nv; i++) {
-        double l = sqrt(v[3 * i] * v[3 * i] + v[3 * i + 1] * v[3 * i + 1] + v[3 * i + 2] * v[3 * i + 2]);
-        for (int a = 0; a < 3; a++) v[3 * i + a] = ctr[a] + r * v[3 * i + a] / l;
-    }
-    *pv = v;
-    *pnv = nv;
-    *pt = f;
-    *pnt = nt;
-}
-
 static void test_solid_angle(void)
 {
     double o[3] = { 0, 0, 0 }, a[3] = { 1, 0, 0 }, b[3] = { 0, 1, 0 }, c[3] = { 0, 0, 1 };
@@ -274,7 +205,7 @@ static void test_solid_angle(void)
     uint32_t *f;
     size_t nv, nt;
     double ctr[3] = { 0.1, -0.2, 0.05 };
-    icosphere(1, 1, ctr, &v, &nv, &f, &nt);
+    fixture_icosphere(1, 1, ctr, &v, &nv, &f, &nt);
     uint64_t s = 7;
     for (int it = 0; it < 200; it++) {
         double p[3];
@@ -308,7 +239,7 @@ static void random_soup(uint64_t *s, size_t nt, double **pv, uint32_t **pt)
         }
         for (int k = 0; k < 3; k++) f[3 * t + k] = (uint32_t)(3 * t + k);
         /* Some triangles reuse an earlier triangle's vertex (exact shared positions). */
-        if (t > 0 && rng_next(s) % 4 == 0) f[3 * t] = f[3 * (t - 1) + 1];
+        if (t > 0 && fixture_splitmix64(s) % 4 == 0) f[3 * t] = f[3 * (t - 1) + 1];
     }
     *pv = v;
     *pt = f;
@@ -346,7 +277,7 @@ static void test_bvh_nearest_brute(void)
             int nq = nt >= 3000 ? 1500 : 600;
             for (int q = 0; q < nq; q++) {
                 double p[3];
-                size_t t0 = rng_next(&s) % nt;
+                size_t t0 = fixture_splitmix64(&s) % nt;
                 random_query(&s, v + 3 * f[3 * t0], v + 3 * f[3 * t0 + 1], v + 3 * f[3 * t0 + 2], p);
                 double bd2;
                 size_t bt;
@@ -357,7 +288,7 @@ static void test_bvh_nearest_brute(void)
                     if (bad++ < 5)
                         fprintf(stderr, "nt %zu: bvh %g (%zu) brute %g (%zu)\n", nt, h.closest.dist2, h.tri, bd2, bt);
                 }
-                uint32_t hint = (uint32_t)(rng_next(&s) % nt);
+                uint32_t hint = (uint32_t)(fixture_splitmix64(&s) % nt);
                 sdc_bvh_hit h2;
                 found = sdc_bvh_nearest(&bvh, p, INFINITY, hint, &h2);
                 if (!found || h2.closest.dist2 != bd2 || h2.tri != bt) badhint++;
@@ -396,7 +327,7 @@ static void test_tri4_filter(void)
             for (int i = 0; i < 9; i++) v[l][i] = off + sc * v[l][i];
             sdc__tri4_set(&blk, l, v[l], (uint32_t)l);
         }
-        int l0 = (int)(rng_next(&s) % 4);
+        int l0 = (int)(fixture_splitmix64(&s) % 4);
         random_query(&s, v[l0], v[l0] + 3, v[l0] + 6, p);
         double d2f[4], d2v[4];
         unsigned m = sdc__tri4_dist2_scalar(&blk, p, 0, d2f);
@@ -462,7 +393,7 @@ static void test_bvh4_nearest_brute(void)
                 uint32_t chain = SDC_BVH_NO_HINT;
                 for (int q = 0; q < nq; q++) {
                     double p[3];
-                    size_t t0 = rng_next(&s) % nt;
+                    size_t t0 = fixture_splitmix64(&s) % nt;
                     random_query(&s, v + 3 * f[3 * t0], v + 3 * f[3 * t0 + 1], v + 3 * f[3 * t0 + 2], p);
                     double bd2, d2;
                     size_t bt;
@@ -474,7 +405,7 @@ static void test_bvh4_nearest_brute(void)
                             fprintf(stderr, "nt %zu simd %d: bvh4 %g (%u) brute %g (%zu)\n", nt, t.simd, d2,
                                     slot < nt ? bvh.tri_index[slot] : 0u, bd2, bt);
                     }
-                    uint32_t hint = q % 2 ? (uint32_t)(rng_next(&s) % nt) : chain;
+                    uint32_t hint = q % 2 ? (uint32_t)(fixture_splitmix64(&s) % nt) : chain;
                     sdc__bvh4_nearest(&t, p, hint, &slot, &d2);
                     if (d2 != bd2 || bvh.tri_index[slot] != bt) badhint++;
                     chain = slot;
@@ -531,7 +462,7 @@ static void test_bvh_winding(void)
     uint32_t *f;
     size_t nv, nt;
     double ctr[3] = { 0.02, 0.01, -0.03 };
-    icosphere(4, 0.4, ctr, &v, &nv, &f, &nt); /* 5120 triangles */
+    fixture_icosphere(4, 0.4, ctr, &v, &nv, &f, &nt); /* 5120 triangles */
     sdc_bvh bvh;
     CHECK(sdc_bvh_build(&bvh, v, nv, f, nt, NULL, NULL) == SDC_OK);
     CHECK(sdc_bvh_prepare_winding(&bvh) == SDC_OK);
@@ -659,7 +590,7 @@ static void test_kdtree_brute(void)
         size_t nq = 2000;
         double *q = malloc(nq * 3 * sizeof *q);
         for (size_t i = 0; i < nq; i++) {
-            if (i % 4 == 0) memcpy(q + 3 * i, pts + 3 * (rng_next(&s) % n), 3 * sizeof *q); /* exact hits */
+            if (i % 4 == 0) memcpy(q + 3 * i, pts + 3 * (fixture_splitmix64(&s) % n), 3 * sizeof *q); /* exact hits */
             else for (int a = 0; a < 3; a++) q[3 * i + a] = rng_range(&s, -1.3, 1.3);
         }
         size_t *i1 = malloc(nq * sizeof *i1), *i2 = malloc(nq * sizeof *i2);

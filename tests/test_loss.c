@@ -12,16 +12,10 @@
 #include "sdc/metrics.h"
 #include "loss/loss_internal.h"
 #include "support/check.h"
+#include "support/fixtures.h"
 
 static uint64_t rng_state = 0x9E3779B97F4A7C15ull;
-static double rnd(void) /* uniform [0,1), splitmix64 */
-{
-    uint64_t z = (rng_state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    z ^= z >> 31;
-    return (double)(z >> 11) / 9007199254740992.0;
-}
+static double rnd(void) { return fixture_unit(&rng_state); } /* uniform [0,1) */
 
 /* Grid of nx*ny*nz nodes over the cube [-0.5,0.5]^3 scaled so the cells are cubes (cubic = 1)
  * or the default per-axis spacing 1/(n-1) (cubic = 0), filled with shape s moved by a small
@@ -29,17 +23,7 @@ static double rnd(void) /* uniform [0,1), splitmix64 */
 static int make_grid(sdc_grid *g, sdc_shape s, size_t nx, size_t ny, size_t nz, int cubic)
 {
     if (sdc_grid_init(g, nx, ny, nz)) return 1;
-    if (cubic) {
-        size_t m = nx > ny ? nx : ny;
-        m = m > nz ? m : nz;
-        double h = 1.0 / (double)(m - 1), lo[3], hi[3];
-        size_t n[3] = { nx, ny, nz };
-        for (int a = 0; a < 3; a++) {
-            lo[a] = -0.5 * h * (double)(n[a] - 1);
-            hi[a] = lo[a] + h * (double)(n[a] - 1);
-        }
-        sdc_grid_set_bounds(g, lo, hi);
-    }
+    if (cubic) fixture_cubic_bounds(g);
     double c[3] = { 0.03 * (rnd() - 0.5), 0.03 * (rnd() - 0.5), 0.03 * (rnd() - 0.5) };
     return sdc_grid_fill_shape(g, s, c) != SDC_OK;
 }

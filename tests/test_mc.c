@@ -10,6 +10,7 @@
 #include "mc/mc_tables.h"
 #include "mc/mc_internal.h"
 #include "support/check.h"
+#include "support/fixtures.h"
 
 #define PI 3.14159265358979323846
 
@@ -197,13 +198,6 @@ static void test_tables_consistent_across_cells(void)
 }
 
 /* ---- grids rebuilt like tools/ref/skimage_counts.py --------------------------------------- */
-static uint64_t splitmix(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
 
 static float rand_value(uint64_t r, int mode)
 {
@@ -292,7 +286,7 @@ static void test_skimage_counts(void)
             uint64_t s1 = strtoull(name, NULL, 10);
             int mode = (int)a;
             size_t n = nx * ny * nz;
-            for (size_t i = 0; i < n; i++) g.values[i] = rand_value(splitmix(&s1), mode);
+            for (size_t i = 0; i < n; i++) g.values[i] = rand_value(fixture_splitmix64(&s1), mode);
             if (nx == 2 && ny == 2 && nz == 2) n_cube++;
             else n_small++;
         }
@@ -472,7 +466,7 @@ static void test_random_closed(void)
     for (int t = 0; t < 3000; t++) {
         int mode = t % 4;
         size_t n[3];
-        for (int a = 0; a < 3; a++) n[a] = 4 + splitmix(&s) % 4;
+        for (int a = 0; a < 3; a++) n[a] = 4 + fixture_splitmix64(&s) % 4;
         sdc_grid g;
         CHECK(sdc_grid_init(&g, n[0], n[1], n[2]) == SDC_OK);
         float level = mode == 2 ? 0.25f : 0.0f;
@@ -480,7 +474,7 @@ static void test_random_closed(void)
             for (size_t j = 0; j < n[1]; j++)
                 for (size_t k = 0; k < n[2]; k++) {
                     int border = i == 0 || j == 0 || k == 0 || i + 1 == n[0] || j + 1 == n[1] || k + 1 == n[2];
-                    float v = rand_value(splitmix(&s), mode);
+                    float v = rand_value(fixture_splitmix64(&s), mode);
                     g.values[sdc_grid_index(&g, i, j, k)] = border ? 1.0f : v;
                 }
         sdc_mc_options o = { level, 1 };
@@ -553,7 +547,7 @@ static void test_sign_bits_paths(void)
         for (int rep = 0; rep < 4; rep++) {
             float level = rep == 3 ? -0.25f : 0.0f;
             for (size_t k = 0; k < n; k++) {
-                uint64_t r = splitmix(&s);
+                uint64_t r = fixture_splitmix64(&s);
                 v[k] = r % 13 == 0 ? NAN : r % 7 == 0 ? level : rand_value(r, (int)(r % 4));
                 if (rep == 1) v[k] = 1.0f;
                 if (rep == 2) v[k] = level;

@@ -11,6 +11,7 @@
 #include "sdc/loss.h"
 #include "nn/nn_internal.h"
 #include "support/check.h"
+#include "support/fixtures.h"
 
 static int make_model(sdc_nn_model *m, int width, sdc_nn_head head, uint64_t seed)
 {
@@ -24,16 +25,7 @@ static int make_model(sdc_nn_model *m, int width, sdc_nn_head head, uint64_t see
 static int make_grid(sdc_grid *g, sdc_shape s, size_t nx, size_t ny, size_t nz)
 {
     if (sdc_grid_init(g, nx, ny, nz)) return 1;
-    /* Cubic cells of side 1/(max n - 1), centred. */
-    size_t m = nx > ny ? nx : ny;
-    m = m > nz ? m : nz;
-    double h = 1.0 / (double)(m - 1), lo[3], hi[3];
-    size_t n[3] = { nx, ny, nz };
-    for (int a = 0; a < 3; a++) {
-        lo[a] = -0.5 * h * (double)(n[a] - 1);
-        hi[a] = lo[a] + h * (double)(n[a] - 1);
-    }
-    sdc_grid_set_bounds(g, lo, hi);
+    fixture_cubic_bounds(g); /* cubic cells of side 1/(max n - 1), centred */
     double c[3] = { 0.011, -0.007, 0.013 };
     return sdc_grid_fill_shape(g, s, c) != SDC_OK;
 }

@@ -10,64 +10,21 @@
 #include "sdc/geom.h"
 #include "sdc/sdf.h"
 #include "support/check.h"
+#include "support/fixtures.h"
 
 #define PI 3.14159265358979323846
 
 /* Icosphere (20 * 4^level triangles, outward) of radius r about c, as an sdc_mesh. */
 static void icosphere_mesh(sdc_mesh *m, int level, double r, const double c[3])
 {
-    const double t = (1 + sqrt(5.0)) / 2;
-    double v0[12][3] = { { -1, t, 0 }, { 1, t, 0 }, { -1, -t, 0 }, { 1, -t, 0 }, { 0, -1, t }, { 0, 1, t },
-                         { 0, -1, -t }, { 0, 1, -t }, { t, 0, -1 }, { t, 0, 1 }, { -t, 0, -1 }, { -t, 0, 1 } };
-    uint32_t f0[20][3] = { { 0, 11, 5 }, { 0, 5, 1 }, { 0, 1, 7 }, { 0, 7, 10 }, { 0, 10, 11 },
-                           { 1, 5, 9 }, { 5, 11, 4 }, { 11, 10, 2 }, { 10, 7, 6 }, { 7, 1, 8 },
-                           { 3, 9, 4 }, { 3, 4, 2 }, { 3, 2, 6 }, { 3, 6, 8 }, { 3, 8, 9 },
-                           { 4, 9, 5 }, { 2, 4, 11 }, { 6, 2, 10 }, { 8, 6, 7 }, { 9, 8, 1 } };
-    size_t nv = 12, nt = 20, maxv = 12, maxt = 20;
-    for (int l = 0; l < level; l++) { maxv += maxt * 3 / 2; maxt *= 4; }
-    double *v = malloc(maxv * 3 * sizeof *v);
-    uint32_t *f = malloc(maxt * 3 * sizeof *f);
-    memcpy(v, v0, sizeof v0);
-    memcpy(f, f0, sizeof f0);
-    for (int l = 0; l < level; l++) {
-        /* Edge midpoints through a per-vertex list of (neighbour, midpoint). */
-        uint32_t *head = malloc(nv * sizeof *head), *next = malloc(nt * 3 * sizeof *next);
-        uint32_t *nb = malloc(nt * 3 * sizeof *nb), *mid = malloc(nt * 3 * sizeof *mid);
-        size_t ne = 0;
-        for (size_t i = 0; i < nv; i++) head[i] = UINT32_MAX;
-        uint32_t *nf = malloc(nt * 12 * sizeof *nf);
-        for (size_t q = 0; q < nt; q++) {
-            uint32_t mm[3];
-            for (int e = 0; e < 3; e++) {
-                uint32_t a = f[3 * q + e], b = f[3 * q + (e + 1) % 3], lo = a < b ? a : b, hi = a < b ? b : a;
-                uint32_t z = head[lo];
-                while (z != UINT32_MAX && nb[z] != hi) z = next[z];
-                if (z == UINT32_MAX) {
-                    z = (uint32_t)ne++;
-                    nb[z] = hi;
-                    mid[z] = (uint32_t)nv;
-                    next[z] = head[lo];
-                    head[lo] = z;
-                    for (int i = 0; i < 3; i++) v[3 * nv + i] = 0.5 * (v[3 * a + i] + v[3 * b + i]);
-                    nv++;
-                }
-                mm[e] = mid[z];
-            }
-            uint32_t a = f[3 * q], b = f[3 * q + 1], c2 = f[3 * q + 2];
-            uint32_t tri[12] = { a, mm[0], mm[2], mm[0], b, mm[1], mm[2], mm[1], c2, mm[0], mm[1], mm[2] };
-            memcpy(nf + 12 * q, tri, sizeof tri);
-        }
-        free(head); free(next); free(nb); free(mid); free(f);
-        f = nf;
-        nt *= 4;
-    }
+    double *v;
+    uint32_t *f;
+    size_t nv, nt;
+    fixture_icosphere(level, r, c, &v, &nv, &f, &nt);
     memset(m, 0, sizeof *m);
     sdc_mesh_reserve(m, nv, nt);
-    for (size_t i = 0; i < nv; i++) {
-        double l = sqrt(v[3 * i] * v[3 * i] + v[3 * i + 1] * v[3 * i + 1] + v[3 * i + 2] * v[3 * i + 2]);
-        sdc_mesh_push_vertex(m, (float)(c[0] + r * v[3 * i] / l), (float)(c[1] + r * v[3 * i + 1] / l),
-                             (float)(c[2] + r * v[3 * i + 2] / l));
-    }
+    for (size_t i = 0; i < nv; i++)
+        sdc_mesh_push_vertex(m, (float)v[3 * i], (float)v[3 * i + 1], (float)v[3 * i + 2]);
     for (size_t q = 0; q < nt; q++) sdc_mesh_push_triangle(m, f[3 * q], f[3 * q + 1], f[3 * q + 2]);
     free(v);
     free(f);

@@ -29,6 +29,17 @@ typedef struct dc_ctx {
     int clamp, mass_only;
 } dc_ctx;
 
+/* n /= |n| given len2 = |n|^2; n = 0 where len2 is 0 (a vanishing gradient). */
+static void normalise_or_zero(double n[3], double len2)
+{
+    if (len2 > 0.0) {
+        double s = 1.0 / sqrt(len2);
+        for (int a = 0; a < 3; a++) n[a] *= s;
+    } else {
+        n[0] = n[1] = n[2] = 0.0;
+    }
+}
+
 /* Normalised finite-difference gradient at node (i,j,k) (f its value pointer): central
  * differences (f+ - f-) / 2h inside, one-sided (f1 - f0) / h at the grid boundary; zero where
  * the difference vanishes. */
@@ -46,12 +57,7 @@ static void node_normal(const dc_ctx *c, const size_t idx[3], const float *f, do
         }
         len2 += n[a] * n[a];
     }
-    if (len2 > 0.0) {
-        double s = 1.0 / sqrt(len2);
-        for (int a = 0; a < 3; a++) n[a] *= s;
-    } else {
-        n[0] = n[1] = n[2] = 0.0;
-    }
+    normalise_or_zero(n, len2);
 }
 
 typedef struct cell_result {
@@ -98,12 +104,7 @@ static cell_result solve_cell(const dc_ctx *c, const uint32_t cell[3], float out
             n[a] = (1.0 - t) * nrm[k0][a] + t * nrm[k1][a];
             len2 += n[a] * n[a];
         }
-        if (len2 > 0.0) {
-            double s = 1.0 / sqrt(len2);
-            for (int a = 0; a < 3; a++) n[a] *= s;
-        } else {
-            n[0] = n[1] = n[2] = 0.0;
-        }
+        normalise_or_zero(n, len2);
         sdc__qef_add(&q, p, n);
     }
     cell_result r = { 0, 0 };

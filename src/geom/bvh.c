@@ -65,6 +65,19 @@ static void box_grow(double lo[3], double hi[3], const double blo[3], const doub
     }
 }
 
+/* c = (b - a) x (c - a) for the triangle v = (a, b, c) (9 doubles): twice its area vector. */
+static void tri_cross(const double *v, double c[3])
+{
+    double u[3], w[3];
+    for (int a = 0; a < 3; a++) {
+        u[a] = v[3 + a] - v[a];
+        w[a] = v[6 + a] - v[a];
+    }
+    c[0] = u[1] * w[2] - u[2] * w[1];
+    c[1] = u[2] * w[0] - u[0] * w[2];
+    c[2] = u[0] * w[1] - u[1] * w[0];
+}
+
 /* Chooses a split of order[s, e): returns the number of items going left (0 < nl < n), after
  * partitioning them in place. Binned SAH over the centroid bounds; falls back to halves of the
  * current order when all centroids coincide or the tree gets too deep. */
@@ -353,15 +366,8 @@ sdc_status sdc_bvh_build(sdc_bvh *bvh, const double *verts, size_t nv, const uin
         x[0] = x[1] = x[2] = x[3] = 0;
         if (nd->count) {
             for (uint32_t q = nd->first; q < nd->first + nd->count; q++) {
-                const double *v = bvh->tri_verts + 9 * (size_t)q;
-                double u[3], w[3], c[3];
-                for (int a = 0; a < 3; a++) {
-                    u[a] = v[3 + a] - v[a];
-                    w[a] = v[6 + a] - v[a];
-                }
-                c[0] = u[1] * w[2] - u[2] * w[1];
-                c[1] = u[2] * w[0] - u[0] * w[2];
-                c[2] = u[0] * w[1] - u[1] * w[0];
+                double c[3];
+                tri_cross(bvh->tri_verts + 9 * (size_t)q, c);
                 for (int a = 0; a < 3; a++) x[a] += c[a];
                 x[3] += sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
             }
@@ -426,16 +432,22 @@ void sdc_bvh_free(sdc_bvh *bvh)
 
 /* ---- nearest triangle --------------------------------------------------------------------- */
 
-static inline double box_dist2(const sdc_bvh_node *n, const double p[3])
+/* Squared distance from p to the axis-aligned box [blo, bhi] (0 inside). */
+static inline double aabb_dist2(const float blo[3], const float bhi[3], const double p[3])
 {
     double d2 = 0;
     for (int a = 0; a < 3; a++) {
-        double lo = (double)n->lo[a], hi = (double)n->hi[a], d = 0;
+        double lo = (double)blo[a], hi = (double)bhi[a], d = 0;
         if (p[a] < lo) d = lo - p[a];
         else if (p[a] > hi) d = p[a] - hi;
         d2 += d * d;
     }
     return d2;
+}
+
+static inline double box_dist2(const sdc_bvh_node *n, const double p[3])
+{
+    return aabb_dist2(n->lo, n->hi, p);
 }
 
 /* Lower bound of the squared distance from p to anything below a node: the distance to its
@@ -446,13 +458,7 @@ static inline double node_dist2(const sdc_bvh_qnode *o, const double p[3])
     double e2 = 0;
     if (o->axis[1] == 0 && o->axis[0] == 1 && o->axis[4] == 1) {
         /* Identity frame (exact in float): a plain axis-aligned box, no shrink needed. */
-        for (int r = 0; r < 3; r++) {
-            double lo = (double)o->lo[r], hi = (double)o->hi[r], d = 0;
-            if (p[r] < lo) d = lo - p[r];
-            else if (p[r] > hi) d = p[r] - hi;
-            e2 += d * d;
-        }
-        return e2;
+        return aabb_dist2(o->lo, o->hi, p);
     }
     for (int r = 0; r < 3; r++) {
         const float *f = o->axis + 3 * r;
@@ -579,14 +585,8 @@ static void leaf_expansion(const sdc_bvh *bvh, const sdc_bvh_node *n, sdc_bvh_ex
     double ac[3] = { 0, 0, 0 }, area = 0;
     for (uint32_t s = n->first; s < n->first + n->count; s++) {
         const double *v = bvh->tri_verts + 9 * (size_t)s;
-        double u[3], w[3], c[3];
-        for (int a = 0; a < 3; a++) {
-            u[a] = v[3 + a] - v[a];
-            w[a] = v[6 + a] - v[a];
-        }
-        c[0] = u[1] * w[2] - u[2] * w[1];
-        c[1] = u[2] * w[0] - u[0] * w[2];
-        c[2] = u[0] * w[1] - u[1] * w[0];
+        double c[3];
+        tri_cross(v, c);
         double A = 0.5 * sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
         area += A;
         for (int a = 0; a < 3; a++) ac[a] += A * (v[a] + v[3 + a] + v[6 + a]) / 3.0;
@@ -601,14 +601,8 @@ static void leaf_expansion(const sdc_bvh *bvh, const sdc_bvh_node *n, sdc_bvh_ex
     for (uint32_t s = n->first; s < n->first + n->count; s++) {
         const double *v = bvh->tri_verts + 9 * (size_t)s;
         double N[3], d[3][3], sum[3] = { 0, 0, 0 };
-        double u[3], w[3];
-        for (int a = 0; a < 3; a++) {
-            u[a] = v[3 + a] - v[a];
-            w[a] = v[6 + a] - v[a];
-        }
-        N[0] = 0.5 * (u[1] * w[2] - u[2] * w[1]);
-        N[1] = 0.5 * (u[2] * w[0] - u[0] * w[2]);
-        N[2] = 0.5 * (u[0] * w[1] - u[1] * w[0]);
+        tri_cross(v, N);
+        for (int a = 0; a < 3; a++) N[a] *= 0.5; /* the area vector */
         for (int k = 0; k < 3; k++) {
             double dd = 0;
             for (int a = 0; a < 3; a++) {

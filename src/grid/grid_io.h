@@ -45,9 +45,24 @@ sdc_status sdc__grid_check_dims(const size_t dims[3], size_t *nodes, const char 
  * SDC_ERR_NUMERIC (with *bad = linear index of the first non-finite value) for NaN/Inf. */
 sdc_status sdc__grid_check_writable(const sdc_grid *g, size_t *bad);
 
+/* Shared by the writers' _sink front ends: sdc__grid_check_writable's status, else
+ * SDC_ERR_INVALID without a sink or its write function, else SDC_OK. */
+sdc_status sdc__grid_write_begin(const sdc_grid *g, const sdc_sink *sink);
+
 /* Fills diag for a failed sdc__grid_check_writable when writing `path` (or "memory"). */
 sdc_status sdc__grid_write_fail(const sdc_grid *g, sdc_status st, size_t bad, const char *path,
                                 sdc_diag *diag);
+
+/* The path front end of a grid writer: writes write_sink's output to path atomically
+ * (sdc_write_atomic); if that fails with SDC_ERR_INVALID or SDC_ERR_NUMERIC because the grid
+ * cannot be written, diag says why (sdc__grid_write_fail). */
+sdc_status sdc__grid_write_path(const sdc_grid *g, const char *path,
+                                sdc_status (*write_sink)(const sdc_grid *g, sdc_sink *sink),
+                                sdc_diag *diag);
+
+/* Shared by the readers' _mem front ends: fails (SDC_ERR_INVALID, diag filled) without a grid
+ * or with size > 0 and no data; otherwise zeroes *g and returns SDC_OK. */
+sdc_status sdc__grid_read_begin(sdc_grid *g, const void *data, size_t size, sdc_diag *diag);
 
 /* Writes all values as float32 little-endian, x slowest, in fixed-size chunks. */
 sdc_status sdc__grid_write_f32le(const sdc_grid *g, sdc_sink *sink);

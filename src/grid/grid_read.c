@@ -82,11 +82,52 @@ sdc_status sdc__grid_write_f32le(const sdc_grid *g, sdc_sink *sink)
     return SDC_OK;
 }
 
-sdc_status sdc_grid_read_mem(sdc_grid *g, const void *data, size_t size, sdc_diag *diag)
+sdc_status sdc__grid_write_begin(const sdc_grid *g, const sdc_sink *sink)
+{
+    size_t bad;
+    sdc_status st = sdc__grid_check_writable(g, &bad);
+    if (st) return st;
+    if (!sink || !sink->write) return SDC_ERR_INVALID;
+    return SDC_OK;
+}
+
+typedef struct grid_emit {
+    const sdc_grid *g;
+    sdc_status (*write_sink)(const sdc_grid *g, sdc_sink *sink);
+} grid_emit;
+
+static sdc_status grid_emit_sink(sdc_sink *sink, const void *ctx)
+{
+    const grid_emit *e = ctx;
+    return e->write_sink(e->g, sink);
+}
+
+sdc_status sdc__grid_write_path(const sdc_grid *g, const char *path,
+                                sdc_status (*write_sink)(const sdc_grid *g, sdc_sink *sink),
+                                sdc_diag *diag)
+{
+    grid_emit e = { g, write_sink };
+    sdc_status st = sdc_write_atomic(path, grid_emit_sink, &e, diag);
+    if (st == SDC_ERR_INVALID || st == SDC_ERR_NUMERIC) {
+        size_t bad;
+        sdc_status c = sdc__grid_check_writable(g, &bad);
+        if (c) return sdc__grid_write_fail(g, c, bad, path ? path : "(null)", diag);
+    }
+    return st;
+}
+
+sdc_status sdc__grid_read_begin(sdc_grid *g, const void *data, size_t size, sdc_diag *diag)
 {
     if (!g) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no grid given");
     memset(g, 0, sizeof *g);
     if (!data && size) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no input given");
+    return SDC_OK;
+}
+
+sdc_status sdc_grid_read_mem(sdc_grid *g, const void *data, size_t size, sdc_diag *diag)
+{
+    sdc_status st = sdc__grid_read_begin(g, data, size, diag);
+    if (st) return st;
     const unsigned char *p = data;
     if (size >= 1 && p[0] == 0x93) return sdc_grid_read_npy_mem(g, data, size, diag);
     return sdc_grid_read_sdf_mem(g, data, size, diag);

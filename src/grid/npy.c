@@ -239,9 +239,8 @@ static double npy_item(const unsigned char *q, int size, int big)
 
 sdc_status sdc_grid_read_npy_mem(sdc_grid *g, const void *data, size_t size, sdc_diag *diag)
 {
-    if (!g) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no grid given");
-    memset(g, 0, sizeof *g);
-    if (!data && size) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no input given");
+    sdc_status st = sdc__grid_read_begin(g, data, size, diag);
+    if (st) return st;
     const unsigned char *b = data;
     if (size == 0) return sdc__fail(diag, SDC_ERR_FORMAT, 0, 0, "empty .npy input");
     size_t mlen = size < NPY_MAGIC_LEN ? size : NPY_MAGIC_LEN;
@@ -267,7 +266,7 @@ sdc_status sdc_grid_read_npy_mem(sdc_grid *g, const void *data, size_t size, sdc
                          hlen, size - hstart);
     npy_parser ps = { b + hstart, b + hstart + hlen, b, diag };
     npy_header h;
-    sdc_status st = npy_parse_dict(&ps, &h);
+    st = npy_parse_dict(&ps, &h);
     if (st) return st;
 
     int item, big;
@@ -340,10 +339,8 @@ sdc_status sdc_grid_read_npy_mem(sdc_grid *g, const void *data, size_t size, sdc
  * multiple of 64 bytes, then '\n'. (If already aligned NumPy adds a full 64 spaces.) */
 sdc_status sdc_grid_write_npy_sink(const sdc_grid *g, sdc_sink *sink)
 {
-    size_t bad;
-    sdc_status st = sdc__grid_check_writable(g, &bad);
+    sdc_status st = sdc__grid_write_begin(g, sink);
     if (st) return st;
-    if (!sink || !sink->write) return SDC_ERR_INVALID;
     char dict[160];
     int n = snprintf(dict, sizeof dict,
                      "{'descr': '<f4', 'fortran_order': False, 'shape': (%zu, %zu, %zu), }",
@@ -369,18 +366,7 @@ sdc_status sdc_grid_write_npy_sink(const sdc_grid *g, sdc_sink *sink)
     return sdc__grid_write_f32le(g, sink);
 }
 
-static sdc_status npy_emit(sdc_sink *sink, const void *ctx)
-{
-    return sdc_grid_write_npy_sink(ctx, sink);
-}
-
 sdc_status sdc_grid_write_npy(const sdc_grid *g, const char *path, sdc_diag *diag)
 {
-    sdc_status st = sdc_write_atomic(path, npy_emit, g, diag);
-    if (st == SDC_ERR_INVALID || st == SDC_ERR_NUMERIC) {
-        size_t bad;
-        sdc_status c = sdc__grid_check_writable(g, &bad);
-        if (c) return sdc__grid_write_fail(g, c, bad, path ? path : "(null)", diag);
-    }
-    return st;
+    return sdc__grid_write_path(g, path, sdc_grid_write_npy_sink, diag);
 }

@@ -287,9 +287,8 @@ fail:
 
 sdc_status sdc_grid_read_sdf_mem(sdc_grid *g, const void *data, size_t size, sdc_diag *diag)
 {
-    if (!g) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no grid given");
-    memset(g, 0, sizeof *g);
-    if (!data && size) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no input given");
+    sdc_status st = sdc__grid_read_begin(g, data, size, diag);
+    if (st) return st;
     if (size == 0) return sdc__fail(diag, SDC_ERR_FORMAT, 0, 0, "empty .sdf input");
     const unsigned char *b = data;
     sdf_cursor c = { b, b + size, b, 1, diag };
@@ -301,10 +300,8 @@ sdc_status sdc_grid_read_sdf_mem(sdc_grid *g, const void *data, size_t size, sdc
 
 sdc_status sdc_grid_write_sdf_sink(const sdc_grid *g, sdc_sink *sink)
 {
-    size_t bad;
-    sdc_status st = sdc__grid_check_writable(g, &bad);
+    sdc_status st = sdc__grid_write_begin(g, sink);
     if (st) return st;
-    if (!sink || !sink->write) return SDC_ERR_INVALID;
     char hdr[128];
     int n = snprintf(hdr, sizeof hdr, "#sdf 1\ndim %zu %zu %zu\ndata\n", g->nx, g->ny, g->nz);
     if (n < 0 || (size_t)n >= sizeof hdr) return SDC_ERR_INVALID;
@@ -313,18 +310,7 @@ sdc_status sdc_grid_write_sdf_sink(const sdc_grid *g, sdc_sink *sink)
     return sdc__grid_write_f32le(g, sink);
 }
 
-static sdc_status sdf_emit(sdc_sink *sink, const void *ctx)
-{
-    return sdc_grid_write_sdf_sink(ctx, sink);
-}
-
 sdc_status sdc_grid_write_sdf(const sdc_grid *g, const char *path, sdc_diag *diag)
 {
-    sdc_status st = sdc_write_atomic(path, sdf_emit, g, diag);
-    if (st == SDC_ERR_INVALID || st == SDC_ERR_NUMERIC) {
-        size_t bad;
-        sdc_status c = sdc__grid_check_writable(g, &bad);
-        if (c) return sdc__grid_write_fail(g, c, bad, path ? path : "(null)", diag);
-    }
-    return st;
+    return sdc__grid_write_path(g, path, sdc_grid_write_sdf_sink, diag);
 }

@@ -28,6 +28,8 @@ void sdc__text_skip_blank(sdc__text *t);
 int sdc__text_skip_space(sdc__text *t);
 /* Moves past the next newline (or to the end). */
 void sdc__text_next_line(sdc__text *t);
+/* Consumes the tokens left on the current line (extra columns), stopping before the newline. */
+void sdc__text_skip_rest(sdc__text *t);
 /* The next token on the current line (maximal run of non-blank bytes); length 0 at the end of
  * the line or input. */
 size_t sdc__text_token(sdc__text *t, const char **tok);
@@ -46,6 +48,16 @@ sdc_status sdc__parse_int(const sdc__text *t, const char *tok, size_t len, const
 sdc_status sdc__text_float(sdc__text *t, const char *what, float *out, sdc_diag *diag);
 sdc_status sdc__text_int(sdc__text *t, const char *what, long long *out, sdc_diag *diag);
 
+/* Shared by the readers' _mem front ends: fails (SDC_ERR_INVALID, diag filled) without a mesh
+ * or with size > 0 and no data; otherwise zeroes *out and returns SDC_OK. */
+sdc_status sdc__mesh_read_begin(sdc_mesh *out, const void *data, size_t size, sdc_diag *diag);
+/* Grows the polygon index buffer *poly (capacity *cap) to hold n indices: when n > *cap it is
+ * reallocated to exactly n. Returns 0 when out of memory (*poly and *cap unchanged), else 1. */
+int sdc__poly_reserve(uint32_t **poly, size_t *cap, size_t n);
+/* Fan-triangulates the polygon poly[0..n) (n >= 3) into m: (p0, p1, p2), (p0, p2, p3), ...
+ * Returns the first failing sdc_mesh_push_triangle status (the triangles before it stay). */
+sdc_status sdc__mesh_push_fan(sdc_mesh *m, const uint32_t *poly, size_t n);
+
 /* Buffered output to a sink: errors are sticky and reported by sdc__out_finish. */
 typedef struct sdc__out {
     sdc_sink *sink;
@@ -55,6 +67,11 @@ typedef struct sdc__out {
 } sdc__out;
 
 void sdc__out_init(sdc__out *o, sdc_sink *sink);
+/* Shared by the writers' _sink front ends: SDC_ERR_INVALID without a sink or its write
+ * function, else sdc_mesh_validate(m)'s status (without a diag). */
+sdc_status sdc__mesh_write_begin(const sdc_mesh *m, const sdc_sink *sink);
+/* A malloc'ed, initialised output buffer for sink (it is large); NULL when out of memory. */
+sdc__out *sdc__out_new(sdc_sink *sink);
 void sdc__out_bytes(sdc__out *o, const void *p, size_t n);
 void sdc__out_str(sdc__out *o, const char *s);
 void sdc__out_u8(sdc__out *o, unsigned v);
@@ -66,6 +83,9 @@ void sdc__out_f32le(sdc__out *o, float v);
 void sdc__out_float(sdc__out *o, float v);
 /* Appends an unsigned decimal. */
 void sdc__out_uint(sdc__out *o, unsigned long long v);
+/* Text records: "x y z\n" (sdc__out_float each) and "a b c\n" (decimals). */
+void sdc__out_float3(sdc__out *o, const float *p);
+void sdc__out_uint3(sdc__out *o, unsigned long long a, unsigned long long b, unsigned long long c);
 sdc_status sdc__out_finish(sdc__out *o);
 
 /* Byte-order helpers for the binary readers. */

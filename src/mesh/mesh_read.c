@@ -71,6 +71,13 @@ void sdc__text_next_line(sdc__text *t)
     t->line++;
 }
 
+void sdc__text_skip_rest(sdc__text *t)
+{
+    const char *tok;
+    while (sdc__text_token(t, &tok)) {
+    }
+}
+
 size_t sdc__text_token(sdc__text *t, const char **tok)
 {
     sdc__text_skip_blank(t);
@@ -192,6 +199,35 @@ sdc_status sdc__text_int(sdc__text *t, const char *what, long long *out, sdc_dia
     return sdc__parse_int(t, tok, len, what, out, diag);
 }
 
+/* ---- mesh building ------------------------------------------------------------------- */
+
+sdc_status sdc__mesh_read_begin(sdc_mesh *out, const void *data, size_t size, sdc_diag *diag)
+{
+    if (!out) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no mesh given");
+    memset(out, 0, sizeof *out);
+    if (!data && size) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no data given");
+    return SDC_OK;
+}
+
+int sdc__poly_reserve(uint32_t **poly, size_t *cap, size_t n)
+{
+    if (n <= *cap) return 1;
+    uint32_t *q = realloc(*poly, n * sizeof *q);
+    if (!q) return 0;
+    *poly = q;
+    *cap = n;
+    return 1;
+}
+
+sdc_status sdc__mesh_push_fan(sdc_mesh *m, const uint32_t *poly, size_t n)
+{
+    for (size_t k = 1; k + 1 < n; k++) {
+        sdc_status st = sdc_mesh_push_triangle(m, poly[0], poly[k], poly[k + 1]);
+        if (st) return st;
+    }
+    return SDC_OK;
+}
+
 /* ---- output buffer --------------------------------------------------------------------- */
 
 void sdc__out_init(sdc__out *o, sdc_sink *sink)
@@ -199,6 +235,19 @@ void sdc__out_init(sdc__out *o, sdc_sink *sink)
     o->sink = sink;
     o->st = SDC_OK;
     o->n = 0;
+}
+
+sdc_status sdc__mesh_write_begin(const sdc_mesh *m, const sdc_sink *sink)
+{
+    if (!sink || !sink->write) return SDC_ERR_INVALID;
+    return sdc_mesh_validate(m, NULL);
+}
+
+sdc__out *sdc__out_new(sdc_sink *sink)
+{
+    sdc__out *o = malloc(sizeof *o);
+    if (o) sdc__out_init(o, sink);
+    return o;
 }
 
 static void out_flush(sdc__out *o)
@@ -271,6 +320,26 @@ void sdc__out_uint(sdc__out *o, unsigned long long v)
     sdc__out_bytes(o, buf + i, sizeof buf - (size_t)i);
 }
 
+void sdc__out_float3(sdc__out *o, const float *p)
+{
+    sdc__out_float(o, p[0]);
+    sdc__out_u8(o, ' ');
+    sdc__out_float(o, p[1]);
+    sdc__out_u8(o, ' ');
+    sdc__out_float(o, p[2]);
+    sdc__out_u8(o, '\n');
+}
+
+void sdc__out_uint3(sdc__out *o, unsigned long long a, unsigned long long b, unsigned long long c)
+{
+    sdc__out_uint(o, a);
+    sdc__out_u8(o, ' ');
+    sdc__out_uint(o, b);
+    sdc__out_u8(o, ' ');
+    sdc__out_uint(o, c);
+    sdc__out_u8(o, '\n');
+}
+
 sdc_status sdc__out_finish(sdc__out *o)
 {
     out_flush(o);
@@ -341,9 +410,8 @@ sdc_mesh_format sdc_mesh_format_from_content(const void *data, size_t size)
 sdc_status sdc_mesh_read_mem(sdc_mesh *m, sdc_mesh_format fmt, const void *data, size_t size,
                              sdc_diag *diag)
 {
-    if (!m) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no mesh given");
-    memset(m, 0, sizeof *m);
-    if (!data && size) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no data given");
+    sdc_status st = sdc__mesh_read_begin(m, data, size, diag);
+    if (st) return st;
     if (fmt == SDC_MESH_FORMAT_UNKNOWN) fmt = sdc_mesh_format_from_content(data, size);
     switch (fmt) {
     case SDC_MESH_FORMAT_OBJ: return sdc_mesh_read_obj_mem(m, data, size, diag);

@@ -12,18 +12,10 @@
 #include "sdc/mesh.h"
 #include "mesh/mesh_io.h"
 
-static void skip_rest(sdc__text *t)
-{
-    const char *tok;
-    while (sdc__text_token(t, &tok)) {
-    }
-}
-
 sdc_status sdc_mesh_read_obj_mem(sdc_mesh *out, const void *data, size_t size, sdc_diag *diag)
 {
-    if (!out) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no mesh given");
-    memset(out, 0, sizeof *out);
-    if (!data && size) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no data given");
+    sdc_status st = sdc__mesh_read_begin(out, data, size, diag);
+    if (st) return st;
     sdc_mesh m = { 0 };
     sdc__text t;
     sdc__text_init(&t, data, size, '#', 1);
@@ -32,7 +24,6 @@ sdc_status sdc_mesh_read_obj_mem(sdc_mesh *out, const void *data, size_t size, s
     unsigned long long max_index = 0; /* largest positive (1-based) index seen */
     long max_line = 0;
     long long max_offset = -1;
-    sdc_status st = SDC_OK;
 
     while (sdc__text_skip_space(&t)) {
         const char *tok;
@@ -85,13 +76,9 @@ sdc_status sdc_mesh_read_obj_mem(sdc_mesh *out, const void *data, size_t size, s
                     }
                     v = (uint32_t)(i - 1);
                 }
-                if (n == poly_cap) {
-                    size_t cap = poly_cap ? 2 * poly_cap : 16;
-                    uint32_t *q = realloc(poly, cap * sizeof *q);
-                    if (!q) goto nomem;
-                    poly = q;
-                    poly_cap = cap;
-                }
+                if (n == poly_cap &&
+                    !sdc__poly_reserve(&poly, &poly_cap, poly_cap ? 2 * poly_cap : 16))
+                    goto nomem;
                 poly[n++] = v;
             }
             if (n < 3) {
@@ -99,12 +86,9 @@ sdc_status sdc_mesh_read_obj_mem(sdc_mesh *out, const void *data, size_t size, s
                                     "face with %zu vertices (at least 3 needed)", n);
                 goto fail;
             }
-            for (size_t k = 1; k + 1 < n; k++) {
-                st = sdc_mesh_push_triangle(&m, poly[0], poly[k], poly[k + 1]);
-                if (st) goto nomem;
-            }
+            if (sdc__mesh_push_fan(&m, poly, n)) goto nomem;
         }
-        skip_rest(&t);
+        sdc__text_skip_rest(&t);
     }
     if (max_index > m.nv) {
         st = sdc__fail(diag, SDC_ERR_FORMAT, max_line, max_offset,
@@ -125,12 +109,10 @@ fail:
 
 sdc_status sdc_mesh_write_obj_sink(const sdc_mesh *m, sdc_sink *sink)
 {
-    if (!sink || !sink->write) return SDC_ERR_INVALID;
-    sdc_status st = sdc_mesh_validate(m, NULL);
+    sdc_status st = sdc__mesh_write_begin(m, sink);
     if (st) return st;
-    sdc__out *o = malloc(sizeof *o);
+    sdc__out *o = sdc__out_new(sink);
     if (!o) return SDC_ERR_NOMEM;
-    sdc__out_init(o, sink);
     sdc__out_str(o, "# written by sdc: ");
     sdc__out_uint(o, m->nv);
     sdc__out_str(o, " vertices, ");
@@ -139,22 +121,13 @@ sdc_status sdc_mesh_write_obj_sink(const sdc_mesh *m, sdc_sink *sink)
     for (size_t i = 0; i < m->nv && o->st == SDC_OK; i++) {
         const float *p = m->verts + 3 * i;
         sdc__out_str(o, "v ");
-        sdc__out_float(o, p[0]);
-        sdc__out_u8(o, ' ');
-        sdc__out_float(o, p[1]);
-        sdc__out_u8(o, ' ');
-        sdc__out_float(o, p[2]);
-        sdc__out_u8(o, '\n');
+        sdc__out_float3(o, p);
     }
     for (size_t i = 0; i < m->nt && o->st == SDC_OK; i++) {
         const uint32_t *f = m->tris + 3 * i;
         sdc__out_str(o, "f ");
-        sdc__out_uint(o, (unsigned long long)f[0] + 1);
-        sdc__out_u8(o, ' ');
-        sdc__out_uint(o, (unsigned long long)f[1] + 1);
-        sdc__out_u8(o, ' ');
-        sdc__out_uint(o, (unsigned long long)f[2] + 1);
-        sdc__out_u8(o, '\n');
+        sdc__out_uint3(o, (unsigned long long)f[0] + 1, (unsigned long long)f[1] + 1,
+                       (unsigned long long)f[2] + 1);
     }
     st = sdc__out_finish(o);
     free(o);

@@ -11,13 +11,6 @@
 #include "sdc/mesh.h"
 #include "mesh/mesh_io.h"
 
-static void skip_rest(sdc__text *t)
-{
-    const char *tok;
-    while (sdc__text_token(t, &tok)) {
-    }
-}
-
 /* Next integer anywhere ahead (crossing newlines and comments). */
 static sdc_status next_int(sdc__text *t, const char *what, long long *v, sdc_diag *diag)
 {
@@ -35,13 +28,11 @@ static sdc_status next_float(sdc__text *t, const char *what, float *v, sdc_diag 
 
 sdc_status sdc_mesh_read_off_mem(sdc_mesh *out, const void *data, size_t size, sdc_diag *diag)
 {
-    if (!out) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no mesh given");
-    memset(out, 0, sizeof *out);
-    if (!data && size) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no data given");
+    sdc_status st = sdc__mesh_read_begin(out, data, size, diag);
+    if (st) return st;
     sdc_mesh m = { 0 };
     uint32_t *poly = NULL;
     size_t poly_cap = 0;
-    sdc_status st;
     sdc__text t;
     sdc__text_init(&t, data, size, '#', 0);
 
@@ -77,7 +68,7 @@ sdc_status sdc_mesh_read_off_mem(sdc_mesh *out, const void *data, size_t size, s
     if ((st = next_int(&t, "face count", &nf, diag))) return st;
     if (sdc__text_token(&t, &tok) && !(tok[0] >= '0' && tok[0] <= '9'))
         return sdc__text_fail(&t, diag, SDC_ERR_FORMAT, "malformed edge count");
-    skip_rest(&t);
+    sdc__text_skip_rest(&t);
     if (nv < 0 || nf < 0)
         return sdc__text_fail(&t, diag, SDC_ERR_FORMAT, "negative vertex or face count");
     if ((unsigned long long)nv > UINT32_MAX)
@@ -97,7 +88,7 @@ sdc_status sdc_mesh_read_off_mem(sdc_mesh *out, const void *data, size_t size, s
         float xyz[3];
         for (int a = 0; a < 3; a++)
             if ((st = next_float(&t, "vertex coordinate", &xyz[a], diag))) goto fail;
-        skip_rest(&t); /* colours, normals, texture coordinates */
+        sdc__text_skip_rest(&t); /* colours, normals, texture coordinates */
         sdc_mesh_push_vertex(&m, xyz[0], xyz[1], xyz[2]); /* reserved */
     }
     for (long long f = 0; f < nf; f++) {
@@ -113,12 +104,7 @@ sdc_status sdc_mesh_read_off_mem(sdc_mesh *out, const void *data, size_t size, s
                                 "face with %lld vertices: more than the file holds", n);
             goto fail;
         }
-        if ((size_t)n > poly_cap) {
-            uint32_t *q = realloc(poly, (size_t)n * sizeof *q);
-            if (!q) goto nomem;
-            poly = q;
-            poly_cap = (size_t)n;
-        }
+        if (!sdc__poly_reserve(&poly, &poly_cap, (size_t)n)) goto nomem;
         for (long long k = 0; k < n; k++) {
             long long v;
             if ((st = next_int(&t, "face vertex index", &v, diag))) goto fail;
@@ -130,9 +116,8 @@ sdc_status sdc_mesh_read_off_mem(sdc_mesh *out, const void *data, size_t size, s
             }
             poly[k] = (uint32_t)v;
         }
-        skip_rest(&t); /* face colour */
-        for (long long k = 1; k + 1 < n; k++)
-            if (sdc_mesh_push_triangle(&m, poly[0], poly[k], poly[k + 1])) goto nomem;
+        sdc__text_skip_rest(&t); /* face colour */
+        if (sdc__mesh_push_fan(&m, poly, (size_t)n)) goto nomem;
     }
     free(poly);
     *out = m;
@@ -147,12 +132,10 @@ fail:
 
 sdc_status sdc_mesh_write_off_sink(const sdc_mesh *m, sdc_sink *sink)
 {
-    if (!sink || !sink->write) return SDC_ERR_INVALID;
-    sdc_status st = sdc_mesh_validate(m, NULL);
+    sdc_status st = sdc__mesh_write_begin(m, sink);
     if (st) return st;
-    sdc__out *o = malloc(sizeof *o);
+    sdc__out *o = sdc__out_new(sink);
     if (!o) return SDC_ERR_NOMEM;
-    sdc__out_init(o, sink);
     sdc__out_str(o, "OFF\n");
     sdc__out_uint(o, m->nv);
     sdc__out_u8(o, ' ');
@@ -160,22 +143,12 @@ sdc_status sdc_mesh_write_off_sink(const sdc_mesh *m, sdc_sink *sink)
     sdc__out_str(o, " 0\n");
     for (size_t i = 0; i < m->nv && o->st == SDC_OK; i++) {
         const float *p = m->verts + 3 * i;
-        sdc__out_float(o, p[0]);
-        sdc__out_u8(o, ' ');
-        sdc__out_float(o, p[1]);
-        sdc__out_u8(o, ' ');
-        sdc__out_float(o, p[2]);
-        sdc__out_u8(o, '\n');
+        sdc__out_float3(o, p);
     }
     for (size_t i = 0; i < m->nt && o->st == SDC_OK; i++) {
         const uint32_t *f = m->tris + 3 * i;
         sdc__out_str(o, "3 ");
-        sdc__out_uint(o, f[0]);
-        sdc__out_u8(o, ' ');
-        sdc__out_uint(o, f[1]);
-        sdc__out_u8(o, ' ');
-        sdc__out_uint(o, f[2]);
-        sdc__out_u8(o, '\n');
+        sdc__out_uint3(o, f[0], f[1], f[2]);
     }
     st = sdc__out_finish(o);
     free(o);

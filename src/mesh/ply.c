@@ -289,30 +289,11 @@ static int to_float(double d, float *out)
     return 1;
 }
 
-static sdc_status emit_polygon(sdc_mesh *m, const uint32_t *poly, size_t n)
-{
-    for (size_t k = 1; k + 1 < n; k++) {
-        sdc_status st = sdc_mesh_push_triangle(m, poly[0], poly[k], poly[k + 1]);
-        if (st) return st;
-    }
-    return SDC_OK;
-}
-
 typedef struct body {
     const unsigned char *base, *p, *end;
     uint32_t *poly;
     size_t poly_cap;
 } body;
-
-static int poly_fit(body *b, size_t n)
-{
-    if (n <= b->poly_cap) return 1;
-    uint32_t *q = realloc(b->poly, n * sizeof *q);
-    if (!q) return 0;
-    b->poly = q;
-    b->poly_cap = n;
-    return 1;
-}
 
 #define BFAIL(st_, ...) \
     sdc__fail(diag, st_, 0, (long long)(b->p - b->base), __VA_ARGS__)
@@ -362,7 +343,8 @@ static sdc_status read_binary(const header *h, body *b, sdc_mesh *m, sdc_diag *d
                 if (n < 3)
                     return BFAIL(SDC_ERR_FORMAT, "face %zu has %lld vertices (at least 3 needed)",
                                  r, (long long)n);
-                if (!poly_fit(b, (size_t)n)) return BFAIL(SDC_ERR_NOMEM, "out of memory");
+                if (!sdc__poly_reserve(&b->poly, &b->poly_cap, (size_t)n))
+                    return BFAIL(SDC_ERR_NOMEM, "out of memory");
                 for (int64_t i = 0; i < n; i++) {
                     int64_t v = as_int(load(b->p, (int)sz, be), p->type);
                     if (v < 0 || (uint64_t)v >= nv)
@@ -372,14 +354,10 @@ static sdc_status read_binary(const header *h, body *b, sdc_mesh *m, sdc_diag *d
                     b->poly[i] = (uint32_t)v;
                     b->p += sz;
                 }
-                if (emit_polygon(m, b->poly, (size_t)n)) return BFAIL(SDC_ERR_NOMEM, "out of memory");
+                if (sdc__mesh_push_fan(m, b->poly, (size_t)n))
+                    return BFAIL(SDC_ERR_NOMEM, "out of memory");
             }
-            if (ei == h->vertex_elem) {
-                float *v = m->verts + 3 * r;
-                v[0] = xyz[0];
-                v[1] = xyz[1];
-                v[2] = xyz[2];
-            }
+            if (ei == h->vertex_elem) memcpy(m->verts + 3 * r, xyz, sizeof xyz);
         }
     }
     return SDC_OK;
@@ -399,7 +377,7 @@ static sdc_status read_ascii(const header *h, sdc__text *t, body *b, sdc_mesh *m
 {
     size_t nv = h->vertex_elem >= 0 ? h->elem[h->vertex_elem].count : 0;
     const char *tok;
-    size_t len;
+    size_t len = 0; /* set by ascii_token; initialised for gcc's -Wmaybe-uninitialized */
     sdc_status st;
     for (int ei = 0; ei < h->nelem; ei++) {
         const element *e = &h->elem[ei];
@@ -429,7 +407,7 @@ static sdc_status read_ascii(const header *h, sdc__text *t, body *b, sdc_mesh *m
                     if (n < 3)
                         return sdc__text_fail(t, diag, SDC_ERR_FORMAT,
                                               "face with %lld vertices (at least 3 needed)", n);
-                    if (!poly_fit(b, (size_t)n))
+                    if (!sdc__poly_reserve(&b->poly, &b->poly_cap, (size_t)n))
                         return sdc__text_fail(t, diag, SDC_ERR_NOMEM, "out of memory");
                 }
                 for (long long i = 0; i < n; i++) {
@@ -444,15 +422,10 @@ static sdc_status read_ascii(const header *h, sdc__text *t, body *b, sdc_mesh *m
                                               "vertices)", v, nv);
                     b->poly[i] = (uint32_t)v;
                 }
-                if (p->role == ROLE_INDICES && emit_polygon(m, b->poly, (size_t)n))
+                if (p->role == ROLE_INDICES && sdc__mesh_push_fan(m, b->poly, (size_t)n))
                     return sdc__text_fail(t, diag, SDC_ERR_NOMEM, "out of memory");
             }
-            if (ei == h->vertex_elem) {
-                float *v = m->verts + 3 * r;
-                v[0] = xyz[0];
-                v[1] = xyz[1];
-                v[2] = xyz[2];
-            }
+            if (ei == h->vertex_elem) memcpy(m->verts + 3 * r, xyz, sizeof xyz);
         }
     }
     return SDC_OK;
@@ -460,16 +433,15 @@ static sdc_status read_ascii(const header *h, sdc__text *t, body *b, sdc_mesh *m
 
 sdc_status sdc_mesh_read_ply_mem(sdc_mesh *out, const void *data, size_t size, sdc_diag *diag)
 {
-    if (!out) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no mesh given");
-    memset(out, 0, sizeof *out);
-    if (!data && size) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no data given");
+    sdc_status st = sdc__mesh_read_begin(out, data, size, diag);
+    if (st) return st;
     header *h = malloc(sizeof *h);
     if (!h) return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
     sdc_mesh m = { 0 };
     body b = { data, NULL, (const unsigned char *)data + size, NULL, 0 };
     sdc__text t;
     sdc__text_init(&t, data, size, 0, 0);
-    sdc_status st = parse_header(&t, h, diag);
+    st = parse_header(&t, h, diag);
     if (st) goto done;
     b.p = (const unsigned char *)t.p;
 
@@ -511,13 +483,11 @@ done:
 
 sdc_status sdc_mesh_write_ply_sink(const sdc_mesh *m, sdc_sink *sink)
 {
-    if (!sink || !sink->write) return SDC_ERR_INVALID;
-    sdc_status st = sdc_mesh_validate(m, NULL);
+    sdc_status st = sdc__mesh_write_begin(m, sink);
     if (st) return st;
     if (m->nv > (size_t)INT32_MAX + 1) return SDC_ERR_RANGE; /* int32 indices */
-    sdc__out *o = malloc(sizeof *o);
+    sdc__out *o = sdc__out_new(sink);
     if (!o) return SDC_ERR_NOMEM;
-    sdc__out_init(o, sink);
     sdc__out_str(o, "ply\nformat binary_little_endian 1.0\ncomment written by sdc\nelement vertex ");
     sdc__out_uint(o, m->nv);
     sdc__out_str(o, "\nproperty float x\nproperty float y\nproperty float z\nelement face ");

@@ -252,16 +252,10 @@ static sdc_status read_ascii(sdc_mesh *m, const void *data, size_t size, sdc_dia
                                     "facet with %zu vertices (at least 3 needed)", nc);
                 goto done;
             }
-            if (nc > ids_cap) {
-                uint32_t *q = realloc(ids, nc * sizeof *q);
-                if (!q) goto nomem;
-                ids = q;
-                ids_cap = nc;
-            }
+            if (!sdc__poly_reserve(&ids, &ids_cap, nc)) goto nomem;
             for (size_t k = 0; k < nc; k++)
                 if (!welder_add(&w, m, poly.p + 3 * k, &ids[k])) goto nomem;
-            for (size_t k = 1; k + 1 < nc; k++)
-                if (sdc_mesh_push_triangle(m, ids[0], ids[k], ids[k + 1])) goto nomem;
+            if (sdc__mesh_push_fan(m, ids, nc)) goto nomem;
         }
     }
     if (!solids) {
@@ -295,15 +289,14 @@ static int looks_ascii(const unsigned char *d, size_t size)
 
 sdc_status sdc_mesh_read_stl_mem(sdc_mesh *out, const void *data, size_t size, sdc_diag *diag)
 {
-    if (!out) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no mesh given");
-    memset(out, 0, sizeof *out);
-    if (!data && size) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no data given");
+    sdc_status st = sdc__mesh_read_begin(out, data, size, diag);
+    if (st) return st;
     const unsigned char *d = data;
     sdc_mesh m = { 0 };
     int binary;
     if (size >= 84 && 84 + 50 * (uint64_t)sdc__le32(d + 80) == size) binary = 1;
     else binary = !looks_ascii(d, size);
-    sdc_status st = binary ? read_binary(&m, d, size, diag) : read_ascii(&m, data, size, diag);
+    st = binary ? read_binary(&m, d, size, diag) : read_ascii(&m, data, size, diag);
     if (st) {
         sdc_mesh_free(&m);
         return st;
@@ -314,13 +307,11 @@ sdc_status sdc_mesh_read_stl_mem(sdc_mesh *out, const void *data, size_t size, s
 
 sdc_status sdc_mesh_write_stl_sink(const sdc_mesh *m, sdc_sink *sink)
 {
-    if (!sink || !sink->write) return SDC_ERR_INVALID;
-    sdc_status st = sdc_mesh_validate(m, NULL);
+    sdc_status st = sdc__mesh_write_begin(m, sink);
     if (st) return st;
     if (m->nt > UINT32_MAX) return SDC_ERR_RANGE;
-    sdc__out *o = malloc(sizeof *o);
+    sdc__out *o = sdc__out_new(sink);
     if (!o) return SDC_ERR_NOMEM;
-    sdc__out_init(o, sink);
     /* The header must not start with "solid", or some readers take the file for ascii. */
     unsigned char header[80];
     memset(header, ' ', sizeof header);

@@ -2,20 +2,7 @@
 # End-to-end tests of the sdc program: usage errors, bad files, every output format, atomic
 # outputs, determinism across thread counts. Prints "N passed, N failed".
 set -u
-SDC=${SDC:-${SDC_BUILD:-build/release}/sdc}
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-pass=0; fail=0
-ok()  { pass=$((pass + 1)); }
-bad() { fail=$((fail + 1)); echo "FAIL: $*" >&2; }
-# expect CODE CMD...: runs CMD, checks the exit status, keeps stderr in $T/err
-expect() {
-    code=$1; shift
-    "$@" >"$T/out" 2>"$T/err"; rc=$?
-    if [ "$rc" -eq "$code" ]; then ok; else bad "exit $rc (want $code): $*"; cat "$T/err" >&2; fi
-}
-# says WORD: the last command's stderr mentions WORD
-says() { if grep -q -- "$1" "$T/err"; then ok; else bad "stderr lacks '$1'"; cat "$T/err" >&2; fi; }
+. "$(dirname "$0")/lib/harness.sh"
 
 expect 0 "$SDC" --help
 expect 2 "$SDC"

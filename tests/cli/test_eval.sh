@@ -3,19 +3,7 @@
 # CSV), determinism across thread counts, batch mode over folders and a manifest with bad
 # entries reported and skipped. Prints "N passed, N failed".
 set -u
-SDC=${SDC:-${SDC_BUILD:-build/release}/sdc}
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-pass=0; fail=0
-ok()  { pass=$((pass + 1)); }
-bad() { fail=$((fail + 1)); echo "FAIL: $*" >&2; }
-expect() {
-    code=$1; shift
-    "$@" >"$T/out" 2>"$T/err"; rc=$?
-    if [ "$rc" -eq "$code" ]; then ok; else bad "exit $rc (want $code): $*"; cat "$T/err" >&2; fi
-}
-says()    { if grep -q -- "$1" "$T/err"; then ok; else bad "stderr lacks '$1'"; cat "$T/err" >&2; fi; }
-prints()  { if grep -q -- "$1" "$T/out"; then ok; else bad "stdout lacks '$1'"; cat "$T/out" >&2; fi; }
+. "$(dirname "$0")/lib/harness.sh"
 
 # A box [-s, s]^3 as an OFF file.
 box() {

@@ -4,11 +4,7 @@
 set -u
 B=${SDC_BUILD:-build/release}
 config=${B#build/}
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-pass=0; fail=0
-ok()  { pass=$((pass + 1)); }
-bad() { fail=$((fail + 1)); echo "FAIL: $*" >&2; }
+. "$(dirname "$0")/lib/harness.sh"
 if make -s config="$config" install PREFIX=/usr DESTDIR="$T/root" >"$T/log" 2>&1; then ok; else bad "make install"; cat "$T/log" >&2; fi
 for f in usr/include/sdc/sdc.h usr/lib/libsdc.a usr/lib/libsdc.so usr/lib/pkgconfig/sdc.pc usr/bin/sdc; do
     [ -e "$T/root/$f" ] && ok || bad "install lacks $f"

@@ -3,19 +3,7 @@
 # counts, and a kill -9 at a random moment followed by --resume (and a --time-limit stop),
 # which must give the same model bytes as an uninterrupted run. Prints "N passed, N failed".
 set -u
-SDC=${SDC:-${SDC_BUILD:-build/release}/sdc}
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-pass=0; fail=0
-ok()  { pass=$((pass + 1)); }
-bad() { fail=$((fail + 1)); echo "FAIL: $*" >&2; }
-expect() {
-    code=$1; shift
-    "$@" >"$T/out" 2>"$T/err"; rc=$?
-    if [ "$rc" -eq "$code" ]; then ok; else bad "exit $rc (want $code): $*"; cat "$T/err" >&2; fi
-}
-says() { if grep -q -- "$1" "$T/err"; then ok; else bad "stderr lacks '$1'"; cat "$T/err" >&2; fi; }
-same() { if cmp -s "$1" "$2"; then ok; else bad "$1 and $2 differ"; fi; }
+. "$(dirname "$0")/lib/harness.sh"
 
 # the tiny dataset: 3 train grids, 1 val grid, one listed file missing
 mkdir -p "$T/d/g"

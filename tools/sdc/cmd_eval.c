@@ -161,6 +161,17 @@ static sdc_status csv_put(sdc_sink *s, const char *x)
     return s->write(s->ctx, x, strlen(x));
 }
 
+/* The CSV header line: name,pred,gt,status,error and one column per metric. */
+static void csv_header(sdc_sink *s)
+{
+    csv_put(s, "name,pred,gt,status,error");
+    for (size_t c = 0; c < NCOL; c++) {
+        csv_put(s, ",");
+        csv_put(s, columns[c].name);
+    }
+    csv_put(s, "\n");
+}
+
 static sdc_status emit_buf(sdc_sink *sink, const void *ctx)
 {
     const sdc_membuf *b = ctx;
@@ -429,12 +440,7 @@ static int run_batch(pair *v, size_t n, const sdc_eval_options *o, const char *c
 {
     sdc_membuf buf = { 0 };
     sdc_sink s = sdc_membuf_sink(&buf);
-    csv_put(&s, "name,pred,gt,status,error");
-    for (size_t c = 0; c < NCOL; c++) {
-        csv_put(&s, ",");
-        csv_put(&s, columns[c].name);
-    }
-    csv_put(&s, "\n");
+    csv_header(&s);
     double *sum = calloc(NCOL, sizeof *sum);
     size_t *cnt = calloc(NCOL, sizeof *cnt);
     double *val = malloc(NCOL * sizeof *val);
@@ -708,12 +714,7 @@ int cmd_eval(int argc, char **argv)
         p.name = stem ? stem : (char *)"";
         sdc_membuf buf = { 0 };
         sdc_sink s = sdc_membuf_sink(&buf);
-        csv_put(&s, "name,pred,gt,status,error");
-        for (size_t c = 0; c < NCOL; c++) {
-            csv_put(&s, ",");
-            csv_put(&s, columns[c].name);
-        }
-        csv_put(&s, "\n");
+        csv_header(&s);
         csv_field(&s, p.name);
         csv_put(&s, ",");
         csv_field(&s, p.pred);
