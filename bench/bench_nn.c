@@ -6,7 +6,9 @@
  *                                [--reps 5] [--threads 2] [--no-torch] [--no-train]
  * A size N means N cells per axis, (N+1)^3 nodes (NDC's convention). --grid FILE (any format
  * sdc_grid_read reads) replaces the analytic grid of the first size. Checks before timing:
- * the torch run reports the largest output difference. Times are medians after a warm-up. */
+ * the torch run reports the largest output difference. Times are medians after a warm-up.
+ * "forward" includes sdc_nn_ws_init (fresh pages are first touched there), as a one-shot
+ * caller sees it; the warm-workspace figure is the forward alone (the GMAC/s of the kernels). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -123,7 +125,7 @@ int main(int argc, char **argv)
         double t_cells = now() - t0;
         sdc_nn_plan plan;
         sdc_nn_ws ws;
-        double tp[100], tf[100];
+        double tp[100], tf[100], tw[100];
         float *out = NULL;
         for (int r = 0; r <= reps; r++) { /* r = 0 is the warm-up */
             t0 = now();
@@ -133,17 +135,24 @@ int main(int argc, char **argv)
             if (!out) out = malloc((plan.n[3] * 3 + 1) * sizeof(float));
             if (sdc_nn_forward(&m, &plan, &ws, &g, scale, out, threads)) return 1;
             double t2 = now();
-            if (r > 0) { tp[r - 1] = t1 - t0; tf[r - 1] = t2 - t1; }
+            /* again on the same (now warm) workspace: the forward alone, without the first
+             * touch of fresh workspace pages */
+            if (sdc_nn_forward(&m, &plan, &ws, &g, scale, out, threads)) return 1;
+            double t3 = now();
+            if (r > 0) { tp[r - 1] = t1 - t0; tf[r - 1] = t2 - t1; tw[r - 1] = t3 - t2; }
             if (r < reps) { sdc_nn_ws_free(&ws); sdc_nn_plan_free(&plan); }
         }
-        double mp = median(tp, reps), mf = median(tf, reps);
+        double mp = median(tp, reps), mf = median(tf, reps), mw = median(tw, reps);
         double gmac = macs(&m, &plan) * 1e-9;
         size_t netbytes = plan_bytes(&plan) + sdc_nn_ws_bytes(&m, &plan, 0);
         printf("\n[%s, %zux%zux%zu nodes] %zu sign-change cells; sites per level %zu %zu %zu %zu\n",
                gname, g.nx, g.ny, g.nz, nc, plan.n[0], plan.n[1], plan.n[2], plan.n[3]);
         printf("  sparse inference: cells %.4f s + plan %.4f s + forward %.4f s = %.4f s "
-               "(median of %d); %.2f GMAC, %.1f GMAC/s in the forward\n",
+               "(median of %d; forward = workspace init + first forward); %.2f GMAC, "
+               "%.1f GMAC/s in the forward\n",
                t_cells, mp, mf, t_cells + mp + mf, reps, gmac, gmac / mf);
+        printf("  forward again on the warm workspace: %.4f s (median of %d), %.1f GMAC/s\n",
+               mw, reps, gmac / mw);
         double dense_act = pow((double)g.nx + 4, 3) * 64 * 4 * 2 / 1048576.0;
         printf("  memory: plan + workspace %.1f MiB (dense activations would need >= %.0f MiB); "
                "grid %.1f MiB; process peak RSS %.1f MiB (was %.1f before this size)\n",

@@ -75,6 +75,120 @@ static void test_gemm_kernels(void)
     }
 }
 
+/* The forward epilogue (bias + activation in the GEMM, sdc__gemm_gather_epi) and the fused
+ * layer ops give the bits of the separate conv, bias and activation ops, for every kernel. */
+static void unfused_epi(float *C, size_t M, size_t N, size_t ldc, const float *bias, int act,
+                        float slope)
+{
+    for (size_t m = 0; m < M; m++) {
+        if (bias) sdc_nn_bias_forward(C + m * ldc, bias, 1, (int)N, 1);
+        if (act == SDC__ACT_LEAKY) sdc_nn_leaky_forward(C + m * ldc, C + m * ldc, N, slope, 1);
+        if (act == SDC__ACT_SIGMOID) sdc_nn_sigmoid_forward(C + m * ldc, C + m * ldc, N, slope, 1);
+    }
+}
+
+static void test_fused_forward(void)
+{
+    static const size_t Ns[] = { 3, 16, 20, 64, 70, 128, 131 };
+    for (int trial = 0; trial < 42; trial++) {
+        size_t M = (size_t)irand(1, 40), N = Ns[trial % 7], P = (size_t)irand(1, 27);
+        size_t K = (size_t)irand(1, 40), ldc = N + (size_t)irand(0, 3);
+        int act = trial % 3, use_bias = (trial / 3) % 2 == 0 || act == SDC__ACT_NONE;
+        float slope = act == SDC__ACT_SIGMOID ? 10.0f : 0.01f;
+        size_t nsrc = 50 * K;
+        float *src = malloc(nsrc * sizeof(float)), *B = malloc(P * K * N * sizeof(float));
+        float *bias = malloc(N * sizeof(float));
+        float *Cu = malloc(M * ldc * sizeof(float)), *Cf = malloc(M * ldc * sizeof(float));
+        float *Cf2 = malloc(M * ldc * sizeof(float));
+        const float **rows = malloc(M * P * sizeof(*rows));
+        for (size_t i = 0; i < nsrc; i++) src[i] = (float)srand1();
+        for (size_t i = 0; i < P * K * N; i++) B[i] = (float)srand1();
+        for (size_t i = 0; i < N; i++) bias[i] = (float)srand1();
+        for (size_t i = 0; i < M * P; i++) rows[i] = src + (size_t)irand(0, 49) * K;
+        sdc__epi e = { use_bias ? bias : NULL, act, slope };
+        int impls[3] = { SDC__GEMM_SCALAR, SDC__GEMM_AVX2, SDC__GEMM_AVX512 };
+        for (int k = 0; k < 3; k++) {
+            if (k == 1 && !sdc__gemm_have_avx2()) continue;
+            if (k == 2 && !sdc__gemm_have_avx512()) continue;
+            for (size_t i = 0; i < M * ldc; i++) Cu[i] = Cf[i] = (float)srand1();
+            sdc__gemm_gather(M, N, P, K, rows, B, N, Cu, ldc, 0, impls[k]);
+            unfused_epi(Cu, M, N, ldc, e.bias, act, slope);
+            sdc__gemm_gather_epi(M, N, P, K, rows, B, N, Cf, ldc, 0, impls[k], &e);
+            CHECKF(memcmp(Cu, Cf, M * ldc * sizeof(float)) == 0, "impl %d act %d N %zu", k, act, N);
+            if (k == 2) /* AVX-512 == AVX2 (kept in Cf2), over the N columns */
+                for (size_t m = 0; m < M; m++)
+                    CHECK(memcmp(Cf2 + m * ldc, Cf + m * ldc, N * sizeof(float)) == 0);
+            /* accumulate mode ignores the epilogue */
+            memcpy(Cf, Cu, M * ldc * sizeof(float));
+            memcpy(Cf2, Cu, M * ldc * sizeof(float));
+            sdc__gemm_gather(M, N, P, K, rows, B, N, Cf2, ldc, 1, impls[k]);
+            sdc__gemm_gather_epi(M, N, P, K, rows, B, N, Cf, ldc, 1, impls[k], &e);
+            CHECK(memcmp(Cf, Cf2, M * ldc * sizeof(float)) == 0);
+            if (k == 1) { /* keep the AVX2 fused result for the AVX-512 comparison */
+                for (size_t i = 0; i < M * ldc; i++) Cf2[i] = (float)srand1();
+                sdc__gemm_gather_epi(M, N, P, K, rows, B, N, Cf2, ldc, 0, impls[k], &e);
+            }
+        }
+        free(src); free(B); free(bias); free(Cu); free(Cf); free(Cf2); free(rows);
+    }
+
+    /* Layer ops on a real plan: conv3 fused == conv3 + bias + leaky; a chain of 1^3 layers
+     * (scratch intermediates, or every output kept) == the layers one by one. */
+    sdc_grid g;
+    sdc_grid_init(&g, 14, 13, 15);
+    sdc_grid_fill_shape(&g, SDC_SHAPE_CSG, NULL);
+    uint32_t *cells;
+    size_t nc;
+    CHECK(sdc_nn_surface_cells(&g, &cells, &nc) == SDC_OK);
+    sdc_nn_plan plan;
+    CHECK(sdc_nn_plan_build(&plan, 1, g.nx, g.ny, g.nz, cells, nc, 0, 2) == SDC_OK);
+    int ch[3] = { irand(1, 20), 64, irand(1, 80) };
+    size_t n0 = plan.n[0], n1 = plan.n[1];
+    float *in = malloc(n0 * (size_t)ch[0] * sizeof(float));
+    float *w3 = malloc(27 * (size_t)ch[0] * 64 * sizeof(float)), *b3 = malloc(64 * sizeof(float));
+    for (size_t i = 0; i < n0 * (size_t)ch[0]; i++) in[i] = (float)srand1();
+    for (size_t i = 0; i < 27 * (size_t)ch[0] * 64; i++) w3[i] = (float)srand1();
+    for (int i = 0; i < 64; i++) b3[i] = (float)srand1();
+    float *u = malloc(n1 * 64 * sizeof(float)), *f = malloc(n1 * 64 * sizeof(float));
+    sdc_nn_conv3_forward(u, in, w3, &plan, 1, ch[0], 64, 2);
+    sdc_nn_bias_forward(u, b3, n1, 64, 2);
+    sdc_nn_leaky_forward(u, u, n1 * 64, 0.01f, 2);
+    sdc__epi e3 = { b3, SDC__ACT_LEAKY, 0.01f };
+    sdc__conv3_forward_fused(f, in, w3, &e3, &plan, 1, ch[0], 64, 3);
+    CHECK(memcmp(u, f, n1 * 64 * sizeof(float)) == 0);
+    float *w[3], *b[3], *ref[3], *keep[3], *last = malloc(n1 * 3 * sizeof(float));
+    sdc__epi e[3];
+    const float *src = u;
+    int cc[4] = { 64, ch[2], 64, 3 }; /* the chain's channels */
+    for (int i = 0; i < 3; i++) {
+        w[i] = malloc((size_t)cc[i] * (size_t)cc[i + 1] * sizeof(float));
+        b[i] = malloc((size_t)cc[i + 1] * sizeof(float));
+        ref[i] = malloc(n1 * (size_t)cc[i + 1] * sizeof(float));
+        keep[i] = malloc(n1 * (size_t)cc[i + 1] * sizeof(float));
+        for (int k = 0; k < cc[i] * cc[i + 1]; k++) w[i][k] = (float)srand1();
+        for (int k = 0; k < cc[i + 1]; k++) b[i][k] = (float)srand1();
+        sdc__epi ei = { b[i], i < 2 ? SDC__ACT_LEAKY : SDC__ACT_SIGMOID, i < 2 ? 0.01f : 10.0f };
+        e[i] = ei;
+        sdc_nn_conv1_forward(ref[i], src, w[i], n1, cc[i], cc[i + 1], 2);
+        sdc_nn_bias_forward(ref[i], b[i], n1, cc[i + 1], 2);
+        if (i < 2) sdc_nn_leaky_forward(ref[i], ref[i], n1 * (size_t)cc[i + 1], 0.01f, 2);
+        else sdc_nn_sigmoid_forward(ref[i], ref[i], n1 * 3, 10.0f, 2);
+        src = ref[i];
+    }
+    float *outs[3] = { NULL, NULL, last };
+    const float *wc[3] = { w[0], w[1], w[2] };
+    CHECK(sdc__conv1_chain_forward(outs, u, wc, e, cc, 3, n1, 2) == SDC_OK);
+    CHECK(memcmp(last, ref[2], n1 * 3 * sizeof(float)) == 0);
+    float *outk[3] = { keep[0], keep[1], keep[2] };
+    CHECK(sdc__conv1_chain_forward(outk, u, wc, e, cc, 3, n1, 3) == SDC_OK);
+    for (int i = 0; i < 3; i++)
+        CHECK(memcmp(keep[i], ref[i], n1 * (size_t)cc[i + 1] * sizeof(float)) == 0);
+    for (int i = 0; i < 3; i++) { free(w[i]); free(b[i]); free(ref[i]); free(keep[i]); }
+    free(last); free(in); free(w3); free(b3); free(u); free(f); free(cells);
+    sdc_nn_plan_free(&plan);
+    sdc_grid_free(&g);
+}
+
 /* ---- plan --------------------------------------------------------------------------- */
 
 static void test_plan_brute_force(void)
@@ -644,6 +758,7 @@ int main(void)
 {
     sdc__pcg32_seed(&rng, 2024, 1);
     RUN(test_gemm_kernels);
+    RUN(test_fused_forward);
     RUN(test_plan_brute_force);
     RUN(test_surface_cells);
     RUN(test_fd_ref_conv);

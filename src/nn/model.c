@@ -1,8 +1,13 @@
 /* The model: configuration, flat parameter/gradient/Adam blocks, initialisation, Adam, and the
  * network's forward pass (a straight list of op calls) and backward pass (the same, reversed). */
+/* madvise(MADV_HUGEPAGE) is a Linux extension, not in POSIX.1-2008 */
+#define _DEFAULT_SOURCE 1
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 #include "sdc/nn.h"
 #include "nn/nn_internal.h"
 #include "core/diag.h"
@@ -229,6 +234,26 @@ size_t sdc_nn_ws_bytes(const sdc_nn_model *m, const sdc_nn_plan *plan, int train
     return total;
 }
 
+/* Workspace buffers of 4 MiB and more are 2 MiB aligned and marked for transparent huge
+ * pages where the kernel offers them (Linux, THP "madvise" mode): a fresh 14 MiB activation
+ * buffer then costs 7 page faults instead of 3,500 on its first touch, which on a virtual
+ * machine is a large part of a one-shot forward. Elsewhere, or if the advice is refused, plain
+ * pages. free() releases either. */
+static void *ws_alloc(size_t floats)
+{
+    size_t bytes = (floats ? floats : 1) * sizeof(float);
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    enum { HUGE_PAGE = 2 << 20 };
+    if (bytes >= 2 * (size_t)HUGE_PAGE) {
+        void *p = NULL;
+        if (posix_memalign(&p, HUGE_PAGE, bytes) != 0) return NULL;
+        (void)madvise(p, bytes, MADV_HUGEPAGE);
+        return p;
+    }
+#endif
+    return malloc(bytes);
+}
+
 void sdc_nn_ws_free(sdc_nn_ws *ws)
 {
     if (!ws) return;
@@ -251,19 +276,19 @@ sdc_status sdc_nn_ws_init(sdc_nn_ws *ws, const sdc_nn_model *m, const sdc_nn_pla
     size_t act[SDC_NN_MAX_LAYERS], cap, total;
     if (!ws_sizes(m, plan, train, act, &cap, &total)) return SDC_ERR_RANGE;
     ws->train = train ? 1 : 0;
-    ws->x = malloc((plan->n[0] ? plan->n[0] : 1) * sizeof(float));
-    ws->buf[0] = malloc((cap ? cap : 1) * sizeof(float));
-    ws->buf[1] = malloc((cap ? cap : 1) * sizeof(float));
+    ws->x = ws_alloc(plan->n[0]);
+    ws->buf[0] = ws_alloc(cap);
+    ws->buf[1] = ws_alloc(cap);
     if (!ws->x || !ws->buf[0] || !ws->buf[1]) goto fail;
     for (int i = 0; i < m->cfg.nlayers; i++) {
         ws->cap[i] = act[i];
         if (train) {
-            ws->act[i] = malloc((act[i] ? act[i] : 1) * sizeof(float));
+            ws->act[i] = ws_alloc(act[i]);
             if (!ws->act[i]) goto fail;
         }
     }
     if (train) {
-        ws->dx = malloc((plan->n[0] ? plan->n[0] : 1) * sizeof(float));
+        ws->dx = ws_alloc(plan->n[0]);
         if (!ws->dx) goto fail;
     }
     return SDC_OK;
@@ -297,18 +322,42 @@ sdc_status sdc_nn_forward(const sdc_nn_model *m, const sdc_nn_plan *plan, sdc_nn
     int L = cfg->nlayers;
     sdc_nn_input_forward(ws->x, g, plan, scale, cfg->input_clip, cfg->pad_value, threads);
     const float *in = ws->x;
-    for (int i = 0; i < L; i++) {
-        int lev = out_level(cfg, i), C = cfg->channels[i], OC = cfg->channels[i + 1];
+    for (int i = 0; i < L;) {
+        int lev = out_level(cfg, i);
         size_t n = plan->n[lev];
-        float *o = ws->train ? ws->act[i] : ws->buf[i & 1];
-        if (i == L - 1 && out && !ws->train) o = out;
-        if (cfg->kernel[i] == 3) sdc_nn_conv3_forward(o, in, p + m->w_off[i], plan, lev, C, OC, threads);
-        else sdc_nn_conv1_forward(o, in, p + m->w_off[i], n, C, OC, threads);
-        sdc_nn_bias_forward(o, p + m->b_off[i], n, OC, threads);
-        if (i < L - 1) sdc_nn_leaky_forward(o, o, n * (size_t)OC, cfg->leaky_slope, threads);
-        else if (cfg->head == SDC_NN_HEAD_SIGMOID)
-            sdc_nn_sigmoid_forward(o, o, n * (size_t)OC, cfg->head_scale, threads);
+        /* Layers i..j-1: one 3^3 layer, or a run of 1^3 layers fused per site block. */
+        int j = i + 1;
+        if (cfg->kernel[i] == 1)
+            while (j < L && cfg->kernel[j] == 1) j++;
+        sdc__epi e[SDC_NN_MAX_LAYERS];
+        float *outs[SDC_NN_MAX_LAYERS];
+        const float *w[SDC_NN_MAX_LAYERS];
+        for (int k = i; k < j; k++) {
+            /* conv + bias + activation in one pass (the GEMM epilogue; the same bits as the
+             * separate ops, tests/test_nn.c) */
+            sdc__epi ek = { p + m->b_off[k], SDC__ACT_NONE, 0.0f };
+            if (k < L - 1) { ek.act = SDC__ACT_LEAKY; ek.slope = cfg->leaky_slope; }
+            else if (cfg->head == SDC_NN_HEAD_SIGMOID) { ek.act = SDC__ACT_SIGMOID; ek.slope = cfg->head_scale; }
+            e[k - i] = ek;
+            w[k - i] = p + m->w_off[k];
+            outs[k - i] = ws->train ? ws->act[k] : NULL;
+        }
+        /* inference ping-pong: the buffer that is not the input */
+        float *o = ws->train ? ws->act[j - 1] : (in == ws->buf[0] ? ws->buf[1] : ws->buf[0]);
+        if (j == L && out && !ws->train) o = out;
+        outs[j - i - 1] = o;
+        if (cfg->kernel[i] == 3)
+            sdc__conv3_forward_fused(o, in, w[0], &e[0], plan, lev, cfg->channels[i],
+                                     cfg->channels[i + 1], threads);
+        else if (j - i == 1)
+            sdc__conv1_forward_fused(o, in, w[0], &e[0], n, cfg->channels[i],
+                                     cfg->channels[i + 1], threads);
+        else {
+            st = sdc__conv1_chain_forward(outs, in, w, e, cfg->channels + i, j - i, n, threads);
+            if (st) return st;
+        }
         in = o;
+        i = j;
     }
     if (out && ws->train)
         memcpy(out, ws->act[L - 1], ws->cap[L - 1] * sizeof(float));

@@ -3,6 +3,7 @@
 #define SDC__NN_INTERNAL_H
 
 #include <stddef.h>
+#include <math.h>
 #include <stdint.h>
 #include "sdc/nn.h"
 
@@ -20,6 +21,45 @@ int sdc__gemm_have_avx512(void);
 void sdc__gemm_gather(size_t M, size_t N, size_t P, size_t K, const float *const *arows,
                       const float *B, size_t ldb, float *C, size_t ldc, int accumulate,
                       int impl);
+
+/* Forward epilogue of a gathered GEMM in overwrite mode: C = act(sum + bias[n]), applied while
+ * the tile is in registers; the same float operations as sdc_nn_bias_forward followed by
+ * sdc_nn_leaky_forward (act LEAKY, slope) or sdc_nn_sigmoid_forward (act SIGMOID, slope is
+ * the head scale), so the bits equal the unfused ops'. bias may be NULL. */
+enum { SDC__ACT_NONE = 0, SDC__ACT_LEAKY = 1, SDC__ACT_SIGMOID = 2 };
+typedef struct sdc__epi {
+    const float *bias; /* [N] or NULL */
+    int act;
+    float slope;
+} sdc__epi;
+void sdc__gemm_gather_epi(size_t M, size_t N, size_t P, size_t K, const float *const *arows,
+                          const float *B, size_t ldb, float *C, size_t ldc, int accumulate,
+                          int impl, const sdc__epi *epi);
+
+/* sigmoid(z), evaluated so exp never overflows (the head's formula, shared by the op and the
+ * fused epilogue). */
+static inline float sdc__sigmoidf(float z)
+{
+    if (z >= 0.0f) return 1.0f / (1.0f + expf(-z));
+    float e = expf(z);
+    return e / (1.0f + e);
+}
+
+/* Fused forward of one layer: out = act(conv(in, w) + b) (3^3 from level l-1 to l, or 1^3
+ * over n sites), the same bits as the separate conv, bias and activation ops. */
+void sdc__conv3_forward_fused(float *out, const float *in, const float *w, const sdc__epi *epi,
+                              const sdc_nn_plan *plan, int l, int C, int OC, int threads);
+void sdc__conv1_forward_fused(float *out, const float *in, const float *w, const sdc__epi *epi,
+                              size_t n, int C, int OC, int threads);
+
+/* A chain of nl 1^3 layers over n sites fused into one pass per block of sites: layer i maps
+ * ch[i] -> ch[i+1] channels with weight w[i] [ch[i]][ch[i+1]] and epilogue epi[i]; its output
+ * goes to outs[i] [n][ch[i+1]] or, when outs[i] is NULL (i < nl-1), stays in a per-block
+ * scratch. outs[nl-1] must not be NULL; no out may alias in. Same bits as nl separate
+ * sdc__conv1_forward_fused calls. SDC_ERR_NOMEM if the scratch cannot be allocated. */
+sdc_status sdc__conv1_chain_forward(float *const *outs, const float *in, const float *const *w,
+                                   const sdc__epi *epi, const int *ch, int nl, size_t n,
+                                   int threads);
 
 /* CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320, as zlib's crc32). */
 uint32_t sdc__crc32(uint32_t crc, const void *data, size_t n);

@@ -61,6 +61,12 @@ void sdc_nn_input_backward(float *dvalues, const float *dx, const sdc_grid *g,
 void sdc_nn_conv3_forward(float *out, const float *in, const float *w, const sdc_nn_plan *plan,
                           int l, int C, int OC, int threads)
 {
+    sdc__conv3_forward_fused(out, in, w, NULL, plan, l, C, OC, threads);
+}
+
+void sdc__conv3_forward_fused(float *out, const float *in, const float *w, const sdc__epi *epi,
+                              const sdc_nn_plan *plan, int l, int C, int OC, int threads)
+{
     /* out[s][oc] = sum_{p<9} sum_{t<3C} in[nbr[s][p]*C + t] * w[p*3C + t][oc] */
     size_t n = plan->n[l];
     const uint32_t *nbr = plan->nbr[l];
@@ -72,8 +78,8 @@ void sdc_nn_conv3_forward(float *out, const float *in, const float *w, const sdc
         for (size_t s = s0; s < s1; s++)
             for (int p = 0; p < 9; p++)
                 rows[(s - s0) * 9 + (size_t)p] = in + (size_t)nbr[s * 9 + (size_t)p] * (size_t)C;
-        sdc__gemm_gather(s1 - s0, (size_t)OC, 9, 3 * (size_t)C, rows, w, (size_t)OC,
-                         out + s0 * (size_t)OC, (size_t)OC, 0, SDC__GEMM_AUTO);
+        sdc__gemm_gather_epi(s1 - s0, (size_t)OC, 9, 3 * (size_t)C, rows, w, (size_t)OC,
+                             out + s0 * (size_t)OC, (size_t)OC, 0, SDC__GEMM_AUTO, epi);
     }
 }
 
@@ -170,6 +176,12 @@ sdc_status sdc_nn_conv3_backward(float *din, float *dw, const float *dout, const
 void sdc_nn_conv1_forward(float *out, const float *in, const float *w, size_t n, int C, int OC,
                           int threads)
 {
+    sdc__conv1_forward_fused(out, in, w, NULL, n, C, OC, threads);
+}
+
+void sdc__conv1_forward_fused(float *out, const float *in, const float *w, const sdc__epi *epi,
+                              size_t n, int C, int OC, int threads)
+{
     /* out[s][oc] = sum_c in[s][c] * w[c][oc] */
     long nblk = (long)((n + BLK - 1) / BLK);
 #pragma omp parallel for schedule(static) num_threads(nthreads(threads))
@@ -177,9 +189,46 @@ void sdc_nn_conv1_forward(float *out, const float *in, const float *w, size_t n,
         const float *rows[BLK];
         size_t s0 = (size_t)bi * BLK, s1 = s0 + BLK < n ? s0 + BLK : n;
         for (size_t s = s0; s < s1; s++) rows[s - s0] = in + s * (size_t)C;
-        sdc__gemm_gather(s1 - s0, (size_t)OC, 1, (size_t)C, rows, w, (size_t)OC,
-                         out + s0 * (size_t)OC, (size_t)OC, 0, SDC__GEMM_AUTO);
+        sdc__gemm_gather_epi(s1 - s0, (size_t)OC, 1, (size_t)C, rows, w, (size_t)OC,
+                             out + s0 * (size_t)OC, (size_t)OC, 0, SDC__GEMM_AUTO, epi);
     }
+}
+
+sdc_status sdc__conv1_chain_forward(float *const *outs, const float *in, const float *const *w,
+                                   const sdc__epi *epi, const int *ch, int nl, size_t n,
+                                   int threads)
+{
+    /* Each block of BLK sites runs all nl layers while its features are in cache; every layer
+     * is the same GEMM call (same rows, same order) as sdc__conv1_forward_fused would make on
+     * that block, so the bits are the same. Intermediate layers with outs[i] == NULL go to a
+     * per-thread scratch of two BLK x max(ch) panels. */
+    int maxc = 1;
+    for (int i = 1; i < nl; i++) if (ch[i] > maxc) maxc = ch[i];
+    long nblk = (long)((n + BLK - 1) / BLK);
+    int fail = 0;
+#pragma omp parallel num_threads(nthreads(threads)) reduction(|| : fail)
+    {
+        float *scr = malloc(2 * (size_t)BLK * (size_t)maxc * sizeof(float));
+        if (!scr) fail = 1;
+#pragma omp for schedule(dynamic, 1)
+        for (long bi = 0; bi < nblk; bi++) {
+            if (!scr) continue;
+            const float *rows[BLK];
+            size_t s0 = (size_t)bi * BLK, s1 = s0 + BLK < n ? s0 + BLK : n, sb = s1 - s0;
+            const float *src = in + s0 * (size_t)ch[0];
+            for (int i = 0; i < nl; i++) {
+                float *dst = outs[i] ? outs[i] + s0 * (size_t)ch[i + 1]
+                                     : scr + (size_t)(i & 1) * BLK * (size_t)maxc;
+                for (size_t s = 0; s < sb; s++) rows[s] = src + s * (size_t)ch[i];
+                sdc__gemm_gather_epi(sb, (size_t)ch[i + 1], 1, (size_t)ch[i], rows, w[i],
+                                     (size_t)ch[i + 1], dst, (size_t)ch[i + 1], 0,
+                                     SDC__GEMM_AUTO, &epi[i]);
+                src = dst;
+            }
+        }
+        free(scr);
+    }
+    return fail ? SDC_ERR_NOMEM : SDC_OK;
 }
 
 sdc_status sdc_nn_conv1_backward(float *din, float *dw, const float *dout, const float *in,
@@ -256,12 +305,7 @@ void sdc_nn_leaky_backward(float *dx, const float *dy, const float *y, size_t m,
 void sdc_nn_sigmoid_forward(float *y, const float *x, size_t m, float scale, int threads)
 {
 #pragma omp parallel for schedule(static) num_threads(nthreads(threads))
-    for (long i = 0; i < (long)m; i++) {
-        float z = scale * x[i];
-        /* Evaluated so exp never overflows. */
-        if (z >= 0.0f) y[i] = 1.0f / (1.0f + expf(-z));
-        else { float e = expf(z); y[i] = e / (1.0f + e); }
-    }
+    for (long i = 0; i < (long)m; i++) y[i] = sdc__sigmoidf(scale * x[i]);
 }
 
 void sdc_nn_sigmoid_backward(float *dx, const float *dy, const float *y, size_t m, float scale,
