@@ -6,6 +6,8 @@
 #include <string.h>
 #include <unistd.h>
 #include "sdc/nn.h"
+#include "sdc/sdf.h"
+#include "sdc/mesh.h"
 #include "sdc/analytic.h"
 #include "nn/nn_internal.h"
 #include "support/check.h"
@@ -485,6 +487,38 @@ static void test_sparse_vs_dense_shapes(void)
     }
 }
 
+/* Sparse == dense on real SDF grids: the exact SDF of two shared meshes (a CAD part and an
+ * organic shape) at 10^3 cells, the full 64-channel network on the first. */
+static void test_sparse_vs_dense_real(void)
+{
+    const char *names[2] = { "data/meshes/prusa-M3_hex_nut.stl", "data/meshes/npm-bunny.obj" };
+    for (int f = 0; f < 2; f++) {
+        const char *path = check_shared_path(names[f]);
+        CHECKF(path != NULL, "shared mesh %s not found", names[f]);
+        if (!path) continue;
+        sdc_mesh mesh = { 0 };
+        sdc_diag d;
+        CHECK(sdc_mesh_read(&mesh, path, &d) == SDC_OK);
+        sdc_sdf_transform xf;
+        sdc_sdf_domain dom;
+        sdc_sdf_options so;
+        sdc_sdf_options_default(&so);
+        sdc_grid g;
+        CHECK(sdc_sdf_normalize(&mesh, 1.0 / 10.0, &xf, &d) == SDC_OK);
+        CHECK(sdc_sdf_domain_ndc(&dom, 10) == SDC_OK);
+        CHECK(sdc_sdf_from_mesh(&mesh, &xf, &dom, &so, &g, NULL, &d) == SDC_OK);
+        uint32_t *cells;
+        size_t nc;
+        CHECK(sdc_nn_surface_cells(&g, &cells, &nc) == SDC_OK && nc > 0);
+        sdc_nn_config cfg;
+        sdc_nn_config_ndc(&cfg, f == 0 ? 64 : 16, f == 0 ? SDC_NN_HEAD_SIGMOID : SDC_NN_HEAD_LINEAR);
+        compare_sparse_dense(&cfg, &g, cells, nc, 7 + (uint64_t)f, 1e-5, names[f]);
+        free(cells);
+        sdc_grid_free(&g);
+        sdc_mesh_free(&mesh);
+    }
+}
+
 /* The surface cells are those with corners of both signs. */
 static void test_surface_cells(void)
 {
@@ -765,6 +799,7 @@ int main(void)
     RUN(test_fd_ref_network);
     RUN(test_sparse_vs_dense_random);
     RUN(test_sparse_vs_dense_shapes);
+    RUN(test_sparse_vs_dense_real);
     RUN(test_thread_determinism);
     RUN(test_init_adam);
     RUN(test_model_file);
