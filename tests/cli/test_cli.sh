@@ -73,5 +73,15 @@ done
 "$SDC" info "$T/b.obj" > "$T/binfo" 2>&1
 if grep -q "10\.[0-9]" "$T/binfo"; then ok; else bad "--bounds not applied"; cat "$T/binfo" >&2; fi
 
+# the .json sidecar of 'sdc sdf' gives a bare .npy its geometry (mesh in the mesh's frame)
+printf 'v 10 10 10\nv 12 10 10\nv 10 12 10\nv 10 10 12\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n' > "$T/tet.obj"
+expect 0 "$SDC" sdf "$T/tet.obj" -o "$T/tet.npy" --res 16 --bounds 9 9 9 13 13 13
+expect 0 "$SDC" info "$T/tet.npy"; grep -q "sidecar" "$T/out" && ok || bad "info ignores the sidecar"
+expect 0 "$SDC" mesh "$T/tet.npy" -o "$T/tet-mc.obj" --quiet
+"$SDC" info "$T/tet-mc.obj" > "$T/tinfo" 2>&1
+if grep -q "bbox *\[10 10 10\]" "$T/tinfo"; then ok; else bad "sidecar bounds not applied"; cat "$T/tinfo" >&2; fi
+echo '{"bounds": [[1, 2' > "$T/bad.npy.json"; cp "$T/sphere.npy" "$T/bad.npy"
+expect 0 "$SDC" info "$T/bad.npy"; grep -q "default" "$T/out" && ok || bad "a broken sidecar must be ignored"
+
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

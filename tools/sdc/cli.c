@@ -104,13 +104,45 @@ int cli_parse_bounds(char **argv, int argc, int i, double lo[3], double hi[3])
     return 0;
 }
 
-int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double *hi)
+/* Reads the "bounds" of the JSON sidecar PATH.json that `sdc sdf` writes beside a grid
+ * ("bounds": [[xmin, ymin, zmin], [xmax, ymax, zmax]]). Returns 1 if found and valid. */
+static int read_sidecar_bounds(const char *path, double lo[3], double hi[3])
+{
+    char side[4096];
+    if (snprintf(side, sizeof side, "%s.json", path) >= (int)sizeof side) return 0;
+    unsigned char *data;
+    size_t size;
+    if (sdc_read_file(side, 1 << 20, &data, &size, NULL) != SDC_OK) return 0;
+    int ok = 0;
+    const char *b = strstr((const char *)data, "\"bounds\"");
+    if (b && sscanf(b, "\"bounds\" : [ [ %lf , %lf , %lf ] , [ %lf , %lf , %lf ] ]", &lo[0], &lo[1],
+                    &lo[2], &hi[0], &hi[1], &hi[2]) == 6) {
+        ok = 1;
+        for (int a = 0; a < 3; a++)
+            if (!isfinite(lo[a]) || !isfinite(hi[a]) || !(hi[a] > lo[a])) ok = 0;
+    }
+    free(data);
+    return ok;
+}
+
+int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double *hi,
+                  int *from_sidecar)
 {
     sdc_diag d = { { 0 }, 0, -1 };
+    if (from_sidecar) *from_sidecar = 0;
     sdc_status st = sdc_grid_read(g, path, &d);
     if (st) {
         cli_error_status(path, st, &d);
         return -1;
+    }
+    double slo[3], shi[3];
+    if (!(lo && hi) && !g->has_geometry && read_sidecar_bounds(path, slo, shi)) {
+        if (sdc_grid_set_bounds(g, slo, shi) != SDC_OK) {
+            cli_error("%s.json: unusable bounds", path);
+            sdc_grid_free(g);
+            return -1;
+        }
+        if (from_sidecar) *from_sidecar = 1;
     }
     if (lo && hi && sdc_grid_set_bounds(g, lo, hi) != SDC_OK) {
         cli_error("%s: cannot apply --bounds", path);

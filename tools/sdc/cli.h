@@ -31,7 +31,10 @@ double cli_now(void);
 /* Parses the six numbers after argv[i] ("--bounds") into lo/hi; prints the error and returns -1
  * on failure. */
 int cli_parse_bounds(char **argv, int argc, int i, double lo[3], double hi[3]);
-/* Reads a grid file, printing the error on failure; applies lo/hi bounds when both non-NULL. */
-int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double *hi);
+/* Reads a grid file, printing the error on failure. The grid's geometry: lo/hi when both are
+ * non-NULL (--bounds); else the file's own; else the "bounds" of the sidecar PATH.json that
+ * `sdc sdf` writes (*from_sidecar = 1); else NDC's [-0.5,0.5]^3. from_sidecar may be NULL. */
+int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double *hi,
+                  int *from_sidecar);
 
 #endif

@@ -38,7 +38,8 @@ static void json_string(const char *s)
 static int info_grid(const char *path, double level, int json)
 {
     sdc_grid g;
-    if (cli_read_grid(path, &g, NULL, NULL)) return 1;
+    int sidecar;
+    if (cli_read_grid(path, &g, NULL, NULL, &sidecar)) return 1;
     sdc_grid_summary s;
     sdc_status st = sdc_grid_stats(&g, level, &s);
     if (st) {
@@ -66,7 +67,8 @@ static int info_grid(const char *path, double level, int json)
         printf("  spacing           %.9g %.9g %.9g\n", g.spacing[0], g.spacing[1], g.spacing[2]);
         printf("  bounds            [%.9g %.9g %.9g] - [%.9g %.9g %.9g]%s\n", g.origin[0],
                g.origin[1], g.origin[2], hi[0], hi[1], hi[2],
-               g.has_geometry ? "" : " (default: the file has no geometry)");
+               sidecar ? " (from the .json sidecar)"
+                       : g.has_geometry ? "" : " (default: the file has no geometry)");
         printf("  values            %.9g .. %.9g\n", s.min, s.max);
         printf("  inside nodes      %zu of %zu (value < %g)\n", s.inside, s.nodes, level);
         printf("  sign-change cells %zu of %zu\n", s.sign_change_cells, s.cells);

@@ -22,7 +22,8 @@ static void mesh_usage(FILE *f)
             "  --level L       iso-level [default: 0]\n"
             "  --clamp         dc only: keep every vertex inside its cell\n"
             "  --bounds ...    world box the grid spans (node 0 at MIN, last node at MAX);\n"
-            "                  default: the file's geometry, or [-0.5,0.5]^3 for files without\n"
+            "                  default: the file's geometry, else the bounds in IN.json (written\n"
+            "                  by 'sdc sdf'), else [-0.5,0.5]^3 (NDC's convention)\n"
             "  --threads N     worker threads [default: all processors]; output is identical\n"
             "  --quiet         no statistics on stderr\n");
 }
@@ -111,7 +112,7 @@ int cmd_mesh(int argc, char **argv)
         }
     }
     sdc_grid g;
-    if (cli_read_grid(in, &g, have_bounds ? lo : NULL, have_bounds ? hi : NULL)) {
+    if (cli_read_grid(in, &g, have_bounds ? lo : NULL, have_bounds ? hi : NULL, NULL)) {
         sdc_nn_model_free(&model);
         return 1;
     }
