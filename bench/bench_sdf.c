@@ -1,7 +1,7 @@
 /* bench_sdf: mesh to SDF timing, verified against a brute-force double-precision reference.
  *
  * usage: bench_sdf [--mesh PATH] [--subdiv K] [--res N]... [--runs R] [--threads T]
- *                  [--check M] [--margin F]
+ *                  [--check M] [--margin F] [--write-mesh PATH] [--write-grid PATH]
  * Defaults: ../shared/data/meshes/occt-mal_ecrou.stl subdivided once (1 -> 4 midpoint
  * subdivision, same surface: 11,544 -> 46,176 triangles), --res 64 128 256, 5 runs (3 at 256),
  * 1 thread, M = 4000 check nodes (half uniformly random, half within 2 cells of the surface),
@@ -10,7 +10,10 @@
  * minimum over all triangles and the sign against the exact winding number (sum of all
  * solid angles, inside iff >= 0.5); on the full grid, the propagated signs against the
  * hierarchical winding number evaluated at every node. Then each resolution is timed: one
- * warm-up, R runs, median / min / max wall time of sdc_sdf_from_mesh (BVH build included). */
+ * warm-up, R runs, median / min / max wall time of sdc_sdf_from_mesh (BVH build included).
+ * --write-grid writes the grid of the first resolution as .npy; --write-mesh writes the
+ * subdivided mesh in grid coordinates (the normalising transform applied, rounded to float), by
+ * extension (.ply, .obj, .stl, .off). Both are for bench/compare_sdf.py (OpenVDB side by side). */
 #include <math.h>
 #include <omp.h>
 #include <stdint.h>
@@ -100,6 +103,7 @@ static const char *default_mesh(void)
 int main(int argc, char **argv)
 {
     const char *path = default_mesh();
+    const char *write_mesh = NULL, *write_grid = NULL;
     int subdiv = 1, runs = -1, threads = 1, check = 4000;
     double margin = SDC_SDF_DEFAULT_MARGIN;
     size_t res[8];
@@ -112,9 +116,12 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--threads") && i + 1 < argc) threads = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--check") && i + 1 < argc) check = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--margin") && i + 1 < argc) margin = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--write-mesh") && i + 1 < argc) write_mesh = argv[++i];
+        else if (!strcmp(argv[i], "--write-grid") && i + 1 < argc) write_grid = argv[++i];
         else {
             fprintf(stderr, "usage: bench_sdf [--mesh PATH] [--subdiv K] [--res N]... [--runs R] "
-                            "[--threads T] [--check M] [--margin F]\n");
+                            "[--threads T] [--check M] [--margin F] [--write-mesh PATH] "
+                            "[--write-grid PATH]\n");
             return 2;
         }
     }
@@ -214,6 +221,10 @@ int main(int argc, char **argv)
     sdc_sdf_from_mesh(&m, &xf, &dom, &o2, &g2, NULL, &d);
     printf("1 vs 2 threads: %s\n", memcmp(g.values, g2.values, n * sizeof(float)) ? "DIFFERENT" : "identical bytes");
     sdc_grid_free(&g2);
+    if (write_grid && sdc_grid_write_npy(&g, write_grid, &d)) {
+        fprintf(stderr, "bench_sdf: %s\n", d.msg);
+        return 1;
+    }
     sdc_grid_free(&g);
     int ok = maxerr / diag < 1e-5 && sign_err == 0;
 
@@ -238,6 +249,15 @@ int main(int argc, char **argv)
                res[r], nodes, threads, 1e3 * ts[R / 2], 1e3 * ts[0], 1e3 * ts[R - 1], R,
                nodes / ts[R / 2] * 1e-6, st.components, st.inside);
         free(ts);
+    }
+    if (write_mesh) {
+        for (size_t v = 0; v < m.nv; v++)
+            for (int c = 0; c < 3; c++)
+                m.verts[3 * v + c] = (float)(xf.scale * m.verts[3 * v + c] + xf.translate[c]);
+        if (sdc_mesh_write(&m, write_mesh, &d)) {
+            fprintf(stderr, "bench_sdf: %s\n", d.msg);
+            return 1;
+        }
     }
     sdc_mesh_free(&m);
     printf("%s\n", ok ? "verification passed" : "VERIFICATION FAILED");
