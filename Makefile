@@ -41,19 +41,16 @@ TESTLIB_SRC := $(sort $(wildcard tests/support/*.c))
 TESTLIB_OBJ := $(TESTLIB_SRC:%.c=$(BUILD)/%.o)
 BENCH_SRC := $(sort $(wildcard bench/*.c))
 BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
-GEN_SRC   := $(sort $(wildcard tools/gen/*.c))
-GEN_BIN   := $(GEN_SRC:tools/gen/%.c=$(BUILD)/gen/%)
 
 STATIC  := $(BUILD)/libsdc.a
 SHARED  := $(BUILD)/libsdc.so.$(VERSION)
 PROG    := $(BUILD)/sdc
 PC      := $(BUILD)/sdc.pc
 
-.PHONY: all lib test check bench gen install clean
+.PHONY: all lib test check bench install clean
 .SECONDARY:
-all: lib $(PROG) $(PC) gen
+all: lib $(PROG) $(PC)
 lib: $(STATIC) $(SHARED)
-gen: $(GEN_BIN)
 
 $(BUILD)/%.o: %.c
 	@mkdir -p $(dir $@)
@@ -77,24 +74,20 @@ $(BUILD)/tests/%: $(BUILD)/tests/%.o $(TESTLIB_OBJ) $(STATIC)
 $(BUILD)/bench/%: $(BUILD)/bench/%.o $(STATIC)
 	$(CC) -o $@ $< $(STATIC) $(LDFLAGS_ALL) $(LIBS)
 
-$(BUILD)/gen/%: $(BUILD)/tools/gen/%.o $(STATIC)
-	@mkdir -p $(dir $@)
-	$(CC) -o $@ $< $(STATIC) $(LDFLAGS_ALL) $(LIBS)
-
 $(PC): sdc.pc.in Makefile
 	@mkdir -p $(dir $@)
 	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(VERSION)|g' sdc.pc.in > $@
 
 # The test runner: every tests/test_* program prints "N passed, N failed" as its last line;
 # tests/run.sh runs them (and the CLI tests) and prints the total.
-test: $(TEST_BIN) $(PROG) gen
+test: $(TEST_BIN) $(PROG)
 	@SDC_BUILD=$(BUILD) sh tests/run.sh $(TEST_BIN)
 
 check:
 	$(MAKE) config=release test
 	$(MAKE) config=sanitize test
 
-bench: $(BENCH_BIN) $(PROG) gen
+bench: $(BENCH_BIN) $(PROG)
 
 install: all
 	install -d $(DESTDIR)$(PREFIX)/include/sdc $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/bin
