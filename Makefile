@@ -32,7 +32,11 @@ LDFLAGS_ALL := -fopenmp $(filter -fsanitize=%,$(OPT)) $(LDFLAGS)
 LIBS    := -lm
 
 LIB_SRC   := $(sort $(wildcard src/*/*.c))
-LIB_OBJ   := $(LIB_SRC:%.c=$(BUILD)/%.o)
+LIB_OBJ   := $(LIB_SRC:%.c=$(BUILD)/%.o) $(BUILD)/gen/builtin_models.o
+# Built-in models: every models/*.sdcnn is embedded in the library under its base name
+# (sdc_nn_model_builtin; tools/embed/bin2c.c writes the C table).
+MODELS    := $(sort $(wildcard models/*.sdcnn))
+BIN2C     := $(BUILD)/host/bin2c
 TOOL_SRC  := $(sort $(wildcard tools/sdc/*.c))
 TOOL_OBJ  := $(TOOL_SRC:%.c=$(BUILD)/%.o)
 TEST_SRC  := $(sort $(wildcard tests/test_*.c))
@@ -55,6 +59,17 @@ lib: $(STATIC) $(SHARED)
 $(BUILD)/%.o: %.c
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) -MMD -MP -c $< -o $@
+
+$(BIN2C): tools/embed/bin2c.c
+	@mkdir -p $(dir $@)
+	$(CC) -std=c11 -O2 $(WARN) -o $@ $<
+
+$(BUILD)/gen/builtin_models.c: $(MODELS) $(BIN2C) Makefile
+	@mkdir -p $(dir $@)
+	$(BIN2C) $@ $(foreach f,$(MODELS),$(basename $(notdir $(f)))=$(f))
+
+$(BUILD)/gen/builtin_models.o: $(BUILD)/gen/builtin_models.c
+	$(CC) $(CFLAGS_ALL) -c $< -o $@
 
 $(STATIC): $(LIB_OBJ)
 	@mkdir -p $(dir $@)

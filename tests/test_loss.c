@@ -366,10 +366,14 @@ static void test_minimise(void)
 }
 
 /* The table of docs/sdc-losses.md, run only when SDC_LOSS_MEASURE is set (it takes minutes):
- * SDC_LOSS_MEASURE=1 build/release/tests/test_loss. */
+ * SDC_LOSS_MEASURE=1 build/release/tests/test_loss. SDC_LOSS_MEASURE_ALPHA=A sets the normal
+ * weight of the loss (default 0.01); SDC_LOSS_MEASURE_SHAPES=box,csg picks the shapes. */
 static void measure_table(void)
 {
+    double alpha = getenv("SDC_LOSS_MEASURE_ALPHA") ? atof(getenv("SDC_LOSS_MEASURE_ALPHA")) : 0.01;
+    const char *only = getenv("SDC_LOSS_MEASURE_SHAPES");
     for (int s = 0; s < SDC_SHAPE_COUNT; s++) {
+        if (only && !strstr(only, sdc_shape_name((sdc_shape)s))) continue;
         sdc_grid g, gt;
         double c[3] = { 0.011, -0.007, 0.013 };
         CHECK(sdc_grid_init(&g, 65, 65, 65) == SDC_OK && sdc_grid_init(&gt, 257, 257, 257) == SDC_OK);
@@ -383,7 +387,7 @@ static void measure_table(void)
         size_t n = 3 * d.ncells;
         float *w = malloc(n * sizeof *w), *gr = malloc(n * sizeof *w), *ww = malloc(n * sizeof *w);
         double *x = malloc(n * sizeof *x), *m = malloc(n * sizeof *x), *v = malloc(n * sizeof *x);
-        sdc_loss_options lo = { 1.5, 0.01, 2 };
+        sdc_loss_options lo = { 1.5, alpha, 2 };
         static const char *names[5] = { "DC", "DC clamped", "mass", "centres", "optimum" };
         for (int b = 0; b < 5; b++) {
             sdc_dc_options o = { 0.0f, b == 1, 0.0, 2 };

@@ -111,6 +111,22 @@ typedef struct sdc_mesh_topology {
 
 sdc_status sdc_mesh_topology_compute(const sdc_mesh *m, sdc_mesh_topology *out);
 
+/* ---- Welding ------------------------------------------------------------------------------
+ * sdc_mesh_weld merges vertices at exactly the same position (bitwise, except that -0 and +0
+ * are the same) into the first of them, keeping the vertices in order of first occurrence, and
+ * drops the triangles that then have two equal corners (zero-area slivers), keeping the order
+ * of the others. Marching Cubes puts a vertex exactly on every grid node whose value equals the
+ * level, once per crossed edge at that node, so its mesh holds coincident vertices and
+ * zero-area triangles there (docs/mc.md); `sdc mesh --method mc` welds them by default.
+ * Errors: SDC_ERR_INVALID (NULL, a triangle index >= nv; the mesh is then unchanged),
+ * SDC_ERR_NOMEM (unchanged). In place; no reallocation of the mesh's arrays. */
+typedef struct sdc_mesh_weld_stats {
+    size_t merged_vertices;   /* vertices removed as duplicates of an earlier one */
+    size_t dropped_triangles; /* triangles removed for two equal corners */
+} sdc_mesh_weld_stats;
+
+sdc_status sdc_mesh_weld(sdc_mesh *m, sdc_mesh_weld_stats *stats);
+
 #ifdef __cplusplus
 }
 #endif

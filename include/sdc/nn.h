@@ -235,6 +235,21 @@ sdc_status sdc_nn_model_read_mem(sdc_nn_model *m, const void *data, size_t size,
                                  sdc_diag *diag);
 sdc_status sdc_nn_model_read(sdc_nn_model *m, const char *path, sdc_diag *diag);
 
+/* ---- Built-in models ----------------------------------------------------------------------
+ * The library carries the model files of the source tree's models/ folder, embedded at build
+ * time (tools/embed/bin2c.c), under their base names:
+ *   "sdc-default"  the default SDC model (sigmoid head), used by `sdc mesh` when no --model is
+ *                  given; its training command, configuration and log: docs/default-model.md
+ *   "ndc-default"  the supervised NDC baseline (linear head), when this build ships one.
+ * sdc_nn_model_builtin reads one by name exactly as sdc_nn_model_read_mem reads a file (so the
+ * same validation and CRC check apply; the result is owned by the caller: sdc_nn_model_free).
+ * Errors: SDC_ERR_INVALID (NULL, or no built-in model of that name; diag lists those there
+ * are), SDC_ERR_NOMEM, and SDC_ERR_FORMAT should the embedded bytes be corrupt. */
+sdc_status sdc_nn_model_builtin(sdc_nn_model *m, const char *name, sdc_diag *diag);
+/* Number of built-in models, and the name of the i-th (NULL for i >= the count). */
+size_t sdc_nn_builtin_count(void);
+const char *sdc_nn_builtin_name(size_t i);
+
 #ifdef __cplusplus
 }
 #endif

@@ -106,4 +106,24 @@ static inline uint32_t sdc__bits_f32(float f)
     return c.u;
 }
 
+/* Exact-position vertex welder (weld.c): an open-addressing table of (canonical position,
+ * vertex id), kept at most half full (doubled by rehashing); positions are compared bitwise,
+ * except that -0 and +0 are the same. The key lives in the slot, so a lookup touches one cache
+ * line, not the vertex array too. */
+typedef struct sdc__weld_slot {
+    uint32_t k[3];
+    uint32_t id; /* UINT32_MAX: empty */
+} sdc__weld_slot;
+
+typedef struct sdc__welder {
+    sdc__weld_slot *table;
+    size_t mask, used;
+} sdc__welder;
+
+/* Sizes the table for about `expect` vertices. Returns 0 when out of memory (table NULL). */
+int sdc__welder_init(sdc__welder *w, size_t expect);
+/* The id of the vertex at p, appending it to m if new. Returns 0 when out of memory or when
+ * there would be 2^32-1 vertices. Free w->table when done. */
+int sdc__welder_add(sdc__welder *w, sdc_mesh *m, const float *p, uint32_t *id);
+
 #endif

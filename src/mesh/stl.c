@@ -9,98 +9,13 @@
  * a NUL or other binary bytes. Normals in the file are ignored.
  *
  * STL stores every triangle's corners separately: the reader welds them by exact position
- * (bitwise, except that -0 and +0 are the same position), numbering vertices in order of first
- * occurrence, with an open-addressing hash table (expected O(n), no per-corner buffer). */
+ * (src/mesh/weld.c: bitwise, except that -0 and +0 are the same position), numbering vertices
+ * in order of first occurrence. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include "sdc/mesh.h"
 #include "mesh/mesh_io.h"
-
-static uint32_t canon(float f) { return f == 0 ? 0u : sdc__bits_f32(f); }
-
-static uint64_t hash3(uint32_t a, uint32_t b, uint32_t c)
-{
-    uint64_t h = a * 0x9E3779B97F4A7C15ull;
-    h = (h ^ (h >> 32) ^ b) * 0xC2B2AE3D27D4EB4Full;
-    h = (h ^ (h >> 29) ^ c) * 0x165667B19E3779F9ull;
-    return h ^ (h >> 32);
-}
-
-/* Incremental welder: an open-addressing table of (canonical position, vertex id), kept at
- * most half full (doubled by rehashing). The key lives in the slot, so a lookup touches one
- * cache line, not the vertex array too. */
-typedef struct weld_slot {
-    uint32_t k[3];
-    uint32_t id; /* UINT32_MAX: empty */
-} weld_slot;
-
-typedef struct welder {
-    weld_slot *table;
-    size_t mask, used;
-} welder;
-
-static weld_slot *alloc_slots(size_t cap)
-{
-    weld_slot *t = malloc(cap * sizeof *t);
-    if (t)
-        for (size_t i = 0; i < cap; i++) t[i].id = UINT32_MAX;
-    return t;
-}
-
-static int welder_init(welder *w, size_t expect)
-{
-    size_t cap = 64;
-    while (cap < 2 * expect && cap < ((size_t)1 << 40)) cap *= 2;
-    w->table = alloc_slots(cap);
-    w->mask = cap - 1;
-    w->used = 0;
-    return w->table != NULL;
-}
-
-static int welder_grow(welder *w)
-{
-    size_t cap = 2 * (w->mask + 1);
-    weld_slot *t = alloc_slots(cap);
-    if (!t) return 0;
-    for (size_t i = 0; i <= w->mask; i++) {
-        const weld_slot *e = &w->table[i];
-        if (e->id == UINT32_MAX) continue;
-        size_t s = (size_t)hash3(e->k[0], e->k[1], e->k[2]) & (cap - 1);
-        while (t[s].id != UINT32_MAX) s = (s + 1) & (cap - 1);
-        t[s] = *e;
-    }
-    free(w->table);
-    w->table = t;
-    w->mask = cap - 1;
-    return 1;
-}
-
-/* The id of the vertex at p, appending it to m if new. Returns 0 when out of memory or when
- * there would be 2^32-1 vertices. */
-static int welder_add(welder *w, sdc_mesh *m, const float *p, uint32_t *id)
-{
-    uint32_t kx = canon(p[0]), ky = canon(p[1]), kz = canon(p[2]);
-    size_t s = (size_t)hash3(kx, ky, kz) & w->mask;
-    for (;;) {
-        weld_slot *e = &w->table[s];
-        if (e->id == UINT32_MAX) break;
-        if (e->k[0] == kx && e->k[1] == ky && e->k[2] == kz) {
-            *id = e->id;
-            return 1;
-        }
-        s = (s + 1) & w->mask;
-    }
-    if (m->nv >= UINT32_MAX - 1 || sdc_mesh_push_vertex(m, p[0], p[1], p[2])) return 0;
-    *id = (uint32_t)(m->nv - 1);
-    weld_slot *e = &w->table[s];
-    e->k[0] = kx;
-    e->k[1] = ky;
-    e->k[2] = kz;
-    e->id = *id;
-    if (++w->used > (w->mask + 1) / 2 && !welder_grow(w)) return 0;
-    return 1;
-}
 
 static sdc_status read_binary(sdc_mesh *m, const unsigned char *d, size_t size, sdc_diag *diag)
 {
@@ -114,8 +29,8 @@ static sdc_status read_binary(sdc_mesh *m, const unsigned char *d, size_t size, 
                          (unsigned long long)n, (unsigned long long)(84 + 50 * n), size);
     /* Trailing bytes after the last record are ignored (some exporters pad). A closed
      * mesh has about n/2 vertices. */
-    welder w;
-    if (!welder_init(&w, (size_t)n / 2) || sdc_mesh_reserve(m, (size_t)n / 2 + 16, (size_t)n)) {
+    sdc__welder w;
+    if (!sdc__welder_init(&w, (size_t)n / 2) || sdc_mesh_reserve(m, (size_t)n / 2 + 16, (size_t)n)) {
         free(w.table);
         return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
     }
@@ -132,7 +47,7 @@ static sdc_status read_binary(sdc_mesh *m, const unsigned char *d, size_t size, 
                                      "triangle %zu has a non-finite vertex coordinate", t);
                 }
             }
-            if (!welder_add(&w, m, p, &tri[c])) {
+            if (!sdc__welder_add(&w, m, p, &tri[c])) {
                 free(w.table);
                 return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
             }
@@ -192,9 +107,9 @@ static sdc_status read_ascii(sdc_mesh *m, const void *data, size_t size, sdc_dia
     fbuf poly = { NULL, 0, 0 };
     uint32_t *ids = NULL;
     size_t ids_cap = 0;
-    welder w;
+    sdc__welder w;
     sdc_status st = SDC_OK;
-    if (!welder_init(&w, size / 200)) /* an ascii facet takes about 250 bytes */
+    if (!sdc__welder_init(&w, size / 200)) /* an ascii facet takes about 250 bytes */
         return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
     const char *tok;
     size_t len;
@@ -254,7 +169,7 @@ static sdc_status read_ascii(sdc_mesh *m, const void *data, size_t size, sdc_dia
             }
             if (!sdc__poly_reserve(&ids, &ids_cap, nc)) goto nomem;
             for (size_t k = 0; k < nc; k++)
-                if (!welder_add(&w, m, poly.p + 3 * k, &ids[k])) goto nomem;
+                if (!sdc__welder_add(&w, m, poly.p + 3 * k, &ids[k])) goto nomem;
             if (sdc__mesh_push_fan(m, ids, nc)) goto nomem;
         }
     }
