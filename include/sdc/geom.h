@@ -1,5 +1,6 @@
 /* sdc/geom.h - exact point-to-triangle distance, a BVH over triangles (nearest triangle,
- * generalised winding number) and a k-d tree over points (nearest neighbour).
+ * generalised winding number, triangles in a box, segment crossings) and a k-d tree over
+ * points (nearest neighbour).
  *
  * All geometry is double precision. Queries are read-only on a built structure, so any number
  * of threads may query one structure at once; the *_many front ends parallelise over queries
@@ -171,6 +172,48 @@ sdc_status sdc_bvh_prepare_winding(sdc_bvh *bvh);
  * error then is well under 1e-2 in practice); nearer nodes recurse, and leaves are summed
  * exactly. beta = INFINITY gives the exact sum. Requires sdc_bvh_prepare_winding. */
 double sdc_bvh_winding(const sdc_bvh *bvh, const double p[3], double beta);
+
+/* ---- segment against triangles (src/geom/segment.c) ----------------------------------------- */
+
+/* Where a segment crosses a triangle. */
+typedef struct sdc_tri_segment_hit {
+    double t;          /* parameter of the crossing along p -> q, in [0, 1] */
+    double point[3];   /* p + t (q - p): on the segment's line exactly where q - p has zeros
+                        * (an axis-aligned segment keeps its two transverse coordinates) */
+    double bary[3];    /* barycentric coordinates of the crossing in (a, b, c), >= 0, sum 1 */
+} sdc_tri_segment_hit;
+
+/* Does the closed segment p -> q cross the closed triangle (a, b, c)? Returns 1 and fills *out
+ * (may be NULL) when it does, else 0. Only transversal crossings count: a segment in the
+ * triangle's plane, a degenerate triangle (zero area) and p == q give 0. The inside test is the
+ * sign of the three triple products d . ((v_i - p) x (v_j - p)), d = q - p, one per edge, each
+ * evaluated with the edge's endpoints in a canonical (lexicographic) order and negated as
+ * needed: the two triangles sharing an edge see bitwise opposite values, so a segment crossing
+ * a closed mesh at a shared edge or vertex is never missed (it then hits every triangle
+ * touching that point, each with the same point). Double precision throughout: exact
+ * geometry up to rounding (about 1e-16 relative), no tolerance. */
+int sdc_tri_segment_intersect(const double p[3], const double q[3], const double a[3],
+                              const double b[3], const double c[3], sdc_tri_segment_hit *out);
+
+/* Slots (positions in bvh->tri_verts / tri_index) of the triangles whose bounding box meets the
+ * closed box [lo, hi], in a fixed traversal order (left child first). Writes the first
+ * min(count, cap) of them to slots (may be NULL when cap is 0) and returns count: a caller
+ * whose buffer was too small grows it to the returned count and asks again. Read-only on the
+ * BVH (any number of threads may query at once); allocates nothing. */
+size_t sdc_bvh_box_triangles(const sdc_bvh *bvh, const double lo[3], const double hi[3],
+                             uint32_t *slots, size_t cap);
+
+typedef struct sdc_bvh_segment_hit {
+    size_t tri;                /* original triangle index */
+    uint32_t slot;             /* its slot in the BVH */
+    sdc_tri_segment_hit hit;
+} sdc_bvh_segment_hit;
+
+/* Every triangle the closed segment p -> q crosses (sdc_tri_segment_intersect), ordered by t,
+ * then by triangle index. Writes the first min(count, cap) of that order to hits and returns
+ * count. Allocates nothing. */
+size_t sdc_bvh_segment_hits(const sdc_bvh *bvh, const double p[3], const double q[3],
+                            sdc_bvh_segment_hit *hits, size_t cap);
 
 /* ---- k-d tree over points ----------------------------------------------------------------- */
 

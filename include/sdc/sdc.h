@@ -15,4 +15,5 @@
 #include "sdc/loss.h"
 #include "sdc/sdcmesh.h"
 #include "sdc/train.h"
+#include "sdc/ndc.h"
 #endif

@@ -27,6 +27,22 @@
  *                    for DC's vertices, cd,nc,cd_dc,nc_dc,measured (docs/training.md)
  *   loss.png         loss curves, rewritten after every epoch
  *
+ * Supervised mode (config key supervised = 1; the NDC baseline, docs/ndc.md): the head is
+ * linear (NDC), and the loss of step 6 is the masked MSE (sdc_ndc_loss_forward) between the
+ * network's offsets and ground-truth DC vertices computed from the manifest's `mesh` column
+ * (sdc_ndc_targets on the clean grid, the mesh normalised as `sdc sdf` does), once per (shape,
+ * resolution), kept in memory within cache_mb (recomputed per step when they do not fit).
+ * The targets follow the step's symmetry (sdc_train_augment_cell/_offset); the connectivity
+ * still comes from the noisy signs, and its cells without a clean target are masked out. The
+ * loss hook is then used by the validation pass only. Training shapes without a mesh are
+ * skipped with a warning. Extra files:
+ *   gt_times.csv     one row per target computation: id,split,res,seconds,mesh_seconds,cells,
+ *                    targets (appended; a timing log, not part of the deterministic state)
+ * and val.csv gets a last column loss_sup (the mean supervised loss over val items with a
+ * mesh); log.csv's loss is the supervised loss, loss_d and loss_n are nan (in STEP events:
+ * loss.total = the supervised loss, loss.dist = loss.normal = NaN, loss.band_nodes = the cells
+ * with a target).
+ *
  * Determinism: the same data, configuration and seed give the same model bytes; every op
  * used is thread-count independent, so in practice any thread count gives the same bytes
  * (the CLI test checks 1 vs 2 threads). A run stopped at a checkpoint and resumed gives the
@@ -59,6 +75,8 @@ typedef struct sdc_train_config {
     double noise_std;        /* noise_std input noise std in cells (1/3) */
     int width;               /* width     hidden channels (64) */
     double head_scale;       /* head_scale  sigmoid head scale (10) */
+    int supervised;          /* supervised  1: NDC's supervised baseline (linear head, masked
+                              * MSE against ground-truth DC vertices of the meshes); 0: SDC (0) */
     int nres;                /* resolutions  cells per axis of the grids used ("32,64") */
     int res[SDC_TRAIN_MAX_RES];
     long epochs;             /* epochs    (200) */
@@ -162,7 +180,9 @@ typedef enum sdc_train_event_kind {
     SDC_TRAIN_EVENT_STEP = 1,       /* a step is done */
     SDC_TRAIN_EVENT_VALIDATION = 2, /* a validation pass is done (val_* fields) */
     SDC_TRAIN_EVENT_CHECKPOINT = 3, /* a checkpoint was written */
-    SDC_TRAIN_EVENT_WARNING = 4     /* message: e.g. a missing grid file, skipped */
+    SDC_TRAIN_EVENT_WARNING = 4,    /* message: e.g. a missing grid file, skipped */
+    SDC_TRAIN_EVENT_GT = 5          /* supervised: targets of one item computed (shape_id, res,
+                                     * cells, gt_targets, gt_seconds, gt_mesh_seconds) */
 } sdc_train_event_kind;
 
 typedef struct sdc_train_event {
@@ -181,6 +201,13 @@ typedef struct sdc_train_event {
     double val_cd_dc, val_nc_dc; /* the same for Dual Contouring on the same grids */
     size_t val_measured;     /* shapes in the CD/NC means */
     const char *message;     /* WARNING: one English sentence */
+    double val_loss_sup;     /* VALIDATION, supervised: mean masked MSE over val items with a
+                              * mesh (NaN otherwise) */
+    const char *shape_id;    /* GT: the shape's id */
+    int res;                 /* GT: its resolution */
+    size_t gt_targets;       /* GT: cells with a target (of `cells` active cells) */
+    double gt_seconds;       /* GT: preparation time (mesh read, normalisation, BVH, targets) */
+    double gt_mesh_seconds;  /* GT: of which reading the mesh and building the BVH */
 } sdc_train_event;
 
 /* What the stop hook returns. */

@@ -69,6 +69,17 @@ void sdc_train_augment_cell(int code, const size_t n[3], const uint32_t in[3], u
         out[a] = flip[a] ? (uint32_t)(n[p[a]] - 2 - in[p[a]]) : in[p[a]];
 }
 
+void sdc__train_augment_cell_inverse(int code, const size_t n[3], const uint32_t out[3],
+                                     uint32_t in[3])
+{
+    const int *p;
+    int flip[3], invert;
+    decode(code, &p, flip, &invert);
+    /* forward: out[a] = flip[a] ? n[p[a]] - 2 - in[p[a]] : in[p[a]] */
+    for (int a = 0; a < 3; a++)
+        in[p[a]] = flip[a] ? (uint32_t)(n[p[a]] - 2 - out[a]) : out[a];
+}
+
 void sdc_train_augment_offset(int code, const float in[3], float out[3])
 {
     const int *p;

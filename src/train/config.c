@@ -57,6 +57,7 @@ static const key_def keys[] = {
     { "noise_std", K_DOUBLE, F(noise_std), 0.0, 100.0 },
     { "width", K_INT, F(width), 1, SDC_NN_MAX_CHANNELS },
     { "head_scale", K_DOUBLE, F(head_scale), 1e-3, 1e3 },
+    { "supervised", K_INT, F(supervised), 0, 1 },
     { "resolutions", K_RES, F(res), 2, 4096 },
     { "epochs", K_LONG, F(epochs), 0, 1e9 },
     { "max_steps", K_LONG, F(max_steps), 0, 1e15 },

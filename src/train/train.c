@@ -13,6 +13,7 @@
 #include "sdc/mesh.h"
 #include "sdc/metrics.h"
 #include "sdc/sdcmesh.h"
+#include "sdc/ndc.h"
 #include "core/diag.h"
 #include "nn/nn_internal.h"
 #include "train/train_internal.h"
@@ -20,8 +21,11 @@
 #define CKPT_MAGIC "SDCTRAIN"
 #define CKPT_VERSION 1u
 #define LOG_HEADER "step,epoch,lr,loss,loss_d,loss_n,cells,seconds\n"
-#define VAL_HEADER \
-    "epoch,step,loss,loss_d,loss_n,loss_dc,loss_d_dc,loss_n_dc,cd,nc,cd_dc,nc_dc,measured\n"
+#define VAL_COLUMNS \
+    "epoch,step,loss,loss_d,loss_n,loss_dc,loss_d_dc,loss_n_dc,cd,nc,cd_dc,nc_dc,measured"
+#define VAL_HEADER VAL_COLUMNS "\n"
+#define VAL_HEADER_SUP VAL_COLUMNS ",loss_sup\n"
+#define GT_HEADER "id,split,res,seconds,mesh_seconds,cells,targets\n"
 
 /* One (shape, resolution) pair. */
 typedef struct item {
@@ -30,6 +34,8 @@ typedef struct item {
     const char *path;   /* owned by the manifest */
     sdc_grid grid;      /* cached grid (values NULL if not cached) */
     int bad;            /* the file failed to read once: skipped from then on */
+    sdc__train_gt gt;   /* supervised: cached targets (gt.offsets NULL if not cached) */
+    int gt_bad;         /* supervised: the targets could not be computed: skipped */
 } item;
 
 typedef struct series {
@@ -58,8 +64,8 @@ typedef struct session {
     double seconds_before, t0, t_ckpt;
     long long steps_this_run;
     uint64_t items_hash, run_hash;
-    char *path_ckpt, *path_model, *path_log, *path_val, *path_png, *path_cfg;
-    FILE *log, *valf;
+    char *path_ckpt, *path_model, *path_log, *path_val, *path_png, *path_cfg, *path_gt;
+    FILE *log, *valf, *gtf;
     series tr, va;              /* va.y[0] = val loss */
     /* CD/NC cache per metric shape: GT mesh and DC's numbers */
     size_t nmetric;
@@ -203,7 +209,7 @@ static sdc_status build_items(session *S)
     S->train = calloc(cap, sizeof(item));
     S->val = calloc(cap, sizeof(item));
     if (!S->train || !S->val) return sdc__fail(S->diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
-    size_t missing = 0, listed = 0, ntrain_shapes = 0, nval_shapes = 0;
+    size_t missing = 0, listed = 0, ntrain_shapes = 0, nval_shapes = 0, no_mesh = 0;
     const char *first_missing = NULL;
     for (size_t s = 0; s < m->nshapes; s++) {
         const sdc_train_shape *sh = &m->shapes[s];
@@ -211,6 +217,12 @@ static sdc_status build_items(session *S)
         if (!is_train && !is_val) continue;
         if (is_train && S->cfg.max_shapes && ntrain_shapes >= (size_t)S->cfg.max_shapes) continue;
         if (is_val && S->cfg.val_max && nval_shapes >= (size_t)S->cfg.val_max) continue;
+        if (is_train && S->cfg.supervised && (!sh->mesh || !file_exists(sh->mesh))) {
+            if (no_mesh++ < 5)
+                warn(S, "%s: %s, needed for supervised training: shape skipped", sh->id,
+                     sh->mesh ? "missing mesh file" : "no mesh in the manifest");
+            continue;
+        }
         int any = 0;
         for (int r = 0; r < S->cfg.nres; r++) {
             if (ridx[r] < 0 || !sh->grid[ridx[r]]) continue;
@@ -234,6 +246,9 @@ static sdc_status build_items(session *S)
     if (missing)
         warn(S, "%zu of %zu listed grid files are missing (first: %s); training on the rest",
              missing, listed, first_missing);
+    if (no_mesh)
+        warn(S, "%zu training shapes have no usable mesh and are skipped (supervised mode)",
+             no_mesh);
     if (S->ntrain == 0)
         return sdc__fail(S->diag, SDC_ERR_INVALID, 0, -1,
                          "no usable training grid in the manifest (split 'train', columns "
@@ -271,6 +286,60 @@ static const sdc_grid *item_grid(session *S, item *it, sdc_grid *tmp)
         it->grid = *tmp;
         memset(tmp, 0, sizeof *tmp);
         return &it->grid;
+    }
+    return tmp;
+}
+
+/* Supervised mode: the targets of an item whose clean grid is g: the cached ones, or computed
+ * into *tmp (then *tmp owns them). Every computation is timed, reported (a GT event) and
+ * logged in gt_times.csv. NULL if the item has no mesh or the computation failed (a warning,
+ * once per item). */
+static const sdc__train_gt *item_gt(session *S, item *it, int is_val, const sdc_grid *g,
+                                    sdc__train_gt *tmp)
+{
+    if (it->gt.offsets) return &it->gt;
+    if (it->gt_bad) return NULL;
+    const sdc_train_shape *sh = &S->man.shapes[it->shape];
+    if (!sh->mesh) {
+        it->gt_bad = 1;
+        return NULL;
+    }
+    sdc_diag d;
+    memset(&d, 0, sizeof d);
+    sdc_status st = sdc__train_gt_compute(tmp, g, sh->mesh, S->threads, &d);
+    if (st) {
+        it->gt_bad = 1;
+        warn(S, "%s: ground-truth targets failed (%s); skipped from now on", sh->mesh,
+             d.msg[0] ? d.msg : sdc_status_str(st));
+        return NULL;
+    }
+    if (tmp->cells.ncells >= 16 && 2 * tmp->targets < tmp->cells.ncells)
+        warn(S, "%s at %d^3: only %zu of %zu sign-change cells meet the mesh: are the grid and "
+                "the mesh in the same frame (sdc sdf's normalisation)?",
+             sh->id, it->res, tmp->targets, tmp->cells.ncells);
+    sdc_train_event ev;
+    memset(&ev, 0, sizeof ev);
+    ev.kind = SDC_TRAIN_EVENT_GT;
+    ev.step = S->step;
+    ev.epoch = S->epoch;
+    ev.shape_id = sh->id;
+    ev.res = it->res;
+    ev.cells = tmp->cells.ncells;
+    ev.gt_targets = tmp->targets;
+    ev.gt_seconds = tmp->seconds;
+    ev.gt_mesh_seconds = tmp->mesh_seconds;
+    emit(S, &ev);
+    if (S->gtf) {
+        fprintf(S->gtf, "%s,%s,%d,%.6f,%.6f,%zu,%zu\n", sh->id, is_val ? "val" : "train",
+                it->res, tmp->seconds, tmp->mesh_seconds, tmp->cells.ncells, tmp->targets);
+        fflush(S->gtf);
+    }
+    size_t bytes = sdc__train_gt_bytes(tmp);
+    if (bytes <= S->cache_left) {
+        S->cache_left -= bytes;
+        it->gt = *tmp;
+        memset(tmp, 0, sizeof *tmp);
+        return &it->gt;
     }
     return tmp;
 }
@@ -346,11 +415,17 @@ static sdc_status train_step(session *S, item *it, double lr, sdc_loss_terms *te
     sdc_dual d = { 0 };
     sdc_nn_plan plan = { 0 };
     sdc_nn_ws ws = { 0 };
+    sdc__train_gt gtmp;
+    memset(&gtmp, 0, sizeof gtmp);
     float *buf = NULL;
+    uint8_t *tmask = NULL;
     uint32_t *sc = NULL;
     sdc_status st = SDC_OK;
     const sdc_grid *clean = item_grid(S, it, &tmp);
     if (!clean) goto done;
+    const sdc__train_gt *gt = NULL;
+    if (S->cfg.supervised && !(gt = item_gt(S, it, 0, clean, &gtmp))) goto done;
+    const size_t clean_n[3] = { clean->nx, clean->ny, clean->nz };
     /* 1. augmentation: the target */
     st = sdc_train_augment(&target, clean, (int)code, S->threads);
     if (st) goto done;
@@ -360,7 +435,7 @@ static sdc_status train_step(session *S, item *it, double lr, sdc_loss_terms *te
     sdc_train_add_noise(&input, S->cfg.noise_std * mean_spacing(&input), noise_key, S->threads);
     /* 3. crop */
     const sdc_grid *tg = &target, *ig = &input, *og = &input;
-    size_t off[3] = { 0, 0, 0 };
+    size_t off[3] = { 0, 0, 0 }, clo[3] = { 0, 0, 0 };
     if (S->cfg.crop > 0 && it->res >= S->cfg.crop_min_res) {
         size_t nc = 0;
         st = sdc_nn_surface_cells(&input, &sc, &nc);
@@ -383,6 +458,7 @@ static sdc_status train_step(session *S, item *it, double lr, sdc_loss_terms *te
             olo[a] = lo[a] >= (size_t)S->K ? lo[a] - (size_t)S->K : 0;
             ohi[a] = hi[a] + (size_t)S->K <= n[a] - 1 ? hi[a] + (size_t)S->K : n[a] - 1;
             off[a] = lo[a] - olo[a];
+            clo[a] = lo[a];
         }
         if ((st = sdc__train_crop(&tc, &target, lo, hi)) || (st = sdc__train_crop(&ic, &input, lo, hi)) ||
             (st = sdc__train_crop(&io, &input, olo, ohi)))
@@ -397,20 +473,36 @@ static sdc_status train_step(session *S, item *it, double lr, sdc_loss_terms *te
     if (d.ncells == 0) goto done;
     /* 5. network: vertex = cell + offset */
     size_t n3 = d.ncells * 3;
-    buf = malloc(2 * n3 * sizeof(float));
-    if (!buf) {
+    buf = malloc(3 * n3 * sizeof(float));
+    tmask = malloc(d.ncells);
+    if (!buf || !tmask) {
         st = SDC_ERR_NOMEM;
         goto done;
     }
-    float *verts = buf, *grad = buf + n3;
+    float *verts = buf, *grad = buf + n3, *toff = buf + 2 * n3;
     st = net_forward(S, og, &d, off, 1, &plan, &ws, verts);
     if (st) goto done;
-    for (size_t t = 0; t < n3; t++) verts[t] += (float)d.cells[t];
-    /* 6. loss against the clean target, backward, Adam */
-    sdc_loss_options lo_;
-    loss_options(S, &lo_);
-    st = S->hooks->loss(S->hooks->loss_ctx, ig, tg, &d, verts, &lo_, terms, grad);
-    if (st) goto done;
+    if (S->cfg.supervised) {
+        /* 6'. NDC: masked MSE of the raw offsets against the ground truth under the same
+         * symmetry and crop; cells of the noisy connectivity without a clean target are out */
+        size_t nt = sdc__train_gt_gather(gt, (int)code, clean_n, &d, clo, toff, tmask);
+        if (nt == 0) goto done; /* nothing to learn: no Adam step */
+        sdc_ndc_loss_terms lt;
+        st = sdc_ndc_loss_forward(&lt, verts, toff, tmask, d.ncells, S->threads);
+        if (st) goto done;
+        memset(grad, 0, n3 * sizeof(float));
+        sdc_ndc_loss_backward(grad, 1.0, verts, toff, tmask, d.ncells, lt.count, S->threads);
+        terms->total = lt.loss;
+        terms->dist = terms->normal = NAN;
+        terms->band_nodes = lt.count;
+    } else {
+        for (size_t t = 0; t < n3; t++) verts[t] += (float)d.cells[t];
+        /* 6. loss against the clean target, backward, Adam */
+        sdc_loss_options lo_;
+        loss_options(S, &lo_);
+        st = S->hooks->loss(S->hooks->loss_ctx, ig, tg, &d, verts, &lo_, terms, grad);
+        if (st) goto done;
+    }
     sdc_nn_model_zero_grad(&S->model);
     st = sdc_nn_backward(&S->model, &plan, &ws, og, sdc_nn_grid_scale(og), grad, NULL,
                          S->threads);
@@ -421,6 +513,8 @@ static sdc_status train_step(session *S, item *it, double lr, sdc_loss_terms *te
 done:
     free(sc);
     free(buf);
+    free(tmask);
+    sdc__train_gt_free(&gtmp);
     sdc_nn_ws_free(&ws);
     sdc_nn_plan_free(&plan);
     sdc_dual_free(&d);
@@ -435,10 +529,13 @@ done:
 
 /* ---- validation -------------------------------------------------------------------------- */
 
-/* Network vertices of a clean grid: *d and *verts (cell units; malloc'ed) are the caller's. */
-static sdc_status infer(session *S, const sdc_grid *g, sdc_dual *d, float **verts)
+/* Network vertices of a clean grid: *d and *verts (cell units; malloc'ed) are the caller's.
+ * offsets (may be NULL) receives a malloc'ed copy of the raw offsets (verts - cells, exact). */
+static sdc_status infer(session *S, const sdc_grid *g, sdc_dual *d, float **verts,
+                        float **offsets)
 {
     *verts = NULL;
+    if (offsets) *offsets = NULL;
     sdc_status st = sdc_dual_build(g, 0.0f, S->threads, d);
     if (st || d->ncells == 0) return st;
     sdc_nn_plan plan = { 0 };
@@ -449,6 +546,11 @@ static sdc_status infer(session *S, const sdc_grid *g, sdc_dual *d, float **vert
     st = net_forward(S, g, d, off, 0, &plan, &ws, v);
     sdc_nn_ws_free(&ws);
     sdc_nn_plan_free(&plan);
+    if (!st && offsets) {
+        *offsets = malloc(d->ncells * 3 * sizeof(float));
+        if (!*offsets) st = SDC_ERR_NOMEM;
+        else memcpy(*offsets, v, d->ncells * 3 * sizeof(float));
+    }
     if (st) {
         free(v);
         return st;
@@ -518,10 +620,39 @@ static sdc_status metric_setup(session *S)
     return SDC_OK;
 }
 
+/* Supervised mode: the masked MSE of the raw offsets `off` of val item it (clean grid g, dual
+ * d) against its targets; NaN when it has none. */
+static sdc_status val_sup_loss(session *S, item *it, const sdc_grid *g, const sdc_dual *d,
+                               const float *off, double *loss)
+{
+    *loss = NAN;
+    sdc__train_gt tmp;
+    memset(&tmp, 0, sizeof tmp);
+    const sdc__train_gt *gt = item_gt(S, it, 1, g, &tmp);
+    if (!gt) return SDC_OK;
+    sdc_status st = SDC_OK;
+    float *t = malloc((d->ncells * 3 + 1) * sizeof(float));
+    uint8_t *mask = malloc(d->ncells + 1);
+    if (!t || !mask) {
+        st = SDC_ERR_NOMEM;
+    } else {
+        const size_t n[3] = { g->nx, g->ny, g->nz }, lo[3] = { 0, 0, 0 };
+        if (sdc__train_gt_gather(gt, 0, n, d, lo, t, mask)) {
+            sdc_ndc_loss_terms lt;
+            st = sdc_ndc_loss_forward(&lt, off, t, mask, d->ncells, S->threads);
+            if (!st) *loss = lt.loss;
+        }
+    }
+    free(t);
+    free(mask);
+    sdc__train_gt_free(&tmp);
+    return st;
+}
+
 static sdc_status validate(session *S, sdc_train_event *ev)
 {
-    double sum[3] = { 0, 0, 0 }, sdc[3] = { 0, 0, 0 };
-    size_t n = 0, ndc = 0;
+    double sum[3] = { 0, 0, 0 }, sdc[3] = { 0, 0, 0 }, sup = 0;
+    size_t n = 0, ndc = 0, nsup = 0;
     sdc_status st = SDC_OK;
     sdc_loss_options lo;
     loss_options(S, &lo);
@@ -530,8 +661,17 @@ static sdc_status validate(session *S, sdc_train_event *ev)
         const sdc_grid *g = item_grid(S, &S->val[i], &tmp);
         if (!g) continue;
         sdc_dual d = { 0 };
-        float *v = NULL;
-        st = infer(S, g, &d, &v);
+        float *v = NULL, *off = NULL;
+        st = infer(S, g, &d, &v, S->cfg.supervised ? &off : NULL);
+        if (!st && d.ncells && S->cfg.supervised) {
+            double ls;
+            st = val_sup_loss(S, &S->val[i], g, &d, off, &ls);
+            if (!st && isfinite(ls)) {
+                sup += ls;
+                nsup++;
+            }
+        }
+        free(off);
         if (!st && d.ncells) {
             sdc_loss_terms t;
             st = S->hooks->loss(S->hooks->loss_ctx, g, g, &d, v, &lo, &t, NULL);
@@ -570,6 +710,7 @@ static sdc_status validate(session *S, sdc_train_event *ev)
     }
     S->dc_loss_done = 1;
     ev->val_items = n;
+    ev->val_loss_sup = nsup ? sup / (double)nsup : NAN;
     ev->loss.total = n ? sum[0] / (double)n : NAN;
     ev->loss.dist = n ? sum[1] / (double)n : NAN;
     ev->loss.normal = n ? sum[2] / (double)n : NAN;
@@ -833,8 +974,13 @@ static void reload_series(session *S)
             long ep;
             long long step;
             double l, ld, ln;
-            if (sscanf(line, "%ld,%lld,%lf,%lf,%lf", &ep, &step, &l, &ld, &ln) == 5)
-                series_push(&S->va, (double)step, l, ld, ln);
+            if (sscanf(line, "%ld,%lld,%lf,%lf,%lf", &ep, &step, &l, &ld, &ln) != 5) continue;
+            if (S->cfg.supervised) {
+                /* the last column, loss_sup */
+                const char *c = strrchr(line, ',');
+                if (!c || sscanf(c + 1, "%lf", &l) != 1) continue;
+            }
+            series_push(&S->va, (double)step, l, ld, ln);
         }
         fclose(f);
     }
@@ -875,8 +1021,15 @@ static void session_free(session *S)
 {
     if (S->log) fclose(S->log);
     if (S->valf) fclose(S->valf);
-    for (size_t i = 0; i < S->ntrain; i++) sdc_grid_free(&S->train[i].grid);
-    for (size_t i = 0; i < S->nval; i++) sdc_grid_free(&S->val[i].grid);
+    if (S->gtf) fclose(S->gtf);
+    for (size_t i = 0; i < S->ntrain; i++) {
+        sdc_grid_free(&S->train[i].grid);
+        sdc__train_gt_free(&S->train[i].gt);
+    }
+    for (size_t i = 0; i < S->nval; i++) {
+        sdc_grid_free(&S->val[i].grid);
+        sdc__train_gt_free(&S->val[i].gt);
+    }
     free(S->train);
     free(S->val);
     free(S->order);
@@ -897,6 +1050,7 @@ static void session_free(session *S)
     free(S->path_val);
     free(S->path_png);
     free(S->path_cfg);
+    free(S->path_gt);
 }
 
 sdc_status sdc_train_run(const char *manifest_path, const char *dir,
@@ -925,8 +1079,9 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
     S->path_val = join(dir, "val.csv");
     S->path_png = join(dir, "loss.png");
     S->path_cfg = join(dir, "config.txt");
+    S->path_gt = join(dir, "gt_times.csv");
     if (!S->path_ckpt || !S->path_model || !S->path_log || !S->path_val || !S->path_png ||
-        !S->path_cfg) {
+        !S->path_cfg || !S->path_gt) {
         st = sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
         goto fail;
     }
@@ -939,7 +1094,8 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
         goto fail;
     }
     sdc_nn_config nc;
-    sdc_nn_config_ndc(&nc, cfg->width, SDC_NN_HEAD_SIGMOID);
+    const sdc_nn_head head = cfg->supervised ? SDC_NN_HEAD_LINEAR : SDC_NN_HEAD_SIGMOID;
+    sdc_nn_config_ndc(&nc, cfg->width, head);
     nc.head_scale = (float)cfg->head_scale;
     S->K = sdc_nn_config_conv3_count(&nc);
     sdc_nn_adam_default(&S->adam);
@@ -947,8 +1103,8 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
     if (resume) {
         st = read_checkpoint(S, &log_bytes, &val_bytes);
         if (st) goto fail;
-        if (S->model.cfg.channels[1] != cfg->width) {
-            st = sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "checkpoint width differs");
+        if (S->model.cfg.channels[1] != cfg->width || S->model.cfg.head != head) {
+            st = sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "checkpoint width or head differs");
             goto fail;
         }
         if ((st = reopen_log(S, S->path_log, log_bytes, &S->log)) ||
@@ -965,8 +1121,17 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
         S->log = fopen(S->path_log, "w");
         S->valf = fopen(S->path_val, "w");
         if (!S->log || !S->valf || fputs(LOG_HEADER, S->log) < 0 ||
-            fputs(VAL_HEADER, S->valf) < 0) {
+            fputs(cfg->supervised ? VAL_HEADER_SUP : VAL_HEADER, S->valf) < 0) {
             st = sdc__fail(diag, SDC_ERR_IO, 0, -1, "cannot create the logs in '%s': %s", dir,
+                           strerror(errno));
+            goto fail;
+        }
+    }
+    if (cfg->supervised) {
+        /* the timing log: new with a new run, appended to on resume */
+        S->gtf = fopen(S->path_gt, resume ? "a" : "w");
+        if (!S->gtf || (!resume && fputs(GT_HEADER, S->gtf) < 0)) {
+            st = sdc__fail(diag, SDC_ERR_IO, 0, -1, "cannot create %s: %s", S->path_gt,
                            strerror(errno));
             goto fail;
         }
@@ -1007,11 +1172,15 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
                 ev.step = S->step;
                 ev.epoch = S->epoch;
                 ev.seconds = S->seconds_before + (now_s() - S->t0);
-                fprintf(S->valf, "%ld,%lld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%zu\n",
+                fprintf(S->valf, "%ld,%lld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%zu",
                         S->epoch, S->step, ev.loss.total, ev.loss.dist, ev.loss.normal,
                         ev.val_loss_dc.total, ev.val_loss_dc.dist, ev.val_loss_dc.normal,
                         ev.val_cd, ev.val_nc, ev.val_cd_dc, ev.val_nc_dc, ev.val_measured);
-                series_push(&S->va, (double)S->step, ev.loss.total, ev.loss.dist,
+                if (cfg->supervised) fprintf(S->valf, ",%.9g", ev.val_loss_sup);
+                fputc('\n', S->valf);
+                /* the plot's val points: the loss being trained */
+                series_push(&S->va, (double)S->step,
+                            cfg->supervised ? ev.val_loss_sup : ev.loss.total, ev.loss.dist,
                             ev.loss.normal);
                 emit(S, &ev);
             }

@@ -1,6 +1,7 @@
-/* sdc train --data MANIFEST --out DIR: self-supervised training of the SDC network. The loop
- * lives in the library (sdc_train_run); this file parses options, supplies the real loss
- * (sdc_loss_eval), prints progress and handles the time limit and SIGINT/SIGTERM. */
+/* sdc train --data MANIFEST --out DIR: self-supervised training of the SDC network, or with
+ * --supervised the supervised NDC baseline (docs/ndc.md). The loop lives in the library
+ * (sdc_train_run); this file parses options, supplies the real loss (sdc_loss_eval), prints
+ * progress and handles the time limit and SIGINT/SIGTERM. */
 #include <errno.h>
 #include <math.h>
 #include <signal.h>
@@ -18,7 +19,7 @@ static void train_usage(FILE *f)
             "usage: sdc train --data MANIFEST --out DIR [--config FILE] [--resume]\n"
             "                 [--epochs E] [--threads T] [--seed S] [--width W]\n"
             "                 [--max-shapes N] [--time-limit SECONDS] [--set KEY=VALUE]...\n"
-            "                 [--quiet]\n"
+            "                 [--supervised] [--quiet]\n"
             "\n"
             "Trains the SDC vertex network on the train split of a dataset manifest\n"
             "(docs/dataset.md), validating on its val split after every epoch. docs/training.md\n"
@@ -37,6 +38,9 @@ static void train_usage(FILE *f)
             "  --max-shapes N    use only the first N training shapes\n"
             "  --time-limit S    stop cleanly (checkpoint) after S seconds; resume later\n"
             "  --set KEY=VALUE   any configuration key (repeatable)\n"
+            "  --supervised      the supervised NDC baseline (config key supervised = 1):\n"
+            "                    linear head, masked MSE against ground-truth DC vertices of\n"
+            "                    the manifest's meshes (docs/ndc.md); writes gt_times.csv\n"
             "  --quiet           no progress lines (warnings and errors only)\n"
             "SIGINT/SIGTERM also stop cleanly at the next step. The same data, seed and config\n"
             "give the same model bytes, with or without interruptions.\n");
@@ -50,6 +54,9 @@ typedef struct cli_ctx {
     int quiet;
     long epochs;
     int stopped_by;  /* 1: time limit, 2: signal */
+    int supervised;
+    size_t gt_count; /* ground-truth computations and their total time */
+    double gt_seconds;
 } cli_ctx;
 
 static sdc_status real_loss(void *ctx, const sdc_grid *input, const sdc_grid *target,
@@ -82,17 +89,34 @@ static void on_event(void *vctx, const sdc_train_event *ev)
                             "%lld steps in all, starting at step %lld (epoch %ld)\n",
                     ev->items, ev->val_items, ev->steps_total, ev->step, ev->epoch + 1);
         break;
+    case SDC_TRAIN_EVENT_GT:
+        c->gt_count++;
+        c->gt_seconds += ev->gt_seconds;
+        if (!c->quiet)
+            fprintf(stderr, "gt: %s at %d^3: %zu of %zu cells with a target, %.3f s (mesh and "
+                            "BVH %.3f s)\n",
+                    ev->shape_id, ev->res, ev->gt_targets, ev->cells, ev->gt_seconds,
+                    ev->gt_mesh_seconds);
+        break;
     case SDC_TRAIN_EVENT_STEP:
         if (!c->quiet && (now - c->last_print >= 5.0 || ev->step == ev->steps_total ||
                           ev->step % (long long)ev->items == 0)) {
             char eta[32];
             double left = (double)(ev->steps_total - ev->step) / ev->steps_per_s;
             fmt_duration(eta, sizeof eta, left);
-            fprintf(stderr,
-                    "epoch %ld/%ld step %lld/%lld  L %.5f  L_D %.5f  L_N %.4f  lr %.3g  "
-                    "cells %zu  %.2f shapes/s  ETA %s\n",
-                    ev->epoch + 1, c->epochs, ev->step, ev->steps_total, ev->loss.total,
-                    ev->loss.dist, ev->loss.normal, ev->lr, ev->cells, ev->steps_per_s, eta);
+            if (c->supervised)
+                fprintf(stderr,
+                        "epoch %ld/%ld step %lld/%lld  L_sup %.6f  lr %.3g  cells %zu  "
+                        "targets %zu  %.2f shapes/s  ETA %s\n",
+                        ev->epoch + 1, c->epochs, ev->step, ev->steps_total, ev->loss.total,
+                        ev->lr, ev->cells, ev->loss.band_nodes, ev->steps_per_s, eta);
+            else
+                fprintf(stderr,
+                        "epoch %ld/%ld step %lld/%lld  L %.5f  L_D %.5f  L_N %.4f  lr %.3g  "
+                        "cells %zu  %.2f shapes/s  ETA %s\n",
+                        ev->epoch + 1, c->epochs, ev->step, ev->steps_total, ev->loss.total,
+                        ev->loss.dist, ev->loss.normal, ev->lr, ev->cells, ev->steps_per_s,
+                        eta);
             c->last_print = now;
         }
         break;
@@ -102,6 +126,7 @@ static void on_event(void *vctx, const sdc_train_event *ev)
                             "%zu grids)", ev->epoch + 1, ev->loss.total, ev->loss.dist,
                     ev->loss.normal, ev->val_loss_dc.total, ev->val_loss_dc.dist,
                     ev->val_loss_dc.normal, ev->val_items);
+            if (c->supervised) fprintf(stderr, "  L_sup %.6f", ev->val_loss_sup);
             if (ev->val_measured && isfinite(ev->val_cd_dc))
                 fprintf(stderr, "  vs GT: CD %.3f NC %.2f%% (DC: CD %.3f NC %.2f%%; CD x1e3, "
                                 "%zu shapes)",
@@ -162,7 +187,7 @@ int cmd_train(int argc, char **argv)
 {
     const char *data = NULL, *out = NULL, *config = NULL;
     const char *sets[MAX_SETS];
-    int nsets = 0, resume = 0, quiet = 0;
+    int nsets = 0, resume = 0, quiet = 0, supervised = 0;
     long threads = cli_default_threads(), epochs = -1, width = -1, max_shapes = -1;
     double time_limit = 0;
     const char *seed = NULL;
@@ -178,6 +203,8 @@ int cmd_train(int argc, char **argv)
             out = argv[++i];
         } else if (strcmp(a, "--config") == 0 && more) {
             config = argv[++i];
+        } else if (strcmp(a, "--supervised") == 0) {
+            supervised = 1;
         } else if (strcmp(a, "--resume") == 0) {
             resume = 1;
         } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
@@ -236,9 +263,9 @@ int cmd_train(int argc, char **argv)
         cli_error("no run folder given (--out DIR)");
         return 2;
     }
-    if (resume && (config || width >= 0 || max_shapes >= 0 || seed)) {
+    if (resume && (config || width >= 0 || max_shapes >= 0 || seed || supervised)) {
         cli_error("--resume continues the run in %s with its config.txt: --config, --width, "
-                  "--seed and --max-shapes cannot change it", out);
+                  "--seed, --max-shapes and --supervised cannot change it", out);
         return 2;
     }
     char path[4096];
@@ -268,6 +295,7 @@ int cmd_train(int argc, char **argv)
     if (epochs >= 0) cfg.epochs = epochs;
     if (width >= 0) cfg.width = (int)width;
     if (max_shapes >= 0) cfg.max_shapes = max_shapes;
+    if (supervised) cfg.supervised = 1;
     if (seed && sdc_train_config_set(&cfg, "seed", seed, &d)) {
         cli_error("--seed: %s", d.msg);
         return 2;
@@ -300,6 +328,7 @@ int cmd_train(int argc, char **argv)
     c.time_limit = time_limit;
     c.quiet = quiet;
     c.epochs = cfg.epochs;
+    c.supervised = cfg.supervised;
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
     sa.sa_handler = on_signal;
@@ -315,6 +344,10 @@ int cmd_train(int argc, char **argv)
         return 1;
     }
     double el = cli_now() - c.t_start;
+    if (c.gt_count && !quiet)
+        fprintf(stderr, "train: ground truth computed %zu times, %.3f s per (shape, resolution) "
+                        "on average (%s/gt_times.csv)\n",
+                c.gt_count, c.gt_seconds / (double)c.gt_count, out);
     if (res.finished) {
         if (!quiet)
             fprintf(stderr, "train: done, %lld steps in all (%.1f s in this run); model: %s/model.sdcnn\n",
