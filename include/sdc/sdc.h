@@ -15,5 +15,6 @@
 #include "sdc/loss.h"
 #include "sdc/sdcmesh.h"
 #include "sdc/train.h"
+#include "sdc/render.h"
 #include "sdc/ndc.h"
 #endif

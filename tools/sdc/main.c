@@ -16,6 +16,7 @@ static const command commands[] = {
     { "sdf", cmd_sdf, "exact signed distance grid of a triangle mesh (winding-number sign)" },
     { "eval", cmd_eval, "compare a predicted mesh with a ground truth (CD, NC, ECD, SI, LSD, IoU)" },
     { "train", cmd_train, "train the SDC vertex network on a dataset manifest (self-supervised)" },
+    { "render", cmd_render, "draw meshes as a PNG (shaded, side by side, self-intersections red)" },
 };
 
 static void usage(FILE *f)
