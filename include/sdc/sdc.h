@@ -11,6 +11,7 @@
 #include "sdc/nn.h"
 #include "sdc/geom.h"
 #include "sdc/sdf.h"
+#include "sdc/field.h"
 #include "sdc/metrics.h"
 #include "sdc/loss.h"
 #include "sdc/sdcmesh.h"

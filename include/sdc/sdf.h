@@ -95,6 +95,20 @@ sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
                              const sdc_sdf_domain *dom, const sdc_sdf_options *opt,
                              sdc_grid *out, sdc_sdf_stats *stats, sdc_diag *diag);
 
+/* Point queries: out[q] = the signed distance of mesh m, mapped by xf (NULL = identity), at the
+ * n points p (n * 3 doubles, transformed coordinates), by sdc_sdf_from_mesh's rule: the exact
+ * distance to the nearest triangle, negative iff the generalised winding number w >= 0.5.
+ * Sign propagation needs a grid, so SIGN_AUTO and SIGN_WINDING both evaluate w at every point
+ * (for a closed mesh the decision is the one propagation makes); SIGN_NONE gives unsigned
+ * distances. The BVH is built once per call, so pass many points at a time. stats (may be
+ * NULL): closed, sign_used (WINDING or NONE), winding_evals, inside (points), bvh_nodes.
+ * Errors as sdc_sdf_from_mesh, plus SDC_ERR_INVALID for NULL p/out with n > 0 and
+ * SDC_ERR_NUMERIC for a non-finite point (out unspecified on failure). Identical results for
+ * any thread count. */
+sdc_status sdc_sdf_points(const sdc_mesh *m, const sdc_sdf_transform *xf, const double *p,
+                          size_t n, const sdc_sdf_options *opt, double *out,
+                          sdc_sdf_stats *stats, sdc_diag *diag);
+
 /* Is m a closed 2-cycle (every undirected edge used equally often in both directions; edges of
  * repeated-index triangles ignored)? Returns 1 or 0; 0 also for invalid input. */
 int sdc_sdf_mesh_is_closed(const sdc_mesh *m);

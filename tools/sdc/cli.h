@@ -10,6 +10,8 @@ int cmd_mesh(int argc, char **argv);
 int cmd_info(int argc, char **argv);
 int cmd_gen(int argc, char **argv);
 int cmd_sdf(int argc, char **argv);
+int cmd_field(int argc, char **argv);
+int cmd_noise(int argc, char **argv);
 int cmd_eval(int argc, char **argv);
 int cmd_train(int argc, char **argv);
 int cmd_render(int argc, char **argv);

@@ -14,6 +14,8 @@ static const command commands[] = {
     { "info", cmd_info, "describe a grid or mesh file" },
     { "gen", cmd_gen, "write an analytic SDF grid (sphere, torus, box, csg)" },
     { "sdf", cmd_sdf, "exact signed distance grid of a triangle mesh (winding-number sign)" },
+    { "field", cmd_field, "SDF grid predicted by a neural field fitted to a mesh (NGLOD-like)" },
+    { "noise", cmd_noise, "add seeded Gaussian noise (in cells) to an SDF grid" },
     { "eval", cmd_eval, "compare a predicted mesh with a ground truth (CD, NC, ECD, SI, LSD, IoU)" },
     { "train", cmd_train, "train the SDC vertex network on a dataset manifest (self-supervised)" },
     { "render", cmd_render, "draw meshes as a PNG (shaded, side by side, self-intersections red)" },

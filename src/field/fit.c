@@ -1,0 +1,320 @@
+/* Fitting a neural field to one mesh (sdc_field_fit): the sample pool, its exact targets, and
+ * Adam on minibatches of the clamped L1 loss.
+ *
+ * Legend: N pool samples (positions [N][3] float, encodings [N][E], targets [N]); B samples per
+ * step; P parameters. The pool is drawn once, sequentially from seeded streams, and encoded
+ * once (the sines dominate a step otherwise). Each step takes the next B pool rows of a seeded
+ * permutation (reshuffled when used up) and splits them into fixed chunks of CH samples; one
+ * thread runs a chunk's forward and backward into the chunk's own gradient block, and the
+ * blocks are summed in chunk order, so the step is bitwise independent of the thread count
+ * (and costs one parallel region, not one per op). Then one Adam step over the flat blocks. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include "sdc/field.h"
+#include "sdc/metrics.h"
+#include "core/diag.h"
+#include "field/field_internal.h"
+#include "nn/nn_internal.h"
+
+#define TWO_PI 6.283185307179586476925286766559
+#define WINDOW 100 /* steps averaged by loss_first / loss_last */
+#define CH 512     /* samples per chunk of a step */
+
+void sdc_field_options_default(sdc_field_options *opt)
+{
+    if (!opt) return;
+    memset(opt, 0, sizeof *opt);
+    sdc_field_config_default(&opt->cfg);
+    opt->iters = 2000;
+    opt->stop_at = 0;
+    opt->batch = 4096;
+    opt->samples = 262144;
+    opt->lr = 2e-3f;
+    opt->clamp = 0.1f;
+    opt->sigma[0] = 0.002;
+    opt->sigma[1] = 0.01;
+    opt->sigma[2] = 0.05;
+    opt->uniform = 0.2;
+    opt->seed = 1;
+    opt->threads = 1;
+    opt->sign = SDC_SDF_SIGN_AUTO;
+    opt->report_every = 100;
+}
+
+static double unit(sdc__pcg32 *r) /* [0, 1), 53 bits */
+{
+    uint64_t hi = sdc__pcg32_next(r), lo = sdc__pcg32_next(r);
+    return (double)((hi << 21) ^ (lo >> 11)) * (1.0 / 9007199254740992.0);
+}
+
+/* Box-Muller, one normal per call (the second is dropped to keep one draw per coordinate). */
+static double normal(sdc__pcg32 *r)
+{
+    double u1 = 1.0 - unit(r), u2 = unit(r); /* u1 in (0, 1] */
+    return sqrt(-2.0 * log(u1)) * cos(TWO_PI * u2);
+}
+
+/* The pool: positions (float, so the targets are those of the points the network sees). */
+static sdc_status draw_pool(const sdc_mesh *m, const sdc_sdf_transform *xf,
+                            const sdc_sdf_domain *dom, const sdc_field_options *o, size_t N,
+                            size_t nuni, float *pos, sdc_diag *diag)
+{
+    size_t nnear = N - nuni;
+    int ns = 0;
+    for (int k = 0; k < 3; k++) ns += o->sigma[k] > 0;
+    if (nnear > 0) {
+        double *sp = malloc(nnear * 3 * sizeof *sp);
+        if (!sp) return SDC_ERR_NOMEM;
+        sdc_status st = sdc_surface_sample(m, nnear, o->seed, 0x6669656c64ull, xf->scale,
+                                           xf->translate, o->threads, sp, NULL, NULL);
+        if (st) {
+            free(sp);
+            return sdc__fail(diag, st, 0, -1, "cannot sample the mesh's surface: %s",
+                             st == SDC_ERR_INVALID ? "a vertex index is out of range, or no triangle has an area"
+                             : st == SDC_ERR_NUMERIC ? "a vertex is not finite" : sdc_status_str(st));
+        }
+        sdc__pcg32 r;
+        sdc__pcg32_seed(&r, o->seed, 1);
+        /* near sample q uses the scale of its share: the non-zero sigmas in order, evenly */
+        for (size_t q = 0; q < nnear; q++) {
+            int which = (int)((q * (size_t)ns) / nnear), k = -1;
+            for (int t = 0, c = 0; t < 3; t++)
+                if (o->sigma[t] > 0 && c++ == which) k = t;
+            double s = o->sigma[k];
+            for (int a = 0; a < 3; a++) pos[3 * q + a] = (float)(sp[3 * q + a] + s * normal(&r));
+        }
+        free(sp);
+    }
+    sdc__pcg32 r;
+    sdc__pcg32_seed(&r, o->seed, 2);
+    for (size_t q = nnear; q < N; q++)
+        for (int a = 0; a < 3; a++)
+            pos[3 * q + a] = (float)(dom->lo[a] + (dom->hi[a] - dom->lo[a]) * unit(&r));
+    return SDC_OK;
+}
+
+/* Fisher-Yates with a PCG32 stream: perm becomes a fresh permutation of 0..N-1. */
+static void shuffle(uint32_t *perm, size_t N, sdc__pcg32 *r)
+{
+    for (size_t i = 0; i < N; i++) perm[i] = (uint32_t)i;
+    for (size_t i = N - 1; i > 0; i--) {
+        size_t j = (size_t)(unit(r) * (double)(i + 1));
+        if (j > i) j = i;
+        uint32_t t = perm[i];
+        perm[i] = perm[j];
+        perm[j] = t;
+    }
+}
+
+sdc_status sdc_field_fit(sdc_field *f, const sdc_mesh *m, const sdc_sdf_transform *xf,
+                         const sdc_sdf_domain *dom, const sdc_field_options *opt,
+                         sdc_field_stats *stats, sdc_diag *diag)
+{
+    if (!f) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no field");
+    memset(f, 0, sizeof *f);
+    if (!m || !dom || !opt) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no mesh, domain or options");
+    if (m->nt == 0 || !m->tris || !m->verts)
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the mesh has no triangles");
+    const sdc_field_options *o = opt;
+    if (sdc_field_config_check(&o->cfg))
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
+                         "bad field architecture (bands 0..%d, width 1..%d, depth 1..%d)",
+                         SDC_FIELD_MAX_BANDS, SDC_FIELD_MAX_WIDTH, SDC_FIELD_MAX_DEPTH);
+    if (o->iters < 1 || o->stop_at < 0 || o->batch < 1 || o->samples < 1 ||
+        o->samples > ((size_t)1 << 28) || !(o->lr > 0) || !isfinite(o->lr) || !isfinite(o->clamp) ||
+        !(o->uniform >= 0 && o->uniform <= 1))
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
+                         "bad fit options (iters, batch, samples <= 2^28, lr > 0, uniform in [0, 1])");
+    int ns = 0;
+    for (int k = 0; k < 3; k++) {
+        if (!(o->sigma[k] >= 0) || !isfinite(o->sigma[k]))
+            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "near-surface sigma %d is not >= 0", k);
+        ns += o->sigma[k] > 0;
+    }
+    if (ns == 0 && o->uniform < 1)
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no near-surface sigma, but uniform < 1");
+    for (int a = 0; a < 3; a++)
+        if (!isfinite(dom->lo[a]) || !isfinite(dom->hi[a]) || !(dom->hi[a] > dom->lo[a]))
+            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the box of axis %d is empty or not finite", a);
+    sdc_sdf_transform id = { 1, { 0, 0, 0 } };
+    if (!xf) xf = &id;
+    if (!isfinite(xf->scale) || !(xf->scale > 0))
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the transform is not finite with a positive scale");
+
+    const int threads = o->threads > 0 ? o->threads : 1;
+    const size_t N = o->samples;
+    size_t nuni = (size_t)floor(o->uniform * (double)N + 0.5);
+    if (ns == 0) nuni = N;
+    const size_t B = (size_t)o->batch < N ? (size_t)o->batch : N;
+    const int steps = (o->stop_at > 0 && o->stop_at < o->iters) ? o->stop_at : o->iters;
+
+    sdc_status st;
+    float *pos = NULL, *enc = NULL, *target = NULL, *bt = NULL, *dpred = NULL;
+    float *grads = NULL, *part = NULL, *am = NULL, *av = NULL;
+    double *closs = NULL;
+    double *pd = NULL, *td = NULL;
+    uint32_t *perm = NULL;
+    const size_t nch = (B + CH - 1) / CH;
+    sdc__field_ws *ws = NULL;
+    sdc_field_stats S;
+    memset(&S, 0, sizeof S);
+
+    st = sdc_field_init(f, &o->cfg);
+    if (st) return sdc__fail(diag, st, 0, -1, "cannot allocate the field: %s", sdc_status_str(st));
+    const int E = f->dims[0];
+    size_t P = f->nparams;
+    pos = malloc(N * 3 * sizeof *pos);
+    pd = malloc(N * 3 * sizeof *pd);
+    td = malloc(N * sizeof *td);
+    target = malloc(N * sizeof *target);
+    enc = malloc(N * (size_t)E * sizeof *enc);
+    perm = malloc(N * sizeof *perm);
+    bt = malloc(B * sizeof *bt);
+    dpred = malloc(B * sizeof *dpred);
+    grads = calloc(P, sizeof *grads);
+    part = calloc(P * nch, sizeof *part);
+    closs = calloc(nch, sizeof *closs);
+    am = calloc(P, sizeof *am);
+    av = calloc(P, sizeof *av);
+    ws = calloc(nch, sizeof *ws);
+    if (!pos || !pd || !td || !target || !enc || !perm || !bt || !dpred || !grads || !part ||
+        !closs || !am || !av || !ws) {
+        st = sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory for a pool of %zu samples", N);
+        goto fail;
+    }
+    for (size_t c = 0; c < nch; c++) {
+        st = sdc__field_ws_init(&ws[c], f, CH, 1);
+        if (st) {
+            st = sdc__fail(diag, st, 0, -1, "out of memory for a batch of %zu samples", B);
+            goto fail;
+        }
+    }
+
+    /* 1. the pool and its exact targets */
+    st = draw_pool(m, xf, dom, o, N, nuni, pos, diag);
+    if (st) goto fail;
+    for (size_t k = 0; k < 3 * N; k++) pd[k] = pos[k];
+    sdc_sdf_options so;
+    sdc_sdf_options_default(&so);
+    so.threads = threads;
+    so.sign = o->sign;
+    st = sdc_sdf_points(m, xf, pd, N, &so, td, &S.targets, diag);
+    if (st) goto fail;
+    for (size_t q = 0; q < N; q++) target[q] = (float)td[q];
+    free(pd);
+    free(td);
+    pd = NULL;
+    td = NULL;
+    sdc_field_encode_forward(enc, pos, N, o->cfg.bands, threads);
+    S.samples = N;
+    S.uniform = nuni;
+
+    /* 2. Adam on minibatches */
+    sdc_field_init_params(f, o->seed);
+    sdc__pcg32 rs;
+    sdc__pcg32_seed(&rs, o->seed, 3);
+    shuffle(perm, N, &rs);
+    size_t cursor = 0;
+    const float b1 = 0.9f, b2 = 0.999f, eps = 1e-8f;
+    const int every = o->report_every > 0 ? o->report_every : 100;
+    double rep_sum = 0, first_sum = 0, last_sum = 0;
+    double *last = malloc(WINDOW * sizeof *last);
+    if (!last) {
+        st = sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
+        goto fail;
+    }
+    int rep_n = 0;
+    float lr = o->lr;
+    for (int t = 0; t < steps; t++) {
+        if (cursor + B > N) {
+            shuffle(perm, N, &rs);
+            cursor = 0;
+        }
+        const uint32_t *idx = perm + cursor;
+        cursor += B;
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
+        for (long long c = 0; c < (long long)nch; c++) {
+            size_t s0 = (size_t)c * CH, n = B - s0 < CH ? B - s0 : CH;
+            sdc__field_ws *w = &ws[c];
+            float *ct = bt + s0, *cd = dpred + s0, *cg = part + (size_t)c * P;
+            for (size_t s = 0; s < n; s++) {
+                size_t q = idx[s0 + s];
+                memcpy(w->enc + s * (size_t)E, enc + q * (size_t)E, (size_t)E * sizeof(float));
+                ct[s] = target[q];
+            }
+            sdc__field_forward(f, w, n, 1);
+            const float *pred = w->act[f->nlayers - 1];
+            /* chunk mean * n / B: the chunks' terms of the batch mean */
+            closs[c] = sdc_field_loss_forward(pred, ct, n, o->clamp) * (double)n;
+            memset(cd, 0, n * sizeof *cd);
+            sdc_field_loss_backward(cd, pred, ct, n, o->clamp, (float)n / (float)B);
+            memset(cg, 0, P * sizeof *cg);
+            sdc__field_backward(f, w, cd, cg, n, 1);
+        }
+        double loss = 0;
+        for (size_t c = 0; c < nch; c++) loss += closs[c];
+        loss /= (double)B;
+        if (!isfinite(loss)) {
+            free(last);
+            st = sdc__fail(diag, SDC_ERR_NUMERIC, 0, -1, "the loss is not finite at step %d", t);
+            goto fail;
+        }
+        memcpy(grads, part, P * sizeof *grads);
+        for (size_t c = 1; c < nch; c++) {
+            const float *cg = part + c * P;
+            for (size_t k = 0; k < P; k++) grads[k] += cg[k];
+        }
+        /* cosine schedule from lr to lr / 20 over iters (not over the early-stopped steps) */
+        double c = 0.5 * (1.0 + cos(3.14159265358979323846 * (double)t / (double)o->iters));
+        lr = (float)(o->lr * (0.05 + 0.95 * c));
+        float bc1 = 1.0f - powf(b1, (float)(t + 1)), bc2 = 1.0f - powf(b2, (float)(t + 1));
+        float *p = f->params;
+        for (size_t k = 0; k < P; k++) {
+            float g = grads[k];
+            am[k] = b1 * am[k] + (1.0f - b1) * g;
+            av[k] = b2 * av[k] + (1.0f - b2) * g * g;
+            float mh = am[k] / bc1, vh = av[k] / bc2;
+            p[k] -= lr * mh / (sqrtf(vh) + eps);
+        }
+        if (t < WINDOW) first_sum += loss;
+        last[t % WINDOW] = loss;
+        rep_sum += loss;
+        rep_n++;
+        if (o->report && (rep_n == every || t == steps - 1)) {
+            o->report(o->report_ctx, t + 1, rep_sum / rep_n);
+            rep_sum = 0;
+            rep_n = 0;
+        }
+    }
+    int nw = steps < WINDOW ? steps : WINDOW;
+    for (int k = 0; k < nw; k++) last_sum += last[k];
+    free(last);
+    S.steps = steps;
+    S.loss_first = first_sum / nw;
+    S.loss_last = last_sum / nw;
+    S.lr_last = lr;
+    if (stats) *stats = S;
+    st = SDC_OK;
+    goto done;
+fail:
+    sdc_field_free(f);
+done:
+    if (ws)
+        for (size_t c = 0; c < nch; c++) sdc__field_ws_free(&ws[c]);
+    free(ws);
+    free(part);
+    free(closs);
+    free(pos);
+    free(pd);
+    free(td);
+    free(target);
+    free(enc);
+    free(perm);
+    free(bt);
+    free(dpred);
+    free(grads);
+    free(am);
+    free(av);
+    return st;
+}
