@@ -54,17 +54,8 @@ static double *to_d(const float *p, size_t n)
 
 static void sphere_mesh(sdc_mesh *m, int level, double r)
 {
-    double *v, c[3] = { 0.02, -0.01, 0.015 };
-    uint32_t *f;
-    size_t nv, nt;
-    fixture_icosphere(level, r, c, &v, &nv, &f, &nt);
-    memset(m, 0, sizeof *m);
-    sdc_mesh_reserve(m, nv, nt);
-    for (size_t i = 0; i < nv; i++)
-        sdc_mesh_push_vertex(m, (float)v[3 * i], (float)v[3 * i + 1], (float)v[3 * i + 2]);
-    for (size_t q = 0; q < nt; q++) sdc_mesh_push_triangle(m, f[3 * q], f[3 * q + 1], f[3 * q + 2]);
-    free(v);
-    free(f);
+    const double c[3] = { 0.02, -0.01, 0.015 };
+    fixture_icosphere_mesh(m, level, r, c);
 }
 
 /* ---- encoding ------------------------------------------------------------------------------ */

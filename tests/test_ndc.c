@@ -16,61 +16,6 @@ static double rnd(void) { return fixture_unit(&rng_state); }
 
 /* ---- meshes ------------------------------------------------------------------------------ */
 
-static void mesh_from(sdc_mesh *m, const double *v, size_t nv, const uint32_t *t, size_t nt)
-{
-    memset(m, 0, sizeof *m);
-    CHECK(sdc_mesh_reserve(m, nv, nt) == SDC_OK);
-    for (size_t i = 0; i < nv; i++)
-        sdc_mesh_push_vertex(m, (float)v[3 * i], (float)v[3 * i + 1], (float)v[3 * i + 2]);
-    for (size_t i = 0; i < nt; i++) sdc_mesh_push_triangle(m, t[3 * i], t[3 * i + 1], t[3 * i + 2]);
-}
-
-/* Axis-aligned box [lo, hi], 12 outward triangles. Vertex v has x from bit 2, y bit 1, z bit 0. */
-static void box_mesh(sdc_mesh *m, const double lo[3], const double hi[3])
-{
-    double v[24];
-    for (int i = 0; i < 8; i++) {
-        v[3 * i + 0] = (i & 4) ? hi[0] : lo[0];
-        v[3 * i + 1] = (i & 2) ? hi[1] : lo[1];
-        v[3 * i + 2] = (i & 1) ? hi[2] : lo[2];
-    }
-    /* each face as a quad a,b,c,d (cyclic), then oriented outward */
-    static const int faces[6][4] = { { 0, 1, 3, 2 }, { 4, 6, 7, 5 }, { 0, 4, 5, 1 },
-                                     { 2, 3, 7, 6 }, { 0, 2, 6, 4 }, { 1, 5, 7, 3 } };
-    uint32_t t[36];
-    double ctr[3] = { 0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2]) };
-    for (int f = 0; f < 6; f++) {
-        const int *q = faces[f];
-        double e1[3], e2[3], n[3], fc[3] = { 0, 0, 0 }, dot = 0;
-        for (int a = 0; a < 3; a++) {
-            e1[a] = v[3 * q[1] + a] - v[3 * q[0] + a];
-            e2[a] = v[3 * q[2] + a] - v[3 * q[0] + a];
-            for (int k = 0; k < 4; k++) fc[a] += 0.25 * v[3 * q[k] + a];
-        }
-        n[0] = e1[1] * e2[2] - e1[2] * e2[1];
-        n[1] = e1[2] * e2[0] - e1[0] * e2[2];
-        n[2] = e1[0] * e2[1] - e1[1] * e2[0];
-        for (int a = 0; a < 3; a++) dot += n[a] * (fc[a] - ctr[a]);
-        int o[4] = { q[0], q[1], q[2], q[3] };
-        if (dot < 0) o[1] = q[3], o[3] = q[1];
-        uint32_t *tt = t + 6 * f;
-        tt[0] = (uint32_t)o[0], tt[1] = (uint32_t)o[1], tt[2] = (uint32_t)o[2];
-        tt[3] = (uint32_t)o[0], tt[4] = (uint32_t)o[2], tt[5] = (uint32_t)o[3];
-    }
-    mesh_from(m, v, 8, t, 12);
-}
-
-static void sphere_mesh(sdc_mesh *m, int level, double r, const double c[3])
-{
-    double *v;
-    uint32_t *f;
-    size_t nv, nt;
-    fixture_icosphere(level, r, c, &v, &nv, &f, &nt);
-    mesh_from(m, v, nv, f, nt);
-    free(v);
-    free(f);
-}
-
 /* SDF grid of m (identity transform) with res cells per axis on [-0.5, 0.5]^3. */
 static void sdf_grid(sdc_grid *g, const sdc_mesh *m, const sdc_sdf_transform *xf, size_t res)
 {
@@ -155,7 +100,7 @@ static void test_bvh_queries(void)
 {
     sdc_mesh m;
     double c[3] = { 0.01, -0.02, 0.03 };
-    sphere_mesh(&m, 3, 0.3, c);
+    fixture_icosphere_mesh(&m, 3, 0.3, c);
     sdc_bvh bvh;
     CHECK(sdc_bvh_build_mesh(&bvh, &m, 1.0, NULL, NULL, NULL) == SDC_OK);
     sdc_bvh_segment_hit hits[16];
@@ -230,7 +175,7 @@ static void test_plane(void)
         for (int a = 0; a < 3; a++) v[3 * k + a] = c0 * n[a] + 3 * (s[k][0] * u[a] + s[k][1] * w[a]);
     uint32_t t[6] = { 0, 1, 2, 0, 2, 3 };
     sdc_mesh m;
-    mesh_from(&m, v, 4, t, 2);
+    fixture_mesh_from(&m, v, 4, t, 2);
     sdc_dual d;
     float *off;
     uint8_t *mask;
@@ -261,7 +206,7 @@ static void test_box_corners(void)
 {
     const double lo[3] = { -0.3137, -0.2291, -0.1773 }, hi[3] = { 0.2719, 0.2473, 0.3011 };
     sdc_mesh m;
-    box_mesh(&m, lo, hi);
+    fixture_box_mesh(&m, lo, hi);
     sdc_grid g = { 0 };
     sdf_grid(&g, &m, NULL, 24);
     sdc_dual d;
@@ -358,7 +303,7 @@ static void test_spheres(void)
 {
     double c[3] = { 2.1, -0.7, 5.3 };
     sdc_mesh m;
-    sphere_mesh(&m, 2, 13.0, c);
+    fixture_icosphere_mesh(&m, 2, 13.0, c);
     sdc_sdf_transform xf;
     CHECK(sdc_sdf_normalize(&m, SDC_SDF_DEFAULT_MARGIN, &xf, NULL) == SDC_OK);
     sdc_grid g = { 0 };
@@ -385,7 +330,7 @@ static void test_spheres(void)
     sdc_mesh_free(&m);
 
     double c0[3] = { 0.01, -0.02, 0.013 };
-    sphere_mesh(&m, 5, 0.35, c0);
+    fixture_icosphere_mesh(&m, 5, 0.35, c0);
     sdf_grid(&g, &m, NULL, 32);
     targets(&g, &m, NULL, 2, &d, &off, &mask, &st);
     CHECK(st.targets == st.cells && st.fallbacks == 0);
@@ -405,8 +350,8 @@ static void test_mask_and_bad_args(void)
 {
     double c1[3] = { -0.2, 0, 0 }, c2[3] = { 0.25, 0, 0 };
     sdc_mesh a, b;
-    sphere_mesh(&a, 2, 0.15, c1);
-    sphere_mesh(&b, 2, 0.15, c2);
+    fixture_icosphere_mesh(&a, 2, 0.15, c1);
+    fixture_icosphere_mesh(&b, 2, 0.15, c2);
     sdc_grid g = { 0 };
     sdf_grid(&g, &a, NULL, 16);
     sdc_dual d;

@@ -619,11 +619,7 @@ static void test_png(void)
 
 int main(void)
 {
-    snprintf(g_dir, sizeof g_dir, "/tmp/sdc-test-render-XXXXXX");
-    if (!mkdtemp(g_dir)) {
-        perror("mkdtemp");
-        return 1;
-    }
+    if (fixture_temp_dir(g_dir, sizeof g_dir, "render")) return 1;
     RUN(test_single_triangle);
     RUN(test_shared_edges);
     RUN(test_zbuffer_and_flags);

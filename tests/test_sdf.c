@@ -14,22 +14,6 @@
 
 #define PI 3.14159265358979323846
 
-/* Icosphere (20 * 4^level triangles, outward) of radius r about c, as an sdc_mesh. */
-static void icosphere_mesh(sdc_mesh *m, int level, double r, const double c[3])
-{
-    double *v;
-    uint32_t *f;
-    size_t nv, nt;
-    fixture_icosphere(level, r, c, &v, &nv, &f, &nt);
-    memset(m, 0, sizeof *m);
-    sdc_mesh_reserve(m, nv, nt);
-    for (size_t i = 0; i < nv; i++)
-        sdc_mesh_push_vertex(m, (float)v[3 * i], (float)v[3 * i + 1], (float)v[3 * i + 2]);
-    for (size_t q = 0; q < nt; q++) sdc_mesh_push_triangle(m, f[3 * q], f[3 * q + 1], f[3 * q + 2]);
-    free(v);
-    free(f);
-}
-
 /* Axis-aligned box [lo, hi] as 12 outward triangles. */
 static void box_mesh(sdc_mesh *m, const double lo[3], const double hi[3])
 {
@@ -102,7 +86,7 @@ static void test_sphere(void)
 {
     sdc_mesh m;
     double c[3] = { 0.013, -0.021, 0.007 };
-    icosphere_mesh(&m, 3, 0.35, c); /* 1280 triangles */
+    fixture_icosphere_mesh(&m, 3, 0.35, c); /* 1280 triangles */
     CHECK(sdc_sdf_mesh_is_closed(&m) == 1);
     sdc_grid g;
     sdc_sdf_stats st;
@@ -198,7 +182,7 @@ static void test_robust_signs(void)
     double c[3] = { 0, 0, 0 };
     sdc_mesh m;
     /* A hole: remove the 16 triangles nearest the +x pole. */
-    icosphere_mesh(&m, 3, 0.35, c);
+    fixture_icosphere_mesh(&m, 3, 0.35, c);
     double pole[3] = { 0.35, 0, 0 };
     size_t w = 0;
     for (size_t t = 0; t < m.nt; t++) {
@@ -217,7 +201,7 @@ static void test_robust_signs(void)
     sdc_mesh_free(&m);
 
     /* Duplicated faces (every tenth face twice) and flipped faces (every 17th). */
-    icosphere_mesh(&m, 3, 0.35, c);
+    fixture_icosphere_mesh(&m, 3, 0.35, c);
     size_t nt = m.nt;
     for (size_t t = 0; t < nt; t += 10)
         sdc_mesh_push_triangle(&m, m.tris[3 * t], m.tris[3 * t + 1], m.tris[3 * t + 2]);
@@ -233,7 +217,7 @@ static void test_robust_signs(void)
 
     /* Polygon soup: every triangle with its own three vertices. */
     sdc_mesh s0, soup = { 0 };
-    icosphere_mesh(&s0, 3, 0.35, c);
+    fixture_icosphere_mesh(&s0, 3, 0.35, c);
     for (size_t t = 0; t < s0.nt; t++) {
         for (int k = 0; k < 3; k++) {
             const float *v = s0.verts + 3 * (size_t)s0.tris[3 * t + k];
@@ -252,8 +236,8 @@ static void test_robust_signs(void)
     /* Two overlapping spheres in one mesh (closed, self-intersecting: w = 2 in the overlap). */
     sdc_mesh a, b;
     double ca[3] = { -0.1, 0, 0 }, cb[3] = { 0.12, 0.03, 0 };
-    icosphere_mesh(&a, 3, 0.3, ca);
-    icosphere_mesh(&b, 3, 0.25, cb);
+    fixture_icosphere_mesh(&a, 3, 0.3, ca);
+    fixture_icosphere_mesh(&b, 3, 0.25, cb);
     uint32_t off = (uint32_t)a.nv;
     for (size_t i = 0; i < b.nv; i++) sdc_mesh_push_vertex(&a, b.verts[3 * i], b.verts[3 * i + 1], b.verts[3 * i + 2]);
     for (size_t t = 0; t < b.nt; t++)
@@ -282,7 +266,7 @@ static void test_threads_identical(void)
 {
     sdc_mesh m;
     double c[3] = { 0.02, 0.01, -0.015 };
-    icosphere_mesh(&m, 4, 0.33, c);
+    fixture_icosphere_mesh(&m, 4, 0.33, c);
     /* Open it a little so both sign paths run. */
     for (int mode = 0; mode < 2; mode++) {
         if (mode == 1) m.nt -= 7;

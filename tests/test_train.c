@@ -12,6 +12,7 @@
 #include "sdc/train.h"
 #include "sdc/loss.h"
 #include "support/check.h"
+#include "support/fixtures.h"
 
 static char g_dir[256];
 
@@ -20,17 +21,6 @@ static char g_dir[256];
 static int read_bytes(const char *path, unsigned char **data, size_t *n)
 {
     return sdc_read_file(path, (size_t)1 << 30, data, n, NULL) == SDC_OK ? 0 : -1;
-}
-
-static int same_file(const char *a, const char *b)
-{
-    unsigned char *x = NULL, *y = NULL;
-    size_t nx = 0, ny = 0;
-    int same = !read_bytes(a, &x, &nx) && !read_bytes(b, &y, &ny) && nx == ny &&
-               memcmp(x, y, nx) == 0;
-    free(x);
-    free(y);
-    return same;
 }
 
 static void path_in(char *out, size_t n, const char *run, const char *name)
@@ -554,18 +544,18 @@ static void test_train_determinism(void)
     char pa[512], pb[512];
     path_in(pa, sizeof pa, "a", "model.sdcnn");
     path_in(pb, sizeof pb, "b", "model.sdcnn");
-    CHECK(same_file(pa, pb));
+    CHECK(fixture_same_file(pa, pb));
     /* the model learnt something: it differs from the initial one */
     cfg.epochs = 0;
     CHECK(run("c", &cfg, 0, 1, stand_in_loss, NULL, &r) == SDC_OK);
     path_in(pb, sizeof pb, "c", "model.sdcnn");
-    CHECK(!same_file(pa, pb));
+    CHECK(!fixture_same_file(pa, pb));
     /* another seed, another model */
     tiny_config(&cfg);
     cfg.seed = 8;
     CHECK(run("d", &cfg, 0, 1, stand_in_loss, NULL, &r) == SDC_OK);
     path_in(pb, sizeof pb, "d", "model.sdcnn");
-    CHECK(!same_file(pa, pb));
+    CHECK(!fixture_same_file(pa, pb));
     /* log: header + 6 rows, steps 1..6; the config file parses back */
     path_in(pa, sizeof pa, "a", "log.csv");
     FILE *f = fopen(pa, "r");
@@ -611,7 +601,7 @@ static void test_train_resume(void)
     char pa[512], pb[512];
     path_in(pa, sizeof pa, "s", "model.sdcnn");
     path_in(pb, sizeof pb, "r", "model.sdcnn");
-    CHECK(same_file(pa, pb));
+    CHECK(fixture_same_file(pa, pb));
     /* the simulated kill */
     cfg.checkpoint_steps = 4;
     run_ctx rk = { -1, 5, 0, 0, -1 };
@@ -622,7 +612,7 @@ static void test_train_resume(void)
     CHECK(run("k", &cfg, 1, 1, stand_in_loss, &rk, &r) == SDC_OK);
     CHECK(r.finished && r.steps == 6);
     path_in(pb, sizeof pb, "k", "model.sdcnn");
-    CHECK(same_file(pa, pb));
+    CHECK(fixture_same_file(pa, pb));
     path_in(pb, sizeof pb, "k", "log.csv");
     FILE *f = fopen(pb, "r");
     char line[256];
@@ -708,7 +698,7 @@ static void test_train_real_loss(void)
     char pa[512], pb[512];
     path_in(pa, sizeof pa, "l1", "model.sdcnn");
     path_in(pb, sizeof pb, "l2", "model.sdcnn");
-    CHECK(same_file(pa, pb));
+    CHECK(fixture_same_file(pa, pb));
     path_in(pa, sizeof pa, "l1", "log.csv");
     FILE *f = fopen(pa, "r");
     char line[256];
@@ -729,20 +719,9 @@ static void test_train_real_loss(void)
     CHECK(rows == 4 && finite);
 }
 
-static void rm_rf(const char *dir)
-{
-    char cmd[600];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
-}
-
 int main(void)
 {
-    snprintf(g_dir, sizeof g_dir, "/tmp/sdc-test-train-XXXXXX");
-    if (!mkdtemp(g_dir)) {
-        perror("mkdtemp");
-        return 1;
-    }
+    if (fixture_temp_dir(g_dir, sizeof g_dir, "train")) return 1;
     make_dataset();
     RUN(test_config_roundtrip);
     RUN(test_manifest);
@@ -754,6 +733,6 @@ int main(void)
     RUN(test_train_resume);
     RUN(test_train_bad_inputs);
     RUN(test_train_real_loss);
-    rm_rf(g_dir);
+    fixture_rm_rf(g_dir);
     return check_report();
 }

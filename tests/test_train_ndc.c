@@ -17,68 +17,9 @@ static char g_dir[256];
 
 /* ---- helpers ---------------------------------------------------------------------------- */
 
-static int same_file(const char *a, const char *b)
-{
-    unsigned char *x = NULL, *y = NULL;
-    size_t nx = 0, ny = 0;
-    int same = sdc_read_file(a, (size_t)1 << 30, &x, &nx, NULL) == SDC_OK &&
-               sdc_read_file(b, (size_t)1 << 30, &y, &ny, NULL) == SDC_OK && nx == ny &&
-               memcmp(x, y, nx) == 0;
-    free(x);
-    free(y);
-    return same;
-}
-
 static void path_in(char *out, size_t n, const char *run, const char *name)
 {
     snprintf(out, n, "%s/%s/%s", g_dir, run, name);
-}
-
-static void mesh_from(sdc_mesh *m, const double *v, size_t nv, const uint32_t *t, size_t nt)
-{
-    memset(m, 0, sizeof *m);
-    CHECK(sdc_mesh_reserve(m, nv, nt) == SDC_OK);
-    for (size_t i = 0; i < nv; i++)
-        sdc_mesh_push_vertex(m, (float)v[3 * i], (float)v[3 * i + 1], (float)v[3 * i + 2]);
-    for (size_t i = 0; i < nt; i++) sdc_mesh_push_triangle(m, t[3 * i], t[3 * i + 1], t[3 * i + 2]);
-}
-
-static void sphere_mesh(sdc_mesh *m, int level, double r, const double c[3])
-{
-    double *v;
-    uint32_t *f;
-    size_t nv, nt;
-    fixture_icosphere(level, r, c, &v, &nv, &f, &nt);
-    mesh_from(m, v, nv, f, nt);
-    free(v);
-    free(f);
-}
-
-/* A box [lo, hi] with 12 outward triangles (each face's quad oriented by its centre). */
-static void box_mesh(sdc_mesh *m, const double lo[3], const double hi[3])
-{
-    double v[24];
-    for (int i = 0; i < 8; i++)
-        for (int a = 0; a < 3; a++) v[3 * i + a] = ((i >> (2 - a)) & 1) ? hi[a] : lo[a];
-    static const int faces[6][4] = { { 0, 1, 3, 2 }, { 4, 6, 7, 5 }, { 0, 4, 5, 1 },
-                                     { 2, 3, 7, 6 }, { 0, 2, 6, 4 }, { 1, 5, 7, 3 } };
-    uint32_t t[36];
-    for (int f = 0; f < 6; f++) {
-        const int *q = faces[f];
-        double e1[3], e2[3], dot = 0;
-        for (int a = 0; a < 3; a++) e1[a] = v[3 * q[1] + a] - v[3 * q[0] + a], e2[a] = v[3 * q[2] + a] - v[3 * q[0] + a];
-        double n[3] = { e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
-                        e1[0] * e2[1] - e1[1] * e2[0] };
-        for (int a = 0; a < 3; a++) {
-            double fc = 0.25 * (v[3 * q[0] + a] + v[3 * q[1] + a] + v[3 * q[2] + a] + v[3 * q[3] + a]);
-            dot += n[a] * (fc - 0.5 * (lo[a] + hi[a]));
-        }
-        int o1 = dot < 0 ? q[3] : q[1], o3 = dot < 0 ? q[1] : q[3];
-        uint32_t *tt = t + 6 * f;
-        tt[0] = (uint32_t)q[0], tt[1] = (uint32_t)o1, tt[2] = (uint32_t)q[2];
-        tt[3] = (uint32_t)q[0], tt[4] = (uint32_t)q[2], tt[5] = (uint32_t)o3;
-    }
-    mesh_from(m, v, 8, t, 12);
 }
 
 /* The grid `sdc sdf MESH --res res` writes: the normalised mesh on [-0.5, 0.5]^3. */
@@ -101,10 +42,10 @@ static void make_dataset(void)
         sdc_mesh m;
         if (i == 1) {
             const double lo[3] = { -1.3, -0.4, -0.75 }, hi[3] = { 1.1, 0.55, 0.6 };
-            box_mesh(&m, lo, hi);
+            fixture_box_mesh(&m, lo, hi);
         } else {
             double c[3] = { 0.3 * i, -0.1, 0.2 };
-            sphere_mesh(&m, i == 3 ? 1 : 2, 1.0 + 0.5 * i, c);
+            fixture_icosphere_mesh(&m, i == 3 ? 1 : 2, 1.0 + 0.5 * i, c);
         }
         sdc_grid g = { 0 };
         sdc_sdf_transform xf;
@@ -299,7 +240,7 @@ static void test_supervised_run(void)
     char pa[512], pb[512];
     path_in(pa, sizeof pa, "a", "model.sdcnn");
     path_in(pb, sizeof pb, "b", "model.sdcnn");
-    CHECK(same_file(pa, pb));
+    CHECK(fixture_same_file(pa, pb));
     /* the model has the linear head */
     sdc_nn_model mdl;
     CHECK(sdc_nn_model_read(&mdl, pa, NULL) == SDC_OK && mdl.cfg.head == SDC_NN_HEAD_LINEAR);
@@ -332,7 +273,7 @@ static void test_supervised_run(void)
     CHECK(rs.gt_events == 6 + 2);
     path_in(pa, sizeof pa, "a", "model.sdcnn");
     path_in(pb, sizeof pb, "c", "model.sdcnn");
-    CHECK(same_file(pa, pb));
+    CHECK(fixture_same_file(pa, pb));
 }
 
 static void test_supervised_resume(void)
@@ -347,14 +288,14 @@ static void test_supervised_resume(void)
     char pa[512], pb[512];
     path_in(pa, sizeof pa, "a", "model.sdcnn");
     path_in(pb, sizeof pb, "s", "model.sdcnn");
-    CHECK(same_file(pa, pb));
+    CHECK(fixture_same_file(pa, pb));
     /* a kill after step 5 with checkpoints every 4 steps */
     cfg.checkpoint_steps = 4;
     run_ctx rk = { -1, 5, 0, 0, -1, 0 };
     CHECK(run("k", &cfg, 0, 1, &rk, &r) == SDC_OK && !r.finished && rk.last_ckpt_step == 4);
     CHECK(run("k", &cfg, 1, 1, NULL, &r) == SDC_OK && r.finished && r.steps == 6);
     path_in(pb, sizeof pb, "k", "model.sdcnn");
-    CHECK(same_file(pa, pb));
+    CHECK(fixture_same_file(pa, pb));
     path_in(pb, sizeof pb, "k", "log.csv");
     CHECK(count_lines(pb) == 7);
     path_in(pb, sizeof pb, "k", "val.csv");
@@ -395,25 +336,14 @@ static void test_supervised_loss_falls(void)
     CHECK(rows == 30 && isfinite(first) && isfinite(last) && last < 0.5 * first);
 }
 
-static void rm_rf(const char *dir)
-{
-    char cmd[600];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
-}
-
 int main(void)
 {
-    snprintf(g_dir, sizeof g_dir, "/tmp/sdc-test-train-ndc-XXXXXX");
-    if (!mkdtemp(g_dir)) {
-        perror("mkdtemp");
-        return 1;
-    }
+    if (fixture_temp_dir(g_dir, sizeof g_dir, "train-ndc")) return 1;
     make_dataset();
     RUN(test_targets_follow_symmetries);
     RUN(test_supervised_run);
     RUN(test_supervised_resume);
     RUN(test_supervised_loss_falls);
-    rm_rf(g_dir);
+    fixture_rm_rf(g_dir);
     return check_report();
 }

@@ -82,44 +82,14 @@ static int tri_meets(const sdc_bvh *bvh, uint32_t s, const double lo[3], const d
     return 1;
 }
 
-size_t sdc_bvh_box_triangles(const sdc_bvh *bvh, const double lo[3], const double hi[3],
-                             uint32_t *slots, size_t cap)
+/* Calls visit(ctx, s) for every slot s whose triangle's bounding box meets [lo, hi], in the
+ * order of a depth-first walk that takes the first child first (the order both queries below
+ * report in). */
+static void walk_box(const sdc_bvh *bvh, const double lo[3], const double hi[3],
+                     void (*visit)(void *ctx, uint32_t s), void *ctx)
 {
-    if (!bvh || !bvh->n_nodes || !lo || !hi) return 0;
     uint32_t stack[2 * SDC_BVH_MAX_DEPTH + 4];
-    size_t sp = 0, count = 0;
-    stack[sp++] = 0;
-    while (sp) {
-        const sdc_bvh_node *n = &bvh->nodes[stack[--sp]];
-        if (!box_meets(lo, hi, n->lo, n->hi)) continue;
-        if (n->count) {
-            for (uint32_t s = n->first, e = n->first + n->count; s < e; s++)
-                if (tri_meets(bvh, s, lo, hi)) {
-                    if (count < cap) slots[count] = s;
-                    count++;
-                }
-            continue;
-        }
-        stack[sp++] = n->first + 1;
-        stack[sp++] = n->first;
-    }
-    return count;
-}
-
-/* Order of segment hits: by t, then by triangle index. */
-static int hit_before(const sdc_bvh_segment_hit *x, const sdc_bvh_segment_hit *y)
-{
-    return x->hit.t < y->hit.t || (x->hit.t == y->hit.t && x->tri < y->tri);
-}
-
-size_t sdc_bvh_segment_hits(const sdc_bvh *bvh, const double p[3], const double q[3],
-                            sdc_bvh_segment_hit *hits, size_t cap)
-{
-    if (!bvh || !bvh->n_nodes || !p || !q) return 0;
-    double lo[3], hi[3];
-    for (int k = 0; k < 3; k++) lo[k] = fmin(p[k], q[k]), hi[k] = fmax(p[k], q[k]);
-    uint32_t stack[2 * SDC_BVH_MAX_DEPTH + 4];
-    size_t sp = 0, count = 0;
+    size_t sp = 0;
     stack[sp++] = 0;
     while (sp) {
         const sdc_bvh_node *n = &bvh->nodes[stack[--sp]];
@@ -129,23 +99,68 @@ size_t sdc_bvh_segment_hits(const sdc_bvh *bvh, const double p[3], const double 
             stack[sp++] = n->first;
             continue;
         }
-        for (uint32_t s = n->first, e = n->first + n->count; s < e; s++) {
-            if (!tri_meets(bvh, s, lo, hi)) continue;
-            const double *v = bvh->tri_verts + 9 * (size_t)s;
-            sdc_bvh_segment_hit h;
-            if (!sdc_tri_segment_intersect(p, q, v, v + 3, v + 6, &h.hit)) continue;
-            h.tri = bvh->tri_index[s];
-            h.slot = s;
-            count++;
-            /* keep the first cap hits of the order: insertion into the sorted prefix */
-            size_t n_kept = count - 1 < cap ? count - 1 : cap;
-            size_t pos = n_kept;
-            while (pos > 0 && hit_before(&h, &hits[pos - 1])) pos--;
-            if (pos >= cap) continue;
-            size_t last = n_kept < cap ? n_kept : cap - 1;
-            memmove(hits + pos + 1, hits + pos, (last - pos) * sizeof *hits);
-            hits[pos] = h;
-        }
+        for (uint32_t s = n->first, e = n->first + n->count; s < e; s++)
+            if (tri_meets(bvh, s, lo, hi)) visit(ctx, s);
     }
-    return count;
+}
+
+typedef struct box_query { uint32_t *slots; size_t cap, count; } box_query;
+
+static void box_visit(void *ctx, uint32_t s)
+{
+    box_query *b = ctx;
+    if (b->count < b->cap) b->slots[b->count] = s;
+    b->count++;
+}
+
+size_t sdc_bvh_box_triangles(const sdc_bvh *bvh, const double lo[3], const double hi[3],
+                             uint32_t *slots, size_t cap)
+{
+    if (!bvh || !bvh->n_nodes || !lo || !hi) return 0;
+    box_query b = { slots, cap, 0 };
+    walk_box(bvh, lo, hi, box_visit, &b);
+    return b.count;
+}
+
+/* Order of segment hits: by t, then by triangle index. */
+static int hit_before(const sdc_bvh_segment_hit *x, const sdc_bvh_segment_hit *y)
+{
+    return x->hit.t < y->hit.t || (x->hit.t == y->hit.t && x->tri < y->tri);
+}
+
+typedef struct segment_query {
+    const sdc_bvh *bvh;
+    const double *p, *q;
+    sdc_bvh_segment_hit *hits;
+    size_t cap, count;
+} segment_query;
+
+static void segment_visit(void *ctx, uint32_t s)
+{
+    segment_query *sq = ctx;
+    const double *v = sq->bvh->tri_verts + 9 * (size_t)s;
+    sdc_bvh_segment_hit h;
+    if (!sdc_tri_segment_intersect(sq->p, sq->q, v, v + 3, v + 6, &h.hit)) return;
+    h.tri = sq->bvh->tri_index[s];
+    h.slot = s;
+    sq->count++;
+    /* keep the first cap hits of the order: insertion into the sorted prefix */
+    size_t cap = sq->cap, n_kept = sq->count - 1 < cap ? sq->count - 1 : cap;
+    size_t pos = n_kept;
+    while (pos > 0 && hit_before(&h, &sq->hits[pos - 1])) pos--;
+    if (pos >= cap) return;
+    size_t last = n_kept < cap ? n_kept : cap - 1;
+    memmove(sq->hits + pos + 1, sq->hits + pos, (last - pos) * sizeof *sq->hits);
+    sq->hits[pos] = h;
+}
+
+size_t sdc_bvh_segment_hits(const sdc_bvh *bvh, const double p[3], const double q[3],
+                            sdc_bvh_segment_hit *hits, size_t cap)
+{
+    if (!bvh || !bvh->n_nodes || !p || !q) return 0;
+    double lo[3], hi[3];
+    for (int k = 0; k < 3; k++) lo[k] = fmin(p[k], q[k]), hi[k] = fmax(p[k], q[k]);
+    segment_query sq = { bvh, p, q, hits, cap, 0 };
+    walk_box(bvh, lo, hi, segment_visit, &sq);
+    return sq.count;
 }

@@ -12,6 +12,7 @@
 #include "sdc/geom.h"
 #include "core/diag.h"
 #include "geom/bvh4.h"
+#include "sdf/sdf_internal.h"
 
 #define BLOCK 64
 
@@ -24,27 +25,18 @@ sdc_status sdc_sdf_points(const sdc_mesh *m, const sdc_sdf_transform *xf, const 
     if (n > 0 && (!p || !out))
         return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no points or no output");
     sdc_sdf_options o;
-    sdc_sdf_options_default(&o);
-    if (opt) o = *opt;
-    if (o.threads < 1) o.threads = 1;
-    if (!(o.beta > 0)) o.beta = 2;
-    if (o.sign != SDC_SDF_SIGN_AUTO && o.sign != SDC_SDF_SIGN_WINDING && o.sign != SDC_SDF_SIGN_NONE)
-        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "unknown sign mode %d", (int)o.sign);
-    sdc_sdf_transform id = { 1, { 0, 0, 0 } };
-    if (!xf) xf = &id;
-    if (!isfinite(xf->scale) || !(xf->scale > 0) || !isfinite(xf->translate[0]) ||
-        !isfinite(xf->translate[1]) || !isfinite(xf->translate[2]))
-        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the transform is not finite with a positive scale");
+    sdc_sdf_transform t;
+    sdc_status st = sdc__sdf_resolve(opt, xf, &o, &t, diag);
+    if (st) return st;
+    xf = &t;
     for (size_t q = 0; q < n; q++)
         if (!isfinite(p[3 * q]) || !isfinite(p[3 * q + 1]) || !isfinite(p[3 * q + 2]))
             return sdc__fail(diag, SDC_ERR_NUMERIC, 0, -1, "query point %zu is not finite", q);
 
     sdc_sdf_stats s;
-    memset(&s, 0, sizeof s);
     sdc_bvh bvh;
-    sdc_status st = sdc_bvh_build_mesh(&bvh, m, xf->scale, xf->translate, NULL, diag);
+    st = sdc__sdf_build_bvh(m, xf, &bvh, &s, diag);
     if (st) return st;
-    s.bvh_nodes = bvh.n_nodes;
     sdc__bvh4 b4;
     st = sdc__bvh4_build(&b4, &bvh, -1);
     if (st) {

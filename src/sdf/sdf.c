@@ -15,6 +15,7 @@
 #include "sdc/geom.h"
 #include "core/diag.h"
 #include "geom/bvh4.h"
+#include "sdf/sdf_internal.h"
 #include "geom/big_alloc.h"
 
 #define ROWS 8
@@ -25,6 +26,33 @@ void sdc_sdf_options_default(sdc_sdf_options *opt)
     opt->threads = 1;
     opt->beta = 2;
     opt->sign = SDC_SDF_SIGN_AUTO;
+}
+
+sdc_status sdc__sdf_resolve(const sdc_sdf_options *opt, const sdc_sdf_transform *xf,
+                            sdc_sdf_options *o, sdc_sdf_transform *t, sdc_diag *diag)
+{
+    sdc_sdf_options_default(o);
+    if (opt) *o = *opt;
+    if (o->threads < 1) o->threads = 1;
+    if (!(o->beta > 0)) o->beta = 2;
+    if (o->sign != SDC_SDF_SIGN_AUTO && o->sign != SDC_SDF_SIGN_WINDING && o->sign != SDC_SDF_SIGN_NONE)
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "unknown sign mode %d", (int)o->sign);
+    sdc_sdf_transform id = { 1, { 0, 0, 0 } };
+    *t = xf ? *xf : id;
+    if (!isfinite(t->scale) || !(t->scale > 0) || !isfinite(t->translate[0]) ||
+        !isfinite(t->translate[1]) || !isfinite(t->translate[2]))
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the transform is not finite with a positive scale");
+    return SDC_OK;
+}
+
+sdc_status sdc__sdf_build_bvh(const sdc_mesh *m, const sdc_sdf_transform *xf, sdc_bvh *bvh,
+                              sdc_sdf_stats *s, sdc_diag *diag)
+{
+    memset(s, 0, sizeof *s);
+    sdc_status st = sdc_bvh_build_mesh(bvh, m, xf->scale, xf->translate, NULL, diag);
+    if (st) return st;
+    s->bvh_nodes = bvh->n_nodes;
+    return SDC_OK;
 }
 
 sdc_status sdc_sdf_domain_ndc(sdc_sdf_domain *dom, size_t res)
@@ -320,17 +348,10 @@ sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
     memset(out, 0, sizeof *out);
     if (!dom) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no grid domain");
     sdc_sdf_options o;
-    sdc_sdf_options_default(&o);
-    if (opt) o = *opt;
-    if (o.threads < 1) o.threads = 1;
-    if (!(o.beta > 0)) o.beta = 2;
-    if (o.sign != SDC_SDF_SIGN_AUTO && o.sign != SDC_SDF_SIGN_WINDING && o.sign != SDC_SDF_SIGN_NONE)
-        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "unknown sign mode %d", (int)o.sign);
-    sdc_sdf_transform id = { 1, { 0, 0, 0 } };
-    if (!xf) xf = &id;
-    if (!isfinite(xf->scale) || !(xf->scale > 0) || !isfinite(xf->translate[0]) ||
-        !isfinite(xf->translate[1]) || !isfinite(xf->translate[2]))
-        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the transform is not finite with a positive scale");
+    sdc_sdf_transform t;
+    sdc_status st = sdc__sdf_resolve(opt, xf, &o, &t, diag);
+    if (st) return st;
+    xf = &t;
     size_t tot = 1;
     for (int a = 0; a < 3; a++) {
         if (dom->nodes[a] < 2)
@@ -343,15 +364,13 @@ sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
                              (size_t)SDC_GRID_MAX_NODES);
     }
     double lo[3], hi[3];
-    sdc_status st = check_mesh(m, lo, hi, diag);
+    st = check_mesh(m, lo, hi, diag);
     if (st) return st;
 
     sdc_sdf_stats s;
-    memset(&s, 0, sizeof s);
     sdc_bvh bvh;
-    st = sdc_bvh_build_mesh(&bvh, m, xf->scale, xf->translate, NULL, diag);
+    st = sdc__sdf_build_bvh(m, xf, &bvh, &s, diag);
     if (st) return st;
-    s.bvh_nodes = bvh.n_nodes;
     st = sdc_grid_init(out, dom->nodes[0], dom->nodes[1], dom->nodes[2]);
     if (st) {
         sdc_bvh_free(&bvh);

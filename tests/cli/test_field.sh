@@ -5,26 +5,6 @@
 set -u
 . "$(dirname "$0")/lib/harness.sh"
 
-# A box [-s, s]^3 as an OFF file (outward triangles).
-box() {
-    s=$1
-    printf 'OFF\n8 12 0\n' >"$2"
-    for x in -$s $s; do for y in -$s $s; do for z in -$s $s; do echo "$x $y $z" >>"$2"; done; done; done
-    cat >>"$2" <<'F'
-3 0 1 3
-3 0 3 2
-3 4 6 7
-3 4 7 5
-3 0 4 5
-3 0 5 1
-3 2 3 7
-3 2 7 6
-3 0 2 6
-3 0 6 4
-3 1 5 7
-3 1 7 3
-F
-}
 box 0.3 "$T/box.off"
 printf 'OFF\n0 0 0\n' >"$T/empty.off"
 printf 'OFF\n3 1 0\n0 0 0\nnan 1 0\n0 0 1\n3 0 1 2\n' >"$T/nan.off"

@@ -1,6 +1,8 @@
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include "check.h"
 #include "fixtures.h"
 
 uint64_t fixture_splitmix64(uint64_t *s)
@@ -110,4 +112,87 @@ void fixture_icosphere(int level, double r, const double ctr[3], double **pv, si
     *pnv = nv;
     *pt = f;
     *pnt = nt;
+}
+
+void fixture_mesh_from(sdc_mesh *m, const double *v, size_t nv, const uint32_t *t, size_t nt)
+{
+    memset(m, 0, sizeof *m);
+    CHECK(sdc_mesh_reserve(m, nv, nt) == SDC_OK);
+    for (size_t i = 0; i < nv; i++)
+        sdc_mesh_push_vertex(m, (float)v[3 * i], (float)v[3 * i + 1], (float)v[3 * i + 2]);
+    for (size_t i = 0; i < nt; i++) sdc_mesh_push_triangle(m, t[3 * i], t[3 * i + 1], t[3 * i + 2]);
+}
+
+void fixture_icosphere_mesh(sdc_mesh *m, int level, double r, const double ctr[3])
+{
+    double *v;
+    uint32_t *f;
+    size_t nv, nt;
+    fixture_icosphere(level, r, ctr, &v, &nv, &f, &nt);
+    fixture_mesh_from(m, v, nv, f, nt);
+    free(v);
+    free(f);
+}
+
+void fixture_box_mesh(sdc_mesh *m, const double lo[3], const double hi[3])
+{
+    double v[24];
+    for (int i = 0; i < 8; i++) {
+        v[3 * i + 0] = (i & 4) ? hi[0] : lo[0];
+        v[3 * i + 1] = (i & 2) ? hi[1] : lo[1];
+        v[3 * i + 2] = (i & 1) ? hi[2] : lo[2];
+    }
+    /* each face as a quad a,b,c,d (cyclic), then oriented outward */
+    static const int faces[6][4] = { { 0, 1, 3, 2 }, { 4, 6, 7, 5 }, { 0, 4, 5, 1 },
+                                     { 2, 3, 7, 6 }, { 0, 2, 6, 4 }, { 1, 5, 7, 3 } };
+    uint32_t t[36];
+    double ctr[3] = { 0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2]) };
+    for (int f = 0; f < 6; f++) {
+        const int *q = faces[f];
+        double e1[3], e2[3], n[3], fc[3] = { 0, 0, 0 }, dot = 0;
+        for (int a = 0; a < 3; a++) {
+            e1[a] = v[3 * q[1] + a] - v[3 * q[0] + a];
+            e2[a] = v[3 * q[2] + a] - v[3 * q[0] + a];
+            for (int k = 0; k < 4; k++) fc[a] += 0.25 * v[3 * q[k] + a];
+        }
+        n[0] = e1[1] * e2[2] - e1[2] * e2[1];
+        n[1] = e1[2] * e2[0] - e1[0] * e2[2];
+        n[2] = e1[0] * e2[1] - e1[1] * e2[0];
+        for (int a = 0; a < 3; a++) dot += n[a] * (fc[a] - ctr[a]);
+        int o[4] = { q[0], q[1], q[2], q[3] };
+        if (dot < 0) o[1] = q[3], o[3] = q[1];
+        uint32_t *tt = t + 6 * f;
+        tt[0] = (uint32_t)o[0], tt[1] = (uint32_t)o[1], tt[2] = (uint32_t)o[2];
+        tt[3] = (uint32_t)o[0], tt[4] = (uint32_t)o[2], tt[5] = (uint32_t)o[3];
+    }
+    fixture_mesh_from(m, v, 8, t, 12);
+}
+
+void fixture_rm_rf(const char *dir)
+{
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
+}
+
+int fixture_temp_dir(char *dir, size_t n, const char *name)
+{
+    snprintf(dir, n, "/tmp/sdc-test-%s-XXXXXX", name);
+    if (!mkdtemp(dir)) {
+        perror("mkdtemp");
+        return -1;
+    }
+    return 0;
+}
+
+int fixture_same_file(const char *a, const char *b)
+{
+    unsigned char *x = NULL, *y = NULL;
+    size_t nx = 0, ny = 0;
+    int same = sdc_read_file(a, (size_t)1 << 30, &x, &nx, NULL) == SDC_OK &&
+               sdc_read_file(b, (size_t)1 << 30, &y, &ny, NULL) == SDC_OK && nx == ny &&
+               memcmp(x, y, nx) == 0;
+    free(x);
+    free(y);
+    return same;
 }

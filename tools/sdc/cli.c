@@ -151,3 +151,79 @@ int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double 
     }
     return 0;
 }
+
+int cli_argument(const char *cmd, const char *a, const char **in)
+{
+    if (a[0] == '-' && a[1]) {
+        cli_error("%s: unknown option '%s' (see 'sdc %s --help')", cmd, a, cmd);
+        return 2;
+    }
+    if (*in) {
+        cli_error("%s: unexpected argument '%s'", cmd, a);
+        return 2;
+    }
+    *in = a;
+    return 0;
+}
+
+/* 1 if s ends in the four characters ext, with at least one character before them. */
+static int ends_with4(const char *s, size_t len, const char *ext)
+{
+    return len > 4 && strcmp(s + len - 4, ext) == 0;
+}
+
+int cli_grid_output(const char *cmd, const char *out, int *as_sdf)
+{
+    size_t len = strlen(out);
+    *as_sdf = ends_with4(out, len, ".sdf");
+    if (!*as_sdf && !ends_with4(out, len, ".npy")) {
+        cli_error("%s: output '%s' must end in .npy or .sdf", cmd, out);
+        return -1;
+    }
+    return 0;
+}
+
+char *cli_sidecar_path(const char *path)
+{
+    size_t n = strlen(path) + 6;
+    char *json = malloc(n);
+    if (json) snprintf(json, n, "%s.json", path);
+    return json;
+}
+
+sdc_status cli_write_grid(const sdc_grid *g, const char *path, int as_sdf, sdc_diag *diag)
+{
+    return as_sdf ? sdc_grid_write_sdf(g, path, diag) : sdc_grid_write_npy(g, path, diag);
+}
+
+int cli_read_mesh(const char *path, sdc_mesh *m)
+{
+    sdc_diag d = { { 0 }, 0, -1 };
+    sdc_status st = sdc_mesh_read(m, path, &d);
+    if (st) {
+        cli_error_status(path, st, &d);
+        return -1;
+    }
+    return 0;
+}
+
+int cli_write_sdf_outputs(const sdc_grid *g, const char *out, int as_sdf, sdc_sdf_meta *meta,
+                          const char *json, const char *in, const sdc_mesh *m, size_t res)
+{
+    sdc_diag d = { { 0 }, 0, -1 };
+    sdc_status st = cli_write_grid(g, out, as_sdf, &d);
+    if (st) {
+        cli_error_status(out, st, &d);
+        return -1;
+    }
+    meta->source = in;
+    meta->triangles = m->nt;
+    meta->vertices = m->nv;
+    meta->res = res;
+    st = sdc_sdf_write_meta(meta, json, &d);
+    if (st) {
+        cli_error_status(json, st, &d);
+        return -1;
+    }
+    return 0;
+}

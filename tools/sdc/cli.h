@@ -39,5 +39,24 @@ int cli_parse_bounds(char **argv, int argc, int i, double lo[3], double hi[3]);
  * `sdc sdf` writes (*from_sidecar = 1); else NDC's [-0.5,0.5]^3. from_sidecar may be NULL. */
 int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double *hi,
                   int *from_sidecar);
+/* Reads a mesh file (sdc_mesh_read), printing the error on failure: 0, or -1. */
+int cli_read_mesh(const char *path, sdc_mesh *m);
+/* The outputs of 'sdc sdf' and 'sdc field': the grid g to out (.sdf when as_sdf, else .npy),
+ * then meta, its source, mesh counts and res filled in from in, m and res (the rest is the
+ * caller's), to the sidecar json. Prints the error; 0, or -1 on failure. */
+int cli_write_sdf_outputs(const sdc_grid *g, const char *out, int as_sdf, sdc_sdf_meta *meta,
+                          const char *json, const char *in, const sdc_mesh *m, size_t res);
+/* The last branch of a subcommand's option loop for the argument a: an unknown option ("-x",
+ * not a lone "-") or a second positional argument prints the error of CMD and returns 2; else
+ * the first positional argument is stored in *in and it returns 0. */
+int cli_argument(const char *cmd, const char *a, const char **in);
+/* Checks that the grid output OUT ends in .npy or .sdf and sets *as_sdf (1 for .sdf); prints
+ * the error of CMD and returns -1 otherwise. */
+int cli_grid_output(const char *cmd, const char *out, int *as_sdf);
+/* The sidecar's name "PATH.json" in a malloc'd string the caller frees; NULL when out of memory
+ * (nothing printed). */
+char *cli_sidecar_path(const char *path);
+/* Writes g to path as .sdf (as_sdf: sdc_grid_write_sdf) or .npy (sdc_grid_write_npy). */
+sdc_status cli_write_grid(const sdc_grid *g, const char *path, int as_sdf, sdc_diag *diag);
 
 #endif

@@ -115,13 +115,7 @@ int cmd_field(int argc, char **argv)
             quiet = 1;
         } else if (strcmp(a, "-v") == 0 || strcmp(a, "--verbose") == 0) {
             verbose = 1;
-        } else if (a[0] == '-' && a[1]) {
-            cli_error("field: unknown option '%s' (see 'sdc field --help')", a);
-            return 2;
-        } else if (!in) {
-            in = a;
-        } else {
-            cli_error("field: unexpected argument '%s'", a);
+        } else if (cli_argument("field", a, &in)) {
             return 2;
         }
     }
@@ -129,15 +123,10 @@ int cmd_field(int argc, char **argv)
         cli_error("field: %s", !in ? "no input mesh given" : !out ? "-o OUT is required" : "--res N is required");
         return 2;
     }
-    size_t len = strlen(out);
-    int as_sdf = len > 4 && strcmp(out + len - 4, ".sdf") == 0;
-    if (!as_sdf && !(len > 4 && strcmp(out + len - 4, ".npy") == 0)) {
-        cli_error("field: output '%s' must end in .npy or .sdf", out);
-        return 2;
-    }
-    char *json = malloc(len + 6);
+    int as_sdf;
+    if (cli_grid_output("field", out, &as_sdf)) return 2;
+    char *json = cli_sidecar_path(out);
     if (!json) { cli_error("field: out of memory"); return 1; }
-    snprintf(json, len + 6, "%s.json", out);
     fo.threads = (int)threads;
     if (verbose && !quiet) {
         fo.report = report;
@@ -149,15 +138,11 @@ int cmd_field(int argc, char **argv)
     sdc_grid g = { 0 }, ex = { 0 };
     sdc_field f = { 0 };
     sdc_diag d = { { 0 }, 0, -1 };
-    sdc_status st = sdc_mesh_read(&m, in, &d);
-    if (st) {
-        cli_error_status(in, st, &d);
-        goto done;
-    }
+    if (cli_read_mesh(in, &m)) goto done;
     /* exactly the frame of 'sdc sdf': default normalisation and the NDC domain */
     sdc_sdf_meta meta;
     memset(&meta, 0, sizeof meta);
-    st = sdc_sdf_normalize(&m, SDC_SDF_DEFAULT_MARGIN, &meta.transform, &d);
+    sdc_status st = sdc_sdf_normalize(&m, SDC_SDF_DEFAULT_MARGIN, &meta.transform, &d);
     if (st) {
         cli_error_status(in, st, &d);
         goto done;
@@ -188,22 +173,9 @@ int cmd_field(int argc, char **argv)
     meta.stats.components = 0;
     meta.stats.inside = 0;
     for (size_t x = 0; x < g.nx * g.ny * g.nz; x++) meta.stats.inside += g.values[x] < 0;
-    st = as_sdf ? sdc_grid_write_sdf(&g, out, &d) : sdc_grid_write_npy(&g, out, &d);
-    if (st) {
-        cli_error_status(out, st, &d);
-        goto done;
-    }
-    meta.source = in;
-    meta.triangles = m.nt;
-    meta.vertices = m.nv;
-    meta.res = (size_t)res;
     meta.normalized = 1;
     meta.margin = SDC_SDF_DEFAULT_MARGIN;
-    st = sdc_sdf_write_meta(&meta, json, &d);
-    if (st) {
-        cli_error_status(json, st, &d);
-        goto done;
-    }
+    if (cli_write_sdf_outputs(&g, out, as_sdf, &meta, json, in, &m, (size_t)res)) goto done;
     if (!quiet) {
         sdc_sdf_options so;
         sdc_sdf_options_default(&so);

@@ -41,13 +41,7 @@ int cmd_gen(int argc, char **argv)
                 return 2;
             }
             i += 3;
-        } else if (a[0] == '-' && a[1]) {
-            cli_error("gen: unknown option '%s' (see 'sdc gen --help')", a);
-            return 2;
-        } else if (!name) {
-            name = a;
-        } else {
-            cli_error("gen: unexpected argument '%s'", a);
+        } else if (cli_argument("gen", a, &name)) {
             return 2;
         }
     }
@@ -77,7 +71,7 @@ int cmd_gen(int argc, char **argv)
         return 1;
     }
     sdc_diag d = { { 0 }, 0, -1 };
-    st = sdf ? sdc_grid_write_sdf(&g, out, &d) : sdc_grid_write_npy(&g, out, &d);
+    st = cli_write_grid(&g, out, sdf, &d);
     sdc_grid_free(&g);
     if (st) {
         cli_error_status(out, st, &d);

@@ -80,14 +80,9 @@ static int info_grid(const char *path, double level, int json)
 static int info_mesh(const char *path, int json)
 {
     sdc_mesh m = { 0 };
-    sdc_diag d = { { 0 }, 0, -1 };
-    sdc_status st = sdc_mesh_read(&m, path, &d);
-    if (st) {
-        cli_error_status(path, st, &d);
-        return 1;
-    }
+    if (cli_read_mesh(path, &m)) return 1;
     sdc_mesh_topology t;
-    st = sdc_mesh_topology_compute(&m, &t);
+    sdc_status st = sdc_mesh_topology_compute(&m, &t);
     if (st) {
         cli_error("%s: %s", path, sdc_status_str(st));
         sdc_mesh_free(&m);

@@ -61,13 +61,7 @@ int cmd_noise(int argc, char **argv)
             }
         } else if (strcmp(a, "-v") == 0 || strcmp(a, "--verbose") == 0) {
             verbose = 1;
-        } else if (a[0] == '-' && a[1]) {
-            cli_error("noise: unknown option '%s' (see 'sdc noise --help')", a);
-            return 2;
-        } else if (!in) {
-            in = a;
-        } else {
-            cli_error("noise: unexpected argument '%s'", a);
+        } else if (cli_argument("noise", a, &in)) {
             return 2;
         }
     }
@@ -75,21 +69,15 @@ int cmd_noise(int argc, char **argv)
         cli_error("noise: %s", !in ? "no input grid given" : !out ? "-o OUT is required" : "--std S is required");
         return 2;
     }
-    size_t len = strlen(out), ilen = strlen(in);
-    int as_sdf = len > 4 && strcmp(out + len - 4, ".sdf") == 0;
-    if (!as_sdf && !(len > 4 && strcmp(out + len - 4, ".npy") == 0)) {
-        cli_error("noise: output '%s' must end in .npy or .sdf", out);
-        return 2;
-    }
-    char *json = malloc(len + 6), *ijson = malloc(ilen + 6);
+    int as_sdf;
+    if (cli_grid_output("noise", out, &as_sdf)) return 2;
+    char *json = cli_sidecar_path(out), *ijson = cli_sidecar_path(in);
     if (!json || !ijson) {
         free(json);
         free(ijson);
         cli_error("noise: out of memory");
         return 1;
     }
-    snprintf(json, len + 6, "%s.json", out);
-    snprintf(ijson, ilen + 6, "%s.json", in);
 
     int rc = 1;
     sdc_grid g = { 0 };
@@ -110,7 +98,7 @@ int cmd_noise(int argc, char **argv)
     }
     double h = (g.spacing[0] + g.spacing[1] + g.spacing[2]) / 3.0;
     sdc_train_add_noise(&g, sd * h, (uint64_t)seed, (int)threads);
-    sdc_status st = as_sdf ? sdc_grid_write_sdf(&g, out, &d) : sdc_grid_write_npy(&g, out, &d);
+    sdc_status st = cli_write_grid(&g, out, as_sdf, &d);
     if (st) {
         cli_error_status(out, st, &d);
         goto done;

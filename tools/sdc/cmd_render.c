@@ -262,12 +262,7 @@ int cmd_render(int argc, char **argv)
     /* read everything first: one bad file fails before any rendering */
     double lo[3], hi[3];
     for (int k = 0; k < n; k++) {
-        sdc_diag d = { { 0 }, 0, -1 };
-        sdc_status st = sdc_mesh_read(&m[k], in[k], &d);
-        if (st) {
-            cli_error_status(in[k], st, &d);
-            goto done;
-        }
+        if (cli_read_mesh(in[k], &m[k])) goto done;
         if (m[k].nt == 0) {
             cli_error("%s: empty mesh (no triangles)", in[k]);
             goto done;

@@ -72,13 +72,7 @@ int cmd_sdf(int argc, char **argv)
             else { cli_error("sdf: --sign needs auto, winding or none (got '%s')", argv[i]); return 2; }
         } else if (strcmp(a, "-v") == 0 || strcmp(a, "--verbose") == 0) {
             verbose = 1;
-        } else if (a[0] == '-' && a[1]) {
-            cli_error("sdf: unknown option '%s' (see 'sdc sdf --help')", a);
-            return 2;
-        } else if (!in) {
-            in = a;
-        } else {
-            cli_error("sdf: unexpected argument '%s'", a);
+        } else if (cli_argument("sdf", a, &in)) {
             return 2;
         }
     }
@@ -90,25 +84,17 @@ int cmd_sdf(int argc, char **argv)
         cli_error("sdf: --margin applies only to normalised meshes (not with --no-normalize or --bounds)");
         return 2;
     }
-    size_t len = strlen(out);
-    int as_sdf = len > 4 && strcmp(out + len - 4, ".sdf") == 0;
-    if (!as_sdf && !(len > 4 && strcmp(out + len - 4, ".npy") == 0)) {
-        cli_error("sdf: output '%s' must end in .npy or .sdf", out);
-        return 2;
-    }
-    char *json = malloc(len + 6);
+    int as_sdf;
+    if (cli_grid_output("sdf", out, &as_sdf)) return 2;
+    char *json = cli_sidecar_path(out);
     if (!json) { cli_error("sdf: out of memory"); return 1; }
-    snprintf(json, len + 6, "%s.json", out);
 
     int rc = 1;
     sdc_mesh m = { 0 };
     sdc_grid g = { 0 };
     sdc_diag d = { { 0 }, 0, -1 };
-    sdc_status st = sdc_mesh_read(&m, in, &d);
-    if (st) {
-        cli_error_status(in, st, &d);
-        goto done;
-    }
+    sdc_status st = SDC_OK;
+    if (cli_read_mesh(in, &m)) goto done;
     sdc_sdf_meta meta;
     memset(&meta, 0, sizeof meta);
     meta.transform.scale = 1;
@@ -141,22 +127,9 @@ int cmd_sdf(int argc, char **argv)
         cli_error_status(in, st, &d);
         goto done;
     }
-    st = as_sdf ? sdc_grid_write_sdf(&g, out, &d) : sdc_grid_write_npy(&g, out, &d);
-    if (st) {
-        cli_error_status(out, st, &d);
-        goto done;
-    }
-    meta.source = in;
-    meta.triangles = m.nt;
-    meta.vertices = m.nv;
-    meta.res = (size_t)res;
     meta.normalized = normalize;
     meta.margin = margin;
-    st = sdc_sdf_write_meta(&meta, json, &d);
-    if (st) {
-        cli_error_status(json, st, &d);
-        goto done;
-    }
+    if (cli_write_sdf_outputs(&g, out, as_sdf, &meta, json, in, &m, (size_t)res)) goto done;
     if (verbose)
         printf("%s: %zu triangles, %s mesh, sign %s, %zu^3 nodes, %zu inside, %.3f s -> %s (+ %s)\n", in,
                m.nt, meta.stats.closed ? "closed" : "open",

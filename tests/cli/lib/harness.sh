@@ -20,3 +20,23 @@ says() { if grep -q -- "$1" "$T/err"; then ok; else bad "stderr lacks '$1'"; cat
 prints() { if grep -q -- "$1" "$T/out"; then ok; else bad "stdout lacks '$1'"; cat "$T/out" >&2; fi; }
 # same A B: the two files have the same bytes
 same() { if cmp -s "$1" "$2"; then ok; else bad "$1 and $2 differ"; fi; }
+# box S FILE: the box [-S, S]^3 as an OFF file of 12 outward triangles
+box() {
+    s=$1
+    printf 'OFF\n8 12 0\n' >"$2"
+    for x in -$s $s; do for y in -$s $s; do for z in -$s $s; do echo "$x $y $z" >>"$2"; done; done; done
+    cat >>"$2" <<'F'
+3 0 1 3
+3 0 3 2
+3 4 6 7
+3 4 7 5
+3 0 4 5
+3 0 5 1
+3 2 3 7
+3 2 7 6
+3 0 2 6
+3 0 6 4
+3 1 5 7
+3 1 7 3
+F
+}

@@ -1,0 +1,19 @@
+/* Internal: what sdc_sdf_from_mesh (sdf.c) and sdc_sdf_points (points.c) share. */
+#ifndef SDC__SDF_INTERNAL_H
+#define SDC__SDF_INTERNAL_H
+
+#include "sdc/geom.h"
+#include "sdc/sdf.h"
+
+/* The argument checks both entry points make: *o gets opt (the defaults when NULL) with
+ * threads raised to at least 1 and a non-positive beta replaced by 2, *t gets xf (the
+ * identity when NULL). Fails with SDC_ERR_INVALID on an unknown sign mode or a transform
+ * that is not finite with a positive scale. */
+sdc_status sdc__sdf_resolve(const sdc_sdf_options *opt, const sdc_sdf_transform *xf,
+                            sdc_sdf_options *o, sdc_sdf_transform *t, sdc_diag *diag);
+/* Builds the BVH of m in the frame xf (the nearest-triangle search of both) and zeroes *s
+ * but for s->bvh_nodes. */
+sdc_status sdc__sdf_build_bvh(const sdc_mesh *m, const sdc_sdf_transform *xf, sdc_bvh *bvh,
+                              sdc_sdf_stats *s, sdc_diag *diag);
+
+#endif
