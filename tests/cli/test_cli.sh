@@ -68,6 +68,28 @@ for m in mc dc; do
     if cmp -s "$T/t1-$m.ply" "$T/t2-$m.ply"; then ok; else bad "$m output differs between 1 and 2 threads"; fi
 done
 
+# the learned meshers: SDC (the default, built-in model) and NDC (built-in supervised model)
+expect 0 "$SDC" mesh "$T/sphere.npy" -o "$T/d.obj"; says "sdc:"
+expect 0 "$SDC" mesh "$T/sphere.npy" -o "$T/d2.obj" --method sdc --quiet; same "$T/d.obj" "$T/d2.obj"
+expect 0 "$SDC" mesh "$T/sphere.npy" -o "$T/n.obj" --method ndc; says "ndc:"
+for m in sdc ndc; do
+    "$SDC" mesh "$T/torus.sdf" -o "$T/t1-$m.ply" --method $m --threads 1 --quiet
+    "$SDC" mesh "$T/torus.sdf" -o "$T/t2-$m.ply" --method $m --threads 2 --quiet
+    same "$T/t1-$m.ply" "$T/t2-$m.ply"
+done
+expect 2 "$SDC" mesh "$T/sphere.npy" -o "$T/a.obj" --method mc --model "$T/x.sdcnn"; says "--model"
+expect 2 "$SDC" mesh "$T/sphere.npy" -o "$T/a.obj" --method dc --no-weld; says "no-weld"
+expect 1 "$SDC" mesh "$T/sphere.npy" -o "$T/a.obj" --model "$T/missing.sdcnn"; says "missing.sdcnn"
+printf 'not a model' > "$T/bad.sdcnn"
+expect 1 "$SDC" mesh "$T/sphere.npy" -o "$T/a.obj" --model "$T/bad.sdcnn"; says "bad.sdcnn"
+# any grid size: 129^3 with the model trained at 32^3 and 64^3
+expect 0 "$SDC" gen torus --res 128 -o "$T/t128.npy"
+expect 0 "$SDC" mesh "$T/t128.npy" -o "$T/t128.ply"; says "sdc:"
+# MC welds nodes exactly on the level: a box on grid planes has no zero-area triangles
+expect 0 "$SDC" gen box --res 16 -o "$T/box.npy"
+expect 0 "$SDC" mesh "$T/box.npy" -o "$T/box-mc.obj" --method mc
+expect 0 "$SDC" mesh "$T/box.npy" -o "$T/box-raw.obj" --method mc --no-weld; says "0 welded"
+
 # --bounds moves the mesh
 "$SDC" mesh "$T/sphere.npy" -o "$T/b.obj" --bounds 10 10 10 11 11 11 --quiet
 "$SDC" info "$T/b.obj" > "$T/binfo" 2>&1
@@ -77,7 +99,7 @@ if grep -q "10\.[0-9]" "$T/binfo"; then ok; else bad "--bounds not applied"; cat
 printf 'v 10 10 10\nv 12 10 10\nv 10 12 10\nv 10 10 12\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n' > "$T/tet.obj"
 expect 0 "$SDC" sdf "$T/tet.obj" -o "$T/tet.npy" --res 16 --bounds 9 9 9 13 13 13
 expect 0 "$SDC" info "$T/tet.npy"; grep -q "sidecar" "$T/out" && ok || bad "info ignores the sidecar"
-expect 0 "$SDC" mesh "$T/tet.npy" -o "$T/tet-mc.obj" --quiet
+expect 0 "$SDC" mesh "$T/tet.npy" -o "$T/tet-mc.obj" --method mc --quiet
 "$SDC" info "$T/tet-mc.obj" > "$T/tinfo" 2>&1
 if grep -q "bbox *\[10 10 10\]" "$T/tinfo"; then ok; else bad "sidecar bounds not applied"; cat "$T/tinfo" >&2; fi
 echo '{"bounds": [[1, 2' > "$T/bad.npy.json"; cp "$T/sphere.npy" "$T/bad.npy"

@@ -7,20 +7,24 @@
 static void mesh_usage(FILE *f)
 {
     fprintf(f,
-            "usage: sdc mesh IN -o OUT [--method mc|dc|sdc] [--model FILE] [--level L] [--clamp]\n"
+            "usage: sdc mesh IN -o OUT [--method sdc|ndc|mc|dc] [--model FILE] [--level L] [--clamp]\n"
             "                [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX] [--threads N] [--quiet]\n"
             "\n"
             "Meshes the level set of a signed distance grid (negative inside).\n"
             "  IN              .npy (float32/float64, 3-D) or .sdf (NDC binary or SDFGen text)\n"
             "  -o OUT          output mesh; the extension picks the format: .obj .ply .stl .off\n"
-            "  --method M      mc: Marching Cubes (Lewiner MC33, topologically consistent)\n"
-            "                  dc: Dual Contouring (QEF from grid gradients)   [default: mc]\n"
-            "                  sdc: neural dual contouring with the network of --model\n"
-            "                  (sigmoid head: SDC, vertices strictly inside their cells;\n"
-            "                  linear head: NDC, offsets clipped to the cell)\n"
-            "  --model FILE    sdc only: the vertex network (model file, docs/model-format.md)\n"
+            "  --method M      sdc: Self-Supervised Dual Contouring, the built-in model\n"
+            "                       (vertices strictly inside their cells)   [default]\n"
+            "                  ndc: Neural Dual Contouring, the built-in supervised model\n"
+            "                  mc: Marching Cubes (Lewiner MC33, topologically consistent)\n"
+            "                  dc: Dual Contouring (QEF from grid gradients)\n"
+            "  --model FILE    sdc/ndc: another vertex network (model file, docs/model-format.md;\n"
+            "                  a sigmoid head meshes as SDC, a linear head as NDC)\n"
             "  --level L       iso-level [default: 0]\n"
             "  --clamp         dc only: keep every vertex inside its cell\n"
+            "  --no-weld       mc only: keep the coincident vertices and zero-area triangles MC\n"
+            "                  makes at nodes exactly on the level (skimage's output); by\n"
+            "                  default they are welded (sdc_mesh_weld)\n"
             "  --bounds ...    world box the grid spans (node 0 at MIN, last node at MAX);\n"
             "                  default: the file's geometry, else the bounds in IN.json (written\n"
             "                  by 'sdc sdf'), else [-0.5,0.5]^3 (NDC's convention)\n"
@@ -30,9 +34,9 @@ static void mesh_usage(FILE *f)
 
 int cmd_mesh(int argc, char **argv)
 {
-    const char *in = NULL, *out = NULL, *method = "mc", *model_path = NULL;
+    const char *in = NULL, *out = NULL, *method = "sdc", *model_path = NULL;
     double level = 0.0, lo[3], hi[3];
-    int clamp = 0, have_bounds = 0, quiet = 0;
+    int clamp = 0, have_bounds = 0, quiet = 0, weld = 1;
     long threads = cli_default_threads();
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -43,7 +47,7 @@ int cmd_mesh(int argc, char **argv)
             if (++i >= argc) { cli_error("%s needs a file name", a); return 2; }
             out = argv[i];
         } else if (strcmp(a, "--method") == 0) {
-            if (++i >= argc) { cli_error("--method needs mc, dc or sdc"); return 2; }
+            if (++i >= argc) { cli_error("--method needs sdc, ndc, mc or dc"); return 2; }
             method = argv[i];
         } else if (strcmp(a, "--model") == 0) {
             if (++i >= argc) { cli_error("--model needs a file name"); return 2; }
@@ -55,6 +59,8 @@ int cmd_mesh(int argc, char **argv)
             }
         } else if (strcmp(a, "--clamp") == 0) {
             clamp = 1;
+        } else if (strcmp(a, "--no-weld") == 0) {
+            weld = 0;
         } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
             quiet = 1;
         } else if (strcmp(a, "--threads") == 0) {
@@ -81,17 +87,18 @@ int cmd_mesh(int argc, char **argv)
         mesh_usage(stderr);
         return 2;
     }
-    int is_dc = strcmp(method, "dc") == 0, is_sdc = strcmp(method, "sdc") == 0;
+    int is_dc = strcmp(method, "dc") == 0, is_ndc = strcmp(method, "ndc") == 0;
+    int is_sdc = strcmp(method, "sdc") == 0 || is_ndc;
     if (!is_dc && !is_sdc && strcmp(method, "mc") != 0) {
-        cli_error("mesh: unknown method '%s' (use mc, dc or sdc)", method);
+        cli_error("mesh: unknown method '%s' (use sdc, ndc, mc or dc)", method);
         return 2;
     }
     if (model_path && !is_sdc) {
-        cli_error("mesh: --model applies to --method sdc only");
+        cli_error("mesh: --model applies to --method sdc or ndc only");
         return 2;
     }
-    if (is_sdc && !model_path) {
-        cli_error("mesh: no default model is built in yet; pass --model FILE");
+    if (!weld && (is_dc || is_sdc)) {
+        cli_error("mesh: --no-weld applies to --method mc only");
         return 2;
     }
     if (clamp && !is_dc) {
@@ -105,9 +112,18 @@ int cmd_mesh(int argc, char **argv)
     sdc_nn_model model = { 0 };
     if (is_sdc) {
         sdc_diag md = { { 0 }, 0, -1 };
-        sdc_status ms = sdc_nn_model_read(&model, model_path, &md);
+        const char *builtin = is_ndc ? "ndc-default" : "sdc-default";
+        sdc_status ms = model_path ? sdc_nn_model_read(&model, model_path, &md)
+                                   : sdc_nn_model_builtin(&model, builtin, &md);
         if (ms) {
-            cli_error_status(model_path, ms, &md);
+            if (model_path) cli_error_status(model_path, ms, &md);
+            else cli_error("mesh: %s (pass --model FILE)", md.msg);
+            return 1;
+        }
+        sdc_nn_head want = is_ndc ? SDC_NN_HEAD_LINEAR : SDC_NN_HEAD_SIGMOID;
+        if (!model_path && model.cfg.head != want) {
+            cli_error("mesh: the built-in model '%s' has the wrong head", builtin);
+            sdc_nn_model_free(&model);
             return 1;
         }
     }
@@ -138,9 +154,13 @@ int cmd_mesh(int argc, char **argv)
         sdc_mc_options o = { (float)level, (int)threads };
         sdc_mc_stats s;
         st = sdc_mc_extract(&g, &o, &m, &s);
+        sdc_mesh_weld_stats ws = { 0, 0 };
+        if (!st && weld) st = sdc_mesh_weld(&m, &ws);
         if (!st)
-            snprintf(stats, sizeof stats, "mc: %zu active cells, %zu interior vertices",
-                     s.cells_active, s.interior_vertices);
+            snprintf(stats, sizeof stats,
+                     "mc: %zu active cells, %zu interior vertices, %zu welded, %zu dropped",
+                     s.cells_active, s.interior_vertices, ws.merged_vertices,
+                     ws.dropped_triangles);
     }
     double t1 = cli_now();
     sdc_grid_free(&g);
