@@ -89,7 +89,7 @@ static void test_default_model(void)
     sdc_grid g;
     CHECK(make_grid(&g, SDC_SHAPE_TORUS, 129) == 0);
     sdc_mesh a = { 0 };
-    sdc_sdc_options o = { 0.0f, 2 };
+    sdc_sdc_options o = { 0.0f, 2, 0 };
     CHECK(sdc_sdc_extract(&g, &m, &o, &a, NULL) == SDC_OK && a.nt > 0);
     double e = mean_vertex_error(&g, SDC_SHAPE_TORUS, &a);
     CHECKF(e < 0.08, "torus 129^3: mean |f(vertex)| %.4f cells", e);

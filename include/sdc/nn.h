@@ -54,7 +54,10 @@ extern "C" {
 
 typedef enum sdc_nn_head {
     SDC_NN_HEAD_LINEAR = 0,  /* the last layer's output as is (NDC) */
-    SDC_NN_HEAD_SIGMOID = 1  /* sigmoid(head_scale * x), in (0, 1) (SDC) */
+    SDC_NN_HEAD_SIGMOID = 1, /* sigmoid(head_scale * x), in (0, 1) (SDC) */
+    SDC_NN_HEAD_RESIDUAL = 2 /* the last layer's output as is here; the mesher turns it into
+                              * offset = sigmoid(logit(base) + head_scale * x), a correction of
+                              * the cell's clamped QEF point `base` (SDC; sdc/sdcmesh.h) */
 } sdc_nn_head;
 
 /* Architecture and fixed hyper-parameters; stored in model files. */
@@ -187,6 +190,9 @@ sdc_status sdc_nn_adam_step(sdc_nn_model *m, const sdc_nn_adam *opt, float lr);
 /* Step schedule: base * factor^floor(epoch / every) (NDC: base 1e-4, factor 0.5, every 100).
  * every <= 0 means constant. */
 float sdc_nn_lr_step(float base, long epoch, long every, float factor);
+/* Cosine schedule: lr_min + (base - lr_min) (1 + cos(pi step / steps)) / 2 for step in
+ * [0, steps], lr_min after; base for steps <= 0. */
+double sdc_nn_lr_cosine(double base, double lr_min, long long step, long long steps);
 
 /* Activations and scratch of one evaluation. train = 1 keeps every layer's output for backward;
  * train = 0 (inference) keeps two level-sized buffers only, so memory follows the largest

@@ -11,6 +11,8 @@
  *    offsets to [SDC_SDC_OFFSET_EPS, 1 - SDC_SDC_OFFSET_EPS] and, after rounding the world
  *    coordinate to float, steps it back inside if rounding put it on the cell's face: every
  *    vertex is strictly inside its cell (compared in double with origin + spacing * index).
+ *  - Residual head (SDC): offset = sigmoid(logit(base) + head_scale * x), base the cell's
+ *    clamped QEF point (below); the same strict-inside rule as the sigmoid head.
  *  - Linear head (NDC): offsets are clipped to [0, 1] (NDC's test-time rule), so a vertex may
  *    lie on its cell's boundary; stats->clipped counts the clipped cells.
  * The network sees the grid's values minus the level, in cell units (sdc_nn_grid_scale).
@@ -23,6 +25,7 @@
 #include "sdc/mesh.h"
 #include "sdc/dual.h"
 #include "sdc/nn.h"
+#include "sdc/refine.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -30,10 +33,13 @@ extern "C" {
 
 /* Smallest distance (cells) of a sigmoid-head vertex from its cell's faces. */
 #define SDC_SDC_OFFSET_EPS 1e-6
+/* The residual head's base offsets are clamped to [eps, 1 - eps] (a finite logit). */
+#define SDC_SDC_BASE_EPS 0.01
 
 typedef struct sdc_sdc_options {
     float level;  /* iso-level (0 for an SDF) */
     int threads;  /* OpenMP threads; <= 0 means 1 */
+    int refine;   /* test-time refinement steps after the network (sdc/refine.h; 0: none) */
 } sdc_sdc_options;
 
 typedef struct sdc_sdc_stats {
@@ -41,6 +47,7 @@ typedef struct sdc_sdc_stats {
     size_t quads;    /* quads (triangles = 2 * quads) */
     size_t clipped;  /* cells with an offset component clamped (linear head: outside [0,1];
                       * sigmoid head: saturated beyond the eps margin) */
+    double loss_start, loss_end;  /* with refine: L before and after refinement */
 } sdc_sdc_stats;
 
 /* Meshes g with the network `model` (3 outputs; sigmoid head = SDC, linear head = NDC). Any
@@ -70,6 +77,30 @@ size_t sdc_sdc_offsets_to_cell(const sdc_dual *d, const float *offsets, sdc_nn_h
 void sdc_sdc_cell_to_world(const sdc_grid *g, const sdc_dual *d, const float *cell, int strict,
                            float *world);
 
+/* ---- The residual head (SDC_NN_HEAD_RESIDUAL) ----------------------------------------------
+ * The network corrects a classical vertex instead of predicting one from nothing:
+ *   base   = the cell's Dual Contouring point (QEF of the grid's Hermite data, clamped into the
+ *            cell: sdc_dc_solve with clamp = 1), in cell units, clamped to
+ *            [SDC_SDC_BASE_EPS, 1 - SDC_SDC_BASE_EPS];
+ *   offset = sigmoid(logit(base) + head_scale * x), x the network's output.
+ * x = 0 gives the base itself; any x keeps the vertex strictly inside the cell (the sigmoid
+ * head's rule applies at test time). On smooth surfaces the QEF point is already accurate, so
+ * the network only has to learn the corrections (noise, sharp and thin features). The base is
+ * a constant of the input grid here: its gradient with respect to the grid values is not
+ * propagated (sdc_nn_backward's dvalues holds only the network's part). */
+
+/* base [ncells][3] of every active cell of d (built from g at level 0). Allocates nothing
+ * besides sdc_dc_solve's working memory; SDC_ERR_INVALID for NULL or a d not built from g. */
+sdc_status sdc_sdc_base_offsets(const sdc_grid *g, const sdc_dual *d, int threads, float *base);
+/* offsets[t] = sigmoid(logit(base[t]) + head_scale * x[t]), t < 3n (computed in double).
+ * offsets may alias x. */
+void sdc_sdc_residual_forward(const float *base, const float *x, float head_scale, size_t n,
+                              float *offsets);
+/* dx[t] = doffsets[t] * head_scale * o (1 - o), o = offsets[t] of the forward pass; dx may
+ * alias doffsets. */
+void sdc_sdc_residual_backward(const float *offsets, const float *doffsets, float head_scale,
+                               size_t n, float *dx);
+
 /* ---- Training helper ---------------------------------------------------------------------
  * One shape's forward pass, laid out for a training step:
  *   sdc_sdc_frame f;  sdc_sdc_frame_build(&f, model, input, 1, threads);
@@ -86,6 +117,9 @@ typedef struct sdc_sdc_frame {
     float *offsets;       /* dual.ncells*3: the network's outputs after the head */
     float *verts;         /* dual.ncells*3: cells + offsets (cell units, unclipped) */
     float *grad;          /* dual.ncells*3: scratch for dL/dverts (the caller fills it) */
+    float *base;          /* residual head only (else NULL): dual.ncells*3 base offsets; the
+                           * caller turns f.grad into the network's gradient with
+                           * sdc_sdc_residual_backward(f.offsets, f.grad, scale, n, f.grad) */
 } sdc_sdc_frame;
 
 /* Builds the connectivity and the plan (for_training: with the inverse maps backward needs)

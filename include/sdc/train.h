@@ -93,6 +93,14 @@ typedef struct sdc_train_config {
     long max_shapes;         /* max_shapes  training shapes used, first in manifest order (0: all) */
     long cache_mb;           /* cache_mb  grids kept in memory up to this many MiB (2048) */
     uint64_t seed;           /* seed      initialisation, shuffling, augmentation, noise (1) */
+    int residual;            /* residual  1: the residual head (a correction of the clamped
+                              * QEF point, sdc/sdcmesh.h; last layer zero-initialised) (0) */
+    int noise_uniform;       /* noise_uniform  1: each step's noise std is noise_std * u,
+                              * u uniform in [0,1) (0: always noise_std) */
+    double noise_clean;      /* noise_clean  fraction of steps with a clean input (0) */
+    int lr_cosine;           /* lr_cosine  1: cosine decay from lr to lr_min over max_steps
+                              * steps instead of the step schedule (needs max_steps) (0) */
+    double lr_min;           /* lr_min    the cosine schedule's final rate (0) */
 } sdc_train_config;
 
 /* The defaults above. */

@@ -193,12 +193,12 @@ sdc_status sdc_nn_model_read_mem(sdc_nn_model *m, const void *data, size_t size,
         cfg.channels[i + 1] = (int)oc;
     }
     uint32_t head = get_u32(p + off);
-    cfg.head = head == 1 ? SDC_NN_HEAD_SIGMOID : SDC_NN_HEAD_LINEAR;
+    cfg.head = head == 2 ? SDC_NN_HEAD_RESIDUAL : head == 1 ? SDC_NN_HEAD_SIGMOID : SDC_NN_HEAD_LINEAR;
     cfg.head_scale = u2f(get_u32(p + off + 4));
     cfg.leaky_slope = u2f(get_u32(p + off + 8));
     cfg.input_clip = u2f(get_u32(p + off + 12));
     cfg.pad_value = u2f(get_u32(p + off + 16));
-    if (head > 1)
+    if (head > 2)
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)off, "unknown head type %u", head);
     if (sdc_nn_config_check(&cfg))
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)off + 4,

@@ -38,7 +38,8 @@ sdc_status sdc_nn_config_check(const sdc_nn_config *cfg)
         if (cfg->channels[i + 1] < 1 || cfg->channels[i + 1] > SDC_NN_MAX_CHANNELS)
             return SDC_ERR_INVALID;
     }
-    if (cfg->head != SDC_NN_HEAD_LINEAR && cfg->head != SDC_NN_HEAD_SIGMOID)
+    if (cfg->head != SDC_NN_HEAD_LINEAR && cfg->head != SDC_NN_HEAD_SIGMOID &&
+        cfg->head != SDC_NN_HEAD_RESIDUAL)
         return SDC_ERR_INVALID;
     if (!(isfinite(cfg->leaky_slope) && cfg->leaky_slope > 0.0f && cfg->leaky_slope <= 1.0f))
         return SDC_ERR_INVALID;
@@ -185,6 +186,14 @@ float sdc_nn_lr_step(float base, long epoch, long every, float factor)
 {
     if (every <= 0 || epoch < 0) return base;
     return (float)((double)base * pow((double)factor, (double)(epoch / every)));
+}
+
+double sdc_nn_lr_cosine(double base, double lr_min, long long step, long long steps)
+{
+    if (steps <= 0) return base;
+    if (step <= 0) return base;
+    if (step >= steps) return lr_min;
+    return lr_min + (base - lr_min) * 0.5 * (1.0 + cos(M_PI * (double)step / (double)steps));
 }
 
 float sdc_nn_grid_scale(const sdc_grid *g)

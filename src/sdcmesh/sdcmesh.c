@@ -15,7 +15,7 @@ size_t sdc_sdc_offsets_to_cell(const sdc_dual *d, const float *offsets, sdc_nn_h
 {
     size_t clipped = 0;
     double lo = 0.0, hi = 1.0;
-    if (head == SDC_NN_HEAD_SIGMOID) lo = SDC_SDC_OFFSET_EPS, hi = 1.0 - SDC_SDC_OFFSET_EPS;
+    if (head != SDC_NN_HEAD_LINEAR) lo = SDC_SDC_OFFSET_EPS, hi = 1.0 - SDC_SDC_OFFSET_EPS;
     for (size_t c = 0; c < d->ncells; c++) {
         int cl = 0;
         for (int a = 0; a < 3; a++) {
@@ -62,6 +62,7 @@ void sdc_sdc_frame_free(sdc_sdc_frame *f)
     free(f->offsets);
     free(f->verts);
     free(f->grad);
+    free(f->base);
     memset(f, 0, sizeof *f);
 }
 
@@ -106,7 +107,13 @@ sdc_status sdc_sdc_frame_build(sdc_sdc_frame *f, const sdc_nn_model *model,
     f->offsets = malloc((n ? n : 1) * 3 * sizeof(float));
     f->verts = malloc((n ? n : 1) * 3 * sizeof(float));
     f->grad = calloc((n ? n : 1) * 3, sizeof(float));
-    if (!f->offsets || !f->verts || !f->grad) {
+    if (model->cfg.head == SDC_NN_HEAD_RESIDUAL) {
+        f->base = malloc((n ? n : 1) * 3 * sizeof(float));
+        if (f->base && n) st = sdc_sdc_base_offsets(input, &f->dual, threads, f->base);
+        if (st) goto fail;
+    }
+    if (!f->offsets || !f->verts || !f->grad ||
+        (model->cfg.head == SDC_NN_HEAD_RESIDUAL && !f->base)) {
         st = SDC_ERR_NOMEM;
         goto fail;
     }
@@ -129,6 +136,10 @@ sdc_status sdc_sdc_frame_forward(sdc_sdc_frame *f, const sdc_nn_model *model, sd
     if (st) return st;
     for (size_t i = 0; i < 3 * n; i++)
         if (!isfinite(f->offsets[i])) return SDC_ERR_NUMERIC;
+    if (model->cfg.head == SDC_NN_HEAD_RESIDUAL) {
+        if (!f->base) return SDC_ERR_INVALID;
+        sdc_sdc_residual_forward(f->base, f->offsets, model->cfg.head_scale, n, f->offsets);
+    }
     sdc_sdc_offsets_to_cell(&f->dual, f->offsets, model->cfg.head, 0, f->verts);
     return SDC_OK;
 }
@@ -142,7 +153,7 @@ sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
     if (!g || !g->values) return SDC_ERR_INVALID;
     sdc_status st = check_model(model);
     if (st) return st;
-    sdc_sdc_options o = { 0.0f, 1 };
+    sdc_sdc_options o = { 0.0f, 1, 0 };
     if (opt) o = *opt;
     if (!isfinite(o.level)) return SDC_ERR_INVALID;
     int nt = o.threads > 0 ? o.threads : 1;
@@ -177,9 +188,20 @@ sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
         if (st) goto done;
         st = sdc_sdc_frame_forward(&f, model, &ws, in, nt);
         if (st) goto done;
+        if (o.refine > 0) {
+            /* the network's offsets, inside their cells, as the start of the refinement */
+            sdc_refine_options ro;
+            sdc_refine_options_default(&ro);
+            ro.iters = o.refine;
+            ro.threads = nt;
+            sdc_refine_stats rs;
+            st = sdc_refine_offsets(in, &f.dual, &ro, f.offsets, &rs);
+            if (st) goto done;
+            if (stats) stats->loss_start = rs.loss_start, stats->loss_end = rs.loss_end;
+        }
         /* Test-time rule of the head, then world coordinates (strictly inside for SDC). */
         clipped = sdc_sdc_offsets_to_cell(&f.dual, f.offsets, model->cfg.head, 1, f.verts);
-        sdc_sdc_cell_to_world(g, &f.dual, f.verts, model->cfg.head == SDC_NN_HEAD_SIGMOID,
+        sdc_sdc_cell_to_world(g, &f.dual, f.verts, model->cfg.head != SDC_NN_HEAD_LINEAR,
                               f.verts);
     }
     st = sdc_dual_to_mesh(&f.dual, f.verts, out);

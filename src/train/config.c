@@ -73,6 +73,11 @@ static const key_def keys[] = {
     { "max_shapes", K_LONG, F(max_shapes), 0, 1e12 },
     { "cache_mb", K_LONG, F(cache_mb), 0, 1e9 },
     { "seed", K_U64, F(seed), 0, 0 },
+    { "residual", K_INT, F(residual), 0, 1 },
+    { "noise_uniform", K_INT, F(noise_uniform), 0, 1 },
+    { "noise_clean", K_DOUBLE, F(noise_clean), 0.0, 1.0 },
+    { "lr_cosine", K_INT, F(lr_cosine), 0, 1 },
+    { "lr_min", K_DOUBLE, F(lr_min), 0.0, 10.0 },
 };
 #undef F
 #define NKEYS (sizeof keys / sizeof keys[0])
@@ -250,6 +255,15 @@ sdc_status sdc_train_config_check(const sdc_train_config *c, sdc_diag *diag)
         if (c->res[i] < 2 || c->res[i] > 4096)
             return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "resolutions: %d is not in 2..4096",
                              c->res[i]);
+    if (c->lr_cosine && c->max_steps <= 0)
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
+                         "lr_cosine = 1 needs max_steps > 0 (the schedule's length)");
+    if (c->lr_cosine && c->lr_min > c->lr)
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "lr_min = %g is above lr = %g",
+                         c->lr_min, c->lr);
+    if (c->residual && c->supervised)
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
+                         "residual = 1 is for the self-supervised SDC (supervised = 0)");
     return SDC_OK;
 }
 

@@ -399,6 +399,28 @@ static double mean_spacing(const sdc_grid *g)
     return (g->spacing[0] + g->spacing[1] + g->spacing[2]) / 3.0;
 }
 
+/* The step's noise std in cells, from bits of its noise key (no extra draws, so a run with
+ * the default fixed level draws exactly what it always did): clean with probability
+ * noise_clean (the low 24 bits), else noise_std, times u in [0,1) (the high 32 bits) when
+ * noise_uniform. */
+static double step_noise_std(const sdc_train_config *c, uint64_t key)
+{
+    if (c->noise_clean > 0.0 && (double)(key & 0xffffffu) * 0x1p-24 < c->noise_clean) return 0.0;
+    if (c->noise_uniform) return c->noise_std * (double)(key >> 32) * 0x1p-32;
+    return c->noise_std;
+}
+
+/* residual head: base offsets of the dual's cells on grid g, then offsets = the head of the
+ * raw outputs x (in place); base is scratch [ncells*3] */
+static sdc_status residual_head(const session *S, const sdc_grid *g, const sdc_dual *d,
+                                float *x, float *base)
+{
+    sdc_status st = sdc_sdc_base_offsets(g, d, S->threads, base);
+    if (st) return st;
+    sdc_sdc_residual_forward(base, x, S->model.cfg.head_scale, d->ncells, x);
+    return SDC_OK;
+}
+
 /* One training step on item `it`. *cells_out = active cells (0: nothing to learn, skipped). */
 static sdc_status train_step(session *S, item *it, double lr, sdc_loss_terms *terms,
                              size_t *cells_out)
@@ -432,7 +454,8 @@ static sdc_status train_step(session *S, item *it, double lr, sdc_loss_terms *te
     /* 2. noise on a copy: the input */
     st = sdc__train_grid_copy(&input, &target);
     if (st) goto done;
-    sdc_train_add_noise(&input, S->cfg.noise_std * mean_spacing(&input), noise_key, S->threads);
+    sdc_train_add_noise(&input, step_noise_std(&S->cfg, noise_key) * mean_spacing(&input),
+                        noise_key, S->threads);
     /* 3. crop */
     const sdc_grid *tg = &target, *ig = &input, *og = &input;
     size_t off[3] = { 0, 0, 0 }, clo[3] = { 0, 0, 0 };
@@ -473,15 +496,22 @@ static sdc_status train_step(session *S, item *it, double lr, sdc_loss_terms *te
     if (d.ncells == 0) goto done;
     /* 5. network: vertex = cell + offset */
     size_t n3 = d.ncells * 3;
-    buf = malloc(3 * n3 * sizeof(float));
+    buf = malloc(4 * n3 * sizeof(float));
     tmask = malloc(d.ncells);
     if (!buf || !tmask) {
         st = SDC_ERR_NOMEM;
         goto done;
     }
-    float *verts = buf, *grad = buf + n3, *toff = buf + 2 * n3;
+    float *verts = buf, *grad = buf + n3, *toff = buf + 2 * n3, *rbase = buf + 3 * n3;
     st = net_forward(S, og, &d, off, 1, &plan, &ws, verts);
     if (st) goto done;
+    const int residual = S->model.cfg.head == SDC_NN_HEAD_RESIDUAL;
+    if (residual) {
+        /* offsets = sigmoid(logit(clamped QEF point of the noisy input) + s x); kept in toff
+         * for the backward pass */
+        if ((st = residual_head(S, ig, &d, verts, rbase))) goto done;
+        memcpy(toff, verts, n3 * sizeof(float));
+    }
     if (S->cfg.supervised) {
         /* 6'. NDC: masked MSE of the raw offsets against the ground truth under the same
          * symmetry and crop; cells of the noisy connectivity without a clean target are out */
@@ -502,6 +532,8 @@ static sdc_status train_step(session *S, item *it, double lr, sdc_loss_terms *te
         loss_options(S, &lo_);
         st = S->hooks->loss(S->hooks->loss_ctx, ig, tg, &d, verts, &lo_, terms, grad);
         if (st) goto done;
+        if (residual)
+            sdc_sdc_residual_backward(toff, grad, S->model.cfg.head_scale, d.ncells, grad);
     }
     sdc_nn_model_zero_grad(&S->model);
     st = sdc_nn_backward(&S->model, &plan, &ws, og, sdc_nn_grid_scale(og), grad, NULL,
@@ -546,6 +578,11 @@ static sdc_status infer(session *S, const sdc_grid *g, sdc_dual *d, float **vert
     st = net_forward(S, g, d, off, 0, &plan, &ws, v);
     sdc_nn_ws_free(&ws);
     sdc_nn_plan_free(&plan);
+    if (!st && S->model.cfg.head == SDC_NN_HEAD_RESIDUAL) {
+        float *base = malloc(d->ncells * 3 * sizeof(float));
+        st = base ? residual_head(S, g, d, v, base) : SDC_ERR_NOMEM;
+        free(base);
+    }
     if (!st && offsets) {
         *offsets = malloc(d->ncells * 3 * sizeof(float));
         if (!*offsets) st = SDC_ERR_NOMEM;
@@ -732,7 +769,7 @@ static sdc_status validate(session *S, sdc_train_event *ev)
         sdc_eval_options eo;
         eval_opts(S, &eo, have_gt);
         sdc_eval_result r;
-        sdc_sdc_options so = { 0.0f, S->threads };
+        sdc_sdc_options so = { 0.0f, S->threads, 0 };
         st = sdc_dual_build(g, 0.0f, S->threads, &d);
         /* the mesh `sdc mesh --model` would give (the test-time eps margin included) */
         if (!st && d.nquads) st = sdc_sdc_extract(g, &S->model, &so, &pred, NULL);
@@ -1094,7 +1131,8 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
         goto fail;
     }
     sdc_nn_config nc;
-    const sdc_nn_head head = cfg->supervised ? SDC_NN_HEAD_LINEAR : SDC_NN_HEAD_SIGMOID;
+    const sdc_nn_head head = cfg->supervised ? SDC_NN_HEAD_LINEAR
+                             : cfg->residual ? SDC_NN_HEAD_RESIDUAL : SDC_NN_HEAD_SIGMOID;
     sdc_nn_config_ndc(&nc, cfg->width, head);
     nc.head_scale = (float)cfg->head_scale;
     S->K = sdc_nn_config_conv3_count(&nc);
@@ -1117,6 +1155,12 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
             goto fail;
         }
         sdc_nn_model_init_params(&S->model, cfg->seed);
+        if (cfg->residual) {
+            /* the residual head starts at the classical vertex: x = 0 gives the base */
+            int L = nc.nlayers;
+            size_t a = S->model.w_off[L - 1], b = S->model.b_off[L - 1] + (size_t)nc.channels[L];
+            memset(S->model.params + a, 0, (b - a) * sizeof(float));
+        }
         sdc__pcg32_seed(&S->rng, sdc__train_mix64(cfg->seed ^ 0x57e9ull), 0x5dc7);
         S->log = fopen(S->path_log, "w");
         S->valf = fopen(S->path_val, "w");
@@ -1198,7 +1242,9 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
             S->order_epoch = S->epoch;
         }
         item *it = &S->train[S->order[S->pos]];
-        double lr = sdc_nn_lr_step((float)cfg->lr, S->epoch, cfg->lr_every, (float)cfg->lr_factor);
+        double lr = cfg->lr_cosine
+                        ? sdc_nn_lr_cosine(cfg->lr, cfg->lr_min, S->step, cfg->max_steps)
+                        : sdc_nn_lr_step((float)cfg->lr, S->epoch, cfg->lr_every, (float)cfg->lr_factor);
         sdc_loss_terms terms;
         size_t cells = 0;
         st = train_step(S, it, lr, &terms, &cells);

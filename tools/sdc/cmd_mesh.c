@@ -7,7 +7,7 @@
 static void mesh_usage(FILE *f)
 {
     fprintf(f,
-            "usage: sdc mesh IN -o OUT [--method sdc|ndc|mc|dc] [--model FILE] [--level L] [--clamp]\n"
+            "usage: sdc mesh IN -o OUT [--method sdc|ndc|mc|dc] [--model FILE] [--level L] [--clamp] [--refine [N]]\n"
             "                [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX] [--threads N] [--quiet]\n"
             "\n"
             "Meshes the level set of a signed distance grid (negative inside).\n"
@@ -19,9 +19,12 @@ static void mesh_usage(FILE *f)
             "                  mc: Marching Cubes (Lewiner MC33, topologically consistent)\n"
             "                  dc: Dual Contouring (QEF from grid gradients)\n"
             "  --model FILE    sdc/ndc: another vertex network (model file, docs/model-format.md;\n"
-            "                  a sigmoid head meshes as SDC, a linear head as NDC)\n"
+            "                  a sigmoid or residual head meshes as SDC, a linear head as NDC)\n"
             "  --level L       iso-level [default: 0]\n"
             "  --clamp         dc only: keep every vertex inside its cell\n"
+            "  --refine [N]    sdc/ndc: then minimise the self-supervised loss of this grid over\n"
+            "                  the vertices for N steps (Adam; vertices stay in their cells)\n"
+            "                  [default N: 30]; slower, closer to the surface (docs/refine.md)\n"
             "  --no-weld       mc only: keep the coincident vertices and zero-area triangles MC\n"
             "                  makes at nodes exactly on the level (skimage's output); by\n"
             "                  default they are welded (sdc_mesh_weld)\n"
@@ -38,6 +41,7 @@ int cmd_mesh(int argc, char **argv)
     double level = 0.0, lo[3], hi[3];
     int clamp = 0, have_bounds = 0, quiet = 0, weld = 1;
     long threads = cli_default_threads();
+    long refine = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (cli_is_help(a)) {
@@ -59,6 +63,14 @@ int cmd_mesh(int argc, char **argv)
             }
         } else if (strcmp(a, "--clamp") == 0) {
             clamp = 1;
+        } else if (strcmp(a, "--refine") == 0) {
+            refine = SDC_REFINE_DEFAULT_ITERS;
+            if (i + 1 < argc && argv[i + 1][0] >= '0' && argv[i + 1][0] <= '9') {
+                if (cli_parse_long(argv[++i], 0, 100000, &refine)) {
+                    cli_error("--refine takes an optional step count in 0..100000");
+                    return 2;
+                }
+            }
         } else if (strcmp(a, "--no-weld") == 0) {
             weld = 0;
         } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
@@ -101,6 +113,10 @@ int cmd_mesh(int argc, char **argv)
         cli_error("mesh: --no-weld applies to --method mc only");
         return 2;
     }
+    if (refine && !is_sdc) {
+        cli_error("mesh: --refine applies to --method sdc or ndc only");
+        return 2;
+    }
     if (clamp && !is_dc) {
         cli_error("mesh: --clamp applies to --method dc only");
         return 2;
@@ -120,8 +136,8 @@ int cmd_mesh(int argc, char **argv)
             else cli_error("mesh: %s (pass --model FILE)", md.msg);
             return 1;
         }
-        sdc_nn_head want = is_ndc ? SDC_NN_HEAD_LINEAR : SDC_NN_HEAD_SIGMOID;
-        if (!model_path && model.cfg.head != want) {
+        int linear = model.cfg.head == SDC_NN_HEAD_LINEAR;
+        if (!model_path && linear != is_ndc) {
             cli_error("mesh: the built-in model '%s' has the wrong head", builtin);
             sdc_nn_model_free(&model);
             return 1;
@@ -137,12 +153,18 @@ int cmd_mesh(int argc, char **argv)
     char stats[256] = "";
     double t0 = cli_now();
     if (is_sdc) {
-        sdc_sdc_options o = { (float)level, (int)threads };
+        sdc_sdc_options o = { (float)level, (int)threads, (int)refine };
         sdc_sdc_stats s;
         st = sdc_sdc_extract(&g, &model, &o, &m, &s);
-        if (!st)
-            snprintf(stats, sizeof stats, "%s: %zu cells, %zu clipped",
-                     model.cfg.head == SDC_NN_HEAD_SIGMOID ? "sdc" : "ndc", s.cells, s.clipped);
+        if (!st) {
+            int k = snprintf(stats, sizeof stats, "%s: %zu cells, %zu clipped",
+                             model.cfg.head != SDC_NN_HEAD_LINEAR ? "sdc" : "ndc", s.cells,
+                             s.clipped);
+            if (refine && k > 0 && (size_t)k < sizeof stats)
+                snprintf(stats + k, sizeof stats - (size_t)k,
+                         "; refined %ld steps, L %.6g -> %.6g", refine, s.loss_start,
+                         s.loss_end);
+        }
     } else if (is_dc) {
         sdc_dc_options o = { (float)level, clamp, 0.0, (int)threads };
         sdc_dc_stats s;
