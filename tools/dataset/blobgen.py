@@ -147,6 +147,10 @@ def make(seed, out, sdc):
     for i in range(RES):  # slab by slab: bounded memory
         pts = np.stack(np.meshgrid(ax[0][i:i + 1], ax[1], ax[2], indexing="ij"), -1)
         grid[i] = field(P, pts)[0]
+    # keep every node off the zero level by 1/500 cell: a crossing at (or within float
+    # rounding of) a node makes coincident MC vertices and zero-area triangles
+    small = 0.002 * (hi - lo).max() / (RES - 1)
+    grid = np.where(np.abs(grid) < small, np.where(grid < 0, -small, small), grid).astype(np.float32)
     with tempfile.TemporaryDirectory() as td:
         npy = os.path.join(td, "g.npy")
         np.save(npy, grid)
