@@ -1,6 +1,7 @@
 /* sdc/metrics.h - evaluation of a predicted mesh against a ground-truth mesh: the metrics of
  * the SDC paper (CD, NC, ECD, SI, LSD-P, LSD-A, 3D IoU), NDC's F1 and edge F1, exact
- * point-to-surface distances, and mesh quality statistics. docs/metrics.md pins every
+ * point-to-surface distances, mesh quality statistics, and the signed offsets of predicted
+ * vertices by region (flat, curved, sharp). docs/metrics.md pins every
  * definition; this header is the contract.
  *
  * Units: every distance in a result is in the meshes' own units (after the optional
@@ -177,6 +178,88 @@ typedef struct sdc_eval_result {
  * only on success. */
 sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_options *opt,
                     sdc_eval_result *out, sdc_diag *diag);
+
+/* ---- vertex offsets: where predicted vertices go wrong (src/metrics/vertex_offsets.c) ---- */
+
+/* The region of the ground truth around the GT point nearest to a predicted vertex. */
+typedef enum sdc_region {
+    SDC_REGION_FLAT = 0,   /* neither of the below */
+    SDC_REGION_CURVED = 1, /* not sharp, and the GT normals within r turn by more than
+                            * curved_deg */
+    SDC_REGION_SHARP = 2,  /* within r of a sharp GT edge */
+    SDC_REGION_COUNT = 3,
+    SDC_REGION_NONE = 255  /* per-vertex output of a vertex no triangle references */
+} sdc_region;
+
+/* Zero-initialised fields take the defaults noted; radius has none. */
+typedef struct sdc_vertex_offset_options {
+    double radius;       /* r, in the evaluation frame (after normalisation): > 0, finite */
+    double sharp_cos;    /* a GT edge is sharp when cos(angle between its faces' normals) <
+                          * sharp_cos; <= 0 means 0.2, sdc_eval's edge_cos (a turn of more
+                          * than 78.5 degrees); at most 1 */
+    double curved_deg;   /* curved-region threshold in degrees; <= 0 means 2; below 90.
+                          * Low on purpose: Marching Cubes is exact on planes, so "flat" means
+                          * planar within r; a sphere of radius 22 cells turns by 3-4 degrees
+                          * within r = 1 cell (and would be "flat" at 10) */
+    double winding_beta; /* sign test accuracy (sdc_bvh_winding); <= 0 means 2 */
+    int threads;         /* <= 0 means 1 */
+    sdc_eval_normalize normalize; /* the frame, exactly as sdc_eval's option */
+    double margin;       /* for NORMALIZE_GT_SDF; <= 0 means SDC_SDF_DEFAULT_MARGIN (1/32) */
+} sdc_vertex_offset_options;
+
+/* Signed offsets of one set of vertices. Every field but count is NaN when count is 0. */
+typedef struct sdc_offset_stats {
+    size_t count;
+    double bias;     /* mean signed offset */
+    double std;      /* spread: sqrt(mean (offset - bias)^2), the population deviation */
+    double mean_abs; /* mean |offset| */
+    double max_abs;  /* largest |offset| */
+} sdc_offset_stats;
+
+typedef struct sdc_vertex_offset_result {
+    sdc_offset_stats region[SDC_REGION_COUNT]; /* indexed by sdc_region */
+    sdc_offset_stats all;                      /* every measured vertex */
+    size_t unreferenced;   /* predicted vertices no triangle references (not measured) */
+    size_t gt_sharp_edges; /* undirected GT edges found sharp */
+    double radius;         /* r as used */
+    double pred_scale, pred_translate[3]; /* the frame: x' = scale x + translate per mesh */
+    double gt_scale, gt_translate[3];
+} sdc_vertex_offset_result;
+
+/* The signed offset of every predicted vertex from the ground-truth surface, summarised by the
+ * region of the GT it lands on (docs/metrics.md, "Vertex offsets").
+ *
+ * Both meshes are first mapped into the evaluation frame of opt->normalize (the transforms of
+ * sdc_eval, reported in *out). For each vertex p of pred referenced by a triangle:
+ *  - offset = the exact distance from p to the nearest GT triangle (sdc_bvh_nearest), negative
+ *    when p is inside the GT: generalised winding number >= 0.5 (sdc_bvh_winding with
+ *    winding_beta; robust to GT holes and soups). c is the nearest GT point.
+ *  - region: SHARP when c is within r (<=) of a sharp GT edge: an edge with two or more
+ *    non-degenerate faces, two of which have unit normals n_i, n_j with n_i . n_j < sharp_cos
+ *    (a face pair traversing the edge in the same direction, misoriented, has one normal
+ *    flipped first); boundary edges are never sharp. Edges join faces by vertex position
+ *    (float equality), so unwelded copies of a vertex still share their edges. Else CURVED
+ *    when some non-degenerate GT triangle within r of c has |n . n0| < cos(curved_deg), n0
+ *    the normal of the GT triangle holding c (when that one has zero area, of the nearest
+ *    non-degenerate triangle to c, lowest index on ties); |cos| so the far side of a wall
+ *    thinner than r does not count. Else FLAT. Zero-area GT triangles have no normal and
+ *    never count.
+ * Per region and over all: count, bias (mean), std, mean |offset|, max |offset|, in the
+ * evaluation frame's units. Sums are in double over fixed chunks in vertex order
+ * (deterministic for any thread count; every vertex is independent).
+ *
+ * offset (pred->nv doubles) and region (pred->nv bytes) are optional caller buffers (NULL for
+ * none) receiving the per-vertex values, NaN and SDC_REGION_NONE for unreferenced vertices.
+ * Errors (diag names which mesh and why; outputs unspecified): SDC_ERR_INVALID for NULL
+ * pred, gt, opt or out, an empty mesh (no triangles), an index >= nv, a GT without a
+ * triangle of non-zero area, or bad options (radius not > 0 and finite, sharp_cos > 1,
+ * curved_deg >= 90, margin >= 0.5, an unknown normalisation); SDC_ERR_NUMERIC for a
+ * non-finite coordinate in either mesh; SDC_ERR_RANGE (2^32 triangles or more);
+ * SDC_ERR_NOMEM. Read-only on both meshes; never prints. */
+sdc_status sdc_vertex_offsets(const sdc_mesh *pred, const sdc_mesh *gt,
+                              const sdc_vertex_offset_options *opt,
+                              sdc_vertex_offset_result *out, double *offset, uint8_t *region,
+                              sdc_diag *diag);
 
 #ifdef __cplusplus
 }

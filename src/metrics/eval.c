@@ -14,41 +14,7 @@
 #include "core/diag.h"
 #include "metrics/metrics_internal.h"
 
-typedef struct xform {
-    double s, t[3];
-} xform;
-
-static sdc_status check_mesh(const sdc_mesh *m, const char *which, sdc_diag *diag)
-{
-    if (!m) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no %s mesh", which);
-    if (m->nt == 0)
-        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the %s mesh is empty (no triangles)",
-                         which);
-    sdc_diag d;
-    memset(&d, 0, sizeof d);
-    sdc_status st = sdc_mesh_validate(m, &d);
-    if (st) return sdc__fail(diag, st, 0, -1, "the %s mesh is invalid: %s", which, d.msg);
-    if (m->nt >= UINT32_MAX)
-        return sdc__fail(diag, SDC_ERR_RANGE, 0, -1, "the %s mesh has too many triangles", which);
-    return SDC_OK;
-}
-
-/* Bounding box of the referenced vertices under x -> s x + t. */
-static void ref_bounds(const sdc_mesh *m, const xform *x, double lo[3], double hi[3])
-{
-    for (int a = 0; a < 3; a++) {
-        lo[a] = INFINITY;
-        hi[a] = -INFINITY;
-    }
-    for (size_t i = 0; i < 3 * m->nt; i++) {
-        const float *p = m->verts + 3 * (size_t)m->tris[i];
-        for (int a = 0; a < 3; a++) {
-            double v = x->s * (double)p[a] + x->t[a];
-            lo[a] = fmin(lo[a], v);
-            hi[a] = fmax(hi[a], v);
-        }
-    }
-}
+typedef sdc__xform xform;
 
 /* Mean of sqrt(d2[i]) over i (deterministic). */
 static double mean_sqrt(const double *d2, size_t n, double *tmp, int threads)
@@ -161,8 +127,8 @@ sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_opt
                     sdc_eval_result *out, sdc_diag *diag)
 {
     if (!out) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no result");
-    sdc_status st = check_mesh(pred, "predicted", diag);
-    if (!st) st = check_mesh(gt, "ground-truth", diag);
+    sdc_status st = sdc__metrics_check_mesh(pred, "predicted", diag);
+    if (!st) st = sdc__metrics_check_mesh(gt, "ground-truth", diag);
     if (st) return st;
     sdc_eval_options o;
     memset(&o, 0, sizeof o);
@@ -186,28 +152,9 @@ sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_opt
 
     sdc_eval_result r;
     memset(&r, 0, sizeof r);
-    xform xp = { 1, { 0, 0, 0 } }, xg = xp;
-    if (o.normalize == SDC_EVAL_NORMALIZE_GT_DIAG) {
-        double lo[3], hi[3];
-        ref_bounds(gt, &xg, lo, hi);
-        double d2 = 0;
-        for (int a = 0; a < 3; a++) d2 += (hi[a] - lo[a]) * (hi[a] - lo[a]);
-        if (!(d2 > 0))
-            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
-                             "the ground-truth mesh has an empty bounding box");
-        xg.s = 1.0 / sqrt(d2);
-        for (int a = 0; a < 3; a++) xg.t[a] = -0.5 * (lo[a] + hi[a]) * xg.s;
-        xp = xg;
-    } else if (o.normalize == SDC_EVAL_NORMALIZE_GT_SDF) {
-        sdc_sdf_transform xf;
-        st = sdc_sdf_normalize(gt, o.margin, &xf, diag);
-        if (st) return st;
-        xg.s = xf.scale;
-        for (int a = 0; a < 3; a++) xg.t[a] = xf.translate[a];
-    } else if (o.normalize != SDC_EVAL_NORMALIZE_NONE) {
-        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "unknown normalisation %d",
-                         (int)o.normalize);
-    }
+    xform xp, xg;
+    st = sdc__metrics_frame(gt, o.normalize, o.margin, &xp, &xg, diag);
+    if (st) return st;
     r.samples = n;
     r.pred_scale = xp.s;
     r.gt_scale = xg.s;
@@ -332,7 +279,7 @@ sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_opt
     /* The evaluation cube: the GT's bounding box, centred, side 1.1 x its largest extent. */
     {
         double lo[3], hi[3], ext = 0;
-        ref_bounds(gt, &xg, lo, hi);
+        sdc__metrics_ref_bounds(gt, &xg, lo, hi);
         for (int a = 0; a < 3; a++) ext = fmax(ext, hi[a] - lo[a]);
         if (!(ext > 0)) ext = 1;
         double side = 1.1 * ext;

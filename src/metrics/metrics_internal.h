@@ -5,6 +5,8 @@
 #include <stddef.h>
 #include <stdint.h>
 #include "sdc/status.h"
+#include "sdc/mesh.h"
+#include "sdc/metrics.h"
 
 /* Sums are taken over fixed chunks of this many items, reduced in chunk order, so they do
  * not depend on the thread count. */
@@ -25,5 +27,22 @@ uint64_t sdc__stream_key(uint64_t seed, uint64_t stream);
  * answers nearest-neighbour queries, not radius queries). */
 sdc_status sdc__edge_points(const double *pts, const double *nrm, size_t n, double r,
                             double cos_thr, int threads, uint8_t *flag, size_t *count);
+
+/* ---- the evaluation frame (frame.c), shared by sdc_eval and sdc_vertex_offsets ---- */
+
+/* x' = s x + t. */
+typedef struct sdc__xform {
+    double s, t[3];
+} sdc__xform;
+
+/* NULL, no triangles, non-finite coordinates (SDC_ERR_NUMERIC), bad indices, too many
+ * triangles; diag names `which` mesh ("predicted", "ground-truth"). */
+sdc_status sdc__metrics_check_mesh(const sdc_mesh *m, const char *which, sdc_diag *diag);
+/* Bounding box of the vertices that triangles reference, under x. */
+void sdc__metrics_ref_bounds(const sdc_mesh *m, const sdc__xform *x, double lo[3], double hi[3]);
+/* The maps of the prediction (xp) and the GT (xg) for a normalisation (sdc_eval_normalize;
+ * margin already resolved). gt must have passed sdc__metrics_check_mesh. */
+sdc_status sdc__metrics_frame(const sdc_mesh *gt, sdc_eval_normalize normalize, double margin,
+                              sdc__xform *xp, sdc__xform *xg, sdc_diag *diag);
 
 #endif

@@ -1,7 +1,7 @@
 #!/bin/sh
 # End-to-end tests of 'sdc eval': usage errors, bad and empty meshes, one pair (text, JSON,
-# CSV), determinism across thread counts, batch mode over folders and a manifest with bad
-# entries reported and skipped. Prints "N passed, N failed".
+# CSV), determinism across thread counts, vertex offsets, batch mode over folders and a
+# manifest with bad entries reported and skipped. Prints "N passed, N failed".
 set -u
 . "$(dirname "$0")/lib/harness.sh"
 
@@ -38,6 +38,28 @@ expect 0 "$SDC" eval "$T/b.off" "$T/a.off" $FAST --csv "$T/one.csv"
 prints "lsd_a"
 if [ "$(wc -l <"$T/one.csv")" -eq 2 ] && head -1 "$T/one.csv" | grep -q '^name,pred,gt,status,error,cd,'; then ok; else bad "single-pair CSV"; fi
 
+# Vertex offsets: every vertex of b (the corners of the 0.31 box) is 0.01 sqrt(3) outside a,
+# at a's corners, on its 12 sharp edges; the other way round a's corners are 0.01 inside b's
+# faces, within r (the LSD-P cell, no --voff-res) of b's edges.
+expect 2 "$SDC" eval "$T/b.off" "$T/a.off" --voff-res 64; says "vertex-offsets"
+expect 2 "$SDC" eval "$T/b.off" "$T/a.off" --vertex-offsets --voff-curved 90; says "below 90"
+expect 0 "$SDC" eval "$T/b.off" "$T/a.off" $FAST --vertex-offsets --voff-res 64 --json
+prints '"voff_sharp_edges": 12'; prints '"voff_sharp_n": 8'; prints '"voff_flat_n": 0'
+prints '"voff_sharp_bias": 17.320'; prints '"voff_sharp_std": 0[,}]'; prints '"voff_sharp_bias_cells": 1.1085'
+prints '"voff_radius": 15.625'
+expect 0 "$SDC" eval "$T/a.off" "$T/b.off" $FAST --vertex-offsets --threads 1 --json
+sed 's/"seconds": [^,}]*//' "$T/out" >"$T/v1"
+prints '"voff_all_bias": -9.9999'; prints '"voff_all_bias_cells": null'
+expect 0 "$SDC" eval "$T/a.off" "$T/b.off" $FAST --vertex-offsets --threads 2 --json
+sed 's/"seconds": [^,}]*//' "$T/out" >"$T/v2"
+same "$T/v1" "$T/v2"
+expect 0 "$SDC" eval "$T/a.off" "$T/b.off" $FAST --vertex-offsets --voff-cell 0.01
+prints "vertex offsets"; prints "sharp GT edges"; prints "bias cells"
+# --normalize diag scales both meshes by 1 / a's diagonal (0.6 sqrt(3)): the offset becomes
+# 1/60, the cell scales with it and the offset in cells stays.
+expect 0 "$SDC" eval "$T/b.off" "$T/a.off" $FAST --vertex-offsets --voff-res 64 --normalize diag --json
+prints '"voff_sharp_bias_cells": 1.1085'; prints '"voff_sharp_bias": 16.666'
+
 # Batch over folders: a (ok), b (ok), bad (garbage prediction), lonely (no GT).
 mkdir -p "$T/pred" "$T/gt"
 # (gt/a.ply.off has the stem "a.ply": only the last extension is dropped, so it does not match)
@@ -52,6 +74,10 @@ prints "4 pairs: 2 evaluated, 2 failed"; prints "lonely: no ground-truth"; says 
 if [ "$(wc -l <"$T/batch.csv")" -eq 5 ] && grep -q '^bad,.*,failed,' "$T/batch.csv" && grep -q '^a,.*,ok,' "$T/batch.csv"; then ok; else bad "batch CSV"; cat "$T/batch.csv" >&2; fi
 expect 0 "$SDC" eval --pred-dir "$T/pred" --gt-dir "$T/gt" --json $FAST
 prints '"ok": 2, "failed": 2'
+expect 0 "$SDC" eval --pred-dir "$T/pred" --gt-dir "$T/gt" --csv "$T/voff.csv" --vertex-offsets $FAST
+prints "voff_sharp_bias"
+if head -1 "$T/voff.csv" | grep -q ',voff_flat_n,voff_flat_bias,voff_flat_std,' &&
+   grep -q '^b,.*,ok,' "$T/voff.csv" && ! head -1 "$T/batch.csv" | grep -q voff_; then ok; else bad "batch CSV with vertex offsets"; head -2 "$T/voff.csv" >&2; fi
 
 # Manifest: paths relative to its folder, comments, a line without a TAB.
 printf '# pred\tgt\npred/a.off\tgt/a.off\npred/b.off\tgt/b.off\nno-tab-here\n\n' >"$T/list.tsv"

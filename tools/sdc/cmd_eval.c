@@ -38,6 +38,19 @@ static void eval_usage(FILE *f)
             "  --iou-res N        IoU voxels per axis [default: 64]\n"
             "  --no-si            skip self-intersections;  --no-gt-si: of the GT only\n"
             "  --no-iou           skip IoU;  --no-lsdp: skip LSD-P\n"
+            "  --vertex-offsets   also the signed offset of every predicted vertex from the GT\n"
+            "                     (negative inside), its bias (mean) and spread (std) over\n"
+            "                     the vertices landing on flat, curved and sharp GT regions\n"
+            "                     (docs/metrics.md); adds the voff_* columns\n"
+            "  --voff-res N       the prediction was meshed from N cells across [-0.5, 0.5]\n"
+            "                     (a .npy's default frame): cell = 1/N in its coordinates\n"
+            "  --voff-cell H      the prediction's grid cell, in its coordinates; with a cell\n"
+            "                     the offsets are also printed in cells [default: unknown]\n"
+            "  --voff-radius R    region radius r in the evaluation frame [default: one cell,\n"
+            "                     else the LSD-P grid cell]; sharp: within r of a GT edge whose\n"
+            "                     faces turn by more than acos(--edge-cos) (78.5 degrees)\n"
+            "  --voff-curved D    curved: GT normals within r turn by more than D degrees\n"
+            "                     [default: 2]\n"
             "  --json             one JSON object (single pair), or the summary as JSON (batch)\n"
             "  --csv OUT          per-pair CSV (written atomically at the end)\n"
             "  --quiet            no progress bar\n");
@@ -96,6 +109,61 @@ static const column columns[] = {
     { "seconds", K_RAW, "evaluation time" },
 };
 #define NCOL (sizeof columns / sizeof columns[0])
+
+/* The --vertex-offsets columns, after the others: per region (flat, curved, sharp, all) the
+ * count, bias, std, mean |offset| (x 1e3) and bias and std in cells (empty without a cell). */
+#define VOFF_PER 6
+#define NVOFF (3 + 4 * VOFF_PER)
+static const char *const voff_region[4] = { "flat", "curved", "sharp", "all" };
+#define VOFF_REGION(R)                                                                      \
+    { "voff_" R "_n", K_INT, "predicted vertices whose nearest GT point is " R },              \
+    { "voff_" R "_bias", K_DIST, "mean signed offset from the GT (negative inside), " R },     \
+    { "voff_" R "_std", K_DIST, "spread: standard deviation of the signed offsets, " R },      \
+    { "voff_" R "_abs", K_DIST, "mean |offset|, " R },                                         \
+    { "voff_" R "_bias_cells", K_RAW, "bias in cells of the prediction's grid, " R },          \
+    { "voff_" R "_std_cells", K_RAW, "std in cells, " R }
+static const column voff_columns[] = {
+    { "voff_radius", K_DIST, "region radius r of the vertex offsets" },
+    { "voff_cell", K_DIST, "the prediction's grid cell in the evaluation frame (if known)" },
+    { "voff_sharp_edges", K_INT, "sharp GT edges" },
+    VOFF_REGION("flat"), VOFF_REGION("curved"), VOFF_REGION("sharp"), VOFF_REGION("all"),
+};
+#undef VOFF_REGION
+_Static_assert(sizeof voff_columns / sizeof voff_columns[0] == NVOFF, "voff column count");
+
+/* Column c of the whole table (the base columns, then the voff ones). */
+static const column *col_at(size_t c)
+{
+    return c < NCOL ? &columns[c] : &voff_columns[c - NCOL];
+}
+
+/* What eval_pair needs besides the evaluation options. */
+typedef struct eval_cfg {
+    sdc_eval_options o;
+    int voff;                       /* --vertex-offsets */
+    sdc_vertex_offset_options vo;   /* radius 0: one cell, else the LSD-P cell */
+    double cell;                    /* prediction's cell in its coordinates; 0 unknown */
+    size_t ncol;                    /* NCOL, or NCOL + NVOFF */
+} eval_cfg;
+
+/* The voff values (output units) of vr; cell_eval is the cell in the evaluation frame (NaN if
+ * unknown). */
+static void voff_values_of(const sdc_vertex_offset_result *vr, double cell_eval, double *v)
+{
+    v[0] = vr->radius * 1e3;
+    v[1] = cell_eval * 1e3;
+    v[2] = (double)vr->gt_sharp_edges;
+    for (int g = 0; g < 4; g++) {
+        const sdc_offset_stats *s = g < 3 ? &vr->region[g] : &vr->all;
+        double *w = v + 3 + g * VOFF_PER;
+        w[0] = (double)s->count;
+        w[1] = s->bias * 1e3;
+        w[2] = s->std * 1e3;
+        w[3] = s->mean_abs * 1e3;
+        w[4] = s->bias / cell_eval;
+        w[5] = s->std / cell_eval;
+    }
+}
 
 /* Column values in output units; NaN where undefined or skipped. */
 static void values_of(const sdc_eval_result *r, double seconds, double *v)
@@ -162,12 +230,12 @@ static sdc_status csv_put(sdc_sink *s, const char *x)
 }
 
 /* The CSV header line: name,pred,gt,status,error and one column per metric. */
-static void csv_header(sdc_sink *s)
+static void csv_header(sdc_sink *s, size_t ncol)
 {
     csv_put(s, "name,pred,gt,status,error");
-    for (size_t c = 0; c < NCOL; c++) {
+    for (size_t c = 0; c < ncol; c++) {
         csv_put(s, ",");
-        csv_put(s, columns[c].name);
+        csv_put(s, col_at(c)->name);
     }
     csv_put(s, "\n");
 }
@@ -185,10 +253,13 @@ typedef struct pair {
     const char *why;        /* set when the pair could not even be formed (missing GT) */
 } pair;
 
-/* Evaluates one pair: 0 and v filled, or -1 with why (a message). */
-static int eval_pair(const char *pred_path, const char *gt_path, const sdc_eval_options *o,
-                     sdc_eval_result *r, double *v, char *why, size_t nwhy)
+/* Evaluates one pair: 0 and v filled (cfg->ncol values; vr too with --vertex-offsets), or -1
+ * with why (a message). */
+static int eval_pair(const char *pred_path, const char *gt_path, const eval_cfg *cfg,
+                     sdc_eval_result *r, sdc_vertex_offset_result *vr, double *v, char *why,
+                     size_t nwhy)
 {
+    const sdc_eval_options *o = &cfg->o;
     sdc_mesh p = { 0 }, g = { 0 };
     sdc_diag d = { { 0 }, 0, -1 };
     int rc = -1;
@@ -205,6 +276,19 @@ static int eval_pair(const char *pred_path, const char *gt_path, const sdc_eval_
     }
     memset(&d, 0, sizeof d);
     st = sdc_eval(&p, &g, o, r, &d);
+    double cell_eval = NAN;
+    if (!st && cfg->voff) {
+        sdc_vertex_offset_options vo = cfg->vo;
+        vo.threads = o->threads;
+        vo.normalize = o->normalize;
+        vo.margin = o->margin;
+        vo.sharp_cos = o->edge_cos;
+        vo.winding_beta = o->winding_beta;
+        if (cfg->cell > 0) cell_eval = cfg->cell * r->pred_scale;
+        if (!(vo.radius > 0)) vo.radius = cfg->cell > 0 ? cell_eval : r->grid_cell;
+        memset(&d, 0, sizeof d);
+        st = sdc_vertex_offsets(&p, &g, &vo, vr, NULL, NULL, &d);
+    }
     if (st) {
         /* Name the file the message is about. */
         const char *msg = d.msg[0] ? d.msg : sdc_status_str(st);
@@ -214,6 +298,7 @@ static int eval_pair(const char *pred_path, const char *gt_path, const sdc_eval_
         goto done;
     }
     values_of(r, cli_now() - t0, v);
+    if (cfg->voff) voff_values_of(vr, cell_eval, v + NCOL);
     rc = 0;
 done:
     sdc_mesh_free(&p);
@@ -221,9 +306,39 @@ done:
     return rc;
 }
 
-static void print_text(const char *pred, const char *gt, const sdc_eval_options *o,
-                       const sdc_eval_result *r, const double *v)
+/* The --vertex-offsets table of the text output. */
+static void print_voff(const sdc_vertex_offset_result *vr, const double *w)
 {
+    int cells = isfinite(w[1]);
+    printf("vertex offsets: signed distance of each predicted vertex to the GT (negative "
+           "inside),\n  by the GT region at its nearest point; r = %.6g x1e-3", w[0]);
+    if (cells) printf(" = %.3g x the cell (%.6g x1e-3)", vr->radius / (w[1] * 1e-3), w[1]);
+    printf(", %zu sharp GT edges\n", vr->gt_sharp_edges);
+    printf("  %-8s %9s %12s %12s %12s %12s", "region", "vertices", "bias x1e-3", "std x1e-3",
+           "|off| x1e-3", "max x1e-3");
+    if (cells) printf(" %12s %12s", "bias cells", "std cells");
+    printf("\n");
+    for (int g = 0; g < 4; g++) {
+        const sdc_offset_stats *s = g < 3 ? &vr->region[g] : &vr->all;
+        printf("  %-8s %9zu", voff_region[g], s->count);
+        if (!s->count) {
+            printf(" %12s %12s %12s %12s\n", "-", "-", "-", "-");
+            continue;
+        }
+        printf(" %12.6g %12.6g %12.6g %12.6g", s->bias * 1e3, s->std * 1e3, s->mean_abs * 1e3,
+               s->max_abs * 1e3);
+        if (cells) printf(" %12.4g %12.4g", s->bias / (w[1] * 1e-3), s->std / (w[1] * 1e-3));
+        printf("\n");
+    }
+    if (vr->unreferenced)
+        printf("  (%zu unreferenced predicted vertices not measured)\n", vr->unreferenced);
+}
+
+static void print_text(const char *pred, const char *gt, const eval_cfg *cfg,
+                       const sdc_eval_result *r, const sdc_vertex_offset_result *vr,
+                       const double *v)
+{
+    const sdc_eval_options *o = &cfg->o;
     printf("%s vs %s (%zu samples per mesh, seed %llu)\n", pred, gt, r->samples,
            (unsigned long long)o->seed);
     for (size_t c = 0; c < NCOL; c++) {
@@ -236,11 +351,13 @@ static void print_text(const char *pred, const char *gt, const sdc_eval_options 
         printf("note: the ground truth has no edge points: ECD is 0 by convention\n");
     else if (r->ecd_case == SDC_ECD_NO_PRED_EDGES)
         printf("note: the prediction has no edge points: ECD is undefined; see edge_to_surface\n");
+    if (cfg->voff) print_voff(vr, v + NCOL);
 }
 
-static void print_json(const char *pred, const char *gt, const sdc_eval_options *o,
+static void print_json(const char *pred, const char *gt, const eval_cfg *cfg,
                        const sdc_eval_result *r, const double *v)
 {
+    const sdc_eval_options *o = &cfg->o;
     printf("{\"pred\": ");
     json_string(stdout, pred);
     printf(", \"gt\": ");
@@ -248,10 +365,11 @@ static void print_json(const char *pred, const char *gt, const sdc_eval_options 
     printf(", \"samples\": %zu, \"seed\": %llu, \"units\": {\"distances\": 1e-3, \"fractions\": "
            "\"percent\"}",
            r->samples, (unsigned long long)o->seed);
-    for (size_t c = 0; c < NCOL; c++) {
-        if (!isfinite(v[c])) printf(", \"%s\": null", columns[c].name);
-        else if (columns[c].kind == K_INT) printf(", \"%s\": %.0f", columns[c].name, v[c]);
-        else printf(", \"%s\": %.9g", columns[c].name, v[c]);
+    for (size_t c = 0; c < cfg->ncol; c++) {
+        const column *k = col_at(c);
+        if (!isfinite(v[c])) printf(", \"%s\": null", k->name);
+        else if (k->kind == K_INT) printf(", \"%s\": %.0f", k->name, v[c]);
+        else printf(", \"%s\": %.9g", k->name, v[c]);
     }
     printf("}\n");
 }
@@ -435,15 +553,16 @@ static void progress(size_t done, size_t total, const char *name)
     fflush(stderr);
 }
 
-static int run_batch(pair *v, size_t n, const sdc_eval_options *o, const char *csv, int json,
+static int run_batch(pair *v, size_t n, const eval_cfg *cfg, const char *csv, int json,
                      int quiet)
 {
+    const size_t ncol = cfg->ncol;
     sdc_membuf buf = { 0 };
     sdc_sink s = sdc_membuf_sink(&buf);
-    csv_header(&s);
-    double *sum = calloc(NCOL, sizeof *sum);
-    size_t *cnt = calloc(NCOL, sizeof *cnt);
-    double *val = malloc(NCOL * sizeof *val);
+    csv_header(&s, ncol);
+    double *sum = calloc(ncol, sizeof *sum);
+    size_t *cnt = calloc(ncol, sizeof *cnt);
+    double *val = malloc(ncol * sizeof *val);
     char **why = calloc(n ? n : 1, sizeof *why);
     if (!sum || !cnt || !val || !why) {
         cli_error("out of memory");
@@ -455,10 +574,11 @@ static int run_batch(pair *v, size_t n, const sdc_eval_options *o, const char *c
         if (bar) progress(i, n, v[i].name);
         char msg[512] = "";
         sdc_eval_result r;
+        sdc_vertex_offset_result vr;
         int rc = -1;
         if (v[i].why) snprintf(msg, sizeof msg, "%s", v[i].why);
         else if (!v[i].name || !v[i].pred || !v[i].gt) snprintf(msg, sizeof msg, "out of memory");
-        else rc = eval_pair(v[i].pred, v[i].gt, o, &r, val, msg, sizeof msg);
+        else rc = eval_pair(v[i].pred, v[i].gt, cfg, &r, &vr, val, msg, sizeof msg);
         csv_field(&s, v[i].name ? v[i].name : "");
         csv_put(&s, ",");
         csv_field(&s, v[i].pred ? v[i].pred : "");
@@ -466,9 +586,9 @@ static int run_batch(pair *v, size_t n, const sdc_eval_options *o, const char *c
         csv_field(&s, v[i].gt ? v[i].gt : "");
         csv_put(&s, rc ? ",failed," : ",ok,");
         csv_field(&s, rc ? msg : "");
-        for (size_t c = 0; c < NCOL; c++) {
+        for (size_t c = 0; c < ncol; c++) {
             char b[64] = "";
-            if (!rc) fmt_value(b, sizeof b, &columns[c], val[c]);
+            if (!rc) fmt_value(b, sizeof b, col_at(c), val[c]);
             csv_put(&s, ",");
             csv_put(&s, b);
             if (!rc && isfinite(val[c])) {
@@ -499,14 +619,14 @@ static int run_batch(pair *v, size_t n, const sdc_eval_options *o, const char *c
     if (json) {
         printf("{\"pairs\": %zu, \"ok\": %zu, \"failed\": %zu, \"means\": {", n, ok, failed);
         int first = 1;
-        for (size_t c = 0; c < NCOL; c++) {
-            printf("%s\"%s\": ", first ? "" : ", ", columns[c].name);
+        for (size_t c = 0; c < ncol; c++) {
+            printf("%s\"%s\": ", first ? "" : ", ", col_at(c)->name);
             first = 0;
             if (cnt[c]) printf("%.9g", sum[c] / (double)cnt[c]);
             else printf("null");
         }
         printf("}, \"defined\": {");
-        for (size_t c = 0; c < NCOL; c++) printf("%s\"%s\": %zu", c ? ", " : "", columns[c].name, cnt[c]);
+        for (size_t c = 0; c < ncol; c++) printf("%s\"%s\": %zu", c ? ", " : "", col_at(c)->name, cnt[c]);
         printf("}, \"failures\": [");
         first = 1;
         for (size_t i = 0; i < n; i++)
@@ -522,11 +642,12 @@ static int run_batch(pair *v, size_t n, const sdc_eval_options *o, const char *c
     } else {
         printf("%zu pairs: %zu evaluated, %zu failed\n", n, ok, failed);
         printf("  %-20s %12s %-6s %s\n", "metric", "mean", "unit", "(pairs where defined)");
-        for (size_t c = 0; c < NCOL; c++) {
+        for (size_t c = 0; c < ncol; c++) {
             char b[64] = "-";
             if (cnt[c]) snprintf(b, sizeof b, "%.6g", sum[c] / (double)cnt[c]);
-            const char *unit = columns[c].kind == K_DIST ? "x1e-3" : columns[c].kind == K_PCT ? "%" : "";
-            printf("  %-20s %12s %-6s", columns[c].name, b, unit);
+            const column *k = col_at(c);
+            const char *unit = k->kind == K_DIST ? "x1e-3" : k->kind == K_PCT ? "%" : "";
+            printf("  %-20s %12s %-6s", k->name, b, unit);
             if (cnt[c] != ok) printf(" (%zu of %zu)", cnt[c], ok);
             printf("\n");
         }
@@ -554,6 +675,8 @@ int cmd_eval(int argc, char **argv)
     int npos = 0, json = 0, quiet = 0;
     sdc_eval_options o;
     memset(&o, 0, sizeof o);
+    eval_cfg cfg;
+    memset(&cfg, 0, sizeof cfg);
     long threads = cli_default_threads();
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -581,6 +704,27 @@ int cmd_eval(int argc, char **argv)
             o.skip |= SDC_EVAL_SKIP_IOU;
         } else if (strcmp(a, "--no-lsdp") == 0) {
             o.skip |= SDC_EVAL_SKIP_LSDP;
+        } else if (strcmp(a, "--vertex-offsets") == 0) {
+            cfg.voff = 1;
+        } else if (strcmp(a, "--voff-res") == 0) {
+            NEED_ARG();
+            if (cli_parse_long(argv[i], 1, 1 << 20, &lv)) {
+                cli_error("--voff-res needs an integer in 1..1048576");
+                return 2;
+            }
+            cfg.cell = 1.0 / (double)lv;
+        } else if (strcmp(a, "--voff-cell") == 0 || strcmp(a, "--voff-radius") == 0 ||
+                   strcmp(a, "--voff-curved") == 0) {
+            NEED_ARG();
+            int curved = strcmp(a, "--voff-curved") == 0;
+            if (cli_parse_double(argv[i], &dv) || !(dv > 0) || !isfinite(dv) ||
+                (curved && !(dv < 90))) {
+                cli_error("%s needs a positive number%s", a, curved ? " below 90" : "");
+                return 2;
+            }
+            if (curved) cfg.vo.curved_deg = dv;
+            else if (strcmp(a, "--voff-cell") == 0) cfg.cell = dv;
+            else cfg.vo.radius = dv;
         } else if (strcmp(a, "--pred-dir") == 0) {
             NEED_ARG();
             pred_dir = argv[i];
@@ -662,6 +806,12 @@ int cmd_eval(int argc, char **argv)
 #undef NEED_ARG
     }
     o.threads = (int)threads;
+    cfg.o = o;
+    cfg.ncol = cfg.voff ? NCOL + NVOFF : NCOL;
+    if (!cfg.voff && (cfg.cell > 0 || cfg.vo.radius > 0 || cfg.vo.curved_deg > 0)) {
+        cli_error("eval: the --voff-* options need --vertex-offsets");
+        return 2;
+    }
     int batch = pred_dir || gt_dir || manifest;
     if (batch) {
         if (npos) {
@@ -685,7 +835,7 @@ int cmd_eval(int argc, char **argv)
             free(v);
             return 1;
         }
-        int rc = run_batch(v, (size_t)n, &o, csv, json, quiet);
+        int rc = run_batch(v, (size_t)n, &cfg, csv, json, quiet);
         for (long i = 0; i < n; i++) {
             free(v[i].name);
             free(v[i].pred);
@@ -700,30 +850,31 @@ int cmd_eval(int argc, char **argv)
         return 2;
     }
     sdc_eval_result r;
-    double val[NCOL];
+    sdc_vertex_offset_result vr;
+    double val[NCOL + NVOFF];
     char why[512];
-    if (eval_pair(pos[0], pos[1], &o, &r, val, why, sizeof why)) {
+    if (eval_pair(pos[0], pos[1], &cfg, &r, &vr, val, why, sizeof why)) {
         cli_error("%s", why);
         return 1;
     }
-    if (json) print_json(pos[0], pos[1], &o, &r, val);
-    else print_text(pos[0], pos[1], &o, &r, val);
+    if (json) print_json(pos[0], pos[1], &cfg, &r, val);
+    else print_text(pos[0], pos[1], &cfg, &r, &vr, val);
     if (csv) {
         pair p = { (char *)"", (char *)pos[0], (char *)pos[1], NULL };
         char *stem = stem_of(pos[0]);
         p.name = stem ? stem : (char *)"";
         sdc_membuf buf = { 0 };
         sdc_sink s = sdc_membuf_sink(&buf);
-        csv_header(&s);
+        csv_header(&s, cfg.ncol);
         csv_field(&s, p.name);
         csv_put(&s, ",");
         csv_field(&s, p.pred);
         csv_put(&s, ",");
         csv_field(&s, p.gt);
         csv_put(&s, ",ok,");
-        for (size_t c = 0; c < NCOL; c++) {
+        for (size_t c = 0; c < cfg.ncol; c++) {
             char b[64];
-            fmt_value(b, sizeof b, &columns[c], val[c]);
+            fmt_value(b, sizeof b, col_at(c), val[c]);
             csv_put(&s, ",");
             csv_put(&s, b);
         }
