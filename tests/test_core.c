@@ -3,6 +3,9 @@
 #include <string.h>
 #include <unistd.h>
 #include <math.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <time.h>
 #include <sys/stat.h>
 #include "sdc/sdc.h"
 #include "support/check.h"
@@ -69,6 +72,75 @@ static void test_atomic_write(void)
     CHECK(rmdir(dir) == 0); /* fails if a temporary was left behind */
 }
 
+/* Creates PATH (empty) with its modification time `age` seconds in the past. */
+static void make_aged(const char *path, long age)
+{
+    FILE *f = fopen(path, "wb");
+    CHECK(f != NULL);
+    if (f) fclose(f);
+    struct timespec t[2];
+    clock_gettime(CLOCK_REALTIME, &t[0]);
+    t[0].tv_sec -= age;
+    t[1] = t[0];
+    CHECK(utimensat(AT_FDCWD, path, t, 0) == 0);
+}
+
+/* A write killed before its rename leaves PATH.tmp-XXXXXX behind; the next successful write of
+ * the same PATH removes those of our exact pattern that are older than SDC_STALE_TEMP_SECONDS,
+ * and nothing else (issue 16). */
+static void test_stale_temporaries(void)
+{
+    char dir[] = "/tmp/sdc-test-XXXXXX";
+    CHECK(mkdtemp(dir) != NULL);
+    static const struct { const char *name; long age; int removed; } f[] = {
+        { "out.obj.tmp-Ab3xY9", 2 * SDC_STALE_TEMP_SECONDS, 1 },  /* stale: ours */
+        { "out.obj.tmp-000000", SDC_STALE_TEMP_SECONDS + 60, 1 }, /* stale: ours */
+        { "out.obj.tmp-Qw3rTy", SDC_STALE_TEMP_SECONDS / 2, 0 },  /* maybe a live writer */
+        { "out.obj.tmp-Ab3xY", 2 * SDC_STALE_TEMP_SECONDS, 0 },   /* not mkstemp's 6 */
+        { "out.obj.tmp-Ab3xY99", 2 * SDC_STALE_TEMP_SECONDS, 0 },
+        { "out.obj.tmp-Ab3x.9", 2 * SDC_STALE_TEMP_SECONDS, 0 },
+        { "xout.obj.tmp-Ab3xY9", 2 * SDC_STALE_TEMP_SECONDS, 0 }, /* another output's */
+        { "out.ob.tmp-Ab3xY9", 2 * SDC_STALE_TEMP_SECONDS, 0 },
+        { "out.objtmp-Ab3xY9", 2 * SDC_STALE_TEMP_SECONDS, 0 },
+    };
+    size_t n = sizeof f / sizeof *f;
+    char path[300], p[300];
+    for (size_t i = 0; i < n; i++) {
+        snprintf(p, sizeof p, "%s/%s", dir, f[i].name);
+        make_aged(p, f[i].age);
+    }
+    /* A directory of the pattern is not ours to remove. */
+    snprintf(p, sizeof p, "%s/out.obj.tmp-Dir123", dir);
+    CHECK(mkdir(p, 0700) == 0);
+    sdc_diag d = { { 0 }, 0, 0 };
+    snprintf(path, sizeof path, "%s/out.obj", dir);
+    /* A failed write removes nothing. */
+    CHECK(sdc_write_atomic(path, emit_fail, NULL, &d) == SDC_ERR_NUMERIC);
+    snprintf(p, sizeof p, "%s/%s", dir, f[0].name);
+    CHECK(access(p, F_OK) == 0);
+    CHECK(sdc_write_atomic(path, emit_hello, "hello", &d) == SDC_OK);
+    for (size_t i = 0; i < n; i++) {
+        snprintf(p, sizeof p, "%s/%s", dir, f[i].name);
+        CHECKF((access(p, F_OK) != 0) == f[i].removed, "%s: %s", f[i].name,
+               f[i].removed ? "left behind" : "removed");
+        unlink(p);
+    }
+    snprintf(p, sizeof p, "%s/out.obj.tmp-Dir123", dir);
+    CHECK(rmdir(p) == 0);
+    /* A bare file name writes in the working directory, and cleans there. */
+    char cwd[300];
+    CHECK(getcwd(cwd, sizeof cwd) != NULL);
+    CHECK(chdir(dir) == 0);
+    make_aged("g.npy.tmp-zzzzzz", 2 * SDC_STALE_TEMP_SECONDS);
+    CHECK(sdc_write_atomic("g.npy", emit_hello, "x", &d) == SDC_OK);
+    CHECK(access("g.npy.tmp-zzzzzz", F_OK) != 0);
+    unlink("g.npy.tmp-zzzzzz");
+    unlink("g.npy");
+    CHECK(chdir(cwd) == 0);
+    unlink(path);
+    CHECK(rmdir(dir) == 0);
+}
+
 static void test_shapes(void)
 {
     double c[3] = { 0, 0, 0 };
@@ -98,6 +170,7 @@ int main(void)
     RUN(test_status_strings);
     RUN(test_membuf);
     RUN(test_atomic_write);
+    RUN(test_stale_temporaries);
     RUN(test_shapes);
     return check_report();
 }

@@ -172,6 +172,15 @@ static void test_bad_args(void)
     sdc_grid h = shape_grid(SDC_SHAPE_SPHERE, 11, NULL);
     CHECK(sdc_dc_solve(&h, &d, &o, v, &s) == SDC_ERR_INVALID); /* other dims */
     sdc_grid_free(&h);
+    /* Nodes beyond the float32 range would give infinite vertices (issue 16). */
+    sdc_grid far = g;
+    far.spacing[1] = 1e308;
+    CHECK(sdc_dc_extract(&far, &o, &m, &s) == SDC_ERR_RANGE && m.nv == 0 && m.verts == NULL);
+    CHECK(sdc_dc_solve(&far, &d, &o, v, &s) == SDC_ERR_RANGE);
+    far.spacing[1] = g.spacing[1], far.origin[2] = -1e39;
+    CHECK(sdc_dc_mass_points(&far, &d, &o, v, &s) == SDC_ERR_RANGE);
+    far.origin[2] = NAN;
+    CHECK(sdc_dc_solve(&far, &d, &o, v, &s) == SDC_ERR_INVALID);
     g.values[5] = NAN;
     CHECK(sdc_dc_extract(&g, &o, &m, &s) == SDC_ERR_NUMERIC && m.nv == 0 && m.verts == NULL);
     free(v);

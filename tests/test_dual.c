@@ -431,6 +431,38 @@ static void test_threads_identical(void)
     sdc_grid_free(&g);
 }
 
+/* The documented behaviour on a grid with 2 nodes along an axis (issue 16): only edges along
+ * that axis can have their 4 incident cells inside the grid, so a surface crossing the other
+ * axes' edges activates cells but emits no quad; with 2 nodes along two axes nothing can. */
+static void test_thin_grids(void)
+{
+    static const size_t dims[4][3] = { { 2, 2, 2 }, { 2, 3, 3 }, { 3, 2, 3 }, { 2, 3, 2 } };
+    for (int t = 0; t < 4; t++)
+        for (int a = 0; a < 3; a++) { /* the surface crosses the edges along axis a */
+            sdc_grid g;
+            CHECK(sdc_grid_init(&g, dims[t][0], dims[t][1], dims[t][2]) == SDC_OK);
+            for (size_t i = 0; i < g.nx; i++)
+                for (size_t j = 0; j < g.ny; j++)
+                    for (size_t k = 0; k < g.nz; k++) {
+                        size_t n[3] = { i, j, k };
+                        g.values[sdc_grid_index(&g, i, j, k)] = n[a] == 0 ? -1.0f : 1.0f;
+                    }
+            sdc_dual d, r;
+            CHECK(sdc_dual_build(&g, 0, 1, &d) == SDC_OK);
+            CHECK(reference_dual(&g, 0, &r) == 1 && same_dual(&d, &r));
+            int u = (a + 1) % 3, v = (a + 2) % 3;
+            size_t want = (dims[t][u] - 2) * (dims[t][v] - 2); /* interior edges along a */
+            size_t cells = (dims[t][u] - 1) * (dims[t][v] - 1);
+            CHECKF(d.ncells == cells && d.nquads == want,
+                   "%zux%zux%zu axis %d: %zu cells %zu quads", dims[t][0], dims[t][1],
+                   dims[t][2], a, d.ncells, d.nquads);
+            sdc_dual_free(&d);
+            free(r.cells);
+            free(r.quads);
+            sdc_grid_free(&g);
+        }
+}
+
 int main(void)
 {
     RUN(test_bad_args);
@@ -443,5 +475,6 @@ int main(void)
     RUN(test_shape_invariants);
     RUN(test_exact_zeros);
     RUN(test_threads_identical);
+    RUN(test_thin_grids);
     return check_report();
 }

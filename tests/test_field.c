@@ -399,6 +399,11 @@ static void test_fit_determinism(void)
     CHECK(memcmp(g1.values, g2.values, g1.nx * g1.ny * g1.nz * sizeof(float)) == 0);
     sdc_grid_free(&g1);
     sdc_grid_free(&g2);
+    /* a domain sdc_grid_set_bounds refuses (spacing below FLT_MIN) fails, rather than silently
+     * keeping the default geometry (issue 16) */
+    sdc_sdf_domain tiny = dom;
+    tiny.lo[2] = 0, tiny.hi[2] = 1e-40;
+    CHECK(sdc_field_sample(&a, &tiny, 1, &g1) == SDC_ERR_RANGE && g1.values == NULL);
     sdc_field_free(&a);
     sdc_field_free(&b);
     sdc_field_free(&c);

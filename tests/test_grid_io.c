@@ -326,6 +326,9 @@ static void test_npy_errors(void)
     CHECK(sdc_grid_read_npy_mem(&g, "\x93NUMPX\x01\x00\x10\x00", 10, &d) == SDC_ERR_FORMAT);
     CHECK(has(&d, "magic") && zeroed(&g));
     CHECK(sdc_grid_read_npy_mem(&g, "", 0, &d) == SDC_ERR_FORMAT && has(&d, "empty"));
+    /* Content dispatch of an empty buffer must not blame the .sdf reader (issue 16). */
+    CHECK(sdc_grid_read_mem(&g, "", 0, &d) == SDC_ERR_FORMAT && has(&d, "empty"));
+    CHECKF(!has(&d, ".sdf"), "%s", d.msg);
     CHECK(sdc_grid_read_npy_mem(&g, "\x93NUMPY\x01", 7, &d) == SDC_ERR_FORMAT &&
           has(&d, "truncated"));
     CHECK(sdc_grid_read_npy_mem(&g, "\x93NUMPY\x02\x00\x10\x00", 10, &d) == SDC_ERR_FORMAT &&
@@ -542,6 +545,12 @@ static void test_sdf_text(void)
         { "2 2 2\n0 0 0\n0\n1 2 3 4 5 6 7 8\n", SDC_ERR_FORMAT, "must be positive" },
         { "2 2 2\n0 0 0\n-1\n1 2 3 4 5 6 7 8\n", SDC_ERR_FORMAT, "must be positive" },
         { "2 2 2\n0 0 0\nnan\n1 2 3 4 5 6 7 8\n", SDC_ERR_NUMERIC, "spacing dx is not finite" },
+        /* Geometry must fit the float32 coordinates of mesh vertices (issue 16). */
+        { "2 2 2\n1e39 0 0\n1\n1 2 3 4 5 6 7 8\n", SDC_ERR_RANGE, "float32 range" },
+        { "3 2 2\n1e38 0 0\n2e38\n1 2 3 4 5 6 7 8 9 10 11 12\n", SDC_ERR_RANGE,
+          "nodes along x span [1e+38, 5e+38]" },
+        { "2 2 2\n0 3e38 0\n1e38\n1 2 3 4 5 6 7 8\n", SDC_ERR_RANGE, "along y" },
+        { "2 2 2\n0 0 0\n1e-39\n1 2 3 4 5 6 7 8\n", SDC_ERR_RANGE, "smallest normal float32" },
         { "2 2 2\ninf 0 0\n1\n1 2 3 4 5 6 7 8\n", SDC_ERR_NUMERIC, "origin x is not finite" },
         { "1 2 2\n0 0 0\n1\n1 2 3 4\n", SDC_ERR_UNSUPPORTED, "1 node along x" },
         { "2048 2048 1024\n0 0 0\n1\n1\n", SDC_ERR_RANGE, "limit" },
@@ -713,6 +722,22 @@ static void test_path_api(void)
     CHECKF(has(&d, pbad) && has(&d, "need at least"), "%s", d.msg);
     CHECK(sdc_grid_read(&r, dir, &d) == SDC_ERR_IO && has(&d, dir));
 
+    /* An empty file is named by its extension, not by the reader content dispatch falls to
+     * (an empty .npy was "empty .sdf input", issue 16). */
+    static const char *const empties[3][2] = { { "e.npy", "empty .npy file" },
+                                               { "e.sdf", "empty .sdf file" },
+                                               { "e.grid", "empty file" } };
+    for (int e = 0; e < 3; e++) {
+        char pe[300];
+        snprintf(pe, sizeof pe, "%s/%s", dir, empties[e][0]);
+        f = fopen(pe, "wb");
+        fclose(f);
+        CHECK(sdc_grid_read(&r, pe, &d) == SDC_ERR_FORMAT && zeroed(&r));
+        CHECKF(has(&d, pe) && has(&d, empties[e][1]), "%s", d.msg);
+        CHECKF(e == 1 || !has(&d, ".sdf"), "%s", d.msg);
+        unlink(pe);
+    }
+
     /* A failing write (NaN found after the temporary was created) leaves the old file. */
     unsigned char *before, *after;
     size_t nb, na;
@@ -760,6 +785,57 @@ static void test_writer_invalid(void)
     CHECK(m.size == 0); /* nothing written before the check */
     sdc_grid_free(&g);
     sdc_membuf_free(&m);
+}
+
+/* ---- geometry ---------------------------------------------------------------------------- */
+
+/* Node positions must be finite float32 (meshes store float32 vertices) and the spacing at
+ * least the smallest normal float32; sdc_grid_set_bounds refuses anything else and leaves the
+ * grid as it was (issue 16: --bounds 0 0 0 1e308 1 1 was accepted, then blamed on the output). */
+static void test_geometry(void)
+{
+    sdc_grid g;
+    sdc_diag d = { { 0 }, 0, 0 };
+    CHECK(sdc_grid_init(&g, 2, 3, 3) == SDC_OK);
+    CHECK(sdc_grid_check_geometry(&g, &d) == SDC_OK);
+    double lo[3] = { 0, 0, 0 }, hi[3] = { 1e308, 1, 1 };
+    CHECK(sdc_grid_set_bounds(&g, lo, hi) == SDC_ERR_RANGE);
+    CHECK(g.origin[0] == -0.5 && g.spacing[0] == 1.0 && g.spacing[1] == 0.5 && !g.has_geometry);
+    CHECK(sdc_grid_check_bounds(&g, lo, hi, &d) == SDC_ERR_RANGE);
+    CHECKF(has(&d, "along x") && has(&d, "float32 range"), "%s", d.msg);
+    lo[0] = -3e38, hi[0] = 3e38; /* a spacing beyond FLT_MAX is fine: the nodes are not */
+    CHECK(sdc_grid_check_bounds(&g, lo, hi, &d) == SDC_OK);
+    CHECK(sdc_grid_set_bounds(&g, lo, hi) == SDC_OK && g.spacing[0] == 6e38 && g.has_geometry);
+    lo[0] = 0, hi[0] = 1, hi[1] = 2e-38; /* 3 nodes along y: spacing 1e-38 < FLT_MIN */
+    CHECK(sdc_grid_set_bounds(&g, lo, hi) == SDC_ERR_RANGE && g.spacing[0] == 6e38);
+    CHECK(sdc_grid_check_bounds(&g, lo, hi, &d) == SDC_ERR_RANGE);
+    CHECKF(has(&d, "spacing along y") && has(&d, "smallest normal float32"), "%s", d.msg);
+    hi[1] = 1, lo[2] = 1; /* hi == lo */
+    CHECK(sdc_grid_check_bounds(&g, lo, hi, &d) == SDC_ERR_INVALID && has(&d, "z"));
+    lo[2] = NAN;
+    CHECK(sdc_grid_set_bounds(&g, lo, hi) == SDC_ERR_INVALID);
+    CHECK(sdc_grid_check_bounds(&g, lo, hi, &d) == SDC_ERR_INVALID && has(&d, "finite"));
+    CHECK(sdc_grid_check_bounds(&g, NULL, hi, &d) == SDC_ERR_INVALID);
+    /* A geometry set by hand is checked the same way. */
+    sdc_grid_free(&g);
+    CHECK(sdc_grid_init(&g, 2, 3, 3) == SDC_OK);
+    g.origin[2] = 1e39;
+    CHECK(sdc_grid_check_geometry(&g, &d) == SDC_ERR_RANGE && has(&d, "along z"));
+    g.origin[2] = INFINITY;
+    CHECK(sdc_grid_check_geometry(&g, &d) == SDC_ERR_INVALID && has(&d, "origin z"));
+    g.origin[2] = 0, g.spacing[2] = 2e38; /* last node at 4e38 */
+    CHECK(sdc_grid_check_geometry(&g, &d) == SDC_ERR_RANGE && has(&d, "4e+38"));
+    g.spacing[2] = 0;
+    CHECK(sdc_grid_check_geometry(&g, &d) == SDC_ERR_INVALID && has(&d, "spacing along z"));
+    g.spacing[2] = NAN;
+    CHECK(sdc_grid_check_geometry(&g, &d) == SDC_ERR_INVALID);
+    g.spacing[2] = 1, g.nz = 1;
+    CHECK(sdc_grid_check_geometry(&g, &d) == SDC_ERR_INVALID);
+    g.nz = 3;
+    CHECK(sdc_grid_check_geometry(&g, &d) == SDC_OK);
+    CHECK(sdc_grid_check_geometry(NULL, &d) == SDC_ERR_INVALID);
+    CHECK(sdc_grid_check_geometry(&g, NULL) == SDC_OK);
+    sdc_grid_free(&g);
 }
 
 /* ---- sdc_grid_stats ---------------------------------------------------------------------- */
@@ -877,6 +953,7 @@ int main(int argc, char **argv)
     RUN(test_corruption_sweep);
     RUN(test_path_api);
     RUN(test_writer_invalid);
+    RUN(test_geometry);
     RUN(test_stats);
     return check_report();
 }

@@ -577,6 +577,14 @@ static void test_errors(void)
     sdc_grid flat = g;
     flat.nz = 1;
     CHECK(sdc_mc_extract(&flat, NULL, &m, NULL) == SDC_ERR_INVALID);
+    /* a geometry whose nodes leave the float32 range would give infinite vertices (issue 16) */
+    sdc_grid far = g;
+    far.origin[0] = 1e39;
+    CHECK(sdc_mc_extract(&far, NULL, &m, NULL) == SDC_ERR_RANGE && m.nv == 0 && m.verts == NULL);
+    far.origin[0] = 0, far.spacing[0] = 1e308;
+    CHECK(sdc_mc_extract(&far, NULL, &m, NULL) == SDC_ERR_RANGE && m.nv == 0);
+    far.spacing[0] = 0;
+    CHECK(sdc_mc_extract(&far, NULL, &m, NULL) == SDC_ERR_INVALID && m.nv == 0);
     /* previous contents are replaced (ASan checks nothing leaks) */
     CHECK(sdc_mc_extract(&g, NULL, &m, NULL) == SDC_OK && m.nt > 0);
     CHECK(sdc_mc_extract(&g, NULL, &m, NULL) == SDC_OK && m.nt > 0);

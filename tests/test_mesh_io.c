@@ -560,6 +560,33 @@ static void test_obj_odd(void)
         CHECKF(strstr(d.msg, want) != NULL, "bad obj %zu: '%s'", i, d.msg);
         CHECK(m.nv == 0 && m.verts == NULL);
     }
+    /* Binary or empty content is a format error, as in every other reader, not an empty mesh
+     * read from unknown records (issue 16). A file of comments only is a valid empty OBJ: it
+     * is what the writer makes of an empty mesh. */
+    static const struct { const char *s; size_t n; long line; long long offset; const char *sub; }
+    notext[] = {
+        { "", 0, 1, 0, "empty" },
+        { " \r\n\t\n", 5, 3, 5, "empty" },
+        { "v 0 0 0\n\0\0\0\0", 12, 2, 8, "0x00" },
+        { "\x7f" "ELF\x02\x01\x01", 7, 1, 0, "0x7f" },
+        { "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n\x1b[0m\n", 37, 5, 32, "0x1b" },
+        { "# comment\n\x01", 11, 2, 10, "binary" },
+    };
+    for (size_t i = 0; i < sizeof notext / sizeof *notext; i++) {
+        d.line = -1;
+        sdc_status st = read_exact(&m, SDC_MESH_FORMAT_OBJ, notext[i].s, notext[i].n, &d);
+        CHECKF(st == SDC_ERR_FORMAT && d.line == notext[i].line && d.offset == notext[i].offset &&
+                   strstr(d.msg, notext[i].sub) && strncmp(d.msg, "line ", 5) == 0,
+               "not text %zu: status %d line %ld offset %lld: %s", i, (int)st, d.line, d.offset,
+               d.msg);
+        CHECK(m.nv == 0 && m.nt == 0 && m.verts == NULL);
+    }
+    CHECK(read_text(&m, SDC_MESH_FORMAT_OBJ, "# nothing here\n", &d) == SDC_OK && m.nv == 0);
+    sdc_mesh_free(&m);
+    /* UTF-8 in comments and names is text. */
+    CHECK(read_text(&m, SDC_MESH_FORMAT_OBJ, "# caf\xc3\xa9\ng \xc3\xa9t\xc3\xa9\nv 0 0 0\n", &d) ==
+          SDC_OK && m.nv == 1);
+    sdc_mesh_free(&m);
     /* The path front end names the file and the line. */
     char path[] = "/tmp/sdc-bad-XXXXXX";
     int fd = mkstemp(path);

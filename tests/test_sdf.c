@@ -392,6 +392,16 @@ static void test_bad_input(void)
     CHECK(sdc_sdf_from_mesh(&m, NULL, &dd, NULL, &g, NULL, &d) == SDC_ERR_RANGE);
     dd.nodes[0] = (size_t)1 << 40;
     CHECK(sdc_sdf_from_mesh(&m, NULL, &dd, NULL, &g, NULL, &d) == SDC_ERR_RANGE);
+    /* A domain whose nodes leave the float32 range, or whose spacing is below FLT_MIN, is
+     * refused before any work (issue 16), never given another geometry. */
+    dd = dom;
+    dd.hi[0] = 1e39;
+    CHECK(sdc_sdf_from_mesh(&m, NULL, &dd, NULL, &g, NULL, &d) == SDC_ERR_RANGE && !g.values);
+    CHECKF(strstr(d.msg, "domain") && strstr(d.msg, "float32 range"), "%s", d.msg);
+    dd = dom;
+    dd.lo[1] = 0, dd.hi[1] = 1e-40;
+    CHECK(sdc_sdf_from_mesh(&m, NULL, &dd, NULL, &g, NULL, &d) == SDC_ERR_RANGE && !g.values);
+    CHECKF(strstr(d.msg, "spacing along y"), "%s", d.msg);
     sdc_sdf_options o;
     sdc_sdf_options_default(&o);
     o.sign = (sdc_sdf_sign)7;

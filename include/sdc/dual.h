@@ -7,6 +7,13 @@
  * edge (all 4 incident cells inside the grid) whose endpoints are on different sides emits one
  * quad over its 4 incident cells, split into two triangles along a fixed diagonal,
  * counter-clockwise seen from outside (outward normals for an SDF negative inside).
+ * Sign-changing edges on the grid's boundary faces emit nothing. An edge along axis a is
+ * interior only when its other two coordinates are neither 0 nor the last, so a grid with 2
+ * nodes along an axis has interior edges only along that axis (2 x 3 x 3: the x edge through
+ * the middle) and one with 2 nodes along two axes (2 x 2 x N) has none. Such a grid is too thin
+ * for dual connectivity wherever the level set crosses no interior edge: its cells are active
+ * (sdc_dual.ncells > 0, a vertex each) but nquads = 0 and the mesh has no triangles, where
+ * Marching Cubes, which triangulates inside each cell, gives some.
  *
  * Dual Contouring (Ju et al. 2002, as the SDC paper's baseline on SDF grids): Hermite data from
  * the grid (the linear zero crossing on each sign-changing edge and the normalised central-
@@ -96,7 +103,8 @@ typedef struct sdc_dc_stats {
 /* DC vertex of every active cell of d (built from g at opt->level): writes d->ncells*3 floats,
  * world coordinates, to cell_verts (caller-owned). stats (may be NULL) gets cells, quads,
  * fallbacks, clamped. Returns SDC_ERR_INVALID for NULL arguments or a d that does not match g
- * (dims, level). Allocates nothing. */
+ * (dims, level), and sdc_grid_check_geometry's status for a geometry it refuses (SDC_ERR_RANGE
+ * for nodes beyond the float32 range, whose vertices would be infinite). Allocates nothing. */
 sdc_status sdc_dc_solve(const sdc_grid *g, const sdc_dual *d, const sdc_dc_options *opt,
                         float *cell_verts, sdc_dc_stats *stats);
 

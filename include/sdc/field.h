@@ -89,7 +89,8 @@ sdc_status sdc_field_eval(const sdc_field *f, const double *p, size_t n, float *
 /* Samples f at the nodes of dom (node i at lo + (hi - lo) * i / (nodes - 1), computed as
  * sdc_sdf_from_mesh computes it) into *out (initialised here, has_geometry = 1; free it with
  * sdc_grid_free). Errors: SDC_ERR_INVALID (bad domain or field), SDC_ERR_RANGE (too many
- * nodes), SDC_ERR_NUMERIC (the field is not finite somewhere: out is freed), SDC_ERR_NOMEM. */
+ * nodes, or a domain sdc_grid_check_bounds refuses), SDC_ERR_NUMERIC (the field is not finite
+ * somewhere: out is freed), SDC_ERR_NOMEM. */
 sdc_status sdc_field_sample(const sdc_field *f, const sdc_sdf_domain *dom, int threads,
                             sdc_grid *out);
 

@@ -16,10 +16,11 @@
  *  - SDFGen/NDC binary .sdf: text lines "#sdf 1", "dim NX NY NZ", "data", then NX*NY*NZ float32
  *    little-endian values, x slowest. No geometry (as .npy).
  *  - Batty's SDFGen text .sdf: "NI NJ NK", "OX OY OZ", "DX", then NI*NJ*NK values with i
- *    fastest. Carries geometry (has_geometry = 1).
+ *    fastest. Carries geometry (has_geometry = 1), which must pass sdc_grid_check_geometry
+ *    (SDC_ERR_RANGE otherwise, e.g. an origin of 1e39).
  * Non-finite values (SDC_ERR_NUMERIC, naming the first bad node), dimensions < 2 in any axis
  * (SDC_ERR_UNSUPPORTED), and more than SDC_GRID_MAX_NODES nodes (SDC_ERR_RANGE) are errors;
- * malformed or truncated input is SDC_ERR_FORMAT. docs/formats.md has the details. */
+ * malformed, truncated or empty input is SDC_ERR_FORMAT. docs/formats.md has the details. */
 #ifndef SDC_GRID_H
 #define SDC_GRID_H
 
@@ -47,8 +48,26 @@ typedef struct sdc_grid {
 sdc_status sdc_grid_init(sdc_grid *g, size_t nx, size_t ny, size_t nz);
 /* Frees the values and zeroes *g. Safe on a zeroed grid. */
 void sdc_grid_free(sdc_grid *g);
-/* Sets origin and spacing so the grid spans [lo, hi] per axis (hi > lo), has_geometry = 1. */
+/* Sets origin and spacing so the grid spans [lo, hi] per axis, has_geometry = 1. Fails, leaving
+ * *g unchanged, with sdc_grid_check_bounds's status: SDC_ERR_INVALID for NULL arguments,
+ * non-finite bounds or hi <= lo, SDC_ERR_RANGE for a geometry sdc_grid_check_geometry refuses. */
 sdc_status sdc_grid_set_bounds(sdc_grid *g, const double lo[3], const double hi[3]);
+
+/* The geometry a grid may have: per axis a finite origin, a finite spacing >= FLT_MIN (the
+ * smallest normal float32) and every node position origin + spacing * i within the float32
+ * range (|x| <= FLT_MAX), since meshes store float32 vertices and a node beyond it would make
+ * an infinite vertex. Needs nx, ny, nz >= 2, origin and spacing only (values are not read).
+ * Returns SDC_OK; SDC_ERR_INVALID (NULL, < 2 nodes on an axis, a non-finite origin, a spacing
+ * that is not finite and > 0) or SDC_ERR_RANGE (a spacing below FLT_MIN, a node beyond the
+ * float32 range), with diag (may be NULL) naming the axis and the numbers, e.g. "nodes along x
+ * span [0, 1e+308], beyond the float32 range (|x| <= 3.40282347e+38) of mesh coordinates".
+ * The readers (SDFGen text .sdf), sdc_grid_set_bounds and the meshers apply it. */
+sdc_status sdc_grid_check_geometry(const sdc_grid *g, sdc_diag *diag);
+/* What sdc_grid_set_bounds(g, lo, hi) would return, with the reason in diag (may be NULL):
+ * SDC_ERR_INVALID for NULL arguments, a non-finite bound or hi <= lo on an axis, else
+ * sdc_grid_check_geometry's verdict on the geometry it would set. Changes nothing. */
+sdc_status sdc_grid_check_bounds(const sdc_grid *g, const double lo[3], const double hi[3],
+                                 sdc_diag *diag);
 
 static inline size_t sdc_grid_index(const sdc_grid *g, size_t i, size_t j, size_t k)
 {

@@ -43,6 +43,8 @@ typedef struct sdc_mc_stats {
 /* Extracts the level set of g into *out (previous contents are replaced; their storage is
  * reused when large enough; out must be a valid sdc_mesh, e.g. zero-initialised). opt may be NULL (level 0, one thread); stats may be NULL.
  * Returns SDC_ERR_INVALID for NULL arguments, a grid with a dimension < 2 or a non-finite level;
+ * sdc_grid_check_geometry's status for a geometry it refuses (SDC_ERR_RANGE for nodes beyond the
+ * float32 range, which would make infinite vertices);
  * SDC_ERR_NUMERIC if a crossed edge has a non-finite end value (NaN counts as not above the
  * level elsewhere); SDC_ERR_RANGE if the mesh would need more than 2^32-1 vertices;
  * SDC_ERR_NOMEM on allocation failure. On any failure *out is left empty. A level outside the

@@ -5,7 +5,9 @@
  *
  * Formats read (safe for untrusted input; every failure fills `diag` with line/offset):
  *  - OBJ: v and f records; polygons fan-triangulated; negative (relative) indices; v/vt/vn
- *    forms; vt, vn, groups, materials and other records ignored.
+ *    forms; vt, vn, groups, materials and other records ignored. Binary content (a NUL or
+ *    another control byte but tab, LF, VT, FF, CR) and an empty or all-blank file are
+ *    SDC_ERR_FORMAT; a file of comments only is an empty mesh.
  *  - PLY: ascii, binary_little_endian, binary_big_endian; any vertex property order (x, y, z
  *    picked by name, any scalar type); face list "vertex_indices" or "vertex_index" with any
  *    count and index types; other elements and properties skipped.

@@ -89,8 +89,9 @@ sdc_status sdc_sdf_normalize(const sdc_mesh *m, double margin, sdc_sdf_transform
  * dom's (has_geometry = 1), in transformed coordinates. stats may be NULL.
  * Errors (out zeroed, diag says why): SDC_ERR_INVALID (NULL, no triangles, bad domain or
  * transform), SDC_ERR_FORMAT (an index out of range), SDC_ERR_NUMERIC (non-finite vertex),
- * SDC_ERR_RANGE (too many nodes or triangles), SDC_ERR_NOMEM. Identical bytes for any
- * thread count. */
+ * SDC_ERR_RANGE (too many nodes or triangles, or a domain sdc_grid_check_bounds refuses:
+ * nodes beyond the float32 range, a spacing below FLT_MIN), SDC_ERR_NOMEM. Identical bytes for
+ * any thread count. */
 sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
                              const sdc_sdf_domain *dom, const sdc_sdf_options *opt,
                              sdc_grid *out, sdc_sdf_stats *stats, sdc_diag *diag);

@@ -1,10 +1,12 @@
 /* Byte sinks, memory buffers, whole-file reads and atomic file writes. */
+#include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 #include "sdc/io.h"
 #include "core/diag.h"
@@ -91,6 +93,50 @@ static sdc_status file_write(void *ctx, const void *data, size_t n)
     return SDC_OK;
 }
 
+/* Removes the temporaries that writes to `path` killed before their rename left behind: in
+ * path's directory, regular files named exactly BASE.tmp-XXXXXX (BASE path's last component,
+ * X from mkstemp's alphabet [A-Za-z0-9]), owned by us and unmodified for
+ * SDC_STALE_TEMP_SECONDS. Best effort: every failure just leaves the file. */
+static void remove_stale_temps(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    const char *base = slash ? slash + 1 : path;
+    size_t blen = strlen(base), dlen = slash ? (size_t)(slash - path) : 0;
+    char *dir = malloc(dlen + 2);
+    if (!dir || blen == 0) {
+        free(dir);
+        return;
+    }
+    if (!slash) memcpy(dir, ".", 2);
+    else if (dlen == 0) memcpy(dir, "/", 2);
+    else {
+        memcpy(dir, path, dlen);
+        dir[dlen] = 0;
+    }
+    DIR *d = opendir(dir);
+    free(dir);
+    if (!d) return;
+    int dfd = dirfd(d);
+    time_t now = time(NULL);
+    struct dirent *e;
+    while ((e = readdir(d)) != NULL) {
+        const char *name = e->d_name;
+        if (strlen(name) != blen + 11 || memcmp(name, base, blen) != 0 ||
+            memcmp(name + blen, ".tmp-", 5) != 0)
+            continue;
+        int ours = 1;
+        for (const char *q = name + blen + 5; *q; q++)
+            if (!((*q >= '0' && *q <= '9') || (*q >= 'A' && *q <= 'Z') || (*q >= 'a' && *q <= 'z')))
+                ours = 0;
+        struct stat sb;
+        if (!ours || fstatat(dfd, name, &sb, AT_SYMLINK_NOFOLLOW) != 0) continue;
+        if (!S_ISREG(sb.st_mode) || sb.st_uid != geteuid()) continue;
+        if (now == (time_t)-1 || now - sb.st_mtime < SDC_STALE_TEMP_SECONDS) continue;
+        unlinkat(dfd, name, 0);
+    }
+    closedir(d);
+}
+
 sdc_status sdc_write_atomic(const char *path,
                             sdc_status (*emit)(sdc_sink *sink, const void *ctx),
                             const void *ctx, sdc_diag *diag)
@@ -144,6 +190,7 @@ sdc_status sdc_write_atomic(const char *path,
         f->err = errno;
         st = SDC_ERR_IO;
     }
+    if (st == SDC_OK) remove_stale_temps(path);
     if (st != SDC_OK) {
         unlink(tmp);
         if (f->failed)

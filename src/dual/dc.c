@@ -140,9 +140,9 @@ static sdc_status solve_all(const sdc_grid *g, const sdc_dual *d, const sdc_dc_o
     if (d->dims[0] != g->nx || d->dims[1] != g->ny || d->dims[2] != g->nz ||
         !(d->level == opt->level))
         return SDC_ERR_INVALID;
-    for (int a = 0; a < 3; a++)
-        if (!(g->spacing[a] > 0.0) || !isfinite(g->spacing[a]) || !isfinite(g->origin[a]))
-            return SDC_ERR_INVALID;
+    /* Finite origin, spacing >= FLT_MIN (so 1/h is finite), nodes within the float32 range. */
+    sdc_status gs = sdc_grid_check_geometry(g, NULL);
+    if (gs) return gs;
     dc_ctx c;
     c.g = g;
     c.dim[0] = g->nx, c.dim[1] = g->ny, c.dim[2] = g->nz;

@@ -254,7 +254,12 @@ sdc_status sdc_field_sample(const sdc_field *f, const sdc_sdf_domain *dom, int t
     }
     sdc_status st = sdc_grid_init(out, dom->nodes[0], dom->nodes[1], dom->nodes[2]);
     if (st) return st;
-    sdc_grid_set_bounds(out, dom->lo, dom->hi);
+    /* Refuses a geometry beyond float32 coordinates (sdc_grid_check_geometry). */
+    st = sdc_grid_set_bounds(out, dom->lo, dom->hi);
+    if (st) {
+        sdc_grid_free(out);
+        return st;
+    }
     st = eval_points(f, pos_node, out, tot, out->values, threads);
     for (size_t x = 0; x < tot && !st; x++)
         if (!isfinite(out->values[x])) st = SDC_ERR_NUMERIC;

@@ -129,7 +129,10 @@ sdc_status sdc_grid_read_mem(sdc_grid *g, const void *data, size_t size, sdc_dia
     sdc_status st = sdc__grid_read_begin(g, data, size, diag);
     if (st) return st;
     const unsigned char *p = data;
-    if (size >= 1 && p[0] == 0x93) return sdc_grid_read_npy_mem(g, data, size, diag);
+    /* Content dispatch has nothing to go on: say so rather than let the .sdf reader claim it. */
+    if (size == 0)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, 0, "empty input (0 bytes): not a grid");
+    if (p[0] == 0x93) return sdc_grid_read_npy_mem(g, data, size, diag);
     return sdc_grid_read_sdf_mem(g, data, size, diag);
 }
 
@@ -141,6 +144,18 @@ sdc_status sdc_grid_read(sdc_grid *g, const char *path, sdc_diag *diag)
     size_t size;
     sdc_status st = sdc_read_file(path, SDC_MAX_FILE_BYTES, &data, &size, diag);
     if (st) return st; /* sdc_read_file's messages already name the path */
+    if (size == 0) {
+        /* The content names no format, so the file name does (an empty .npy used to be
+         * reported as "empty .sdf input"). */
+        free(data);
+        size_t n = strlen(path);
+        const char *ext = path + (n >= 4 ? n - 4 : n);
+        const char *what =
+            strcmp(ext, ".npy") == 0   ? ".npy file (0 bytes), no NumPy header"
+            : strcmp(ext, ".sdf") == 0 ? ".sdf file (0 bytes), no '#sdf 1' or SDFGen header"
+                                       : "file (0 bytes), not a grid";
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, 0, "'%s': empty %s", path, what);
+    }
     sdc_diag d = { { 0 }, 0, -1 };
     st = sdc_grid_read_mem(g, data, size, &d);
     free(data);

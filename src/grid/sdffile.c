@@ -226,6 +226,14 @@ static sdc_status read_sdfgen(sdc_grid *g, sdf_cursor *c)
                          "SDFGen .sdf spacing dx = %g must be positive", hdr[3]);
     size_t nodes, need;
     if ((st = sdc__grid_check_dims(dims, &nodes, "SDFGen .sdf", c->diag))) return st;
+    /* The geometry must suit float32 mesh coordinates (an origin of 1e39 is finite in double
+     * but every vertex made from it would be infinite). */
+    sdc_grid probe = { dims[0], dims[1], dims[2], { hdr[0], hdr[1], hdr[2] },
+                       { hdr[3], hdr[3], hdr[3] }, 1, NULL };
+    sdc_diag gd = { { 0 }, 0, -1 };
+    if ((st = sdc_grid_check_geometry(&probe, &gd)))
+        return sdc__fail(c->diag, st, c->line, cur_off(c), "SDFGen .sdf line %ld: %s", c->line,
+                         gd.msg);
     /* Each value takes at least one character and one separator (none after the last). */
     size_t have = (size_t)(c->end - c->p);
     if (!sdc__mul_ok(nodes, 2, &need))

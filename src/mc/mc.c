@@ -299,6 +299,12 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
         sdc_mesh_free(out);
         return SDC_ERR_INVALID;
     }
+    /* A node beyond the float32 range would make infinite vertices. */
+    sdc_status gs = sdc_grid_check_geometry(g, NULL);
+    if (gs) {
+        sdc_mesh_free(out);
+        return gs;
+    }
     int nth = o.threads > 0 ? o.threads : 1;
 
     mc_ctx c;

@@ -6,16 +6,45 @@
  * record (vt vn vp g o s usemtl mtllib l p, unknown ones) is ignored; '#' starts a comment; a
  * '\' before the newline continues the line; CRLF is accepted. A positive index may refer to a
  * vertex defined later in the file: indices are checked against the final vertex count, and
- * the error names the line with the largest offending index. */
+ * the error names the line with the largest offending index. Binary content (a NUL or another
+ * control byte) and a file of blanks only are SDC_ERR_FORMAT; a file of comments only is a
+ * valid empty mesh. */
 #include <stdlib.h>
 #include <string.h>
 #include "sdc/mesh.h"
 #include "mesh/mesh_io.h"
 
+/* OBJ is text: a C0 control byte other than tab, LF, VT, FF, CR (a NUL above all) or DEL means
+ * binary data, which would otherwise read as unknown records, i.e. as an empty mesh. A file with
+ * nothing but blanks holds no record and no comment: not an OBJ file either (the writer puts a
+ * comment even in an empty mesh's file). Bytes >= 0x80 (UTF-8 in names and comments) pass. */
+static sdc_status obj_check_text(const unsigned char *p, size_t size, sdc_diag *diag)
+{
+    long line = 1;
+    int any = 0;
+    for (size_t i = 0; i < size; i++) {
+        unsigned char c = p[i];
+        if (c == '\n') {
+            line++;
+        } else if ((c < 0x20 && c != '\t' && c != '\v' && c != '\f' && c != '\r') || c == 0x7f) {
+            return sdc__fail(diag, SDC_ERR_FORMAT, line, (long long)i,
+                             "line %ld: byte 0x%02x at offset %zu: binary content, not a text "
+                             "OBJ file", line, (unsigned)c, i);
+        } else if (c != ' ' && c != '\t' && c != '\v' && c != '\f' && c != '\r') {
+            any = 1;
+        }
+    }
+    if (!any)
+        return sdc__fail(diag, SDC_ERR_FORMAT, line, (long long)size,
+                         "line %ld: empty file: no OBJ records or comments", line);
+    return SDC_OK;
+}
+
 sdc_status sdc_mesh_read_obj_mem(sdc_mesh *out, const void *data, size_t size, sdc_diag *diag)
 {
     sdc_status st = sdc__mesh_read_begin(out, data, size, diag);
     if (st) return st;
+    if ((st = obj_check_text(data, size, diag))) return st;
     sdc_mesh m = { 0 };
     sdc__text t;
     sdc__text_init(&t, data, size, '#', 1);

@@ -363,6 +363,12 @@ sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
             return sdc__fail(diag, SDC_ERR_RANGE, 0, -1, "the grid has too many nodes (limit %zu)",
                              (size_t)SDC_GRID_MAX_NODES);
     }
+    /* The geometry must suit float32 mesh coordinates (sdc_grid_check_geometry), before any
+     * work is done; sdc_grid_set_bounds below then cannot fail. */
+    sdc_grid probe = { dom->nodes[0], dom->nodes[1], dom->nodes[2], { 0 }, { 0 }, 0, NULL };
+    sdc_diag gd = { { 0 }, 0, -1 };
+    st = sdc_grid_check_bounds(&probe, dom->lo, dom->hi, &gd);
+    if (st) return sdc__fail(diag, st, 0, -1, "the grid domain: %s", gd.msg);
     double lo[3], hi[3];
     st = check_mesh(m, lo, hi, diag);
     if (st) return st;

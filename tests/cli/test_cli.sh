@@ -105,5 +105,75 @@ if grep -q "bbox *\[10 10 10\]" "$T/tinfo"; then ok; else bad "sidecar bounds no
 echo '{"bounds": [[1, 2' > "$T/bad.npy.json"; cp "$T/sphere.npy" "$T/bad.npy"
 expect 0 "$SDC" info "$T/bad.npy"; grep -q "default" "$T/out" && ok || bad "a broken sidecar must be ignored"
 
+# ---- small defects (issue 16) -----------------------------------------------------------------
+# A grid 2 nodes thick along x whose surface crosses x: the dual methods have no interior edge
+# (a quad needs the 4 cells around a sign-changing edge), so 0 triangles, and the warning says
+# so instead of calling a crossed level set empty; MC meshes it.
+printf '2 2 2\n0 0 0\n1\n-1 1 -1 1 -1 1 -1 1\n' > "$T/thin.sdf"
+expect 0 "$SDC" info "$T/thin.sdf"; prints "sign-change cells 1 of 1"
+expect 0 "$SDC" mesh "$T/thin.sdf" -o "$T/thin-mc.obj" --method mc; says "2 triangles"
+for m in dc ndc sdc; do
+    expect 0 "$SDC" mesh "$T/thin.sdf" -o "$T/thin-$m.obj" --method $m
+    says "crosses 1 cell"; says "no interior"; says "2 nodes along x"; says "too thin"
+    if grep -q "is empty" "$T/err"; then bad "$m: false 'empty level set' warning"; else ok; fi
+done
+# a level set that really is empty still says so
+expect 0 "$SDC" mesh "$T/thin.sdf" -o "$T/thin-e.obj" --method dc --level 7; says "is empty"
+# an empty .npy is named as one (it was "empty .sdf input")
+: > "$T/zero.npy"
+expect 1 "$SDC" info "$T/zero.npy"; says "zero.npy"; says "empty .npy file"
+if grep -q "\.sdf" "$T/err"; then bad "an empty .npy is blamed on .sdf"; else ok; fi
+# geometry beyond the float32 coordinates of a mesh: a clear error naming the geometry, not
+# "invalid argument" and not the output file
+expect 2 "$SDC" mesh "$T/sphere.npy" -o "$T/far.obj" --bounds 0 0 0 1e308 1 1
+says "1e308"; says "float32 range"
+expect 2 "$SDC" sdf "$T/tet.obj" -o "$T/far.npy" --res 8 --bounds -4e38 0 0 1 1 1; says "float32 range"
+expect 1 "$SDC" mesh "$T/sphere.npy" -o "$T/far.obj" --bounds 0 0 0 1 1 1e-37 --method mc
+says "sphere.npy"; says "--bounds"; says "spacing along z"; says "smallest normal float32"
+printf '2 2 2\n1e39 0 0\n1\n-1 1 -1 1 -1 1 -1 1\n' > "$T/far.sdf"
+for m in mc dc sdc; do
+    expect 1 "$SDC" mesh "$T/far.sdf" -o "$T/far.obj" --method $m; says "far.sdf"; says "float32 range"
+    if grep -q "far.obj" "$T/err"; then bad "$m: the input's geometry blamed on the output"; else ok; fi
+done
+expect 1 "$SDC" info "$T/far.sdf"; says "float32 range"
+if [ -e "$T/far.obj" ]; then bad "a refused geometry wrote output"; else ok; fi
+# binary or empty content in a .obj is a format error, like every other format
+printf 'v 0 0 0\n\000\001\002binary' > "$T/bin.obj"
+expect 1 "$SDC" info "$T/bin.obj"; says "bin.obj"; says "binary"
+: > "$T/zero.obj"
+expect 1 "$SDC" info "$T/zero.obj"; says "zero.obj"; says "empty"
+expect 0 "$SDC" info "$T/e.obj"; prints "vertices *0"   # sdc's own empty mesh (a comment) reads
+# numbers are decimal: no hex, inf or nan, no blanks
+for v in 0x10 0X1p3 inf -inf infinity nan NAN 1e999 " 1" "1 " 1e "" . +; do
+    expect 2 "$SDC" mesh "$T/sphere.npy" -o "$T/n.obj" --level "$v"; says "--level"
+done
+expect 2 "$SDC" info "$T/sphere.npy" --level 0x0; says "--level"
+expect 2 "$SDC" gen sphere --res 0x10 -o "$T/n.npy"; says "res"
+expect 2 "$SDC" gen sphere --res " 16" -o "$T/n.npy"; says "res"
+expect 2 "$SDC" mesh "$T/sphere.npy" -o "$T/n.obj" --threads +0x2; says "threads"
+expect 0 "$SDC" mesh "$T/sphere.npy" -o "$T/n.obj" --level .25 --method mc --quiet
+expect 0 "$SDC" mesh "$T/sphere.npy" -o "$T/n.obj" --level -1.5e-1 --method mc --quiet
+expect 0 "$SDC" mesh "$T/sphere.npy" -o "$T/n.obj" --level 1. --method mc --quiet
+# a repeated -o is a usage error in every command that takes one, and writes nothing
+rm -f "$T"/o1.* "$T"/o2.*
+expect 2 "$SDC" mesh "$T/sphere.npy" -o "$T/o1.obj" -o "$T/o2.obj"; says "more than one output"
+expect 2 "$SDC" mesh "$T/sphere.npy" -o "$T/o1.obj" --output "$T/o2.obj"; says "more than one output"
+expect 2 "$SDC" gen sphere --res 8 -o "$T/o1.npy" -o "$T/o2.npy"; says "more than one output"
+expect 2 "$SDC" sdf "$T/tet.obj" --res 8 -o "$T/o1.npy" -o "$T/o2.npy"; says "more than one output"
+expect 2 "$SDC" field "$T/tet.obj" --res 8 -o "$T/o1.npy" -o "$T/o2.npy"; says "more than one output"
+expect 2 "$SDC" noise "$T/sphere.npy" --std 0.3 -o "$T/o1.npy" -o "$T/o2.npy"; says "more than one output"
+expect 2 "$SDC" render "$T/s-mc.obj" -o "$T/o1.png" -o "$T/o2.png"; says "more than one output"
+expect 2 "$SDC" train --data "$T/none.tsv" -o "$T/o1" --out "$T/o2"; says "more than one output"
+expect 2 "$SDC" mesh "$T/sphere.npy" -o; says "needs a file name"
+if ls "$T" | grep -q '^o[12]'; then bad "a usage error wrote output"; else ok; fi
+# a temporary left by a killed write of the same output is cleaned once stale (our exact
+# pattern only, older than SDC_STALE_TEMP_SECONDS = 10 minutes)
+: > "$T/keep2.obj.tmp-AbC123"; : > "$T/keep2.obj.tmp-fresh1"; : > "$T/other.obj.tmp-AbC123"
+touch -d '@0' "$T/keep2.obj.tmp-AbC123" "$T/other.obj.tmp-AbC123"
+expect 0 "$SDC" mesh "$T/sphere.npy" -o "$T/keep2.obj" --method mc --quiet
+if [ -e "$T/keep2.obj.tmp-AbC123" ]; then bad "stale temporary left"; else ok; fi
+if [ -e "$T/keep2.obj.tmp-fresh1" ] && [ -e "$T/other.obj.tmp-AbC123" ]; then ok
+else bad "removed a temporary not ours to remove"; fi
+
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

@@ -1,5 +1,6 @@
 /* Shared helpers of the sdc subcommands. */
 #include <errno.h>
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -24,8 +25,12 @@ void cli_error(const char *fmt, ...)
 void cli_error_status(const char *what, sdc_status st, const sdc_diag *diag)
 {
     if (diag && diag->msg[0]) {
-        /* Readers and writers that know the path already name it (and the line). */
-        if (what && strncmp(diag->msg, what, strlen(what)) == 0)
+        /* Readers and writers that know the path already name it (and the line), bare or
+         * quoted. */
+        size_t n = what ? strlen(what) : 0;
+        if (what && (strncmp(diag->msg, what, n) == 0 ||
+                     (diag->msg[0] == '\'' && strncmp(diag->msg + 1, what, n) == 0 &&
+                      diag->msg[n + 1] == '\'')))
             cli_error("%s", diag->msg);
         else if (diag->line > 0 && strncmp(diag->msg, "line ", 5) != 0)
             cli_error("%s: line %ld: %s", what, diag->line, diag->msg);
@@ -36,9 +41,31 @@ void cli_error_status(const char *what, sdc_status st, const sdc_diag *diag)
     }
 }
 
+/* The whole of s is a decimal number: [+-] digits [. digits] [(e|E) [+-] digits], with at least
+ * one digit before the exponent, when `fraction`; [+-] digits otherwise. strtod and strtol also
+ * take leading blanks, and strtod hex ("0x10", "0x1p3"), "inf", "infinity" and "nan": none of
+ * them is a number a user means on our command line. */
+static int is_decimal(const char *s, int fraction)
+{
+    const char *p = s;
+    int digits = 0;
+    if (*p == '+' || *p == '-') p++;
+    while (*p >= '0' && *p <= '9') p++, digits++;
+    if (fraction && *p == '.')
+        for (p++; *p >= '0' && *p <= '9'; p++) digits++;
+    if (!digits) return 0;
+    if (fraction && (*p == 'e' || *p == 'E')) {
+        p++;
+        if (*p == '+' || *p == '-') p++;
+        if (!(*p >= '0' && *p <= '9')) return 0;
+        while (*p >= '0' && *p <= '9') p++;
+    }
+    return *p == 0;
+}
+
 int cli_parse_long(const char *s, long lo, long hi, long *out)
 {
-    if (!s || !*s) return -1;
+    if (!s || !is_decimal(s, 0)) return -1;
     char *end;
     errno = 0;
     long v = strtol(s, &end, 10);
@@ -49,11 +76,28 @@ int cli_parse_long(const char *s, long lo, long hi, long *out)
 
 int cli_parse_double(const char *s, double *out)
 {
-    if (!s || !*s) return -1;
+    if (!s || !is_decimal(s, 1)) return -1;
     char *end;
     errno = 0;
     double v = strtod(s, &end);
     if (errno || *end || !isfinite(v)) return -1;
+    *out = v;
+    return 0;
+}
+
+int cli_output(const char *cmd, int argc, char **argv, int *i, const char **out)
+{
+    const char *opt = argv[*i];
+    if (*i + 1 >= argc) {
+        cli_error("%s: %s needs a file name", cmd, opt);
+        return 2;
+    }
+    const char *v = argv[++*i];
+    if (*out) {
+        cli_error("%s: more than one output ('%s', then %s '%s'); give %s once", cmd, *out, opt,
+                  v, opt);
+        return 2;
+    }
     *out = v;
     return 0;
 }
@@ -87,11 +131,18 @@ int cli_parse_bounds(char **argv, int argc, int i, double lo[3], double hi[3])
         return -1;
     }
     double v[6];
-    for (int k = 0; k < 6; k++)
+    for (int k = 0; k < 6; k++) {
         if (cli_parse_double(argv[i + 1 + k], &v[k])) {
-            cli_error("--bounds: '%s' is not a finite number", argv[i + 1 + k]);
+            cli_error("--bounds: '%s' is not a finite decimal number", argv[i + 1 + k]);
             return -1;
         }
+        /* Mesh vertices are float32: a bound beyond its range cannot be a vertex coordinate. */
+        if (fabs(v[k]) > FLT_MAX) {
+            cli_error("--bounds: %s is beyond the float32 range of mesh coordinates "
+                      "(|x| <= %.9g)", argv[i + 1 + k], (double)FLT_MAX);
+            return -1;
+        }
+    }
     for (int a = 0; a < 3; a++) {
         lo[a] = v[a];
         hi[a] = v[a + 3];
@@ -138,14 +189,26 @@ int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double 
     double slo[3], shi[3];
     if (!(lo && hi) && !g->has_geometry && read_sidecar_bounds(path, slo, shi)) {
         if (sdc_grid_set_bounds(g, slo, shi) != SDC_OK) {
-            cli_error("%s.json: unusable bounds", path);
+            sdc_grid_check_bounds(g, slo, shi, &d);
+            cli_error("%s.json: unusable bounds for this %zu x %zu x %zu grid: %s", path, g->nx,
+                      g->ny, g->nz, d.msg);
             sdc_grid_free(g);
             return -1;
         }
         if (from_sidecar) *from_sidecar = 1;
     }
     if (lo && hi && sdc_grid_set_bounds(g, lo, hi) != SDC_OK) {
-        cli_error("%s: cannot apply --bounds", path);
+        /* The numbers were fine alone (cli_parse_bounds); the node count makes the spacing. */
+        sdc_grid_check_bounds(g, lo, hi, &d);
+        cli_error("%s: cannot apply --bounds to this %zu x %zu x %zu grid: %s", path, g->nx,
+                  g->ny, g->nz, d.msg);
+        sdc_grid_free(g);
+        return -1;
+    }
+    /* Readers and sdc_grid_set_bounds already refuse a bad geometry; say it plainly if one
+     * got through anyway, before a mesher fails with a bare status. */
+    if (sdc_grid_check_geometry(g, &d) != SDC_OK) {
+        cli_error("%s: unusable grid geometry: %s", path, d.msg);
         sdc_grid_free(g);
         return -1;
     }

@@ -22,21 +22,29 @@ int cmd_render(int argc, char **argv);
 void cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 /* Prints "sdc: error: <what>: <diag or status>" for a failed library call. */
 void cli_error_status(const char *what, sdc_status st, const sdc_diag *diag);
-/* Strict number parsing: the whole string must be a number in [lo, hi]. 0 on success. */
+/* Strict number parsing: the whole string must be a decimal number ([+-]digits for a long;
+ * [+-]digits[.digits][e[+-]digits] for a double, finite), no blanks, hex, inf or nan; a long
+ * must lie in [lo, hi]. 0 on success. */
 int cli_parse_long(const char *s, long lo, long hi, long *out);
 int cli_parse_double(const char *s, double *out);
+/* The output option argv[*i] (-o, --output, --out) of CMD: stores its value in *out and
+ * advances *i. A missing value, or a second output option when *out is already set (a
+ * repeated -o must not silently win), prints the error and returns 2; else 0. */
+int cli_output(const char *cmd, int argc, char **argv, int *i, const char **out);
 /* True if s is "-h" or "--help". */
 int cli_is_help(const char *s);
 /* Number of processors (the default --threads). */
 int cli_default_threads(void);
 /* Monotonic clock in seconds. */
 double cli_now(void);
-/* Parses the six numbers after argv[i] ("--bounds") into lo/hi; prints the error and returns -1
- * on failure. */
+/* Parses the six numbers after argv[i] ("--bounds") into lo/hi: finite decimals within the
+ * float32 range, max > min per axis; prints the error and returns -1 on failure. */
 int cli_parse_bounds(char **argv, int argc, int i, double lo[3], double hi[3]);
 /* Reads a grid file, printing the error on failure. The grid's geometry: lo/hi when both are
  * non-NULL (--bounds); else the file's own; else the "bounds" of the sidecar PATH.json that
- * `sdc sdf` writes (*from_sidecar = 1); else NDC's [-0.5,0.5]^3. from_sidecar may be NULL. */
+ * `sdc sdf` writes (*from_sidecar = 1); else NDC's [-0.5,0.5]^3. from_sidecar may be NULL.
+ * A geometry sdc_grid_check_geometry refuses (e.g. bounds whose spacing for this node count
+ * is below FLT_MIN) is an error naming the axis and the numbers. */
 int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double *hi,
                   int *from_sidecar);
 /* Reads a mesh file (sdc_mesh_read), printing the error on failure: 0, or -1. */

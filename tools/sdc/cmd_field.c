@@ -67,8 +67,7 @@ int cmd_field(int argc, char **argv)
             field_usage(stdout);
             return 0;
         } else if (strcmp(a, "-o") == 0) {
-            if (++i >= argc) { cli_error("field: -o needs a file name"); return 2; }
-            out = argv[i];
+            if (cli_output("field", argc, argv, &i, &out)) return 2;
         } else if (strcmp(a, "--res") == 0) {
             if (opt_long(argv, argc, &i, 1, 1289, &res)) return 2;
         } else if (strcmp(a, "--iters") == 0) {

@@ -27,8 +27,7 @@ int cmd_gen(int argc, char **argv)
             gen_usage(stdout);
             return 0;
         } else if (strcmp(a, "-o") == 0) {
-            if (++i >= argc) { cli_error("-o needs a file name"); return 2; }
-            out = argv[i];
+            if (cli_output("gen", argc, argv, &i, &out)) return 2;
         } else if (strcmp(a, "--res") == 0) {
             if (++i >= argc || cli_parse_long(argv[i], 1, 1024, &res)) {
                 cli_error("--res needs an integer in 1..1024");

@@ -132,7 +132,7 @@ int cmd_info(int argc, char **argv)
             json = 1;
         } else if (strcmp(argv[i], "--level") == 0) {
             if (++i >= argc || cli_parse_double(argv[i], &level)) {
-                cli_error("--level needs a finite number");
+                cli_error("--level needs a finite decimal number (such as 0.25 or -1e-3)");
                 return 2;
             }
         } else if (argv[i][0] == '-' && argv[i][1]) {

@@ -35,6 +35,46 @@ static void mesh_usage(FILE *f)
             "  --quiet         no statistics on stderr\n");
 }
 
+/* No triangles: say why. Either no cell changes sign (the level set is empty), or it crosses
+ * cells but none of their sign-changing edges is interior, which dual connectivity needs
+ * (sdc/dual.h: a quad per edge with all 4 incident cells in the grid), as in a grid 2 nodes
+ * thick; or MC's triangles were all degenerate and welded away. */
+static void empty_mesh_warning(const char *in, double level, int dual, size_t active,
+                               const size_t dims[3])
+{
+    if (active == 0) {
+        fprintf(stderr, "sdc: warning: %s: the level set is empty (no sign change at level %g); "
+                        "writing an empty mesh\n", in, level);
+        return;
+    }
+    const char *s = active == 1 ? "" : "s";
+    if (!dual) {
+        fprintf(stderr, "sdc: warning: %s: the level set crosses %zu cell%s but every triangle "
+                        "was degenerate and welded away (--no-weld keeps them); writing an empty "
+                        "mesh\n", in, active, s);
+        return;
+    }
+    int n = 0;
+    for (int a = 0; a < 3; a++)
+        if (dims[a] == 2) n++;
+    if (n == 0) {
+        fprintf(stderr, "sdc: warning: %s: the level set crosses %zu cell%s but no interior grid "
+                        "edge: it only touches the grid's boundary faces, where dual "
+                        "connectivity makes no quads (--method mc meshes it); writing a mesh "
+                        "with no triangles\n", in, active, s);
+        return;
+    }
+    char axes[16] = "";
+    for (int a = 0, seen = 0, k = 0; a < 3; a++)
+        if (dims[a] == 2)
+            k += snprintf(axes + k, sizeof axes - (size_t)k, "%s%c",
+                          seen++ == 0 ? "" : seen == n ? " and " : ", ", "xyz"[a]);
+    fprintf(stderr, "sdc: warning: %s: the level set crosses %zu cell%s but no interior grid "
+                    "edge: with 2 nodes along %s the grid is too thin for dual connectivity (a "
+                    "quad needs the 4 cells around a sign-changing edge; --method mc meshes it); "
+                    "writing a mesh with no triangles\n", in, active, s, axes);
+}
+
 int cmd_mesh(int argc, char **argv)
 {
     const char *in = NULL, *out = NULL, *method = "sdc", *model_path = NULL;
@@ -48,8 +88,7 @@ int cmd_mesh(int argc, char **argv)
             mesh_usage(stdout);
             return 0;
         } else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) {
-            if (++i >= argc) { cli_error("%s needs a file name", a); return 2; }
-            out = argv[i];
+            if (cli_output("mesh", argc, argv, &i, &out)) return 2;
         } else if (strcmp(a, "--method") == 0) {
             if (++i >= argc) { cli_error("--method needs sdc, ndc, mc or dc"); return 2; }
             method = argv[i];
@@ -58,7 +97,7 @@ int cmd_mesh(int argc, char **argv)
             model_path = argv[i];
         } else if (strcmp(a, "--level") == 0) {
             if (++i >= argc || cli_parse_double(argv[i], &level)) {
-                cli_error("--level needs a finite number");
+                cli_error("--level needs a finite decimal number (such as 0.25 or -1e-3)");
                 return 2;
             }
         } else if (strcmp(a, "--clamp") == 0) {
@@ -151,11 +190,14 @@ int cmd_mesh(int argc, char **argv)
     sdc_mesh m = { 0 };
     sdc_status st;
     char stats[256] = "";
+    size_t active = 0; /* cells the level set crosses, for the warning on an empty mesh */
+    size_t dims[3] = { g.nx, g.ny, g.nz };
     double t0 = cli_now();
     if (is_sdc) {
         sdc_sdc_options o = { (float)level, (int)threads, (int)refine };
         sdc_sdc_stats s;
         st = sdc_sdc_extract(&g, &model, &o, &m, &s);
+        if (!st) active = s.cells;
         if (!st) {
             int k = snprintf(stats, sizeof stats, "%s: %zu cells, %zu clipped",
                              model.cfg.head != SDC_NN_HEAD_LINEAR ? "sdc" : "ndc", s.cells,
@@ -169,6 +211,7 @@ int cmd_mesh(int argc, char **argv)
         sdc_dc_options o = { (float)level, clamp, 0.0, (int)threads };
         sdc_dc_stats s;
         st = sdc_dc_extract(&g, &o, &m, &s);
+        if (!st) active = s.cells;
         if (!st)
             snprintf(stats, sizeof stats, "dc: %zu cells, %zu QEF fallbacks, %zu %s", s.cells,
                      s.fallbacks, s.clamped, clamp ? "clamped" : "outside their cell");
@@ -176,6 +219,7 @@ int cmd_mesh(int argc, char **argv)
         sdc_mc_options o = { (float)level, (int)threads };
         sdc_mc_stats s;
         st = sdc_mc_extract(&g, &o, &m, &s);
+        if (!st) active = s.cells_active;
         sdc_mesh_weld_stats ws = { 0, 0 };
         if (!st && weld) st = sdc_mesh_weld(&m, &ws);
         if (!st)
@@ -192,9 +236,7 @@ int cmd_mesh(int argc, char **argv)
         sdc_mesh_free(&m);
         return 1;
     }
-    if (m.nt == 0 && !quiet)
-        fprintf(stderr, "sdc: warning: %s: the level set is empty (no sign change at level %g); "
-                        "writing an empty mesh\n", in, level);
+    if (m.nt == 0 && !quiet) empty_mesh_warning(in, level, is_dc || is_sdc, active, dims);
     sdc_diag d = { { 0 }, 0, -1 };
     st = sdc_mesh_write(&m, out, &d);
     if (st) {

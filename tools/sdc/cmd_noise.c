@@ -42,8 +42,7 @@ int cmd_noise(int argc, char **argv)
             noise_usage(stdout);
             return 0;
         } else if (strcmp(a, "-o") == 0) {
-            if (++i >= argc) { cli_error("noise: -o needs a file name"); return 2; }
-            out = argv[i];
+            if (cli_output("noise", argc, argv, &i, &out)) return 2;
         } else if (strcmp(a, "--std") == 0) {
             if (++i >= argc || cli_parse_double(argv[i], &sd) || !(sd >= 0 && sd <= 100)) {
                 cli_error("noise: --std needs a number of cells in [0, 100]");

@@ -143,8 +143,7 @@ int cmd_render(int argc, char **argv)
             free(in);
             return 0;
         } else if (strcmp(a, "-o") == 0) {
-            if (++i >= argc) { cli_error("render: -o needs a file name"); usage_rc = 2; }
-            else out = argv[i];
+            if (cli_output("render", argc, argv, &i, &out)) usage_rc = 2;
         } else if (strcmp(a, "--size") == 0) {
             int r = ++i >= argc ? -1 : parse_size(argv[i], &o.width, &o.height);
             if (r > 0) {

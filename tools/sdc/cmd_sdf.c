@@ -39,8 +39,7 @@ int cmd_sdf(int argc, char **argv)
             sdf_usage(stdout);
             return 0;
         } else if (strcmp(a, "-o") == 0) {
-            if (++i >= argc) { cli_error("sdf: -o needs a file name"); return 2; }
-            out = argv[i];
+            if (cli_output("sdf", argc, argv, &i, &out)) return 2;
         } else if (strcmp(a, "--res") == 0) {
             if (++i >= argc || cli_parse_long(argv[i], 1, 1289, &res)) {
                 cli_error("sdf: --res needs an integer in 1..1289");

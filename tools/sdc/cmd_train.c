@@ -200,7 +200,7 @@ int cmd_train(int argc, char **argv)
         } else if (strcmp(a, "--data") == 0 && more) {
             data = argv[++i];
         } else if ((strcmp(a, "--out") == 0 || strcmp(a, "-o") == 0) && more) {
-            out = argv[++i];
+            if (cli_output("train", argc, argv, &i, &out)) return 2;
         } else if (strcmp(a, "--config") == 0 && more) {
             config = argv[++i];
         } else if (strcmp(a, "--supervised") == 0) {
