@@ -40,6 +40,7 @@ typedef struct sdc_sdc_options {
     float level;  /* iso-level (0 for an SDF) */
     int threads;  /* OpenMP threads; <= 0 means 1 */
     int refine;   /* test-time refinement steps after the network (sdc/refine.h; 0: none) */
+    double refine_lr; /* refinement's first Adam rate in cells per step (<= 0: the default) */
 } sdc_sdc_options;
 
 typedef struct sdc_sdc_stats {

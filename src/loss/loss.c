@@ -33,6 +33,7 @@ typedef struct loss_ctx {
     double level;
     double excess;          /* largest vertex excursion outside its cell (cells, >= 0) */
     const uint32_t *qoff;   /* nnodes+1: quads with lower node index < idx start at qoff[idx] */
+    const double *qbox;     /* nquads*6: each quad's vertex box, lo[3] then hi[3] (scaled) */
 } loss_ctx;
 
 /* Result of one band node. */
@@ -64,10 +65,10 @@ static inline double dot3(const double a[3], const double b[3])
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
-/* Squared distance from p to the box of quad q's four vertices. */
-static double quad_box_dist2(const loss_ctx *c, const sdc_dual_quad *q, const double p[3])
+/* The box of quad q's four vertices: box[0..2] = lo, box[3..5] = hi. Computed once per
+ * evaluation (a quad is tested by every band node within the search radius of it). */
+static void quad_box(const loss_ctx *c, const sdc_dual_quad *q, double box[6])
 {
-    double d2 = 0.0;
     for (int a = 0; a < 3; a++) {
         double lo = c->P[3 * (size_t)q->q[0] + a], hi = lo;
         for (int v = 1; v < 4; v++) {
@@ -75,6 +76,18 @@ static double quad_box_dist2(const loss_ctx *c, const sdc_dual_quad *q, const do
             lo = x < lo ? x : lo;
             hi = x > hi ? x : hi;
         }
+        box[a] = lo;
+        box[3 + a] = hi;
+    }
+}
+
+/* Squared distance from p to the vertex box of quad qi. */
+static inline double quad_box_dist2(const loss_ctx *c, uint32_t qi, const double p[3])
+{
+    const double *b = c->qbox + 6 * (size_t)qi;
+    double d2 = 0.0;
+    for (int a = 0; a < 3; a++) {
+        double lo = b[a], hi = b[3 + a];
         double e = p[a] < lo ? lo - p[a] : (p[a] > hi ? p[a] - hi : 0.0);
         d2 += e * e;
     }
@@ -94,8 +107,8 @@ static void scan_row(const loss_ctx *c, size_t i, size_t j, size_t k0, size_t k1
     size_t base = i * c->stride[0] + j * c->stride[1];
     uint32_t q0 = c->qoff[base + k0], q1 = c->qoff[base + k1 + 1];
     for (uint32_t qi = q0; qi < q1; qi++) {
+        if (quad_box_dist2(c, qi, p) > b->d2) continue;
         const sdc_dual_quad *q = &c->d->quads[qi];
-        if (quad_box_dist2(c, q, p) > b->d2) continue;
         for (int h = 0; h < 2; h++) {
             const double *v0 = c->P + 3 * (size_t)q->q[0];
             const double *v1 = c->P + 3 * (size_t)q->q[h ? 2 : 1];
@@ -309,7 +322,7 @@ sdc_status sdc__loss_eval_d(const sdc_grid *input, const sdc_grid *target, const
     }
 
     sdc_status st = SDC_OK;
-    double *P = NULL, *gacc = NULL;
+    double *P = NULL, *gacc = NULL, *qbox = NULL;
     uint32_t *qoff = NULL, *band = NULL;
     size_t *slab_count = NULL;
     node_res *nres = NULL;
@@ -352,6 +365,11 @@ sdc_status sdc__loss_eval_d(const sdc_grid *input, const sdc_grid *target, const
     }
     for (size_t i = 0; i < nnodes; i++) qoff[i + 1] += qoff[i];
     c.qoff = qoff;
+    qbox = malloc((d->nquads ? d->nquads : 1) * 6 * sizeof *qbox);
+    if (!qbox) goto nomem;
+#pragma omp parallel for num_threads(nt) schedule(static, 1024)
+    for (size_t q = 0; q < d->nquads; q++) quad_box(&c, &d->quads[q], qbox + 6 * q);
+    c.qbox = qbox;
 
     /* Band nodes: count per x slab, scan, fill (node linear indices in increasing order). */
     double band_cells = o.band;
@@ -465,6 +483,7 @@ nomem:
     st = SDC_ERR_NOMEM;
 done:
     free(P);
+    free(qbox);
     free(gacc);
     free(qoff);
     free(band);

@@ -153,7 +153,7 @@ sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
     if (!g || !g->values) return SDC_ERR_INVALID;
     sdc_status st = check_model(model);
     if (st) return st;
-    sdc_sdc_options o = { 0.0f, 1, 0 };
+    sdc_sdc_options o = { 0.0f, 1, 0, 0.0 };
     if (opt) o = *opt;
     if (!isfinite(o.level)) return SDC_ERR_INVALID;
     int nt = o.threads > 0 ? o.threads : 1;
@@ -193,6 +193,7 @@ sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
             sdc_refine_options ro;
             sdc_refine_options_default(&ro);
             ro.iters = o.refine;
+            if (o.refine_lr > 0.0) ro.lr = o.refine_lr;
             ro.threads = nt;
             sdc_refine_stats rs;
             st = sdc_refine_offsets(in, &f.dual, &ro, f.offsets, &rs);

@@ -769,7 +769,7 @@ static sdc_status validate(session *S, sdc_train_event *ev)
         sdc_eval_options eo;
         eval_opts(S, &eo, have_gt);
         sdc_eval_result r;
-        sdc_sdc_options so = { 0.0f, S->threads, 0 };
+        sdc_sdc_options so = { 0.0f, S->threads, 0, 0.0 };
         st = sdc_dual_build(g, 0.0f, S->threads, &d);
         /* the mesh `sdc mesh --model` would give (the test-time eps margin included) */
         if (!st && d.nquads) st = sdc_sdc_extract(g, &S->model, &so, &pred, NULL);

@@ -25,6 +25,7 @@ static void mesh_usage(FILE *f)
             "  --refine [N]    sdc/ndc: then minimise the self-supervised loss of this grid over\n"
             "                  the vertices for N steps (Adam; vertices stay in their cells)\n"
             "                  [default N: 30]; slower, closer to the surface (docs/refine.md)\n"
+            "  --refine-lr R   the refinement's first step size in cells [default: 0.02]\n"
             "  --no-weld       mc only: keep the coincident vertices and zero-area triangles MC\n"
             "                  makes at nodes exactly on the level (skimage's output); by\n"
             "                  default they are welded (sdc_mesh_weld)\n"
@@ -82,6 +83,7 @@ int cmd_mesh(int argc, char **argv)
     int clamp = 0, have_bounds = 0, quiet = 0, weld = 1;
     long threads = cli_default_threads();
     long refine = 0;
+    double refine_lr = 0.0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (cli_is_help(a)) {
@@ -109,6 +111,12 @@ int cmd_mesh(int argc, char **argv)
                     cli_error("--refine takes an optional step count in 0..100000");
                     return 2;
                 }
+            }
+        } else if (strcmp(a, "--refine-lr") == 0) {
+            if (++i >= argc || cli_parse_double(argv[i], &refine_lr) || !(refine_lr > 0.0) ||
+                refine_lr > 1.0) {
+                cli_error("--refine-lr needs a rate in (0, 1] cells per step");
+                return 2;
             }
         } else if (strcmp(a, "--no-weld") == 0) {
             weld = 0;
@@ -194,7 +202,7 @@ int cmd_mesh(int argc, char **argv)
     size_t dims[3] = { g.nx, g.ny, g.nz };
     double t0 = cli_now();
     if (is_sdc) {
-        sdc_sdc_options o = { (float)level, (int)threads, (int)refine };
+        sdc_sdc_options o = { (float)level, (int)threads, (int)refine, refine_lr };
         sdc_sdc_stats s;
         st = sdc_sdc_extract(&g, &model, &o, &m, &s);
         if (!st) active = s.cells;
