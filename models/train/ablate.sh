@@ -2,7 +2,7 @@
 # Equal-budget recipe ablation (issue 10): 4,000 steps each, width 32, 1 thread, same data/seed.
 set -u
 cd "$(dirname "$0")/../.."; mkdir -p runs
-S=build/release/sdc
+S=${SDC:-runs/bin/sdc}
 D=data/dataset/manifest.tsv
 C=models/train/sdc-default.conf
 R=models/train/sdc-residual.conf
