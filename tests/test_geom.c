@@ -421,6 +421,147 @@ static void test_bvh4_nearest_brute(void)
     CHECKF(badhint == 0, "%d mismatches with hints", badhint);
 }
 
+/* Flat patches tilted off an axis by less than 2.4e-4 (where cos rounds to 1.0f, so the float
+ * frame of such a node has a diagonal of exactly 1 and only the sine off the diagonal): the
+ * face x = x0 + theta z, its height a function of z alone (as SDC's vertices are next to
+ * curved features), so the y component of its area vector is exactly 0. Such nodes once got
+ * their axis-aligned box as the bounds of their tilted frame, whose lower bound then exceeded
+ * the true distance: the nearest triangle was missed (an overestimate of ~1e-4 relative) and
+ * sdc_sdf's sign propagation leaked across the surface. Patches facing every axis, both
+ * ways, with larger tilts as controls. */
+static void tilted_patches(double **pv, size_t *pnv, uint32_t **pt, size_t *pnt)
+{
+    static const double tilt[] = { 1e-6, 1e-5, 6.6e-5, 2e-4, 1e-3 };
+    const int nq = 8, nth = (int)(sizeof tilt / sizeof tilt[0]);
+    size_t np = (size_t)nth * 6, vpp = (size_t)(nq + 1) * (nq + 1), tpp = 2 * (size_t)nq * nq;
+    double *v = malloc(np * vpp * 3 * sizeof *v);
+    uint32_t *f = malloc(np * tpp * 3 * sizeof *f);
+    size_t nv = 0, nt = 0;
+    for (int ti = 0; ti < nth; ti++)
+        for (int a = 0; a < 3; a++)
+            for (int side = 0; side < 2; side++) {
+                int b = (a + 1) % 3, c = (a + 2) % 3;
+                uint32_t v0 = (uint32_t)nv;
+                for (int j = 0; j <= nq; j++)
+                    for (int k = 0; k <= nq; k++) {
+                        double *x = v + 3 * nv++;
+                        /* Tangential coordinates away from 0, so the tilted interval of the
+                         * normal coordinate does not contain the plane's offset. */
+                        x[b] = 0.2 + 0.4 * j / nq + 1.5 * (double)(ti * 6 + a * 2 + side);
+                        x[c] = 0.2 + 0.4 * k / nq;
+                        x[a] = 0.3 + tilt[ti] * x[c];
+                    }
+                for (int j = 0; j < nq; j++)
+                    for (int k = 0; k < nq; k++) {
+                        uint32_t q00 = v0 + (uint32_t)(j * (nq + 1) + k), q10 = q00 + (uint32_t)(nq + 1);
+                        uint32_t tri[2][3] = { { q00, q10, q00 + 1 }, { q10, q10 + 1, q00 + 1 } };
+                        for (int h = 0; h < 2; h++) {
+                            uint32_t *o = f + 3 * nt++;
+                            o[0] = tri[h][0];
+                            o[1] = side ? tri[h][2] : tri[h][1];
+                            o[2] = side ? tri[h][1] : tri[h][2];
+                        }
+                    }
+            }
+    *pv = v;
+    *pnv = nv;
+    *pt = f;
+    *pnt = nt;
+}
+
+/* Slots [*s, *e) below node i. */
+static void node_slots(const sdc_bvh *bvh, uint32_t i, uint32_t *s, uint32_t *e)
+{
+    const sdc_bvh_node *n = &bvh->nodes[i];
+    if (n->count) {
+        *s = n->first;
+        *e = n->first + n->count;
+        return;
+    }
+    uint32_t s1, e1;
+    node_slots(bvh, n->first, s, e);
+    node_slots(bvh, n->first + 1, &s1, &e1);
+    if (s1 < *s) *s = s1;
+    if (e1 > *e) *e = e1;
+}
+
+static void test_bvh_tilted_flat_nodes(void)
+{
+    double *v;
+    uint32_t *f;
+    size_t nv, nt;
+    tilted_patches(&v, &nv, &f, &nt);
+    sdc_bvh bvh;
+    CHECK(sdc_bvh_build(&bvh, v, nv, f, nt, NULL, NULL) == SDC_OK);
+    /* Every query box bounds its vertices, projected as the query projects (float rows
+     * widened to double): lo <= x <= hi exactly. */
+    size_t outside = 0, tilted_unit_diag = 0;
+    for (uint32_t i = 0; i < bvh.n_nodes; i++) {
+        const sdc_bvh_qnode *q = &bvh.qnodes[i];
+        uint32_t s, e;
+        node_slots(&bvh, i, &s, &e);
+        if (q->axis[0] == 1 && q->axis[4] == 1 && q->axis[8] == 1 && (q->axis[2] != 0 || q->axis[6] != 0))
+            tilted_unit_diag++;
+        for (uint32_t t = s; t < e; t++)
+            for (int k = 0; k < 3; k++) {
+                const double *x = bvh.tri_verts + 9 * (size_t)t + 3 * k;
+                for (int r = 0; r < 3; r++) {
+                    const float *ax = q->axis + 3 * r;
+                    double y = (double)ax[0] * x[0] + (double)ax[1] * x[1] + (double)ax[2] * x[2];
+                    if (y < (double)q->lo[r] || y > (double)q->hi[r]) {
+                        if (outside++ < 5)
+                            fprintf(stderr, "node %u row %d: %.17g outside [%.17g, %.17g]\n", i, r, y,
+                                    (double)q->lo[r], (double)q->hi[r]);
+                    }
+                }
+            }
+    }
+    CHECKF(outside == 0, "%zu vertex projections outside their node's box", outside);
+    /* The case above must actually occur (else this test tests nothing). */
+    CHECKF(tilted_unit_diag > 0, "no tilted frame with a unit diagonal");
+    /* Nearest triangle, binary and 4-wide (both kernels), against brute force, at points up to
+     * 0.02 off the patches on both sides. */
+    uint64_t rs = 99;
+    size_t bad = 0, bad4 = 0;
+    sdc__bvh4 t4[2];
+    CHECK(sdc__bvh4_build(&t4[0], &bvh, 0) == SDC_OK);
+    CHECK(sdc__bvh4_build(&t4[1], &bvh, 1) == SDC_OK);
+    for (int q = 0; q < 6000; q++) {
+        size_t t0 = fixture_splitmix64(&rs) % nt;
+        const double *a = v + 3 * f[3 * t0], *b = v + 3 * f[3 * t0 + 1], *c = v + 3 * f[3 * t0 + 2];
+        double u = fixture_unit(&rs), w = fixture_unit(&rs) * (1 - u), p[3];
+        double nrm[3] = { (b[1] - a[1]) * (c[2] - a[2]) - (b[2] - a[2]) * (c[1] - a[1]),
+                          (b[2] - a[2]) * (c[0] - a[0]) - (b[0] - a[0]) * (c[2] - a[2]),
+                          (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]) };
+        double ln = sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]);
+        double off = rng_range(&rs, -0.02, 0.02);
+        for (int i = 0; i < 3; i++)
+            p[i] = a[i] + u * (b[i] - a[i]) + w * (c[i] - a[i]) + off * nrm[i] / ln;
+        double bd2;
+        size_t bt;
+        brute_nearest(v, f, nt, p, &bd2, &bt);
+        sdc_bvh_hit h;
+        if (!sdc_bvh_nearest(&bvh, p, INFINITY, SDC_BVH_NO_HINT, &h) || h.closest.dist2 != bd2) {
+            if (bad++ < 5) fprintf(stderr, "bvh: %.17g brute %.17g\n", sqrt(h.closest.dist2), sqrt(bd2));
+        }
+        for (int k = 0; k < 2; k++) {
+            uint32_t slot;
+            double d2;
+            sdc__bvh4_nearest(&t4[k], p, SDC_BVH_NO_HINT, &slot, &d2);
+            if (d2 != bd2) {
+                if (bad4++ < 5) fprintf(stderr, "bvh4 simd %d: %.17g brute %.17g\n", t4[k].simd, sqrt(d2), sqrt(bd2));
+            }
+        }
+    }
+    CHECKF(bad == 0, "%zu binary BVH distances differ from brute force", bad);
+    CHECKF(bad4 == 0, "%zu 4-wide BVH distances differ from brute force", bad4);
+    sdc__bvh4_free(&t4[0]);
+    sdc__bvh4_free(&t4[1]);
+    sdc_bvh_free(&bvh);
+    free(v);
+    free(f);
+}
+
 static void test_bvh_many_threads(void)
 {
     uint64_t s = 5;
@@ -633,6 +774,7 @@ int main(void)
     RUN(test_bvh_nearest_brute);
     RUN(test_tri4_filter);
     RUN(test_bvh4_nearest_brute);
+    RUN(test_bvh_tilted_flat_nodes);
     RUN(test_bvh_many_threads);
     RUN(test_bvh_winding);
     RUN(test_winding_expansion_order);

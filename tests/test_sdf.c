@@ -11,6 +11,7 @@
 #include "sdc/sdf.h"
 #include "support/check.h"
 #include "support/fixtures.h"
+#include "sdf/sdf_internal.h"
 
 #define PI 3.14159265358979323846
 
@@ -92,6 +93,7 @@ static void test_sphere(void)
     sdc_sdf_stats st;
     CHECK(make_sdf(&m, 20, SDC_SDF_SIGN_AUTO, 1, &g, &st) == SDC_OK);
     CHECK(st.closed == 1 && st.sign_used == SDC_SDF_SIGN_AUTO && st.components >= 2);
+    CHECK(st.checked > 0 && st.check_failed == 0 && st.fell_back == 0);
     CHECK(g.nx == 21 && g.has_geometry && fabs(g.origin[0] + 0.5) < 1e-15 && fabs(g.spacing[0] - 0.05) < 1e-15);
     check_brute(&m, &g, 1e-9, "sphere");
     /* Against the analytic sphere, away from the facets (the mesh lies within 0.35 * (1 -
@@ -454,6 +456,167 @@ static void test_real_mesh(void)
     sdc_mesh_free(&m);
 }
 
+/* ---- sign propagation on SDC meshes (issue 12) --------------------------------------------- */
+
+/* The SDC mesh (built-in model) of a grid: how the failing meshes were made. */
+static int sdc_mesh_of(const sdc_grid *g, sdc_mesh *out)
+{
+    sdc_nn_model model;
+    sdc_diag d = { { 0 }, 0, 0 };
+    memset(out, 0, sizeof *out);
+    if (sdc_nn_model_builtin(&model, "sdc-default", &d)) {
+        fprintf(stderr, "no built-in model: %s\n", d.msg);
+        return 1;
+    }
+    sdc_sdc_options o;
+    memset(&o, 0, sizeof o);
+    o.threads = 2;
+    sdc_status st = sdc_sdc_extract(g, &model, &o, out, NULL);
+    sdc_nn_model_free(&model);
+    return st != SDC_OK || out->nt == 0;
+}
+
+/* Propagated signs equal the winding number's at every node (identical bytes), with no
+ * fallback, for mesh m normalised as 'sdc sdf' does, at resolutions r0..r1 (step dr).
+ * Returns the resolutions that differ. */
+static int propagated_equals_winding(const sdc_mesh *m, size_t r0, size_t r1, size_t dr,
+                                     const char *what)
+{
+    sdc_sdf_transform xf;
+    CHECK(sdc_sdf_normalize(m, SDC_SDF_DEFAULT_MARGIN, &xf, NULL) == SDC_OK);
+    int differ = 0;
+    for (size_t r = r0; r <= r1; r += dr) {
+        sdc_sdf_domain dom;
+        sdc_sdf_domain_ndc(&dom, r);
+        sdc_sdf_options o;
+        sdc_sdf_options_default(&o);
+        o.threads = 2;
+        sdc_grid ga, gw;
+        sdc_sdf_stats sa, sw;
+        CHECK(sdc_sdf_from_mesh(m, &xf, &dom, &o, &ga, &sa, NULL) == SDC_OK);
+        o.sign = SDC_SDF_SIGN_WINDING;
+        CHECK(sdc_sdf_from_mesh(m, &xf, &dom, &o, &gw, &sw, NULL) == SDC_OK);
+        size_t n = ga.nx * ga.ny * ga.nz, signs = 0;
+        for (size_t x = 0; x < n; x++) signs += (ga.values[x] < 0) != (gw.values[x] < 0);
+        int same = sa.closed && sa.sign_used == SDC_SDF_SIGN_AUTO && !sa.fell_back &&
+                   sa.check_failed == 0 && sa.checked > 0 && sa.inside == sw.inside && signs == 0 &&
+                   memcmp(ga.values, gw.values, n * sizeof(float)) == 0;
+        if (!same) {
+            if (differ++ < 4)
+                fprintf(stderr, "%s at %zu^3: propagated %zu inside (fell back %d, %zu of %zu checks "
+                        "failed), winding %zu, %zu signs differ\n", what, r, sa.inside, sa.fell_back,
+                        sa.check_failed, sa.checked, sw.inside, signs);
+        }
+        sdc_grid_free(&ga);
+        sdc_grid_free(&gw);
+    }
+    return differ;
+}
+
+/* The issue's case, made the same way from an analytic shape: the SDC mesh of the box (faces
+ * off the grid planes) at 64^3, closed, manifold, free of self-intersections, re-sampled at
+ * 20, 22, .., 44 cells. Before the BVH fix (nearly axis-aligned flat nodes got wrong bounds,
+ * so a few distances were too large), propagation leaked at 7 of these 13 (12 of all 25 in
+ * 20..44; e.g. 22^3 gave 70 inside instead of 1,483). */
+static void test_sdc_mesh_box(void)
+{
+    sdc_grid g;
+    CHECK(sdc_grid_init(&g, 65, 65, 65) == SDC_OK);
+    double lo[3] = { -0.5, -0.5, -0.5 }, hi[3] = { 0.5, 0.5, 0.5 }, c[3] = { 0.0123, 0.0271, -0.0317 };
+    CHECK(sdc_grid_set_bounds(&g, lo, hi) == SDC_OK);
+    CHECK(sdc_grid_fill_shape(&g, SDC_SHAPE_BOX, c) == SDC_OK);
+    sdc_mesh m;
+    int bad = sdc_mesh_of(&g, &m);
+    CHECK(bad == 0);
+    sdc_grid_free(&g);
+    if (bad) return;
+    CHECK(sdc_sdf_mesh_is_closed(&m) == 1);
+    int differ = propagated_equals_winding(&m, 20, 44, 2, "SDC box");
+    CHECKF(differ == 0, "%d of 13 resolutions", differ);
+    sdc_mesh_free(&m);
+}
+
+/* A real shape: the SDC mesh of cgal-joint's 128^3 SDF (73,820 triangles, 6 of them
+ * self-intersecting), re-sampled at two of the ten resolutions of 40..70 where propagation
+ * used to fail (48^3: 348 inside instead of 8,324). */
+static void test_sdc_mesh_real(void)
+{
+    const char *path = check_shared_path("data/meshes/cgal-joint.off");
+    if (!path) {
+        fprintf(stderr, "test_sdc_mesh_real: shared data not found, skipped\n");
+        return;
+    }
+    sdc_mesh src = { 0 };
+    CHECK(sdc_mesh_read(&src, path, NULL) == SDC_OK);
+    sdc_sdf_transform xf;
+    CHECK(sdc_sdf_normalize(&src, SDC_SDF_DEFAULT_MARGIN, &xf, NULL) == SDC_OK);
+    sdc_sdf_domain dom;
+    sdc_sdf_domain_ndc(&dom, 128);
+    sdc_sdf_options o;
+    sdc_sdf_options_default(&o);
+    o.threads = 2;
+    sdc_grid g;
+    CHECK(sdc_sdf_from_mesh(&src, &xf, &dom, &o, &g, NULL, NULL) == SDC_OK);
+    sdc_mesh m;
+    int bad = sdc_mesh_of(&g, &m);
+    CHECK(bad == 0);
+    sdc_grid_free(&g);
+    sdc_mesh_free(&src);
+    if (bad) return;
+    CHECK(sdc_sdf_mesh_is_closed(&m) == 1);
+    int differ = propagated_equals_winding(&m, 42, 48, 6, "SDC cgal-joint");
+    CHECKF(differ == 0, "%d of 2 resolutions", differ);
+    sdc_mesh_free(&m);
+}
+
+/* The net under propagation: fed distances that are too large (every one by 3%, so balls
+ * overlap across the surface and inside joins outside), the sign pass must notice at its
+ * check nodes and fall back to w at every node, giving exactly the winding signs; fed the
+ * true distances it must pass its check and agree. */
+static void test_sign_check_fallback(void)
+{
+    sdc_mesh m;
+    double c[3] = { 0.013, -0.021, 0.007 };
+    fixture_icosphere_mesh(&m, 3, 0.35, c);
+    sdc_grid gw, gu;
+    sdc_sdf_stats sw, su;
+    CHECK(make_sdf(&m, 24, SDC_SDF_SIGN_WINDING, 1, &gw, &sw) == SDC_OK);
+    CHECK(make_sdf(&m, 24, SDC_SDF_SIGN_NONE, 1, &gu, &su) == SDC_OK);
+    size_t n = gw.nx * gw.ny * gw.nz;
+    sdc_bvh bvh;
+    CHECK(sdc_bvh_build_mesh(&bvh, &m, 1, NULL, NULL, NULL) == SDC_OK);
+    CHECK(sdc_bvh_prepare_winding(&bvh) == SDC_OK);
+    for (int corrupt = 0; corrupt < 2; corrupt++) {
+        sdc_grid g;
+        CHECK(sdc_grid_init(&g, gu.nx, gu.ny, gu.nz) == SDC_OK);
+        double lo[3] = { -0.5, -0.5, -0.5 }, hi[3] = { 0.5, 0.5, 0.5 };
+        CHECK(sdc_grid_set_bounds(&g, lo, hi) == SDC_OK);
+        for (size_t x = 0; x < n; x++) g.values[x] = corrupt ? 1.03f * gu.values[x] : gu.values[x];
+        sdc_sdf_stats s;
+        memset(&s, 0, sizeof s);
+        CHECK(sdc__sdf_sign_closed(&bvh, &g, 2, 2, &s) == SDC_OK);
+        CHECK(s.checked > 0 && s.inside == sw.inside);
+        size_t signs = 0;
+        for (size_t x = 0; x < n; x++) signs += (g.values[x] < 0) != (gw.values[x] < 0);
+        CHECKF(signs == 0, "corrupt %d: %zu signs differ from the winding number's", corrupt, signs);
+        if (corrupt) {
+            CHECKF(s.fell_back == 1 && s.check_failed > 0 && s.sign_used == SDC_SDF_SIGN_WINDING,
+                   "no fallback: fell_back %d, %zu of %zu check nodes disagreed", s.fell_back,
+                   s.check_failed, s.checked);
+            CHECK(s.winding_evals == s.components + s.checked + n);
+        } else {
+            CHECK(s.fell_back == 0 && s.check_failed == 0 && s.sign_used == SDC_SDF_SIGN_AUTO);
+            CHECK(s.winding_evals == s.components + s.checked);
+            CHECK(memcmp(g.values, gw.values, n * sizeof(float)) == 0);
+        }
+        sdc_grid_free(&g);
+    }
+    sdc_bvh_free(&bvh);
+    sdc_grid_free(&gw);
+    sdc_grid_free(&gu);
+    sdc_mesh_free(&m);
+}
+
 int main(void)
 {
     RUN(test_sphere);
@@ -464,5 +627,8 @@ int main(void)
     RUN(test_meta_json);
     RUN(test_bad_input);
     RUN(test_real_mesh);
+    RUN(test_sdc_mesh_box);
+    RUN(test_sdc_mesh_real);
+    RUN(test_sign_check_fallback);
     return check_report();
 }

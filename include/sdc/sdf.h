@@ -16,6 +16,20 @@
  * decisions up to the far-field error of the hierarchical sum (beta = 2, second order), which
  * is far below 0.5 for closed meshes; see docs/sdf.md.
  *
+ * The rule: propagation is used only when both of its assumptions hold. (1) The mesh is a
+ * closed 2-cycle: tested exactly (sdc_sdf_mesh_is_closed); self-intersections do not break
+ * it, so they are allowed. (2) No distance exceeds the true one: a single overestimate (a
+ * missed nearest triangle) can join an inside node to an outside one across the surface and
+ * flip a whole region (this happened: BVH boxes of nearly axis-aligned flat nodes, fixed).
+ * (2) is what the search guarantees and the tests verify; at run time it is checked: after
+ * propagating, w is evaluated at a lattice of nodes (every s-th node per axis from s/2, s = 8
+ * when the shortest axis has at least 64 cells, 4 from 32, else 2: 1/512 of a large grid,
+ * 0.5-3% of the time at 128^3) and compared with the propagated sign. Any disagreement discards the
+ * propagation and evaluates w at every node (stats.fell_back, stats.check_failed), so a
+ * disagreement it sees never reaches the output; callers should report a fallback (sdc sdf
+ * warns), as it means a distance was wrong. The check catches any wrongly signed region that
+ * contains a lattice node.
+ *
  * Normalisation (sdc_sdf_normalize): x' = scale * x + translate with the centre of the
  * bounding box of the referenced vertices mapped to the origin and the bounding sphere (radius
  * = half the box diagonal) scaled to radius 0.5 - margin, so with the NDC domain [-0.5, 0.5]^3
@@ -51,7 +65,8 @@ typedef struct sdc_sdf_domain {
 } sdc_sdf_domain;
 
 typedef enum sdc_sdf_sign {
-    SDC_SDF_SIGN_AUTO = 0,    /* propagate when the mesh is a closed 2-cycle, else SIGN_WINDING */
+    SDC_SDF_SIGN_AUTO = 0,    /* propagate when the mesh is a closed 2-cycle and the result
+                               * passes its check, else SIGN_WINDING */
     SDC_SDF_SIGN_WINDING = 1, /* evaluate the winding number at every node */
     SDC_SDF_SIGN_NONE = 2     /* unsigned distance */
 } sdc_sdf_sign;
@@ -64,11 +79,15 @@ typedef struct sdc_sdf_options {
 
 typedef struct sdc_sdf_stats {
     int closed;              /* 1 if the mesh is a closed 2-cycle (see above) */
-    sdc_sdf_sign sign_used;  /* SIGN_AUTO resolved to the method used: AUTO = propagated */
-    size_t components;       /* sign components (propagation), else 0 */
-    size_t winding_evals;    /* winding number evaluations */
+    sdc_sdf_sign sign_used;  /* SIGN_AUTO resolved to the method used: AUTO = propagated,
+                              * WINDING = w at every node (also after a fallback) */
+    size_t components;       /* sign components (propagation, also when it fell back), else 0 */
+    size_t winding_evals;    /* winding number evaluations (all of them, checks included) */
     size_t inside;           /* nodes marked inside */
     size_t bvh_nodes;
+    size_t checked;          /* propagation: check nodes where w was evaluated, else 0 */
+    size_t check_failed;     /* of those, nodes whose propagated sign disagreed with w */
+    int fell_back;           /* 1: check_failed > 0, so w was evaluated at every node */
 } sdc_sdf_stats;
 
 /* Defaults: threads 1, beta 2, SIGN_AUTO. */

@@ -228,9 +228,15 @@ static void build_tree(build_ctx *b, size_t nt)
 }
 
 /* Oriented box of slots [s, e) (see sdc_bvh_qnode). The frame is rounded to float first and
- * the projections use the rounded axes, so lo/hi bound exactly what the query computes. */
-static void node_obb(const sdc_bvh *bvh, uint32_t s, uint32_t e, const double N[3], double A,
-                     sdc_bvh_qnode *o)
+ * the projections use the rounded axes, so lo/hi bound exactly what the query computes.
+ * Returns 1 when it chose the identity frame (the caller then takes the node's axis-aligned
+ * box), 0 for an oriented box, whose lo/hi are set here. A tilted frame can round to a float
+ * matrix whose diagonal is exactly 1 (a normal within 2^-12 ~ 2.4e-4 rad of +x: the cosines
+ * round to 1.0f, the sines do not vanish), so the caller must not guess the identity from the
+ * entries (it once did, from four of them, and gave such nodes their axis-aligned box as the
+ * bounds of the tilted frame: too large a lower bound, a missed nearest triangle). */
+static int node_obb(const sdc_bvh *bvh, uint32_t s, uint32_t e, const double N[3], double A,
+                    sdc_bvh_qnode *o)
 {
     double ln = sqrt(N[0] * N[0] + N[1] * N[1] + N[2] * N[2]);
     memset(o, 0, sizeof *o);
@@ -238,7 +244,7 @@ static void node_obb(const sdc_bvh *bvh, uint32_t s, uint32_t e, const double N[
      * node would cost O(n log n) at build time for little pruning near the root. */
     if (!(A > 0) || !(ln >= 0.5 * A) || e - s > 256) {
         o->axis[0] = o->axis[4] = o->axis[8] = 1;
-        return;
+        return 1;
     }
     double ax[3][3];
     for (int a = 0; a < 3; a++) ax[0][a] = N[a] / ln;
@@ -274,6 +280,7 @@ static void node_obb(const sdc_bvh *bvh, uint32_t s, uint32_t e, const double N[
         o->lo[r] = round_down(lo[r] - pad);
         o->hi[r] = round_up(hi[r] + pad);
     }
+    return 0;
 }
 
 sdc_status sdc_bvh_build(sdc_bvh *bvh, const double *verts, size_t nv, const uint32_t *tris,
@@ -379,8 +386,7 @@ sdc_status sdc_bvh_build(sdc_bvh *bvh, const double *verts, size_t nv, const uin
     for (size_t i = 0; i < b.n_nodes; i++) {
         sdc_bvh_qnode *q = &bvh->qnodes[i];
         const sdc_bvh_node *nd = &bvh->nodes[i];
-        node_obb(bvh, b.range[2 * i], b.range[2 * i + 1], na + 4 * i, na[4 * i + 3], q);
-        if (q->axis[0] == 1 && q->axis[4] == 1 && q->axis[8] == 1 && q->axis[1] == 0) {
+        if (node_obb(bvh, b.range[2 * i], b.range[2 * i + 1], na + 4 * i, na[4 * i + 3], q)) {
             memcpy(q->lo, nd->lo, sizeof q->lo);
             memcpy(q->hi, nd->hi, sizeof q->hi);
         }
@@ -456,8 +462,12 @@ static inline double box_dist2(const sdc_bvh_node *n, const double p[3])
 static inline double node_dist2(const sdc_bvh_qnode *o, const double p[3])
 {
     double e2 = 0;
-    if (o->axis[1] == 0 && o->axis[0] == 1 && o->axis[4] == 1) {
-        /* Identity frame (exact in float): a plain axis-aligned box, no shrink needed. */
+    const float *ax = o->axis;
+    if (ax[0] == 1 && ax[4] == 1 && ax[8] == 1 && ax[1] == 0 && ax[2] == 0 && ax[3] == 0 &&
+        ax[5] == 0 && ax[6] == 0 && ax[7] == 0) {
+        /* Identity frame (exact in float): a plain axis-aligned box, no shrink needed. All
+         * nine entries are tested: a frame tilted by less than ~2.4e-4 has a diagonal of 1.0f
+         * but a non-zero sine, and its box is not axis-aligned. */
         return aabb_dist2(o->lo, o->hi, p);
     }
     for (int r = 0; r < 3; r++) {

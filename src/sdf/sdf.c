@@ -274,6 +274,50 @@ static inline int joined(float a, float b, double h)
     return ((double)a + (double)b) * (1 - 1e-6) > h;
 }
 
+/* The check of a propagation: w at the nodes of a lattice against the propagated inside bit
+ * in[comp[x]]. The stride s is 8 when the shortest axis has at least 64 cells, 4 from 32, else
+ * 2 (so at least 8 check nodes per axis, and 1/512 of the nodes of a large grid: 0.5-3% of
+ * the time at 128^3); the lattice starts at node s/2 of each axis. Representatives are
+ * skipped (their w decided their component). The propagation is exact only if no distance
+ * overestimates the true one (a missed triangle lets the two balls of a crossed segment
+ * overlap and joins an inside node to an outside one, flipping a whole region), so this is
+ * the net under that assumption: a wrongly signed region containing a lattice node is
+ * caught. Returns the disagreements; *evals gets the evaluations. Integer sums: the same for
+ * any thread count. */
+static size_t check_signs(const sdc_bvh *bvh, const sdc_grid *g, const uint32_t *comp,
+                          const uint32_t *rep, const unsigned char *in, double beta,
+                          int threads, size_t *evals)
+{
+    size_t n[3] = { g->nx, g->ny, g->nz }, first[3], cnt[3];
+    size_t nmin = n[0] < n[1] ? n[0] : n[1];
+    if (n[2] < nmin) nmin = n[2];
+    const size_t S = nmin > 64 ? 8 : nmin > 32 ? 4 : 2;
+    for (int a = 0; a < 3; a++) {
+        first[a] = n[a] > S / 2 ? S / 2 : n[a] - 1;
+        cnt[a] = (n[a] - 1 - first[a]) / S + 1;
+    }
+    long long rows = (long long)(cnt[0] * cnt[1]);
+    size_t ev = 0, bad = 0;
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 4) reduction(+ : ev, bad)
+    for (long long r = 0; r < rows; r++) {
+        size_t i = first[0] + S * ((size_t)r / cnt[1]);
+        size_t j = first[1] + S * ((size_t)r % cnt[1]);
+        for (size_t c = 0; c < cnt[2]; c++) {
+            size_t k = first[2] + S * c, x = sdc_grid_index(g, i, j, k);
+            if (rep[comp[x]] == x) continue;
+            double p[3];
+            node_pos(g, i, j, k, p);
+            ev++;
+            bad += (sdc_bvh_winding(bvh, p, beta) >= 0.5) != (in[comp[x]] != 0);
+        }
+    }
+    *evals = ev;
+    return bad;
+}
+
+/* Joins nodes into sign components, evaluates w once per component, checks the result
+ * (check_signs) and, if the check passed, signs g. If it failed, g is left unsigned and
+ * st->check_failed > 0: the caller evaluates w at every node instead. */
 static sdc_status propagate_signs(const sdc_bvh *bvh, sdc_grid *g, double beta, int threads,
                                   sdc_sdf_stats *st)
 {
@@ -325,19 +369,38 @@ static sdc_status propagate_signs(const sdc_bvh *bvh, sdc_grid *g, double beta, 
         node_pos(g, i, j, k, p);
         in[c] = sdc_bvh_winding(bvh, p, beta) >= 0.5;
     }
-    size_t inside = 0;
-    for (size_t x = 0; x < n; x++)
-        if (in[parent[x]]) {
-            inside++;
-            if (g->values[x] > 0) g->values[x] = -g->values[x];
-        }
     st->components = nc;
-    st->winding_evals = nc;
-    st->inside = inside;
+    st->check_failed = check_signs(bvh, g, parent, rep, in, beta, threads, &st->checked);
+    st->winding_evals = nc + st->checked;
+    if (!st->check_failed) {
+        size_t inside = 0;
+        for (size_t x = 0; x < n; x++)
+            if (in[parent[x]]) {
+                inside++;
+                if (g->values[x] > 0) g->values[x] = -g->values[x];
+            }
+        st->inside = inside;
+    }
     free(parent);
     free(rep);
     free(in);
     return SDC_OK;
+}
+
+sdc_status sdc__sdf_sign_closed(const sdc_bvh *bvh, sdc_grid *g, double beta, int threads,
+                                sdc_sdf_stats *s)
+{
+    s->sign_used = SDC_SDF_SIGN_AUTO;
+    sdc_status st = propagate_signs(bvh, g, beta, threads, s);
+    if (!st && s->check_failed) {
+        /* Never answer wrongly: the propagation failed its check, so w decides every node
+         * (the grid is still unsigned). */
+        s->fell_back = 1;
+        s->sign_used = SDC_SDF_SIGN_WINDING;
+        winding_all(bvh, g, beta, threads, &s->inside);
+        s->winding_evals += g->nx * g->ny * g->nz;
+    }
+    return st;
 }
 
 sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
@@ -400,7 +463,7 @@ sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
         st = sdc_bvh_prepare_winding(&bvh);
         if (!st) {
             if (o.sign == SDC_SDF_SIGN_AUTO && s.closed) {
-                st = propagate_signs(&bvh, out, o.beta, o.threads, &s);
+                st = sdc__sdf_sign_closed(&bvh, out, o.beta, o.threads, &s);
             } else {
                 s.sign_used = SDC_SDF_SIGN_WINDING;
                 winding_all(&bvh, out, o.beta, o.threads, &s.inside);

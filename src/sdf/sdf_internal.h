@@ -15,5 +15,14 @@ sdc_status sdc__sdf_resolve(const sdc_sdf_options *opt, const sdc_sdf_transform 
  * but for s->bvh_nodes. */
 sdc_status sdc__sdf_build_bvh(const sdc_mesh *m, const sdc_sdf_transform *xf, sdc_bvh *bvh,
                               sdc_sdf_stats *s, sdc_diag *diag);
+/* The sign pass of sdc_sdf_from_mesh for a closed 2-cycle: signs the unsigned distances in g
+ * (node positions from g's geometry) of the mesh of bvh (sdc_bvh_prepare_winding done) by
+ * propagation, checks the result against w at the check lattice and, if any check node
+ * disagrees, evaluates w at every node instead (s->fell_back = 1, s->sign_used = WINDING).
+ * Fills s's sign fields (sign_used, components, winding_evals, inside, checked, check_failed,
+ * fell_back); the others are left alone. Separate so tests can feed it wrong distances.
+ * SDC_ERR_NOMEM (g then unsigned) or SDC_OK. */
+sdc_status sdc__sdf_sign_closed(const sdc_bvh *bvh, sdc_grid *g, double beta, int threads,
+                                sdc_sdf_stats *s);
 
 #endif

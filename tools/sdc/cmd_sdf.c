@@ -21,7 +21,9 @@ static void sdf_usage(FILE *f)
             "                   (M a fraction of the grid side, [0, 0.5)) [default: 0.03125]\n"
             "  --no-normalize   keep the mesh's coordinates\n"
             "  --bounds ...     keep the mesh's coordinates and span this box instead\n"
-            "  --sign MODE      auto (propagate on closed meshes), winding (every node), none\n"
+            "  --sign MODE      auto (propagate on closed meshes, checked against the winding\n"
+            "                   number at sample nodes; any disagreement: every node, with a\n"
+            "                   warning), winding (every node), none\n"
             "  --threads T      OpenMP threads (the output does not depend on it) [default: all]\n"
             "  -v               print a summary line\n");
 }
@@ -129,10 +131,18 @@ int cmd_sdf(int argc, char **argv)
     meta.normalized = normalize;
     meta.margin = margin;
     if (cli_write_sdf_outputs(&g, out, as_sdf, &meta, json, in, &m, (size_t)res)) goto done;
+    /* The propagated signs failed their check (docs/sdf.md): the grid is right (w at every
+     * node), but say so, since it means a distance was wrong. */
+    if (meta.stats.fell_back)
+        fprintf(stderr,
+                "sdc: warning: %s: sign propagation disagreed with the winding number at %zu of %zu "
+                "check nodes; the signs were recomputed with the winding number at every node\n",
+                in, meta.stats.check_failed, meta.stats.checked);
     if (verbose)
         printf("%s: %zu triangles, %s mesh, sign %s, %zu^3 nodes, %zu inside, %.3f s -> %s (+ %s)\n", in,
                m.nt, meta.stats.closed ? "closed" : "open",
                meta.stats.sign_used == SDC_SDF_SIGN_AUTO ? "propagated" :
+               meta.stats.fell_back ? "winding at every node (propagation failed its check)" :
                meta.stats.sign_used == SDC_SDF_SIGN_WINDING ? "winding at every node" : "none",
                (size_t)res + 1, meta.stats.inside, t1 - t0, out, json);
     rc = 0;
