@@ -108,6 +108,27 @@ typedef struct sdc_grid_summary {
  * depend on the thread count. SDC_ERR_INVALID for a NULL/empty grid or a non-finite level. */
 sdc_status sdc_grid_stats(const sdc_grid *g, double level, sdc_grid_summary *out);
 
+/* Noise level of a signed distance grid. An SDF is linear along any line away from its kinks,
+ * so the second difference of its values along an axis, in cell units, is near 0 (about the
+ * level set's curvature times a cell); independent noise of std s per node adds s * sqrt(6).
+ * sigma = median |second difference| / (0.6745 sqrt(6)) over the three axes at the interior
+ * nodes within 2 cells of the level (the median ignores the kinks at sharp edges): about the
+ * noise std in cells for a noisy SDF, and under 0.02-0.05 for exact SDFs of meshes (more for
+ * shapes whose curvature radius is a few cells). Read from a histogram of bin 1/1024 cell.
+ * `sdc mesh` uses it to pick the built-in model (docs/default-model.md). */
+typedef struct sdc_grid_noise {
+    double sigma;      /* the estimate, in cells (0 when samples = 0) */
+    double median_d2;  /* median |second difference|, cells */
+    size_t samples;    /* second differences in the median (3 per band node) */
+} sdc_grid_noise;
+
+/* Fills *out for g at `level`. Thread-count independent. Errors: SDC_ERR_INVALID (NULL, bad
+ * spacing, non-finite level), SDC_ERR_NUMERIC (a non-finite interior value),
+ * SDC_ERR_NOMEM. Grids with fewer than 3 nodes on an axis give samples = 0. Working memory:
+ * 32 KiB per x slab. */
+sdc_status sdc_grid_noise_estimate(const sdc_grid *g, double level, int threads,
+                                   sdc_grid_noise *out);
+
 #ifdef __cplusplus
 }
 #endif

@@ -26,6 +26,9 @@ static void mesh_usage(FILE *f)
             "                  the vertices for N steps (Adam; vertices stay in their cells)\n"
             "                  [default N: 30]; slower, closer to the surface (docs/refine.md)\n"
             "  --refine-lr R   the refinement's first step size in cells [default: 0.02]\n"
+            "  --builtin NAME  sdc: the built-in model to use: sdc-default (exact and smooth\n"
+            "                  SDFs) or sdc-noisy (noise of ~1/3 cell); by default the grid's\n"
+            "                  noise estimate picks one (sdc-noisy from 0.1 cell)\n"
             "  --no-weld       mc only: keep the coincident vertices and zero-area triangles MC\n"
             "                  makes at nodes exactly on the level (skimage's output); by\n"
             "                  default they are welded (sdc_mesh_weld)\n"
@@ -84,6 +87,7 @@ int cmd_mesh(int argc, char **argv)
     long threads = cli_default_threads();
     long refine = 0;
     double refine_lr = 0.0;
+    const char *builtin_name = NULL;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (cli_is_help(a)) {
@@ -112,6 +116,12 @@ int cmd_mesh(int argc, char **argv)
                     return 2;
                 }
             }
+        } else if (strcmp(a, "--builtin") == 0) {
+            if (++i >= argc) {
+                cli_error("--builtin needs a model name (sdc-default, sdc-noisy)");
+                return 2;
+            }
+            builtin_name = argv[i];
         } else if (strcmp(a, "--refine-lr") == 0) {
             if (++i >= argc || cli_parse_double(argv[i], &refine_lr) || !(refine_lr > 0.0) ||
                 refine_lr > 1.0) {
@@ -160,6 +170,10 @@ int cmd_mesh(int argc, char **argv)
         cli_error("mesh: --no-weld applies to --method mc only");
         return 2;
     }
+    if (builtin_name && (model_path || !is_sdc || is_ndc)) {
+        cli_error("mesh: --builtin applies to --method sdc without --model");
+        return 2;
+    }
     if (refine && !is_sdc) {
         cli_error("mesh: --refine applies to --method sdc or ndc only");
         return 2;
@@ -172,28 +186,33 @@ int cmd_mesh(int argc, char **argv)
         cli_error("mesh: cannot tell the output format of '%s' (use .obj, .ply, .stl or .off)", out);
         return 2;
     }
+    sdc_grid g;
+    if (cli_read_grid(in, &g, have_bounds ? lo : NULL, have_bounds ? hi : NULL, NULL)) return 1;
     sdc_nn_model model = { 0 };
+    const char *builtin = NULL;
+    double sigma = -1.0;
+    if (is_sdc && !model_path) {
+        builtin = is_ndc ? "ndc-default" : builtin_name ? builtin_name
+                                         : sdc_sdc_builtin_for(&g, (float)level, (int)threads, &sigma);
+    }
     if (is_sdc) {
         sdc_diag md = { { 0 }, 0, -1 };
-        const char *builtin = is_ndc ? "ndc-default" : "sdc-default";
         sdc_status ms = model_path ? sdc_nn_model_read(&model, model_path, &md)
                                    : sdc_nn_model_builtin(&model, builtin, &md);
         if (ms) {
             if (model_path) cli_error_status(model_path, ms, &md);
             else cli_error("mesh: %s (pass --model FILE)", md.msg);
+            sdc_grid_free(&g);
             return 1;
         }
         int linear = model.cfg.head == SDC_NN_HEAD_LINEAR;
         if (!model_path && linear != is_ndc) {
-            cli_error("mesh: the built-in model '%s' has the wrong head", builtin);
+            cli_error("mesh: the built-in model '%s' has the wrong head for --method %s", builtin,
+                      method);
             sdc_nn_model_free(&model);
+            sdc_grid_free(&g);
             return 1;
         }
-    }
-    sdc_grid g;
-    if (cli_read_grid(in, &g, have_bounds ? lo : NULL, have_bounds ? hi : NULL, NULL)) {
-        sdc_nn_model_free(&model);
-        return 1;
     }
     sdc_mesh m = { 0 };
     sdc_status st;
@@ -210,6 +229,10 @@ int cmd_mesh(int argc, char **argv)
             int k = snprintf(stats, sizeof stats, "%s: %zu cells, %zu clipped",
                              model.cfg.head != SDC_NN_HEAD_LINEAR ? "sdc" : "ndc", s.cells,
                              s.clipped);
+            if (builtin && k > 0 && (size_t)k < sizeof stats)
+                k += snprintf(stats + k, sizeof stats - (size_t)k, sigma >= 0.0
+                              ? "; model %s (noise estimate %.3f cell)" : "; model %s", builtin,
+                              sigma);
             if (refine && k > 0 && (size_t)k < sizeof stats)
                 snprintf(stats + k, sizeof stats - (size_t)k,
                          "; refined %ld steps, L %.6g -> %.6g", refine, s.loss_start,

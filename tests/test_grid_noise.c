@@ -1,0 +1,85 @@
+/* The grid noise estimate and the built-in model choice: exact analytic SDFs read well under
+ * 0.05 cell, Gaussian noise of a known std reads within 10 % of it, the same for any thread
+ * count, and the choice follows SDC_SDC_NOISY_SIGMA; bad arguments. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include "sdc/sdc.h"
+#include "sdc/sdcmesh.h"
+#include "sdc/train.h"
+#include "support/check.h"
+#include "support/fixtures.h"
+
+static int make_grid(sdc_grid *g, sdc_shape s, size_t n)
+{
+    if (sdc_grid_init(g, n, n, n)) return 1;
+    fixture_cubic_bounds(g);
+    double c[3] = { 0.013, 0.007, 0.003 };
+    return sdc_grid_fill_shape(g, s, c) != SDC_OK;
+}
+
+static void test_estimate(void)
+{
+    const sdc_shape shapes[] = { SDC_SHAPE_SPHERE, SDC_SHAPE_TORUS, SDC_SHAPE_BOX, SDC_SHAPE_CSG };
+    for (size_t t = 0; t < sizeof shapes / sizeof shapes[0]; t++) {
+        sdc_grid g;
+        CHECK(make_grid(&g, shapes[t], 65) == 0);
+        sdc_grid_noise a, b;
+        CHECK(sdc_grid_noise_estimate(&g, 0.0, 1, &a) == SDC_OK);
+        CHECK(sdc_grid_noise_estimate(&g, 0.0, 2, &b) == SDC_OK);
+        CHECK(memcmp(&a, &b, sizeof a) == 0);
+        CHECKF(a.samples > 1000 && a.sigma < 0.05, "%s: sigma %g (%zu samples)",
+               sdc_shape_name(shapes[t]), a.sigma, a.samples);
+        CHECK(strcmp(sdc_sdc_builtin_for(&g, 0.0f, 1, NULL), SDC_SDC_BUILTIN_CLEAN) == 0);
+        const double stds[] = { 0.1, 0.2, 1.0 / 3.0 };
+        for (int k = 0; k < 3; k++) {
+            sdc_grid n = g;
+            size_t nn = g.nx * g.ny * g.nz;
+            n.values = malloc(nn * sizeof(float));
+            CHECK(n.values != NULL);
+            if (!n.values) break;
+            memcpy(n.values, g.values, nn * sizeof(float));
+            sdc_train_add_noise(&n, stds[k] * g.spacing[0], 42 + (uint64_t)k, 1);
+            sdc_grid_noise e;
+            CHECK(sdc_grid_noise_estimate(&n, 0.0, 2, &e) == SDC_OK);
+            CHECKF(fabs(e.sigma - stds[k]) <= 0.1 * stds[k] + 0.01, "%s std %g: sigma %g",
+                   sdc_shape_name(shapes[t]), stds[k], e.sigma);
+            double s;
+            const char *name = sdc_sdc_builtin_for(&n, 0.0f, 1, &s);
+            CHECK(s == e.sigma);
+            int have_noisy = 0;
+            for (size_t i = 0; i < sdc_nn_builtin_count(); i++)
+                if (!strcmp(sdc_nn_builtin_name(i), SDC_SDC_BUILTIN_NOISY)) have_noisy = 1;
+            const char *want = have_noisy && e.sigma >= SDC_SDC_NOISY_SIGMA ? SDC_SDC_BUILTIN_NOISY
+                                                                            : SDC_SDC_BUILTIN_CLEAN;
+            CHECK(strcmp(name, want) == 0);
+            free(n.values);
+        }
+        sdc_grid_free(&g);
+    }
+}
+
+static void test_bad(void)
+{
+    sdc_grid_noise e;
+    CHECK(sdc_grid_noise_estimate(NULL, 0.0, 1, &e) == SDC_ERR_INVALID);
+    sdc_grid g;
+    CHECK(make_grid(&g, SDC_SHAPE_SPHERE, 17) == 0);
+    CHECK(sdc_grid_noise_estimate(&g, 0.0, 1, NULL) == SDC_ERR_INVALID);
+    CHECK(sdc_grid_noise_estimate(&g, NAN, 1, &e) == SDC_ERR_INVALID);
+    g.values[5 * 17 * 17 + 5 * 17 + 5] = NAN;
+    CHECK(sdc_grid_noise_estimate(&g, 0.0, 1, &e) == SDC_ERR_NUMERIC);
+    sdc_grid_free(&g);
+    CHECK(sdc_grid_init(&g, 2, 9, 9) == SDC_OK);
+    fixture_cubic_bounds(&g);
+    CHECK(sdc_grid_noise_estimate(&g, 0.0, 1, &e) == SDC_OK && e.samples == 0 && e.sigma == 0.0);
+    CHECK(strcmp(sdc_sdc_builtin_for(&g, 0.0f, 1, NULL), SDC_SDC_BUILTIN_CLEAN) == 0);
+    sdc_grid_free(&g);
+}
+
+int main(void)
+{
+    RUN(test_estimate);
+    RUN(test_bad);
+    return check_report();
+}
