@@ -46,12 +46,14 @@ static void test_names(void)
     CHECK(sdc_nn_model_builtin(&m, NULL, NULL) == SDC_ERR_INVALID);
 }
 
-static void test_default_model(void)
+/* Every built-in SDC model (sdc-default, and sdc-noisy where this build has it) meshes exact
+ * analytic SDFs closely, strictly inside the cells, thread-independently. */
+static void check_sdc_model(const char *name)
 {
     sdc_nn_model m;
     sdc_diag d = { { 0 }, 0, -1 };
-    CHECKF(sdc_nn_model_builtin(&m, "sdc-default", &d) == SDC_OK, "%s", d.msg);
-    CHECK(m.cfg.head == SDC_NN_HEAD_SIGMOID);
+    CHECKF(sdc_nn_model_builtin(&m, name, &d) == SDC_OK, "%s", d.msg);
+    CHECK(m.cfg.head != SDC_NN_HEAD_LINEAR);
     const sdc_shape shapes[3] = { SDC_SHAPE_SPHERE, SDC_SHAPE_TORUS, SDC_SHAPE_CSG };
     for (int s = 0; s < 3; s++) {
         sdc_grid g;
@@ -67,7 +69,7 @@ static void test_default_model(void)
         /* Cell centres are ~0.25-0.3 cells off the surface on average; a trained model must
          * do several times better (DC: ~0.01-0.05). */
         double e = mean_vertex_error(&g, shapes[s], &a);
-        CHECKF(e < 0.08, "%s: mean |f(vertex)| %.4f cells", sdc_shape_name(shapes[s]), e);
+        CHECKF(e < 0.08, "%s %s: mean |f(vertex)| %.4f cells", name, sdc_shape_name(shapes[s]), e);
         sdc_dual du;
         CHECK(sdc_dual_build(&g, 0.0f, 1, &du) == SDC_OK && du.ncells == a.nv);
         for (size_t c = 0; c < du.ncells; c++)
@@ -92,10 +94,18 @@ static void test_default_model(void)
     sdc_sdc_options o = { 0.0f, 2, 0, 0.0 };
     CHECK(sdc_sdc_extract(&g, &m, &o, &a, NULL) == SDC_OK && a.nt > 0);
     double e = mean_vertex_error(&g, SDC_SHAPE_TORUS, &a);
-    CHECKF(e < 0.08, "torus 129^3: mean |f(vertex)| %.4f cells", e);
+    CHECKF(e < 0.08, "%s torus 129^3: mean |f(vertex)| %.4f cells", name, e);
     sdc_mesh_free(&a);
     sdc_grid_free(&g);
     sdc_nn_model_free(&m);
+}
+
+static void test_default_model(void)
+{
+    check_sdc_model(SDC_SDC_BUILTIN_CLEAN);
+    for (size_t i = 0; i < sdc_nn_builtin_count(); i++)
+        if (strcmp(sdc_nn_builtin_name(i), SDC_SDC_BUILTIN_NOISY) == 0)
+            check_sdc_model(SDC_SDC_BUILTIN_NOISY);
 }
 
 int main(void)

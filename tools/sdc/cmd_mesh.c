@@ -26,6 +26,8 @@ static void mesh_usage(FILE *f)
             "                  the vertices for N steps (Adam; vertices stay in their cells)\n"
             "                  [default N: 30]; slower, closer to the surface (docs/refine.md)\n"
             "  --refine-lr R   the refinement's first step size in cells [default: 0.02]\n"
+            "  --refine-noisy  refine even a grid whose noise estimate is >= 0.1 cell (skipped\n"
+            "                  by default: refinement takes the grid as the truth)\n"
             "  --builtin NAME  sdc: the built-in model to use: sdc-default (exact and smooth\n"
             "                  SDFs) or sdc-noisy (noise of ~1/3 cell); by default the grid's\n"
             "                  noise estimate picks one (sdc-noisy from 0.1 cell)\n"
@@ -88,6 +90,7 @@ int cmd_mesh(int argc, char **argv)
     long refine = 0;
     double refine_lr = 0.0;
     const char *builtin_name = NULL;
+    int refine_noisy = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (cli_is_help(a)) {
@@ -122,6 +125,8 @@ int cmd_mesh(int argc, char **argv)
                 return 2;
             }
             builtin_name = argv[i];
+        } else if (strcmp(a, "--refine-noisy") == 0) {
+            refine_noisy = 1;
         } else if (strcmp(a, "--refine-lr") == 0) {
             if (++i >= argc || cli_parse_double(argv[i], &refine_lr) || !(refine_lr > 0.0) ||
                 refine_lr > 1.0) {
@@ -194,6 +199,23 @@ int cmd_mesh(int argc, char **argv)
     if (is_sdc && !model_path) {
         builtin = is_ndc ? "ndc-default" : builtin_name ? builtin_name
                                          : sdc_sdc_builtin_for(&g, (float)level, (int)threads, &sigma);
+    }
+    if (refine && is_sdc) {
+        /* Refinement takes the grid as the truth: on a noisy grid it fits the noise (on 1/3-cell
+         * noise it raised SDC's CD from 4.90 to 6.44, docs/refine.md), so it is skipped there
+         * unless asked for by --refine-noisy. */
+        if (sigma < 0.0) {
+            sdc_grid_noise ne;
+            if (sdc_grid_noise_estimate(&g, level, (int)threads, &ne) == SDC_OK && ne.samples)
+                sigma = ne.sigma;
+        }
+        if (sigma >= SDC_SDC_NOISY_SIGMA && !refine_noisy) {
+            if (!quiet)
+                fprintf(stderr, "sdc: warning: %s: the grid looks noisy (noise estimate %.3f cell "
+                                ">= %.2f): refinement would fit the noise; not refining "
+                                "(--refine-noisy refines anyway)\n", in, sigma, SDC_SDC_NOISY_SIGMA);
+            refine = 0;
+        }
     }
     if (is_sdc) {
         sdc_diag md = { { 0 }, 0, -1 };
