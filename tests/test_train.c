@@ -15,6 +15,7 @@
 #include "support/fixtures.h"
 
 static char g_dir[256];
+static char g_msg[512]; /* the diag message of the last failed run() */
 
 /* ---- helpers ---------------------------------------------------------------------------- */
 
@@ -146,6 +147,7 @@ static sdc_status run(const char *name, const sdc_train_config *cfg, int resume,
     memset(&d, 0, sizeof d);
     sdc_status st = sdc_train_run(man, dir, cfg, resume, threads, &h, res, &d);
     if (st) fprintf(stderr, "  (train %s: %s)\n", name, d.msg);
+    snprintf(g_msg, sizeof g_msg, "%s", st ? d.msg : "");
     return st;
 }
 
@@ -682,6 +684,156 @@ static void test_train_bad_inputs(void)
     CHECK(sdc_train_run("/nonexistent/m.tsv", g_dir, &cfg, 0, 1, &h, &r, NULL) == SDC_ERR_IO);
 }
 
+static void put_le(unsigned char *p, uint64_t v, int bytes)
+{
+    for (int i = 0; i < bytes; i++) p[i] = (unsigned char)(v >> (8 * i));
+}
+static uint64_t get_le(const unsigned char *p, int bytes)
+{
+    uint64_t v = 0;
+    for (int i = 0; i < bytes; i++) v |= (uint64_t)p[i] << (8 * i);
+    return v;
+}
+
+/* Writes n bytes of b to path with header field `field` (0 step, 1 epoch, 2 position, ...;
+ * -1: none) set to v and the CRC recomputed, so only the range checks can refuse it. */
+static void write_crafted(const char *path, const unsigned char *b, size_t n, int field, uint64_t v)
+{
+    unsigned char *c = malloc(n);
+    CHECK(c != NULL);
+    if (!c) return;
+    memcpy(c, b, n);
+    if (field >= 0) put_le(c + 16 + 8 * field, v, 8);
+    put_le(c + n - 4, crc32_ref(c, n - 4), 4);
+    FILE *f = fopen(path, "wb");
+    CHECK(f && fwrite(c, 1, n, f) == n);
+    if (f) fclose(f);
+    free(c);
+}
+
+/* A checkpoint with a valid CRC and an out-of-range field is refused, naming the field
+ * (epoch -3, step 2^64-1, a position past the epoch, a step inconsistent with epoch and
+ * position, an even PCG32 increment, a negative time); the original still resumes; a version 1
+ * checkpoint (no grid table) still resumes, with a warning. */
+static void test_train_checkpoint_ranges(void)
+{
+    sdc_train_config cfg;
+    tiny_config(&cfg);
+    sdc_train_result r;
+    run_ctx rc = { 2, -1, 0, 0, -1 };
+    CHECK(run("cr", &cfg, 0, 1, stand_in_loss, &rc, &r) == SDC_OK && r.steps == 2);
+    char p[512];
+    path_in(p, sizeof p, "cr", "checkpoint.sdct");
+    unsigned char *b = NULL;
+    size_t n = 0;
+    CHECK(read_bytes(p, &b, &n) == 0 && n > 200);
+    if (!b) return;
+    /* layout (docs/training.md): magic 8, version 4, flags 4, 13 u64 fields from offset 16 */
+    CHECK(get_le(b + 16, 8) == 2 && get_le(b + 24, 8) == 0 && get_le(b + 32, 8) == 2);
+    double neg = -1.0;
+    uint64_t negbits;
+    memcpy(&negbits, &neg, 8);
+    const struct { int field; uint64_t v; const char *says; } bad[] = {
+        { 1, (uint64_t)-3, "epoch" },
+        { 0, UINT64_MAX, "step" },
+        { 1, 3, "epoch" },             /* past epochs = 2 */
+        { 2, 4, "position" },          /* 3 items per epoch */
+        { 0, 3, "step" },              /* epoch 0, position 2: step 2 */
+        { 4, get_le(b + 16 + 32, 8) & ~(uint64_t)1, "rng increment" },
+        { 5, negbits, "seconds" },
+        { 12, 1000, "plotted steps" },
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        write_crafted(p, b, n, bad[i].field, bad[i].v);
+        sdc_status st = run("cr", &cfg, 1, 1, stand_in_loss, NULL, &r);
+        CHECKF(st == SDC_ERR_FORMAT && strstr(g_msg, bad[i].says) && strstr(g_msg, "out of range"),
+               "field %d = %llu: status %d, '%s'", bad[i].field, (unsigned long long)bad[i].v,
+               (int)st, g_msg);
+    }
+    /* the untouched checkpoint (CRC recomputed to the same value) resumes */
+    write_crafted(p, b, n, -1, 0);
+    CHECK(run("cr", &cfg, 1, 1, stand_in_loss, NULL, &r) == SDC_OK && r.finished && r.steps == 6);
+    /* version 1: the same header and model, no grid table; read with a warning */
+    size_t head = 16 + 8 * 13 + 8, mlen = (size_t)get_le(b + 16 + 8 * 13, 8);
+    CHECK(get_le(b + 8, 4) == 2 && head + mlen + 8 < n);
+    size_t n1 = head + mlen + 4;
+    unsigned char *v1 = malloc(n1);
+    CHECK(v1 != NULL);
+    if (v1) {
+        memcpy(v1, b, head + mlen);
+        put_le(v1 + 8, 1, 4);
+        write_crafted(p, v1, n1, -1, 0);
+        run_ctx rw = { -1, -1, 0, 0, -1 };
+        CHECK(run("cr", &cfg, 1, 1, stand_in_loss, &rw, &r) == SDC_OK && r.steps == 6);
+        CHECK(rw.warnings >= 1);
+        char pa[512];
+        path_in(pa, sizeof pa, "cr", "model.sdcnn");
+        path_in(p, sizeof p, "s", "model.sdcnn"); /* test_train_resume's straight run */
+        CHECK(fixture_same_file(pa, p));
+        free(v1);
+    }
+    free(b);
+}
+
+/* Rewrites g_dir/name.npy as shape s (same dims, so the same size, other bytes). */
+static void rewrite_grid(const char *name, sdc_shape s, double shift)
+{
+    char p[512];
+    snprintf(p, sizeof p, "%s/%s.npy", g_dir, name);
+    sdc_grid g = { 0 };
+    make_grid(&g, s, shift);
+    CHECK(sdc_grid_write_npy(&g, p, NULL) == SDC_OK);
+    sdc_grid_free(&g);
+}
+
+/* A grid file whose content changed since the checkpoint (same size, another shape) makes
+ * the resume fail, naming the item; so does a changed size or a changed val grid; with the
+ * original files back the resume works. */
+static void test_train_changed_grid(void)
+{
+    sdc_train_config cfg;
+    tiny_config(&cfg);
+    sdc_train_result r;
+    run_ctx rc = { 2, -1, 0, 0, -1 };
+    CHECK(run("cg", &cfg, 0, 1, stand_in_loss, &rc, &r) == SDC_OK && r.steps == 2);
+    char p[512];
+    snprintf(p, sizeof p, "%s/torus.npy", g_dir);
+    unsigned char *orig = NULL;
+    size_t n = 0;
+    CHECK(read_bytes(p, &orig, &n) == 0);
+    rewrite_grid("torus", SDC_SHAPE_BOX, 0.026);
+    struct stat sb;
+    CHECK(stat(p, &sb) == 0 && (size_t)sb.st_size == n);
+    CHECK(run("cg", &cfg, 1, 1, stand_in_loss, NULL, &r) == SDC_ERR_INVALID);
+    CHECKF(strstr(g_msg, "torus.npy") && strstr(g_msg, "torus at 16^3") &&
+           strstr(g_msg, "changed since the checkpoint") && strstr(g_msg, "same size"),
+           "'%s'", g_msg);
+    /* a different size */
+    FILE *f = fopen(p, "ab");
+    CHECK(f && fputc(0, f) == 0);
+    if (f) fclose(f);
+    CHECK(run("cg", &cfg, 1, 1, stand_in_loss, NULL, &r) == SDC_ERR_INVALID);
+    CHECKF(strstr(g_msg, "torus.npy") && strstr(g_msg, "bytes then"), "'%s'", g_msg);
+    /* the original back: resumes */
+    f = fopen(p, "wb");
+    CHECK(f && orig && fwrite(orig, 1, n, f) == n);
+    if (f) fclose(f);
+    /* a changed val grid */
+    snprintf(p, sizeof p, "%s/csg.npy", g_dir);
+    unsigned char *vorig = NULL;
+    size_t vn = 0;
+    CHECK(read_bytes(p, &vorig, &vn) == 0);
+    rewrite_grid("csg", SDC_SHAPE_SPHERE, 0.052);
+    CHECK(run("cg", &cfg, 1, 1, stand_in_loss, NULL, &r) == SDC_ERR_INVALID);
+    CHECKF(strstr(g_msg, "validation grid") && strstr(g_msg, "csg at 16^3"), "'%s'", g_msg);
+    f = fopen(p, "wb");
+    CHECK(f && vorig && fwrite(vorig, 1, vn, f) == vn);
+    if (f) fclose(f);
+    CHECK(run("cg", &cfg, 1, 1, stand_in_loss, NULL, &r) == SDC_OK && r.finished && r.steps == 6);
+    free(orig);
+    free(vorig);
+}
+
 /* The real loss through the loop: finite terms, 1 and 2 threads give the same bytes, and
  * random crops run. */
 static void test_train_real_loss(void)
@@ -732,6 +884,8 @@ int main(void)
     RUN(test_train_determinism);
     RUN(test_train_resume);
     RUN(test_train_bad_inputs);
+    RUN(test_train_checkpoint_ranges);
+    RUN(test_train_changed_grid);
     RUN(test_train_real_loss);
     fixture_rm_rf(g_dir);
     return check_report();

@@ -244,7 +244,11 @@ typedef struct sdc_train_result {
  * on its val split. resume = 0: starts afresh (writes dir/config.txt; an existing checkpoint is
  * overwritten at the first checkpoint). resume = 1: continues from dir/checkpoint.sdct with
  * cfg (the caller reads dir/config.txt; only epochs, max_steps, checkpoint_*, val_* may differ
- * from the checkpoint's run); the logs are truncated to the checkpoint. Grids listed but
+ * from the checkpoint's run); the logs are truncated to the checkpoint. A resume whose
+ * training items, grid file contents (every train and val grid is hashed once at start) or
+ * run-defining keys differ from the checkpoint's is SDC_ERR_INVALID, naming the first changed
+ * grid; a checkpoint with a field out of range (epoch past cfg->epochs, a step that is not
+ * epoch x items + position, ...) is SDC_ERR_FORMAT even when its CRC is valid. Grids listed but
  * missing are skipped with a WARNING event; no usable training grid is SDC_ERR_INVALID.
  * Errors fill diag. */
 sdc_status sdc_train_run(const char *manifest_path, const char *dir,

@@ -19,7 +19,7 @@
 #include "train/train_internal.h"
 
 #define CKPT_MAGIC "SDCTRAIN"
-#define CKPT_VERSION 1u
+#define CKPT_VERSION 2u /* 2: + the grid files table; 1 is still read */
 #define LOG_HEADER "step,epoch,lr,loss,loss_d,loss_n,cells,seconds\n"
 #define VAL_COLUMNS \
     "epoch,step,loss,loss_d,loss_n,loss_dc,loss_d_dc,loss_n_dc,cd,nc,cd_dc,nc_dc,measured"
@@ -36,6 +36,8 @@ typedef struct item {
     int bad;            /* the file failed to read once: skipped from then on */
     sdc__train_gt gt;   /* supervised: cached targets (gt.offsets NULL if not cached) */
     int gt_bad;         /* supervised: the targets could not be computed: skipped */
+    uint64_t fsize;     /* the grid file's size and content hash at start (file_hash) */
+    uint64_t fhash;
 } item;
 
 typedef struct series {
@@ -193,6 +195,61 @@ static int file_exists(const char *p)
     return stat(p, &st) == 0 && S_ISREG(st.st_mode);
 }
 
+/* The content of a grid file: its size and a 64-bit hash of all its bytes (4 lanes of 64-bit
+ * multiply-rotate over little-endian words, the tail zero-padded, then the lanes and the size
+ * mixed by splitmix64). Not cryptographic: it detects a file that was rewritten, not an
+ * adversary. A file that cannot be read gets size UINT64_MAX and hash 0 (it is skipped later,
+ * with a warning, when the loop reads it). */
+static void file_hash(const char *path, uint64_t *size, uint64_t *hash)
+{
+    *size = UINT64_MAX;
+    *hash = 0;
+    FILE *f = fopen(path, "rb");
+    if (!f) return;
+    enum { BUF = 1 << 16 };
+    unsigned char *buf = malloc(BUF + 32);
+    if (!buf) {
+        fclose(f);
+        return;
+    }
+    const uint64_t P1 = 0x9e3779b185ebca87ull, P2 = 0xc2b2ae3d27d4eb4full;
+    uint64_t h[4] = { P1, P2, ~P1, ~P2 }, total = 0;
+    size_t got;
+    int err = 0;
+    while ((got = fread(buf, 1, BUF, f)) > 0) {
+        total += got;
+        size_t padded = (got + 31) & ~(size_t)31;
+        memset(buf + got, 0, padded - got);
+        for (size_t o = 0; o < padded; o += 32)
+            for (int l = 0; l < 4; l++) {
+                const unsigned char *q = buf + o + 8 * l;
+                uint64_t w = 0;
+                for (int i = 0; i < 8; i++) w |= (uint64_t)q[i] << (8 * i);
+                uint64_t x = h[l] ^ (w * P2);
+                h[l] = ((x << 31) | (x >> 33)) * P1;
+            }
+        if (got < BUF) break;
+    }
+    if (ferror(f)) err = 1;
+    fclose(f);
+    free(buf);
+    if (err) return;
+    uint64_t r = sdc__train_mix64(total);
+    for (int l = 0; l < 4; l++) r = sdc__train_mix64(r ^ h[l]);
+    *size = total;
+    *hash = r;
+}
+
+/* The key of an item in the checkpoint's grid table: its split, id and resolution. */
+static uint64_t item_key(const session *S, const item *it, int is_val)
+{
+    const char *id = S->man.shapes[it->shape].id;
+    unsigned char sp = (unsigned char)is_val;
+    uint64_t h = fnv(0xcbf29ce484222325ull, &sp, 1);
+    h = fnv(h, id, strlen(id) + 1);
+    return fnv(h, &it->res, sizeof(int));
+}
+
 static sdc_status build_items(session *S)
 {
     const sdc_train_manifest *m = &S->man;
@@ -260,6 +317,12 @@ static sdc_status build_items(session *S)
         h = fnv(h, &S->train[i].res, sizeof(int));
     }
     S->items_hash = h;
+    /* every grid file's content, once, for the checkpoint's table (a resume with a changed
+     * grid is refused, naming it) */
+    for (size_t i = 0; i < S->ntrain; i++)
+        file_hash(S->train[i].path, &S->train[i].fsize, &S->train[i].fhash);
+    for (size_t i = 0; i < S->nval; i++)
+        file_hash(S->val[i].path, &S->val[i].fsize, &S->val[i].fhash);
     S->order = malloc(S->ntrain * sizeof(size_t));
     if (!S->order) return sdc__fail(S->diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
     S->cache_left = (size_t)S->cfg.cache_mb << 20;
@@ -839,9 +902,12 @@ static uint64_t get_u64(const unsigned char *p)
     return v;
 }
 
-/* Fixed header: magic 8, version 4, flags 4, then 13 u64 fields, then the model length. */
+/* Fixed header: magic 8, version 4, flags 4, then 13 u64 fields, then the model length.
+ * Version 2 adds, after the model, the grid table: u64 count, then per item (the training
+ * items in order, then the val items) u64 key (item_key), u64 file size, u64 content hash. */
 #define CKPT_FIELDS 13
 #define CKPT_HEAD (8 + 4 + 4 + 8 * CKPT_FIELDS + 8)
+#define CKPT_ENTRY 24
 
 typedef struct ckpt_emit {
     const unsigned char *data;
@@ -871,7 +937,8 @@ static sdc_status write_checkpoint(session *S)
         sdc_membuf_free(&mb);
         return sdc__fail(S->diag, st, 0, -1, "cannot serialise the model");
     }
-    size_t total = CKPT_HEAD + mb.size + 4;
+    size_t nent = S->ntrain + S->nval, tab = 8 + CKPT_ENTRY * nent;
+    size_t total = CKPT_HEAD + mb.size + tab + 4;
     unsigned char *b = malloc(total);
     if (!b) {
         sdc_membuf_free(&mb);
@@ -890,7 +957,16 @@ static sdc_status write_checkpoint(session *S)
     for (int i = 0; i < CKPT_FIELDS; i++) put_u64(b + 16 + 8 * i, f[i]);
     put_u64(b + 16 + 8 * CKPT_FIELDS, mb.size);
     memcpy(b + CKPT_HEAD, mb.data, mb.size);
-    put_u32(b + CKPT_HEAD + mb.size, sdc__crc32(0, b, CKPT_HEAD + mb.size));
+    unsigned char *t = b + CKPT_HEAD + mb.size;
+    put_u64(t, nent);
+    for (size_t i = 0; i < nent; i++) {
+        const item *it = i < S->ntrain ? &S->train[i] : &S->val[i - S->ntrain];
+        unsigned char *e = t + 8 + CKPT_ENTRY * i;
+        put_u64(e, item_key(S, it, i >= S->ntrain));
+        put_u64(e + 8, it->fsize);
+        put_u64(e + 16, it->fhash);
+    }
+    put_u32(t + tab, sdc__crc32(0, b, CKPT_HEAD + mb.size + tab));
     sdc_membuf_free(&mb);
     ckpt_emit ce = { b, total };
     st = sdc_write_atomic(S->path_ckpt, emit_bytes, &ce, S->diag);
@@ -909,6 +985,93 @@ static sdc_status write_checkpoint(session *S)
     return st;
 }
 
+/* Checks the grid files against the checkpoint's table (t: the count, then the entries):
+ * every training item at its index, every val item found by key (a val item the checkpoint
+ * did not have, e.g. a larger val_max, is not checked). */
+static sdc_status check_grid_table(session *S, const unsigned char *t)
+{
+    uint64_t m = get_u64(t);
+    for (size_t i = 0; i < S->ntrain + S->nval; i++) {
+        int is_val = i >= S->ntrain;
+        const item *it = is_val ? &S->val[i - S->ntrain] : &S->train[i];
+        uint64_t key = item_key(S, it, is_val);
+        const unsigned char *e = NULL;
+        if (!is_val) {
+            if (i < m && get_u64(t + 8 + CKPT_ENTRY * i) == key) e = t + 8 + CKPT_ENTRY * i;
+        } else {
+            for (uint64_t j = S->ntrain; j < m && !e; j++)
+                if (get_u64(t + 8 + CKPT_ENTRY * j) == key) e = t + 8 + CKPT_ENTRY * j;
+            if (!e) continue;
+        }
+        const char *id = S->man.shapes[it->shape].id;
+        if (!e)
+            return sdc__fail(S->diag, SDC_ERR_INVALID, 0, -1,
+                             "training item %zu (%s at %d^3) is not the checkpoint's: resume "
+                             "needs the same manifest, files and max_shapes", i, id, it->res);
+        uint64_t size = get_u64(e + 8), hash = get_u64(e + 16);
+        if (size != it->fsize || hash != it->fhash) {
+            char what[96];
+            if (size != it->fsize)
+                snprintf(what, sizeof what, "%llu bytes then, %llu now",
+                         (unsigned long long)size, (unsigned long long)it->fsize);
+            else
+                snprintf(what, sizeof what, "same size, different content");
+            return sdc__fail(S->diag, SDC_ERR_INVALID, 0, -1,
+                             "%s grid %s (%s at %d^3) changed since the checkpoint (%s): resume "
+                             "needs the same grid files", is_val ? "validation" : "training",
+                             it->path, id, it->res, what);
+        }
+    }
+    return SDC_OK;
+}
+
+/* A checkpoint field out of range: a clear message even when the CRC is valid. */
+static sdc_status bad_field(session *S, const char *name, uint64_t v, const char *why)
+{
+    return sdc__fail(S->diag, SDC_ERR_FORMAT, 0, -1,
+                     "%s: checkpoint field %s = %llu (as signed: %lld) is out of range: %s",
+                     S->path_ckpt, name, (unsigned long long)v, (long long)v, why);
+}
+
+/* The range checks of the header fields f (after the CRC, the items and configuration checks,
+ * before any is used). step = epoch * items + position always holds: the loop advances step
+ * and position together and the position returns to 0 when the epoch advances. */
+static sdc_status check_fields(session *S, const uint64_t *f)
+{
+    char why[160];
+    const uint64_t smax = (uint64_t)INT64_MAX, items = (uint64_t)S->ntrain;
+    if (f[1] > (uint64_t)S->cfg.epochs) {
+        snprintf(why, sizeof why, "the epoch must be 0..%ld (epochs)%s", S->cfg.epochs,
+                 f[1] <= smax ? "; raise --epochs to continue past the checkpoint" : "");
+        return bad_field(S, "epoch", f[1], why);
+    }
+    if (f[2] > items) {
+        snprintf(why, sizeof why, "the position in the epoch must be 0..%llu (items per epoch)",
+                 (unsigned long long)items);
+        return bad_field(S, "position", f[2], why);
+    }
+    if (f[0] > smax) return bad_field(S, "step", f[0], "negative or beyond 2^63-1");
+    int overflow = items && f[1] > (smax - f[2]) / items;
+    uint64_t want = overflow ? 0 : f[1] * items + f[2];
+    if (overflow || f[0] != want) {
+        snprintf(why, sizeof why, "epoch %llu x %llu items + position %llu gives step %llu",
+                 (unsigned long long)f[1], (unsigned long long)items, (unsigned long long)f[2],
+                 (unsigned long long)want);
+        return bad_field(S, "step", f[0], why);
+    }
+    if (!(f[4] & 1)) return bad_field(S, "rng increment", f[4], "a PCG32 increment is odd");
+    double secs;
+    memcpy(&secs, &f[5], 8);
+    if (!isfinite(secs) || secs < 0) {
+        snprintf(why, sizeof why, "%g s is not a finite non-negative time", secs);
+        return bad_field(S, "seconds", f[5], why);
+    }
+    if (f[6] > smax) return bad_field(S, "log.csv length", f[6], "beyond 2^63-1");
+    if (f[7] > smax) return bad_field(S, "val.csv length", f[7], "beyond 2^63-1");
+    if (f[12] > f[0]) return bad_field(S, "plotted steps", f[12], "more than the steps done");
+    return SDC_OK;
+}
+
 static sdc_status read_checkpoint(session *S, uint64_t *log_bytes, uint64_t *val_bytes)
 {
     unsigned char *b = NULL;
@@ -920,13 +1083,22 @@ static sdc_status read_checkpoint(session *S, uint64_t *log_bytes, uint64_t *val
         sdc__fail(S->diag, st, 0, 0, "%s: not an sdc training checkpoint", S->path_ckpt);
         goto out;
     }
-    if (get_u32(b + 8) != CKPT_VERSION || get_u32(b + 12) != 0) {
+    uint32_t version = get_u32(b + 8);
+    if ((version != 1 && version != CKPT_VERSION) || get_u32(b + 12) != 0) {
         st = sdc__fail(S->diag, SDC_ERR_UNSUPPORTED, 0, 8, "%s: checkpoint version %u",
-                       S->path_ckpt, get_u32(b + 8));
+                       S->path_ckpt, version);
         goto out;
     }
     uint64_t mlen = get_u64(b + 16 + 8 * CKPT_FIELDS);
-    if (mlen != n - CKPT_HEAD - 4) {
+    size_t body = n - CKPT_HEAD - 4; /* the model, then (version 2) the grid table */
+    int sized = mlen <= body;
+    if (sized && version == 1) sized = mlen == body;
+    if (sized && version >= 2) {
+        size_t rest = body - (size_t)mlen;
+        sized = rest >= 8 && (rest - 8) % CKPT_ENTRY == 0 &&
+                get_u64(b + CKPT_HEAD + mlen) == (rest - 8) / CKPT_ENTRY;
+    }
+    if (!sized) {
         sdc__fail(S->diag, st, 0, (long long)n, "%s: truncated or padded checkpoint",
                   S->path_ckpt);
         goto out;
@@ -950,6 +1122,13 @@ static sdc_status read_checkpoint(session *S, uint64_t *log_bytes, uint64_t *val
                        "max_steps, checkpoint_*, val_* and cache_mb may change on resume)");
         goto out;
     }
+    if ((st = check_fields(S, f))) goto out;
+    if (version >= 2) {
+        if ((st = check_grid_table(S, b + CKPT_HEAD + mlen))) goto out;
+    } else {
+        warn(S, "%s: a version 1 checkpoint has no grid file hashes: changed grid files are not "
+                "detected on this resume (the next checkpoint has them)", S->path_ckpt);
+    }
     sdc_nn_model_free(&S->model);
     st = sdc_nn_model_read_mem(&S->model, b + CKPT_HEAD, (size_t)mlen, S->diag);
     if (st) goto out;
@@ -965,10 +1144,6 @@ static sdc_status read_checkpoint(session *S, uint64_t *log_bytes, uint64_t *val
     memcpy(&S->seconds_before, &f[5], 8);
     *log_bytes = f[6];
     *val_bytes = f[7];
-    if (S->pos > S->ntrain) {
-        st = sdc__fail(S->diag, SDC_ERR_FORMAT, 0, -1, "checkpoint position out of range");
-        goto out;
-    }
     st = SDC_OK;
 out:
     free(b);

@@ -82,5 +82,38 @@ awk -F, 'NR > 1 && $1 != NR - 2 { bad = 1 } END { exit bad || NR != 7 }' "$T/k/v
 expect 0 "$SDC" train --data "$T/d/m.tsv" --out "$T/k" --resume --epochs 7 --quiet
 [ "$(wc -l < "$T/k/log.csv")" -eq 22 ] && ok || bad "resume with more epochs did not continue"
 
+# a grid file rewritten since the checkpoint (another shape, the same size) is refused,
+# naming it; with the original back the run continues
+cp "$T/d/g/torus.npy" "$T/torus.keep"
+"$SDC" gen box --res 16 -o "$T/d/g/torus.npy" || bad "gen box"
+[ "$(wc -c < "$T/d/g/torus.npy")" -eq "$(wc -c < "$T/torus.keep")" ] && ok || bad "box and torus differ in size"
+expect 1 "$SDC" train --data "$T/d/m.tsv" --out "$T/k" --resume --epochs 8 --quiet
+says "torus.npy"; says "changed since the checkpoint"
+cp "$T/torus.keep" "$T/d/g/torus.npy"
+expect 0 "$SDC" train --data "$T/d/m.tsv" --out "$T/k" --resume --epochs 8 --quiet
+[ "$(wc -l < "$T/k/log.csv")" -eq 25 ] && ok || bad "resume after restoring the grid did not continue"
+
+# a checkpoint with a valid CRC but epoch -3 or step 2^64-1 is refused (python3 recomputes
+# the CRC: u64 step at offset 16, epoch at 24, CRC-32 of everything before the last 4 bytes)
+if [ -x /usr/bin/python3 ]; then
+    for field in "24 -3 epoch" "16 -1 step"; do
+        set -- $field
+        cp "$T/k/checkpoint.sdct" "$T/ck.keep"
+        /usr/bin/python3 - "$T/k/checkpoint.sdct" "$1" "$2" <<'PY' || bad "python3 crafting failed"
+import struct, sys, zlib
+p, off, v = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+b = bytearray(open(p, "rb").read())
+b[off:off + 8] = struct.pack("<q", v)
+b[-4:] = struct.pack("<I", zlib.crc32(bytes(b[:-4])) & 0xffffffff)
+open(p, "wb").write(b)
+PY
+        expect 1 "$SDC" train --data "$T/d/m.tsv" --out "$T/k" --resume --epochs 9 --quiet
+        says "checkpoint field $3"; says "out of range"
+        cp "$T/ck.keep" "$T/k/checkpoint.sdct"
+    done
+else
+    echo "test_train: no /usr/bin/python3: crafted-checkpoint checks skipped"
+fi
+
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]
