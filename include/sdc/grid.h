@@ -129,6 +129,31 @@ typedef struct sdc_grid_noise {
 sdc_status sdc_grid_noise_estimate(const sdc_grid *g, double level, int threads,
                                    sdc_grid_noise *out);
 
+/* Whether a grid looks like it follows another sign convention than ours (negative inside),
+ * so that meshing it at `level` would give an inside-out surface or none. Computed from one
+ * pass over the six boundary faces; the interior is read only to confirm a suspicion, stopping
+ * at the first node that settles it (so an ordinary SDF costs the boundary pass alone). */
+typedef struct sdc_grid_orient {
+    size_t boundary;        /* nodes on the six boundary faces, each counted once */
+    size_t boundary_inside; /* of them, those with value < level */
+    int interior_outside;   /* 1 if some interior node has value >= level (read only when
+                             * inside_out may hold, else 0) */
+    int unit_range;         /* 1 if every value lies in [0, 1] (read only when level == 0 and
+                             * the boundary does, else 0) */
+    int inside_out;         /* boundary_inside > 90% of boundary and interior_outside: a
+                             * positive-inside SDF, or an occupancy/density grid at a level
+                             * in its range (inside = above the level), meshed inside out */
+    int occupancy;          /* level == 0 and unit_range with some value > 0: a 0/1 occupancy
+                             * or [0,1] density grid, which has no node inside at level 0 */
+} sdc_grid_orient;
+
+/* Fills *out for g at `level` (finite). The verdicts are heuristics for a warning, not errors:
+ * a genuine SDF whose shape fills nearly the whole box around interior cavities also reads as
+ * inside_out. SDC_ERR_INVALID for NULL arguments, a grid without values or < 2 nodes on an
+ * axis, or a non-finite level; *out is then zeroed. Single-threaded; reads at most every node
+ * once. */
+sdc_status sdc_grid_orientation(const sdc_grid *g, double level, sdc_grid_orient *out);
+
 #ifdef __cplusplus
 }
 #endif

@@ -22,23 +22,51 @@ void cli_error(const char *fmt, ...)
     va_end(ap);
 }
 
+/* Whether msg names path: as its "path: " or "'path': " prefix, or quoted anywhere ("cannot
+ * open 'path': ..."). The readers name their file in one of these forms (sdc_read_file quoted
+ * inside the sentence, the grid readers as a quoted prefix, the mesh readers as a bare one). */
+static int names_path(const char *msg, const char *path, size_t n)
+{
+    if (strncmp(msg, path, n) == 0 && msg[n] == ':') return 1;
+    for (const char *q = strchr(msg, '\''); q; q = strchr(q + 1, '\''))
+        if (strncmp(q + 1, path, n) == 0 && q[n + 1] == '\'') return 1;
+    return 0;
+}
+
+/* Whether msg already gives line as "FILE:line:" (the manifest and config parsers). */
+static int names_line(const char *msg, long line)
+{
+    char tag[32];
+    snprintf(tag, sizeof tag, ":%ld:", line);
+    return strstr(msg, tag) != NULL;
+}
+
+void cli_status_message(char *buf, size_t size, const char *what, sdc_status st,
+                        const sdc_diag *diag)
+{
+    size_t n = what ? strlen(what) : 0;
+    if (!diag || !diag->msg[0]) {
+        if (what) snprintf(buf, size, "%s: %s", what, sdc_status_str(st));
+        else snprintf(buf, size, "%s", sdc_status_str(st));
+        return;
+    }
+    const char *msg = diag->msg;
+    if (what && n && msg[0] == '\'' && strncmp(msg + 1, what, n) == 0 && msg[n + 1] == '\'' &&
+        msg[n + 2] == ':')
+        snprintf(buf, size, "%s%s", what, msg + n + 2); /* "'x.npy': why" -> "x.npy: why" */
+    else if (!what || !n || names_path(msg, what, n))
+        snprintf(buf, size, "%s", msg);
+    else if (diag->line > 0 && strncmp(msg, "line ", 5) != 0 && !names_line(msg, diag->line))
+        snprintf(buf, size, "%s: line %ld: %s", what, diag->line, msg);
+    else
+        snprintf(buf, size, "%s: %s", what, msg);
+}
+
 void cli_error_status(const char *what, sdc_status st, const sdc_diag *diag)
 {
-    if (diag && diag->msg[0]) {
-        /* Readers and writers that know the path already name it (and the line), bare or
-         * quoted. */
-        size_t n = what ? strlen(what) : 0;
-        if (what && (strncmp(diag->msg, what, n) == 0 ||
-                     (diag->msg[0] == '\'' && strncmp(diag->msg + 1, what, n) == 0 &&
-                      diag->msg[n + 1] == '\'')))
-            cli_error("%s", diag->msg);
-        else if (diag->line > 0 && strncmp(diag->msg, "line ", 5) != 0)
-            cli_error("%s: line %ld: %s", what, diag->line, diag->msg);
-        else
-            cli_error("%s: %s", what, diag->msg);
-    } else {
-        cli_error("%s: %s", what, sdc_status_str(st));
-    }
+    char buf[sizeof diag->msg + 4096];
+    cli_status_message(buf, sizeof buf, what, st, diag);
+    cli_error("%s", buf);
 }
 
 /* The whole of s is a decimal number: [+-] digits [. digits] [(e|E) [+-] digits], with at least

@@ -20,7 +20,14 @@ int cmd_render(int argc, char **argv);
 
 /* Prints "sdc: error: <message>" to stderr. */
 void cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
-/* Prints "sdc: error: <what>: <diag or status>" for a failed library call. */
+/* The message of a failed library call on the file (or subject) WHAT, naming WHAT exactly
+ * once: "<what>: <diag or status>", with diag's line when it has one; a diag that already names
+ * WHAT (the readers' "what: ...", "'what': ..." or "cannot open 'what': ...") is kept, a quoted
+ * prefix unquoted, so every command reports a file as "x.npy: why". Into buf (size bytes,
+ * truncated, NUL-terminated). what and diag may be NULL. */
+void cli_status_message(char *buf, size_t size, const char *what, sdc_status st,
+                        const sdc_diag *diag);
+/* Prints "sdc: error: " and cli_status_message's text. */
 void cli_error_status(const char *what, sdc_status st, const sdc_diag *diag);
 /* Strict number parsing: the whole string must be a decimal number ([+-]digits for a long;
  * [+-]digits[.digits][e[+-]digits] for a double, finite), no blanks, hex, inf or nan; a long

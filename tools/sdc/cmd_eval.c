@@ -266,12 +266,12 @@ static int eval_pair(const char *pred_path, const char *gt_path, const eval_cfg 
     double t0 = cli_now();
     sdc_status st = sdc_mesh_read(&p, pred_path, &d);
     if (st) {
-        snprintf(why, nwhy, "%s: %s", pred_path, d.msg[0] ? d.msg : sdc_status_str(st));
+        cli_status_message(why, nwhy, pred_path, st, &d);
         goto done;
     }
     st = sdc_mesh_read(&g, gt_path, &d);
     if (st) {
-        snprintf(why, nwhy, "%s: %s", gt_path, d.msg[0] ? d.msg : sdc_status_str(st));
+        cli_status_message(why, nwhy, gt_path, st, &d);
         goto done;
     }
     memset(&d, 0, sizeof d);

@@ -81,6 +81,29 @@ static void empty_mesh_warning(const char *in, double level, int dual, size_t ac
                     "writing a mesh with no triangles\n", in, active, s, axes);
 }
 
+/* Grids in another sign convention mesh inside out (or not at all) without any error: say so
+ * (sdc_grid_orientation, one pass over the boundary faces). */
+static void orientation_warning(const char *in, const sdc_grid *g, double level)
+{
+    sdc_grid_orient o;
+    if (sdc_grid_orientation(g, level, &o) != SDC_OK) return;
+    if (o.occupancy)
+        fprintf(stderr, "sdc: warning: %s: all values lie in [0, 1] and the level is 0: this looks "
+                        "like an occupancy or density grid, which has no node inside (value < 0) "
+                        "here; it needs level 0.5 with inside = above the level, and sdc takes "
+                        "values below the level as inside: mesh the negated field at --level -0.5 "
+                        "(a future --inside positive will do it)\n", in);
+    else if (o.inside_out)
+        fprintf(stderr, "sdc: warning: %s: the grid looks inside out: %.1f%% of its boundary "
+                        "nodes are inside (value < level %g) while interior nodes are outside; "
+                        "sdc takes values below the level as inside, so a positive-inside SDF or "
+                        "an occupancy/density grid is meshed inside out: negate the field and the "
+                        "level (a future --inside positive will do it); a 0/1 occupancy or "
+                        "density grid needs level 0.5 with inside = above it: the negated field "
+                        "at --level -0.5\n", in,
+                100.0 * (double)o.boundary_inside / (double)o.boundary, level);
+}
+
 int cmd_mesh(int argc, char **argv)
 {
     const char *in = NULL, *out = NULL, *method = "sdc", *model_path = NULL;
@@ -193,6 +216,7 @@ int cmd_mesh(int argc, char **argv)
     }
     sdc_grid g;
     if (cli_read_grid(in, &g, have_bounds ? lo : NULL, have_bounds ? hi : NULL, NULL)) return 1;
+    if (!quiet) orientation_warning(in, &g, level);
     sdc_nn_model model = { 0 };
     const char *builtin = NULL;
     double sigma = -1.0;

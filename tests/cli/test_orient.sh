@@ -1,0 +1,38 @@
+#!/bin/sh
+# sdc mesh warns (on stderr, not an error, silent with --quiet) when a grid looks inside out
+# (a positive-inside SDF, an occupancy grid at --level 0.5) or like an occupancy grid at level 0,
+# with every method; an ordinary SDF gets no warning.
+set -u
+. "$(dirname "$0")/lib/harness.sh"
+
+# grid MODE FILE: a sphere of radius 0.3 on 17^3 nodes over [-0.5,0.5]^3 as an SDFGen text
+# .sdf: sdf (negative inside), pos (positive inside) or occ (1 inside, 0 outside)
+grid() {
+    awk -v mode="$1" 'BEGIN { n = 17; print n, n, n; print -0.5, -0.5, -0.5; print 1 / (n - 1)
+        for (k = 0; k < n; k++) for (j = 0; j < n; j++) for (i = 0; i < n; i++) {
+            x = -0.5 + i / (n - 1); y = -0.5 + j / (n - 1); z = -0.5 + k / (n - 1)
+            d = sqrt(x * x + y * y + z * z) - 0.3
+            print (mode == "pos" ? -d : mode == "occ" ? (d < 0 ? 1 : 0) : d) } }' >"$2"
+}
+# lacks WORD: the last expect's stderr does not mention WORD
+lacks() { if grep -q -- "$1" "$T/err"; then bad "stderr has '$1'"; cat "$T/err" >&2; else ok; fi; }
+
+grid sdf "$T/sdf.sdf"; grid pos "$T/pos.sdf"; grid occ "$T/occ.sdf"
+for m in sdc ndc mc dc; do
+    expect 0 "$SDC" mesh "$T/sdf.sdf" -o "$T/o.obj" --method $m; lacks "warning"
+    expect 0 "$SDC" mesh "$T/pos.sdf" -o "$T/o.obj" --method $m
+    says "warning: .*pos.sdf: the grid looks inside out"; says "100.0% of its boundary nodes"
+    says "negate the field"; says "--inside positive"; says "level 0.5"
+    expect 0 "$SDC" mesh "$T/pos.sdf" -o "$T/o.obj" --method $m --quiet; lacks "warning"
+    expect 0 "$SDC" mesh "$T/occ.sdf" -o "$T/o.obj" --method $m --level 0.5
+    says "looks inside out"
+    expect 0 "$SDC" mesh "$T/occ.sdf" -o "$T/o.obj" --method $m
+    says "looks like an occupancy or density grid"; says "--level -0.5"; lacks "inside out"
+    expect 0 "$SDC" mesh "$T/occ.sdf" -o "$T/o.obj" --method $m --quiet; lacks "occupancy"
+done
+# The warning's advice works: the negated occupancy grid at --level -0.5 meshes quietly.
+awk 'NR <= 3 { print; next } { print -$1 }' "$T/occ.sdf" >"$T/neg.sdf"
+expect 0 "$SDC" mesh "$T/neg.sdf" -o "$T/o.obj" --level -0.5; lacks "warning"; says "triangles"
+
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]
