@@ -691,6 +691,122 @@ static void test_corruption_sweep(void)
     CHECK(ok + bad == 4000 && bad > 1000);
 }
 
+/* sdc_grid_read streams .npy files (straight into the grid, or by chunks): for every version,
+ * dtype, byte order and array order it must give the grid and the diagnostics (message after
+ * the "'PATH': " prefix, offset) that sdc_grid_read_npy_mem gives on the same bytes. Sizes
+ * include grids of several read chunks, and files with non-finite values, placed so the first
+ * bad value in file order is not the first in C order. */
+static void put_item(unsigned char *items, size_t s, int item, int big, double v)
+{
+    if (item == 4) put_f32(items + 4 * s, (float)v, big);
+    else put_f64(items + 8 * s, v, big);
+}
+
+static void file_vs_mem(const char *path, const sdc_membuf *m, const char *what)
+{
+    FILE *f = fopen(path, "wb");
+    CHECK(f && fwrite(m->data, 1, m->size, f) == m->size);
+    fclose(f);
+    sdc_grid gm, gf;
+    sdc_diag dm = { { 0 }, 0, -1 }, df = { { 0 }, 0, -1 };
+    sdc_status sm = sdc_grid_read_npy_mem(&gm, m->data, m->size, &dm);
+    sdc_status sf = sdc_grid_read(&gf, path, &df);
+    CHECKF(sm == sf, "%s: mem %d (%s), file %d (%s)", what, (int)sm, dm.msg, (int)sf, df.msg);
+    if (sm == SDC_OK && sf == SDC_OK) {
+        size_t n = gm.nx * gm.ny * gm.nz;
+        CHECKF(gf.nx == gm.nx && gf.ny == gm.ny && gf.nz == gm.nz && gf.has_geometry == 0 &&
+                   memcmp(gf.values, gm.values, n * sizeof(float)) == 0 &&
+                   memcmp(gf.origin, gm.origin, sizeof gm.origin) == 0 &&
+                   memcmp(gf.spacing, gm.spacing, sizeof gm.spacing) == 0,
+               "%s: grids differ", what);
+    } else if (sm == sf) {
+        char want[sizeof df.msg + 512];
+        snprintf(want, sizeof want, "'%s': %s", path, dm.msg);
+        CHECKF(strcmp(df.msg, want) == 0 && df.offset == dm.offset, "%s: '%s' @%lld vs '%s' @%lld",
+               what, df.msg, df.offset, want, dm.offset);
+        CHECK(zeroed(&gf));
+    }
+    sdc_grid_free(&gm);
+    sdc_grid_free(&gf);
+}
+
+static void test_npy_file_vs_mem(void)
+{
+    char dir[] = "/tmp/sdc-npyf-XXXXXX";
+    CHECK(mkdtemp(dir) != NULL);
+    char path[300];
+    snprintf(path, sizeof path, "%s/g.npy", dir);
+    static const char *const descr[2][2] = { { "<f4", ">f4" }, { "<f8", ">f8" } };
+    static const size_t shapes[4][3] = { { 2, 3, 4 }, { 3, 1, 5 }, { 70, 66, 65 },
+                                         { 110, 100, 96 } };
+    for (int sh = 0; sh < 4; sh++)
+        for (int major = 1; major <= 3; major++)
+            for (int f8 = 0; f8 < 2; f8++)
+                for (int big = 0; big < 2; big++)
+                    for (int fo = 0; fo < 2; fo++)
+                        for (int bad = 0; bad < 3; bad++) {
+                            if (sh == 2 && major != 1 + (f8 + big + fo) % 3) continue;
+                            /* Several pieces of the read-into-place path. */
+                            if (sh == 3 && (major != 1 || f8 || big || fo)) continue;
+                            size_t nx = shapes[sh][0], ny = shapes[sh][1], nz = shapes[sh][2];
+                            int item = f8 ? 8 : 4;
+                            char dict[128], what[160];
+                            snprintf(dict, sizeof dict,
+                                     "{'descr': '%s', 'fortran_order': %s, 'shape': (%zu, %zu, "
+                                     "%zu), }", descr[f8][big], fo ? "True" : "False", nx, ny, nz);
+                            snprintf(what, sizeof what, "v%d %s bad=%d", major, dict, bad);
+                            size_t n;
+                            unsigned char *items = make_items(nx, ny, nz, item, big, fo, &n);
+                            size_t nodes = nx * ny * nz;
+                            if (bad == 1) {
+                                /* Item 1 is node (1,0,0) in a Fortran-order file, item
+                                 * nx*ny*(nz-1) node (0,0,nz-1): the later one in the file
+                                 * is the first bad node in C order. */
+                                put_item(items, 1, item, big, NAN);
+                                put_item(items, nx * ny * (nz - 1), item, big,
+                                         f8 ? 1e300 : (double)INFINITY);
+                                put_item(items, nodes / 2, item, big, -INFINITY);
+                            } else if (bad == 2) {
+                                put_item(items, sh == 3 ? nodes - 3 : 2, item, big,
+                                         f8 ? -1e39 : (double)NAN);
+                            }
+                            sdc_membuf m = { 0 };
+                            build_npy(&m, major, 0, dict, 1, items, n);
+                            file_vs_mem(path, &m, what);
+                            if (bad == 0 && sh != 1) {
+                                /* Truncated in the data (the last byte, and half of it), and
+                                 * one byte too many. */
+                                sdc_membuf t = m;
+                                t.size = m.size - 1;
+                                file_vs_mem(path, &t, "truncated by 1");
+                                t.size = m.size - n / 2;
+                                file_vs_mem(path, &t, "truncated by half");
+                                append(&m, "", 1);
+                                file_vs_mem(path, &m, "one extra byte");
+                                /* Truncated in the preamble and header. */
+                                for (size_t len = 1; len < 140 && len < m.size; len += 7) {
+                                    t.size = len;
+                                    file_vs_mem(path, &t, "truncated header");
+                                }
+                            }
+                            sdc_membuf_free(&m);
+                            free(items);
+                        }
+    /* A truncated payload read from a file: the message says how much is missing. */
+    sdc_grid g;
+    CHECK(sdc_grid_init(&g, 4, 5, 6) == SDC_OK);
+    fill_known(&g);
+    sdc_diag d = { { 0 }, 0, -1 };
+    CHECK(sdc_grid_write_npy(&g, path, &d) == SDC_OK);
+    sdc_grid_free(&g);
+    CHECK(truncate(path, 128 + 4 * 120 - 10) == 0);
+    CHECK(sdc_grid_read(&g, path, &d) == SDC_ERR_FORMAT && zeroed(&g));
+    CHECKF(has(&d, path) && has(&d, "truncated .npy data: expected 480 bytes (4 x 5 x 6 x 4), "
+                                    "got 470"), "%s", d.msg);
+    unlink(path);
+    CHECK(rmdir(dir) == 0);
+}
+
 /* ---- path API and atomic writes ---------------------------------------------------------- */
 
 static void test_path_api(void)
@@ -952,6 +1068,7 @@ int main(int argc, char **argv)
     RUN(test_truncation_sweep);
     RUN(test_corruption_sweep);
     RUN(test_path_api);
+    RUN(test_npy_file_vs_mem);
     RUN(test_writer_invalid);
     RUN(test_geometry);
     RUN(test_stats);

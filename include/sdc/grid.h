@@ -78,7 +78,11 @@ static inline size_t sdc_grid_index(const sdc_grid *g, size_t i, size_t j, size_
  * The _mem variants parse a buffer (not retained). */
 sdc_status sdc_grid_read_npy_mem(sdc_grid *g, const void *data, size_t size, sdc_diag *diag);
 sdc_status sdc_grid_read_sdf_mem(sdc_grid *g, const void *data, size_t size, sdc_diag *diag);
-/* Reads a file, choosing the format by content (".npy" magic, "#sdf" header, else SDFGen text). */
+/* Reads a file, choosing the format by content (".npy" magic, "#sdf" header, else SDFGen text).
+ * A .npy is streamed: header validated first, then the data read straight into the grid
+ * (little-endian float32, C order) or through a 1 MiB buffer (other layouts), so peak memory
+ * is the grid's size; the grid and diagnostics are those of sdc_grid_read_npy_mem on the
+ * file's bytes, prefixed with "'PATH': ". The .sdf formats are read whole, then parsed. */
 sdc_status sdc_grid_read(sdc_grid *g, const char *path, sdc_diag *diag);
 
 /* As sdc_grid_read, on a buffer: ".npy" magic (first byte 0x93) -> sdc_grid_read_npy_mem,

@@ -10,6 +10,7 @@
 #include <unistd.h>
 #include "sdc/io.h"
 #include "core/diag.h"
+#include "core/file.h"
 
 static sdc_status membuf_write(void *ctx, const void *data, size_t n)
 {
@@ -203,10 +204,10 @@ sdc_status sdc_write_atomic(const char *path,
     return st;
 }
 
-sdc_status sdc_read_file(const char *path, size_t max_size, unsigned char **data, size_t *size,
-                         sdc_diag *diag)
+sdc_status sdc__open_read(const char *path, size_t max_size, int *fdp, size_t *size,
+                          sdc_diag *diag)
 {
-    *data = NULL;
+    *fdp = -1;
     *size = 0;
     if (!path || !*path) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no input path given");
     int fd = open(path, O_RDONLY);
@@ -231,24 +232,51 @@ sdc_status sdc_read_file(const char *path, size_t max_size, unsigned char **data
         return sdc__fail(diag, SDC_ERR_RANGE, 0, -1, "'%s' is %lld bytes, more than the limit of %zu",
                          path, (long long)sb.st_size, max_size);
     }
-    size_t n = (size_t)sb.st_size;
+    *fdp = fd;
+    *size = (size_t)sb.st_size;
+    return SDC_OK;
+}
+
+size_t sdc__read_full(int fd, void *buf, size_t n, int *err)
+{
+    unsigned char *p = buf;
+    size_t got = 0;
+    *err = 0;
+    while (got < n) {
+        /* Linux transfers at most about 2 GiB per read(). */
+        size_t want = n - got < ((size_t)1 << 30) ? n - got : ((size_t)1 << 30);
+        ssize_t r = read(fd, p + got, want);
+        if (r < 0) {
+            if (errno == EINTR) continue;
+            *err = errno;
+            break;
+        }
+        if (r == 0) break;
+        got += (size_t)r;
+    }
+    return got;
+}
+
+sdc_status sdc_read_file(const char *path, size_t max_size, unsigned char **data, size_t *size,
+                         sdc_diag *diag)
+{
+    *data = NULL;
+    *size = 0;
+    int fd;
+    size_t n;
+    sdc_status st = sdc__open_read(path, max_size, &fd, &n, diag);
+    if (st) return st;
     unsigned char *buf = malloc(n + 1);
     if (!buf) {
         close(fd);
         return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory reading '%s' (%zu bytes)", path, n);
     }
-    size_t got = 0;
-    while (got < n) {
-        ssize_t r = read(fd, buf + got, n - got);
-        if (r < 0) {
-            if (errno == EINTR) continue;
-            int e = errno;
-            free(buf);
-            close(fd);
-            return sdc__fail(diag, SDC_ERR_IO, 0, -1, "cannot read '%s': %s", path, strerror(e));
-        }
-        if (r == 0) break; /* file shrank while reading: parse what we have */
-        got += (size_t)r;
+    int e;
+    size_t got = sdc__read_full(fd, buf, n, &e); /* short: file shrank, parse what we have */
+    if (e) {
+        free(buf);
+        close(fd);
+        return sdc__fail(diag, SDC_ERR_IO, 0, -1, "cannot read '%s': %s", path, strerror(e));
     }
     close(fd);
     buf[got] = 0;

@@ -64,6 +64,14 @@ sdc_status sdc__grid_write_path(const sdc_grid *g, const char *path,
  * or with size > 0 and no data; otherwise zeroes *g and returns SDC_OK. */
 sdc_status sdc__grid_read_begin(sdc_grid *g, const void *data, size_t size, sdc_diag *diag);
 
+/* The .npy reader on an open file of `size` bytes positioned at its start (npy.c): the header
+ * is read and validated first (as sdc_grid_read_npy_mem, with its messages), then the data go
+ * straight into the grid (little-endian float32 in C order) or through a 1 MiB buffer (every
+ * other layout), so the file is never held whole beside the grid. Gives the grid and the
+ * diagnostics sdc_grid_read_npy_mem gives on the file's bytes; a read error is SDC_ERR_IO. On
+ * failure *g is zeroed. Does not close fd. */
+sdc_status sdc__grid_read_npy_fd(sdc_grid *g, int fd, size_t size, sdc_diag *diag);
+
 /* Writes all values as float32 little-endian, x slowest, in fixed-size chunks. */
 sdc_status sdc__grid_write_f32le(const sdc_grid *g, sdc_sink *sink);
 

@@ -3,8 +3,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 #include "sdc/grid.h"
 #include "core/diag.h"
+#include "core/file.h"
 #include "grid/grid_io.h"
 
 sdc_status sdc__grid_check_dims(const size_t dims[3], size_t *nodes, const char *what,
@@ -136,13 +138,29 @@ sdc_status sdc_grid_read_mem(sdc_grid *g, const void *data, size_t size, sdc_dia
     return sdc_grid_read_sdf_mem(g, data, size, diag);
 }
 
+/* .npy files are streamed into the grid (sdc__grid_read_npy_fd); the .sdf formats are parsed
+ * from the whole file in memory. */
 sdc_status sdc_grid_read(sdc_grid *g, const char *path, sdc_diag *diag)
 {
     if (!g) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no grid given");
     memset(g, 0, sizeof *g);
-    unsigned char *data;
+    int fd;
     size_t size;
-    sdc_status st = sdc_read_file(path, SDC_MAX_FILE_BYTES, &data, &size, diag);
+    sdc_status st = sdc__open_read(path, SDC_MAX_FILE_BYTES, &fd, &size, diag);
+    if (st) return st; /* sdc__open_read's messages already name the path */
+    unsigned char first = 0;
+    int err = 0;
+    if (size > 0 && sdc__read_full(fd, &first, 1, &err) == 1 && first == 0x93 &&
+        lseek(fd, 0, SEEK_SET) == 0) {
+        sdc_diag d = { { 0 }, 0, -1 };
+        st = sdc__grid_read_npy_fd(g, fd, size, &d);
+        close(fd);
+        if (st) sdc__fail(diag, st, d.line, d.offset, "'%s': %s", path, d.msg);
+        return st;
+    }
+    close(fd);
+    unsigned char *data;
+    st = sdc_read_file(path, SDC_MAX_FILE_BYTES, &data, &size, diag);
     if (st) return st; /* sdc_read_file's messages already name the path */
     if (size == 0) {
         /* The content names no format, so the file name does (an empty .npy used to be

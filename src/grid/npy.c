@@ -10,12 +10,15 @@
  *   then        the array data, prod(shape) items of dtype descr, C or Fortran order.
  * The dict is parsed as the small subset of Python literals NumPy writes (strings, True/False,
  * tuples of integers), with any key order, whitespace and trailing commas. */
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 #include "sdc/grid.h"
 #include "core/diag.h"
+#include "core/file.h"
 #include "grid/grid_io.h"
 
 #define NPY_MAGIC "\x93NUMPY"
@@ -237,11 +240,21 @@ static double npy_item(const unsigned char *q, int size, int big)
     return d;
 }
 
-sdc_status sdc_grid_read_npy_mem(sdc_grid *g, const void *data, size_t size, sdc_diag *diag)
+/* What a validated header says about the data that follows it. */
+typedef struct npy_layout {
+    size_t shape[3];
+    size_t off;   /* file offset of the first data byte */
+    size_t need;  /* data bytes: nodes * item */
+    int item;     /* 4 or 8 */
+    int big;      /* big-endian items */
+    int fortran;  /* Fortran order */
+} npy_layout;
+
+/* The preamble (magic, version, header length) of a file of `size` bytes, of which the first
+ * min(size, 12) are at b. Sets *hstart (offset of the header dict) and *hlen. */
+static sdc_status npy_preamble(const unsigned char *b, size_t size, size_t *hstart_out,
+                               size_t *hlen_out, sdc_diag *diag)
 {
-    sdc_status st = sdc__grid_read_begin(g, data, size, diag);
-    if (st) return st;
-    const unsigned char *b = data;
     if (size == 0) return sdc__fail(diag, SDC_ERR_FORMAT, 0, 0, "empty .npy input");
     size_t mlen = size < NPY_MAGIC_LEN ? size : NPY_MAGIC_LEN;
     if (memcmp(b, NPY_MAGIC, mlen) != 0)
@@ -264,9 +277,19 @@ sdc_status sdc_grid_read_npy_mem(sdc_grid *g, const void *data, size_t size, sdc
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)size,
                          "truncated .npy file: header declares %zu bytes but only %zu follow",
                          hlen, size - hstart);
+    *hstart_out = hstart;
+    *hlen_out = hlen;
+    return SDC_OK;
+}
+
+/* The header dict at b + hstart (b: the file's first hstart + hlen bytes) of a file of `size`
+ * bytes: dtype, shape and order, and that the data fill the rest of the file exactly. */
+static sdc_status npy_layout_parse(const unsigned char *b, size_t hstart, size_t hlen,
+                                   size_t size, npy_layout *L, sdc_diag *diag)
+{
     npy_parser ps = { b + hstart, b + hstart + hlen, b, diag };
     npy_header h;
-    st = npy_parse_dict(&ps, &h);
+    sdc_status st = npy_parse_dict(&ps, &h);
     if (st) return st;
 
     int item, big;
@@ -303,12 +326,47 @@ sdc_status sdc_grid_read_npy_mem(sdc_grid *g, const void *data, size_t size, sdc
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)(off + need),
                          ".npy file has %zu unexpected bytes after the %zu data bytes",
                          have - need, need);
+    memcpy(L->shape, h.shape, sizeof L->shape);
+    L->off = off;
+    L->need = need;
+    L->item = item;
+    L->big = big;
+    L->fortran = h.fortran;
+    return SDC_OK;
+}
 
-    st = sdc_grid_init(g, h.shape[0], h.shape[1], h.shape[2]);
+static sdc_status npy_grid_alloc(sdc_grid *g, const npy_layout *L, sdc_diag *diag)
+{
+    sdc_status st = sdc_grid_init(g, L->shape[0], L->shape[1], L->shape[2]);
     if (st)
         return sdc__fail(diag, st, 0, -1, "cannot allocate a %zu x %zu x %zu grid: %s",
-                         h.shape[0], h.shape[1], h.shape[2], sdc_status_str(st));
-    const unsigned char *src = b + off;
+                         L->shape[0], L->shape[1], L->shape[2], sdc_status_str(st));
+    return SDC_OK;
+}
+
+/* The error for value v of node (i,j,k), file item s. */
+static sdc_status npy_value_fail(sdc_diag *diag, const npy_layout *L, double v, size_t s,
+                                 size_t i, size_t j, size_t k)
+{
+    return sdc__fail(diag, SDC_ERR_NUMERIC, 0, (long long)(L->off + s * (size_t)L->item),
+                     isfinite(v) ? ".npy value %g at node (%zu,%zu,%zu) is outside the float32 "
+                                   "range"
+                                 : ".npy holds a non-finite value (%g) at node (%zu,%zu,%zu)",
+                     v, i, j, k);
+}
+
+sdc_status sdc_grid_read_npy_mem(sdc_grid *g, const void *data, size_t size, sdc_diag *diag)
+{
+    sdc_status st = sdc__grid_read_begin(g, data, size, diag);
+    if (st) return st;
+    const unsigned char *b = data;
+    size_t hstart, hlen;
+    npy_layout L;
+    if ((st = npy_preamble(b, size, &hstart, &hlen, diag))) return st;
+    if ((st = npy_layout_parse(b, hstart, hlen, size, &L, diag))) return st;
+    if ((st = npy_grid_alloc(g, &L, diag))) return st;
+    const unsigned char *src = b + L.off;
+    int item = L.item;
     size_t nx = g->nx, ny = g->ny, nz = g->nz;
     /* Output is C order (x slowest). A Fortran-order file stores node (i,j,k) at item
      * i + nx*(j + ny*k); we walk the output in order so the first bad node reported is the
@@ -317,19 +375,197 @@ sdc_status sdc_grid_read_npy_mem(sdc_grid *g, const void *data, size_t size, sdc
         for (size_t j = 0; j < ny; j++)
             for (size_t k = 0; k < nz; k++) {
                 size_t o = (i * ny + j) * nz + k;
-                size_t s = h.fortran ? i + nx * (j + ny * k) : o;
-                double v = npy_item(src + s * (size_t)item, item, big);
+                size_t s = L.fortran ? i + nx * (j + ny * k) : o;
+                double v = npy_item(src + s * (size_t)item, item, L.big);
                 if (!sdc__to_f32(v, &g->values[o])) {
                     sdc_grid_free(g);
-                    return sdc__fail(diag, SDC_ERR_NUMERIC, 0, (long long)(off + s * (size_t)item),
-                                     isfinite(v) ? ".npy value %g at node (%zu,%zu,%zu) is "
-                                                   "outside the float32 range"
-                                                 : ".npy holds a non-finite value (%g) at node "
-                                                   "(%zu,%zu,%zu)",
-                                     v, i, j, k);
+                    return npy_value_fail(diag, &L, v, s, i, j, k);
                 }
             }
     return SDC_OK;
+}
+
+/* ---- streaming file reader --------------------------------------------------------------- */
+
+/* Index of the first non-finite value of v[0..n), or n. Whole blocks of 64 are tested
+ * branch-free on the bit patterns (exponent all ones: Inf or NaN), a loop of fixed length the
+ * compiler vectorises at -O2; the block with a bad value and the tail are scanned one by one. */
+static size_t npy_first_nonfinite(const float *v, size_t n)
+{
+    enum { BLOCK = 64 };
+    size_t base = 0;
+    for (; n - base >= BLOCK; base += BLOCK) {
+        uint32_t bad = 0;
+        for (int t = 0; t < BLOCK; t++) {
+            uint32_t u;
+            memcpy(&u, &v[base + t], sizeof u);
+            bad |= (u & 0x7f800000u) == 0x7f800000u;
+        }
+        if (bad) break;
+    }
+    for (; base < n; base++)
+        if (!isfinite(v[base])) return base;
+    return n;
+}
+
+static int npy_host_le(void)
+{
+    const uint32_t one = 1;
+    unsigned char c;
+    memcpy(&c, &one, 1);
+    return c == 1;
+}
+
+static sdc_status npy_read_fail(sdc_diag *diag, int err)
+{
+    return sdc__fail(diag, SDC_ERR_IO, 0, -1, "cannot read: %s", strerror(err));
+}
+
+/* The file shrank after its size was taken: as the in-memory reader would report a file of
+ * the bytes there were. */
+static sdc_status npy_short(sdc_diag *diag, const npy_layout *L, size_t got)
+{
+    return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)(L->off + got),
+                     "truncated .npy data: expected %zu bytes (%zu x %zu x %zu x %d), got %zu",
+                     L->need, L->shape[0], L->shape[1], L->shape[2], L->item, got);
+}
+
+/* Data read into place: little-endian float32 in C order on a little-endian host. Read in
+ * 256 KiB pieces, each checked while it is still in cache. */
+static sdc_status npy_read_direct(sdc_grid *g, int fd, const npy_layout *L, sdc_diag *diag)
+{
+    const size_t CHUNK = (size_t)1 << 16; /* floats */
+    size_t n = L->need / 4;
+    for (size_t base = 0; base < n; base += CHUNK) {
+        size_t m = n - base < CHUNK ? n - base : CHUNK;
+        int err;
+        size_t got = sdc__read_full(fd, g->values + base, 4 * m, &err);
+        if (err) return npy_read_fail(diag, err);
+        if (got < 4 * m) return npy_short(diag, L, 4 * base + got);
+        size_t t = npy_first_nonfinite(g->values + base, m);
+        if (t < m) {
+            size_t i, j, k, o = base + t;
+            sdc__grid_node(g->ny, g->nz, o, &i, &j, &k);
+            return npy_value_fail(diag, L, (double)g->values[o], o, i, j, k);
+        }
+    }
+    return SDC_OK;
+}
+
+/* Every other layout: 1 MiB of items at a time, converted into place. A Fortran-order file
+ * is scattered, and the bad node reported is the first in C order (as the in-memory reader),
+ * so the whole file is read before a bad value in it is reported. */
+static sdc_status npy_read_chunked(sdc_grid *g, int fd, const npy_layout *L, sdc_diag *diag)
+{
+    enum { CHUNK = 1 << 20 };
+    unsigned char *buf = malloc(CHUNK);
+    if (!buf)
+        return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory (a %d-byte buffer)", CHUNK);
+    size_t nx = g->nx, ny = g->ny, nz = g->nz, item = (size_t)L->item;
+    size_t n = L->need / item, per = CHUNK / item;
+    size_t i = 0, j = 0, k = 0; /* the node of file item s (Fortran order) */
+    size_t bad_o = (size_t)-1, bad_s = 0;
+    double bad_v = 0;
+    sdc_status st = SDC_OK;
+    for (size_t base = 0; base < n; base += per) {
+        size_t m = n - base < per ? n - base : per;
+        int err;
+        size_t got = sdc__read_full(fd, buf, m * item, &err);
+        if (err) {
+            st = npy_read_fail(diag, err);
+            goto done;
+        }
+        if (got < m * item) {
+            st = npy_short(diag, L, base * item + got);
+            goto done;
+        }
+        if (!L->fortran) {
+            float *dst = g->values + base;
+            for (size_t t = 0; t < m; t++) {
+                double v = npy_item(buf + t * item, L->item, L->big);
+                if (!sdc__to_f32(v, &dst[t])) {
+                    bad_o = bad_s = base + t;
+                    bad_v = v;
+                    break;
+                }
+            }
+            if (bad_o != (size_t)-1) break;
+        } else {
+            for (size_t t = 0; t < m; t++) {
+                size_t o = (i * ny + j) * nz + k;
+                double v = npy_item(buf + t * item, L->item, L->big);
+                if (!sdc__to_f32(v, &g->values[o]) && o < bad_o) {
+                    bad_o = o;
+                    bad_s = base + t;
+                    bad_v = v;
+                }
+                if (++i == nx) {
+                    i = 0;
+                    if (++j == ny) {
+                        j = 0;
+                        k++;
+                    }
+                }
+            }
+        }
+    }
+    if (bad_o != (size_t)-1) {
+        size_t bi, bj, bk;
+        sdc__grid_node(ny, nz, bad_o, &bi, &bj, &bk);
+        st = npy_value_fail(diag, L, bad_v, bad_s, bi, bj, bk);
+    }
+done:
+    free(buf);
+    return st;
+}
+
+sdc_status sdc__grid_read_npy_fd(sdc_grid *g, int fd, size_t size, sdc_diag *diag)
+{
+    memset(g, 0, sizeof *g);
+    unsigned char pre[12];
+    size_t want = size < sizeof pre ? size : sizeof pre, hstart, hlen;
+    int err;
+    size_t got = sdc__read_full(fd, pre, want, &err);
+    if (err) return npy_read_fail(diag, err);
+    if (got < want) size = got; /* shrank: judge the bytes there are */
+    sdc_status st = npy_preamble(pre, size, &hstart, &hlen, diag);
+    if (st) return st;
+    /* The header is at most the file's size (checked above); real ones are a few hundred
+     * bytes. */
+    unsigned char *hb = malloc(hstart + hlen);
+    if (!hb)
+        return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory (a %zu-byte .npy header)",
+                         hlen);
+    memcpy(hb, pre, got < hstart + hlen ? got : hstart + hlen);
+    size_t have = got < hstart + hlen ? got : hstart + hlen;
+    /* The 12 bytes read may run past a v1.0 header into the data. */
+    size_t spill = got - have;
+    if (have < hstart + hlen) {
+        size_t more = sdc__read_full(fd, hb + have, hstart + hlen - have, &err);
+        if (err) {
+            free(hb);
+            return npy_read_fail(diag, err);
+        }
+        if (more < hstart + hlen - have) {
+            free(hb);
+            return npy_preamble(pre, have + more, &hstart, &hlen, diag);
+        }
+    }
+    npy_layout L;
+    st = npy_layout_parse(hb, hstart, hlen, size, &L, diag);
+    free(hb);
+    if (st) return st;
+    if ((st = npy_grid_alloc(g, &L, diag))) return st;
+    /* Put the spilled data bytes back: seek to the data. */
+    if (spill && lseek(fd, (off_t)L.off, SEEK_SET) == (off_t)-1) {
+        st = npy_read_fail(diag, errno);
+    } else if (L.item == 4 && !L.big && !L.fortran && npy_host_le() && sizeof(float) == 4) {
+        st = npy_read_direct(g, fd, &L, diag);
+    } else {
+        st = npy_read_chunked(g, fd, &L, diag);
+    }
+    if (st) sdc_grid_free(g);
+    return st;
 }
 
 /* ---- writer ------------------------------------------------------------------------------ */
