@@ -472,6 +472,49 @@ static void test_eval_edges(void)
     sdc_mesh_free(&p);
 }
 
+/* The progress callback: stages 0..SDC_EVAL_STAGES in order, the last "done", the same for
+ * any thread count and skipped stages, and not one byte of the result changed (issue 12). */
+typedef struct eval_prog {
+    size_t calls, last, bad;
+    char stage0[32];
+} eval_prog;
+
+static void eval_prog_cb(void *user, const char *stage, size_t done, size_t total)
+{
+    eval_prog *l = user;
+    if (!stage || total != SDC_EVAL_STAGES || done != l->calls) l->bad++;
+    if (!l->calls && stage) snprintf(l->stage0, sizeof l->stage0, "%s", stage);
+    l->calls++;
+    l->last = done;
+}
+
+static void test_eval_progress(void)
+{
+    sdc_mesh g = box_mesh(-0.3f, 0.3f), p = sphere_mesh(3, 0.38, 0.01);
+    for (int skip = 0; skip < 2; skip++)
+        for (int threads = 1; threads <= 2; threads++) {
+            sdc_eval_options o = small_opts();
+            o.threads = threads;
+            if (skip) o.skip = SDC_EVAL_SKIP_IOU | SDC_EVAL_SKIP_LSDP | SDC_EVAL_SKIP_SI;
+            sdc_eval_result a, b;
+            memset(&a, 0, sizeof a);
+            memset(&b, 0, sizeof b);
+            CHECK(sdc_eval(&p, &g, &o, &a, NULL) == SDC_OK);
+            eval_prog l;
+            memset(&l, 0, sizeof l);
+            o.progress = eval_prog_cb;
+            o.progress_user = &l;
+            CHECK(sdc_eval(&p, &g, &o, &b, NULL) == SDC_OK);
+            CHECKF(l.bad == 0 && l.calls == SDC_EVAL_STAGES + 1 && l.last == SDC_EVAL_STAGES &&
+                       strcmp(l.stage0, "sampling") == 0,
+                   "skip %d threads %d: %zu bad of %zu calls, last %zu, first '%s'", skip, threads,
+                   l.bad, l.calls, l.last, l.stage0);
+            CHECK(memcmp(&a, &b, sizeof a) == 0);
+        }
+    sdc_mesh_free(&g);
+    sdc_mesh_free(&p);
+}
+
 static void test_eval_determinism(void)
 {
     sdc_mesh g = box_mesh(-0.3f, 0.3f), p = sphere_mesh(3, 0.38, 0.01);
@@ -562,6 +605,7 @@ int main(void)
     RUN(test_eval_spheres);
     RUN(test_eval_edges);
     RUN(test_eval_determinism);
+    RUN(test_eval_progress);
     RUN(test_eval_bad_inputs);
     RUN(test_eval_normalize);
     return check_report();

@@ -617,6 +617,70 @@ static void test_sign_check_fallback(void)
     sdc_mesh_free(&m);
 }
 
+/* The progress callback: called with done <= total, never decreasing, the last call at
+ * done == total, the same calls for any thread count, and no change to a single byte of the
+ * grid or its stats (issue 12). */
+typedef struct prog_log {
+    size_t calls, last_done, total, bad;
+    char stages[64];
+} prog_log;
+
+static void prog_cb(void *user, const char *stage, size_t done, size_t total)
+{
+    prog_log *l = user;
+    if (done > total || (l->calls && (done < l->last_done || total != l->total)) || !stage) l->bad++;
+    size_t k = strlen(l->stages);
+    if (stage && (!k || l->stages[k - 1] != stage[0]) && k + 1 < sizeof l->stages)
+        l->stages[k] = stage[0];
+    l->calls++;
+    l->last_done = done;
+    l->total = total;
+}
+
+static void test_progress(void)
+{
+    sdc_mesh m;
+    double c[3] = { 0.01, -0.02, 0.03 };
+    fixture_icosphere_mesh(&m, 3, 0.3, c);
+    sdc_sdf_domain dom;
+    sdc_sdf_domain_ndc(&dom, 40);
+    size_t n = dom.nodes[0] * dom.nodes[1] * dom.nodes[2];
+    sdc_sdf_sign signs[3] = { SDC_SDF_SIGN_AUTO, SDC_SDF_SIGN_WINDING, SDC_SDF_SIGN_NONE };
+    for (int si = 0; si < 3; si++) {
+        sdc_grid ref;
+        sdc_sdf_stats sref;
+        CHECK(make_sdf(&m, 40, signs[si], 1, &ref, &sref) == SDC_OK);
+        size_t calls1 = 0;
+        for (int threads = 1; threads <= 3; threads += 2) {
+            sdc_sdf_options o;
+            sdc_sdf_options_default(&o);
+            CHECK(o.progress == NULL && o.progress_user == NULL);
+            o.sign = signs[si];
+            o.threads = threads;
+            prog_log l;
+            memset(&l, 0, sizeof l);
+            o.progress = prog_cb;
+            o.progress_user = &l;
+            sdc_grid g;
+            sdc_sdf_stats s;
+            CHECK(sdc_sdf_from_mesh(&m, NULL, &dom, &o, &g, &s, NULL) == SDC_OK);
+            size_t want = signs[si] == SDC_SDF_SIGN_NONE ? n : 2 * n;
+            CHECKF(l.bad == 0 && l.calls >= 3 && l.total == want && l.last_done == want,
+                   "sign %d threads %d: %zu bad of %zu calls, last %zu/%zu (want %zu)", si, threads,
+                   l.bad, l.calls, l.last_done, l.total, want);
+            CHECKF(strcmp(l.stages, signs[si] == SDC_SDF_SIGN_NONE ? "d" : "ds") == 0, "stages %s",
+                   l.stages);
+            if (threads == 1) calls1 = l.calls;
+            else CHECK(l.calls == calls1);
+            CHECK(g.nx == ref.nx && memcmp(g.values, ref.values, n * sizeof(float)) == 0);
+            CHECK(memcmp(&s, &sref, sizeof s) == 0);
+            sdc_grid_free(&g);
+        }
+        sdc_grid_free(&ref);
+    }
+    sdc_mesh_free(&m);
+}
+
 int main(void)
 {
     RUN(test_sphere);
@@ -630,5 +694,6 @@ int main(void)
     RUN(test_sdc_mesh_box);
     RUN(test_sdc_mesh_real);
     RUN(test_sign_check_fallback);
+    RUN(test_progress);
     return check_report();
 }

@@ -123,7 +123,15 @@ typedef struct sdc_eval_options {
     sdc_eval_normalize normalize;
     double margin;           /* for NORMALIZE_GT_SDF; <= 0 means SDC_SDF_DEFAULT_MARGIN (1/32) */
     unsigned skip;           /* SDC_EVAL_SKIP_* */
+    /* Progress (sdc/status.h; NULL = none), in stages: called with (k, SDC_EVAL_STAGES) before
+     * stage k ("sampling", "nearest samples", "sample to surface", "edge points", "LSD-P",
+     * "IoU", "self-intersections", "mesh statistics"; skipped stages are still reported) and
+     * (SDC_EVAL_STAGES, SDC_EVAL_STAGES, "done") on success. */
+    sdc_progress_fn progress;
+    void *progress_user;
 } sdc_eval_options;
+
+#define SDC_EVAL_STAGES 8
 
 /* The finite-ness cases of ECD (docs/metrics.md). */
 typedef enum sdc_ecd_case {

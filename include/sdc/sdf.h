@@ -75,6 +75,12 @@ typedef struct sdc_sdf_options {
     int threads;          /* OpenMP threads; <= 0 means 1. Results do not depend on it. */
     double beta;          /* far-field criterion of the winding number; <= 0 means 2 */
     sdc_sdf_sign sign;
+    /* Progress (sdc/status.h; NULL = none) of sdc_sdf_from_mesh, in grid nodes: total is the
+     * node count N, times 2 unless SIGN_NONE; stage "distance" goes from 0 to N in slabs of
+     * nodes, then "sign" from N to 2N (propagation reports when it is done). sdc_sdf_points
+     * does not call it. */
+    sdc_progress_fn progress;
+    void *progress_user;
 } sdc_sdf_options;
 
 typedef struct sdc_sdf_stats {
@@ -90,7 +96,7 @@ typedef struct sdc_sdf_stats {
     int fell_back;           /* 1: check_failed > 0, so w was evaluated at every node */
 } sdc_sdf_stats;
 
-/* Defaults: threads 1, beta 2, SIGN_AUTO. */
+/* Defaults: threads 1, beta 2, SIGN_AUTO, no progress. */
 void sdc_sdf_options_default(sdc_sdf_options *opt);
 
 /* NDC domain: res cells per axis (res + 1 nodes), [-0.5, 0.5]^3. SDC_ERR_INVALID for res < 1,

@@ -23,6 +23,15 @@ typedef enum sdc_status {
     SDC_ERR_RANGE = 7        /* a size exceeds what sdc accepts (too many nodes, indices > 2^32) */
 } sdc_status;
 
+/* Optional progress callback of long library calls (the `progress` / `progress_user` fields of
+ * their options; NULL = none). It is called only from the calling thread, never from inside a
+ * parallel region (between slabs or stages), with the stage now running (a static string),
+ * and done <= total in the units the function documents; done never decreases within one
+ * call, and on success the last call has done == total. The number and arguments of the calls do not
+ * depend on the thread count, and the callback cannot change any result or its bytes. It must
+ * not call back into the same computation. */
+typedef void (*sdc_progress_fn)(void *user, const char *stage, size_t done, size_t total);
+
 /* One line of English for a status ("out of memory", ...). Never NULL. */
 const char *sdc_status_str(sdc_status st);
 

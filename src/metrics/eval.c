@@ -123,6 +123,12 @@ static sdc_status sort_by_triangle(double *pts, double *nrm, const uint32_t *tri
     return SDC_OK;
 }
 
+/* Progress before stage k of sdc_eval (metrics.h). */
+static void stage(const sdc_eval_options *o, size_t k, const char *name)
+{
+    if (o->progress) o->progress(o->progress_user, name, k, SDC_EVAL_STAGES);
+}
+
 sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_options *opt,
                     sdc_eval_result *out, sdc_diag *diag)
 {
@@ -190,6 +196,7 @@ sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_opt
         !i_gp || !ef_p || !ef_g)
         goto nomem;
 
+    stage(&o, 0, "sampling");
     /* Samples: the GT's stream (0) depends only on the seed. */
     st = sdc_surface_sample(gt, n, o.seed, 0, xg.s, xg.t, th, gp, gn, stri);
     if (!st) st = sort_by_triangle(gp, gn, stri, n, gt->nt);
@@ -206,6 +213,7 @@ sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_opt
         goto fail;
     }
 
+    stage(&o, 1, "nearest samples");
     /* Sample to sample. */
     st = nearest_both(pp, n, gp, n, th, d2_pg, i_pg, d2_gp, i_gp);
     if (st) goto lib_fail;
@@ -229,6 +237,7 @@ sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_opt
     r.recall = (double)count_below(d2_gp, n, o.f1_tau) / (double)n;
     r.f1 = f1_of(r.precision, r.recall);
 
+    stage(&o, 2, "sample to surface");
     /* Sample to surface. */
     st = sdc_bvh_build_mesh(&bg, gt, xg.s, xg.t, NULL, diag);
     if (!st) st = sdc_bvh_build_mesh(&bp, pred, xp.s, xp.t, NULL, diag);
@@ -240,6 +249,7 @@ sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_opt
     r.p2s = r.p2s_pred_to_gt + r.p2s_gt_to_pred;
     r.lsd_a = r.p2s_gt_to_pred;
 
+    stage(&o, 3, "edge points");
     /* Edge points. */
     st = sdc__edge_points(pp, pn, n, o.edge_radius, o.edge_cos, th, ef_p, &r.edge_pred);
     if (!st) st = sdc__edge_points(gp, gn, n, o.edge_radius, o.edge_cos, th, ef_g, &r.edge_gt);
@@ -287,6 +297,7 @@ sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_opt
         r.grid_cell = side / o.lsdp_res;
 
         r.lsd_p = NAN;
+        stage(&o, 4, "LSD-P");
         if (!(o.skip & SDC_EVAL_SKIP_LSDP)) {
             const size_t R1 = (size_t)o.lsdp_res + 1, nn = R1 * R1 * R1;
             st = SDC_ERR_NOMEM;
@@ -329,6 +340,7 @@ sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_opt
         }
 
         r.iou = NAN;
+        stage(&o, 5, "IoU");
         if (!(o.skip & SDC_EVAL_SKIP_IOU)) {
             const size_t R = (size_t)o.iou_res, nv = R * R * R;
             double hv = side / (double)R;
@@ -359,6 +371,7 @@ sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_opt
         }
     }
 
+    stage(&o, 6, "self-intersections");
     /* The meshes themselves. */
     r.pred_vertices = pred->nv;
     r.pred_triangles = pred->nt;
@@ -374,6 +387,7 @@ sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_opt
             r.si_gt_done = 1;
         }
     }
+    stage(&o, 7, "mesh statistics");
     st = sdc_angle_stats_compute(pred, th, &r.angles_pred);
     if (!st) st = sdc_angle_stats_compute(gt, th, &r.angles_gt);
     if (!st) st = sdc_mesh_topology_compute(pred, &r.topo_pred);
@@ -381,6 +395,7 @@ sdc_status sdc_eval(const sdc_mesh *pred, const sdc_mesh *gt, const sdc_eval_opt
     if (st) goto lib_fail;
 
     *out = r;
+    stage(&o, SDC_EVAL_STAGES, "done");
     st = SDC_OK;
     goto done;
 nomem:

@@ -26,6 +26,8 @@ void sdc_sdf_options_default(sdc_sdf_options *opt)
     opt->threads = 1;
     opt->beta = 2;
     opt->sign = SDC_SDF_SIGN_AUTO;
+    opt->progress = NULL;
+    opt->progress_user = NULL;
 }
 
 sdc_status sdc__sdf_resolve(const sdc_sdf_options *opt, const sdc_sdf_transform *xf,
@@ -203,49 +205,83 @@ static inline void node_pos(const sdc_grid *g, size_t i, size_t j, size_t k, dou
     p[2] = g->origin[2] + g->spacing[2] * (double)k;
 }
 
-/* Unsigned distances into g->values. */
-static void distance_pass(const sdc__bvh4 *bvh, sdc_grid *g, int threads)
+/* The progress of one sdc_sdf_from_mesh call: its callback and the node count N. */
+typedef struct sdf_progress {
+    sdc_progress_fn fn;
+    void *user;
+    size_t total;
+} sdf_progress;
+
+static void report(const sdf_progress *pr, const char *stage, size_t done)
+{
+    if (pr && pr->fn) pr->fn(pr->user, stage, done, pr->total);
+}
+
+/* Planes of i per progress slab: all of them without a callback (one parallel loop), else
+ * about 1/64 of the grid. Slabs only split the parallel loops, whose nodes are independent,
+ * so they change neither the values nor the counts. */
+static size_t slab_planes(const sdf_progress *pr, size_t nx)
+{
+    if (!pr || !pr->fn) return nx;
+    size_t s = nx / 64;
+    return s ? s : 1;
+}
+
+/* Unsigned distances into g->values; progress "distance" from base by one per node. */
+static void distance_pass(const sdc__bvh4 *bvh, sdc_grid *g, int threads, const sdf_progress *pr,
+                          size_t base)
 {
     size_t nx = g->nx, ny = g->ny, nz = g->nz;
     size_t bpi = (ny + ROWS - 1) / ROWS; /* blocks per i */
-    long long nblocks = (long long)(nx * bpi);
+    size_t step = slab_planes(pr, nx);
+    for (size_t i0 = 0; i0 < nx; i0 += step) {
+        size_t i1 = i0 + step < nx ? i0 + step : nx;
+        long long b0 = (long long)(i0 * bpi), b1 = (long long)(i1 * bpi);
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
-    for (long long b = 0; b < nblocks; b++) {
-        size_t i = (size_t)b / bpi, j0 = ((size_t)b % bpi) * ROWS;
-        size_t j1 = j0 + ROWS < ny ? j0 + ROWS : ny;
-        uint32_t hint = SDC_BVH_NO_HINT;
-        for (size_t j = j0; j < j1; j++) {
-            int down = (int)((j - j0) & 1);
-            for (size_t kk = 0; kk < nz; kk++) {
-                size_t k = down ? nz - 1 - kk : kk;
-                double p[3];
-                node_pos(g, i, j, k, p);
-                double d2;
-                sdc__bvh4_nearest(bvh, p, hint, &hint, &d2);
-                g->values[sdc_grid_index(g, i, j, k)] = (float)sqrt(d2);
+        for (long long b = b0; b < b1; b++) {
+            size_t i = (size_t)b / bpi, j0 = ((size_t)b % bpi) * ROWS;
+            size_t j1 = j0 + ROWS < ny ? j0 + ROWS : ny;
+            uint32_t hint = SDC_BVH_NO_HINT;
+            for (size_t j = j0; j < j1; j++) {
+                int down = (int)((j - j0) & 1);
+                for (size_t kk = 0; kk < nz; kk++) {
+                    size_t k = down ? nz - 1 - kk : kk;
+                    double p[3];
+                    node_pos(g, i, j, k, p);
+                    double d2;
+                    sdc__bvh4_nearest(bvh, p, hint, &hint, &d2);
+                    g->values[sdc_grid_index(g, i, j, k)] = (float)sqrt(d2);
+                }
             }
         }
+        report(pr, "distance", base + i1 * ny * nz);
     }
 }
 
+/* Signs by w at every node; progress "sign" from base by one per node (pr may be NULL). */
 static void winding_all(const sdc_bvh *bvh, sdc_grid *g, double beta, int threads,
-                        size_t *inside)
+                        size_t *inside, const sdf_progress *pr, size_t base)
 {
     size_t nx = g->nx, ny = g->ny, nz = g->nz;
-    long long rows = (long long)(nx * ny);
     size_t in = 0;
+    size_t step = slab_planes(pr, nx);
+    for (size_t i0 = 0; i0 < nx; i0 += step) {
+        size_t i1 = i0 + step < nx ? i0 + step : nx;
+        long long r0 = (long long)(i0 * ny), r1 = (long long)(i1 * ny);
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 4) reduction(+ : in)
-    for (long long r = 0; r < rows; r++) {
-        size_t i = (size_t)r / ny, j = (size_t)r % ny;
-        for (size_t k = 0; k < nz; k++) {
-            double p[3];
-            node_pos(g, i, j, k, p);
-            float *v = &g->values[sdc_grid_index(g, i, j, k)];
-            if (sdc_bvh_winding(bvh, p, beta) >= 0.5) {
-                in++;
-                if (*v > 0) *v = -*v;
+        for (long long r = r0; r < r1; r++) {
+            size_t i = (size_t)r / ny, j = (size_t)r % ny;
+            for (size_t k = 0; k < nz; k++) {
+                double p[3];
+                node_pos(g, i, j, k, p);
+                float *v = &g->values[sdc_grid_index(g, i, j, k)];
+                if (sdc_bvh_winding(bvh, p, beta) >= 0.5) {
+                    in++;
+                    if (*v > 0) *v = -*v;
+                }
             }
         }
+        if (i1 < nx) report(pr, "sign", base + i1 * ny * nz);
     }
     *inside = in;
 }
@@ -397,7 +433,7 @@ sdc_status sdc__sdf_sign_closed(const sdc_bvh *bvh, sdc_grid *g, double beta, in
          * (the grid is still unsigned). */
         s->fell_back = 1;
         s->sign_used = SDC_SDF_SIGN_WINDING;
-        winding_all(bvh, g, beta, threads, &s->inside);
+        winding_all(bvh, g, beta, threads, &s->inside, NULL, 0);
         s->winding_evals += g->nx * g->ny * g->nz;
     }
     return st;
@@ -454,7 +490,11 @@ sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
         sdc_grid_free(out);
         return sdc__fail(diag, st, 0, -1, "cannot build the query tree: %s", sdc_status_str(st));
     }
-    distance_pass(&b4, out, o.threads);
+    size_t nodes = out->nx * out->ny * out->nz;
+    sdf_progress pr = { o.progress, o.progress_user,
+                        o.sign == SDC_SDF_SIGN_NONE ? nodes : 2 * nodes };
+    report(&pr, "distance", 0);
+    distance_pass(&b4, out, o.threads, &pr, 0);
     sdc__bvh4_free(&b4);
 
     s.sign_used = o.sign;
@@ -466,7 +506,7 @@ sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
                 st = sdc__sdf_sign_closed(&bvh, out, o.beta, o.threads, &s);
             } else {
                 s.sign_used = SDC_SDF_SIGN_WINDING;
-                winding_all(&bvh, out, o.beta, o.threads, &s.inside);
+                winding_all(&bvh, out, o.beta, o.threads, &s.inside, &pr, nodes);
                 s.winding_evals = out->nx * out->ny * out->nz;
             }
         }
@@ -475,6 +515,7 @@ sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
             sdc_grid_free(out);
             return sdc__fail(diag, st, 0, -1, "out of memory computing signs");
         }
+        report(&pr, "sign", 2 * nodes);
     }
     sdc_bvh_free(&bvh);
     if (stats) *stats = s;

@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -150,6 +151,54 @@ double cli_now(void)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+void cli_progress_init(cli_progress *p, const char *label, int quiet)
+{
+    memset(p, 0, sizeof *p);
+    p->on = !quiet && isatty(2);
+    p->label = label;
+    p->start = p->last = cli_now();
+}
+
+void cli_progress_draw(cli_progress *p, size_t done, size_t total, const char *name, int counts)
+{
+    if (!p->on) return;
+    int w = 30, fill = total ? (int)((double)w * (double)done / (double)total) : w;
+    if (fill > w) fill = w;
+    char text[64];
+    if (counts) snprintf(text, sizeof text, "%zu/%zu", done, total);
+    else snprintf(text, sizeof text, "%3.0f%%", total ? 100.0 * (double)done / (double)total : 100.0);
+    fprintf(stderr, "\r%s%s[%.*s%*s] %s %-30.30s", p->label ? p->label : "", p->label ? ": " : "",
+            fill, "##############################", w - fill, "", text, name ? name : "");
+    p->shown = done < total;
+    if (done >= total) fputc('\n', stderr);
+    fflush(stderr);
+    p->last = cli_now();
+}
+
+void cli_progress_cb(void *user, const char *stage, size_t done, size_t total)
+{
+    cli_progress *p = user;
+    if (!p || !p->on) return;
+    p->done = done;
+    p->total = total;
+    p->stage = stage;
+    double now = cli_now();
+    if (now - p->start < 0.3) return;
+    if (done >= total) {
+        if (p->shown) cli_progress_draw(p, done, total, stage, 0);
+        return;
+    }
+    if (!p->shown || now - p->last >= 0.2) cli_progress_draw(p, done, total, stage, 0);
+}
+
+void cli_progress_end(cli_progress *p)
+{
+    if (!p->on || !p->shown) return;
+    fputc('\n', stderr);
+    fflush(stderr);
+    p->shown = 0;
 }
 
 int cli_parse_bounds(char **argv, int argc, int i, double lo[3], double hi[3])

@@ -44,6 +44,25 @@ int cli_is_help(const char *s);
 int cli_default_threads(void);
 /* Monotonic clock in seconds. */
 double cli_now(void);
+/* A progress line on stderr: one line, redrawn in place with \r, only when stderr is a tty and
+ * not --quiet (nothing at all otherwise, so logs and pipes stay clean). */
+typedef struct cli_progress {
+    int on;            /* drawing at all: isatty(2) && !quiet */
+    int shown;         /* a line is on the screen (cli_progress_end ends it) */
+    const char *label; /* printed before the bar ("sdf", "eval"); may be NULL */
+    double start, last; /* cli_now() at init and at the last line drawn */
+    size_t done, total; /* the latest report */
+    const char *stage;
+} cli_progress;
+void cli_progress_init(cli_progress *p, const char *label, int quiet);
+/* Draws "\r[label: ][#####     ] TEXT" now, TEXT "done/total name" (counts) or "pct% name";
+ * at done == total it ends the line. Nothing when !p->on. */
+void cli_progress_draw(cli_progress *p, size_t done, size_t total, const char *name, int counts);
+/* An sdc_progress_fn (sdc/status.h) for a library call, user = a cli_progress: throttled to
+ * 5 lines a second, and silent for the first 0.3 s so quick calls print nothing. */
+void cli_progress_cb(void *user, const char *stage, size_t done, size_t total);
+/* Ends a line left on the screen (after the last report, or on failure) with a newline. */
+void cli_progress_end(cli_progress *p);
 /* Parses the six numbers after argv[i] ("--bounds") into lo/hi: finite decimals within the
  * float32 range, max > min per axis; prints the error and returns -1 on failure. */
 int cli_parse_bounds(char **argv, int argc, int i, double lo[3], double hi[3]);

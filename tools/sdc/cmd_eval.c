@@ -53,7 +53,7 @@ static void eval_usage(FILE *f)
             "                     [default: 2]\n"
             "  --json             one JSON object (single pair), or the summary as JSON (batch)\n"
             "  --csv OUT          per-pair CSV (written atomically at the end)\n"
-            "  --quiet            no progress bar\n");
+            "  --quiet            no progress line (shown only when stderr is a terminal)\n");
 }
 
 /* ---- the columns: one table for the CSV, the JSON and the text output -------------------- */
@@ -544,15 +544,6 @@ static long pairs_from_manifest(const char *path, pair **out)
     return (long)n;
 }
 
-static void progress(size_t done, size_t total, const char *name)
-{
-    int w = 30, fill = total ? (int)(w * done / total) : w;
-    fprintf(stderr, "\r[%.*s%*s] %zu/%zu %-30.30s", fill, "##############################",
-            w - fill, "", done, total, name ? name : "");
-    if (done == total) fputc('\n', stderr);
-    fflush(stderr);
-}
-
 static int run_batch(pair *v, size_t n, const eval_cfg *cfg, const char *csv, int json,
                      int quiet)
 {
@@ -569,9 +560,10 @@ static int run_batch(pair *v, size_t n, const eval_cfg *cfg, const char *csv, in
         return 1;
     }
     size_t ok = 0, failed = 0;
-    int bar = !quiet && isatty(2);
+    cli_progress bar;
+    cli_progress_init(&bar, NULL, quiet);
     for (size_t i = 0; i < n; i++) {
-        if (bar) progress(i, n, v[i].name);
+        cli_progress_draw(&bar, i, n, v[i].name, 1);
         char msg[512] = "";
         sdc_eval_result r;
         sdc_vertex_offset_result vr;
@@ -600,13 +592,13 @@ static int run_batch(pair *v, size_t n, const eval_cfg *cfg, const char *csv, in
         if (rc) {
             failed++;
             why[i] = str_dup(msg);
-            if (bar) fputc('\n', stderr);
+            cli_progress_end(&bar);
             fprintf(stderr, "sdc: warning: %s: skipped: %s\n", v[i].name ? v[i].name : "?", msg);
         } else {
             ok++;
         }
     }
-    if (bar) progress(n, n, "");
+    cli_progress_draw(&bar, n, n, "", 1);
     int rc = 0;
     if (csv) {
         sdc_diag d = { { 0 }, 0, -1 };
@@ -853,7 +845,13 @@ int cmd_eval(int argc, char **argv)
     sdc_vertex_offset_result vr;
     double val[NCOL + NVOFF];
     char why[512];
-    if (eval_pair(pos[0], pos[1], &cfg, &r, &vr, val, why, sizeof why)) {
+    cli_progress bar;
+    cli_progress_init(&bar, "eval", quiet);
+    cfg.o.progress = cli_progress_cb;
+    cfg.o.progress_user = &bar;
+    int failed = eval_pair(pos[0], pos[1], &cfg, &r, &vr, val, why, sizeof why);
+    cli_progress_end(&bar);
+    if (failed) {
         cli_error("%s", why);
         return 1;
     }

@@ -30,7 +30,7 @@ static void field_usage(FILE *f)
             "  --clamp D        DeepSDF loss clamp, grid units (0: plain L1) [default: 0.1]\n"
             "  --seed S         random seed (samples, initialisation, order) [default: 1]\n"
             "  --threads T      OpenMP threads (the output does not depend on it) [default: all]\n"
-            "  --quiet          no summary (and no comparison with the exact SDF)\n"
+            "  --quiet          no summary, no progress line (and no comparison with the exact SDF)\n"
             "  -v               also print the loss every 100 steps\n"
             "Unless --quiet, the field is compared with the exact SDF on the same grid: the mean\n"
             "|field - exact| over the nodes within 2 cells of the surface, in cells.\n");
@@ -41,6 +41,19 @@ static void report(void *ctx, int step, double loss)
     (void)ctx;
     printf("  step %5d  loss %.6f\n", step, loss);
     fflush(stdout);
+}
+
+/* The fit's progress line (not -v): its steps against the steps it will take. */
+typedef struct fit_progress {
+    cli_progress bar;
+    int steps;
+} fit_progress;
+
+static void fit_report(void *ctx, int step, double loss)
+{
+    (void)loss;
+    fit_progress *fp = ctx;
+    cli_progress_cb(&fp->bar, "fit", (size_t)step, (size_t)fp->steps);
 }
 
 /* Parses an integer option value in [lo, hi] into *out; prints the error. */
@@ -127,9 +140,16 @@ int cmd_field(int argc, char **argv)
     char *json = cli_sidecar_path(out);
     if (!json) { cli_error("field: out of memory"); return 1; }
     fo.threads = (int)threads;
+    fit_progress fp;
+    cli_progress_init(&fp.bar, "field", quiet || verbose);
+    fp.steps = fo.stop_at > 0 && fo.stop_at < fo.iters ? fo.stop_at : fo.iters;
     if (verbose && !quiet) {
         fo.report = report;
         fo.report_every = 100;
+    } else if (fp.bar.on) {
+        fo.report = fit_report;
+        fo.report_ctx = &fp;
+        fo.report_every = 10;
     }
 
     int rc = 1;
@@ -156,6 +176,7 @@ int cmd_field(int argc, char **argv)
     double t0 = cli_now();
     st = sdc_field_fit(&f, &m, &meta.transform, &meta.domain, &fo, &fs, &d);
     double t1 = cli_now();
+    cli_progress_end(&fp.bar);
     if (st) {
         cli_error_status(in, st, &d);
         goto done;
@@ -179,7 +200,12 @@ int cmd_field(int argc, char **argv)
         sdc_sdf_options so;
         sdc_sdf_options_default(&so);
         so.threads = (int)threads;
+        cli_progress bar;
+        cli_progress_init(&bar, "field: exact SDF", verbose);
+        so.progress = cli_progress_cb;
+        so.progress_user = &bar;
         st = sdc_sdf_from_mesh(&m, &meta.transform, &meta.domain, &so, &ex, NULL, &d);
+        cli_progress_end(&bar);
         sdc_field_error e2, e1;
         if (!st) st = sdc_field_compare(&g, &ex, 2.0, &e2);
         if (!st) st = sdc_field_compare(&g, &ex, 1.0, &e1);

@@ -10,7 +10,7 @@ static void sdf_usage(FILE *f)
     fprintf(f,
             "usage: sdc sdf MESH -o OUT --res N [--no-normalize] [--margin M]\n"
             "               [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX] [--sign auto|winding|none]\n"
-            "               [--threads T] [-v]\n"
+            "               [--threads T] [--quiet] [-v]\n"
             "\n"
             "Samples the exact distance to the nearest triangle of MESH (.obj .ply .stl .off) at the\n"
             "(N+1)^3 nodes of a grid of N cells per axis, negative inside (generalised winding\n"
@@ -25,6 +25,7 @@ static void sdf_usage(FILE *f)
             "                   number at sample nodes; any disagreement: every node, with a\n"
             "                   warning), winding (every node), none\n"
             "  --threads T      OpenMP threads (the output does not depend on it) [default: all]\n"
+            "  --quiet          no progress line (shown only when stderr is a terminal)\n"
             "  -v               print a summary line\n");
 }
 
@@ -33,7 +34,7 @@ int cmd_sdf(int argc, char **argv)
     const char *in = NULL, *out = NULL;
     long res = -1, threads = cli_default_threads();
     double margin = SDC_SDF_DEFAULT_MARGIN, lo[3], hi[3];
-    int normalize = 1, have_bounds = 0, have_margin = 0, verbose = 0;
+    int normalize = 1, have_bounds = 0, have_margin = 0, verbose = 0, quiet = 0;
     sdc_sdf_sign sign = SDC_SDF_SIGN_AUTO;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -71,6 +72,8 @@ int cmd_sdf(int argc, char **argv)
             else if (strcmp(argv[i], "winding") == 0) sign = SDC_SDF_SIGN_WINDING;
             else if (strcmp(argv[i], "none") == 0) sign = SDC_SDF_SIGN_NONE;
             else { cli_error("sdf: --sign needs auto, winding or none (got '%s')", argv[i]); return 2; }
+        } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
+            quiet = 1;
         } else if (strcmp(a, "-v") == 0 || strcmp(a, "--verbose") == 0) {
             verbose = 1;
         } else if (cli_argument("sdf", a, &in)) {
@@ -121,9 +124,14 @@ int cmd_sdf(int argc, char **argv)
     sdc_sdf_options_default(&o);
     o.threads = (int)threads;
     o.sign = sign;
+    cli_progress bar;
+    cli_progress_init(&bar, "sdf", quiet);
+    o.progress = cli_progress_cb;
+    o.progress_user = &bar;
     double t0 = cli_now();
     st = sdc_sdf_from_mesh(&m, &meta.transform, &meta.domain, &o, &g, &meta.stats, &d);
     double t1 = cli_now();
+    cli_progress_end(&bar);
     if (st) {
         cli_error_status(in, st, &d);
         goto done;
