@@ -46,8 +46,8 @@ static void test_names(void)
     CHECK(sdc_nn_model_builtin(&m, NULL, NULL) == SDC_ERR_INVALID);
 }
 
-/* Every built-in SDC model (sdc-default, and sdc-noisy where this build has it) meshes exact
- * analytic SDFs closely, strictly inside the cells, thread-independently. */
+/* The built-in SDC model meshes exact analytic SDFs closely, strictly inside the cells,
+ * thread-independently. */
 static void check_sdc_model(const char *name)
 {
     sdc_nn_model m;
@@ -102,10 +102,7 @@ static void check_sdc_model(const char *name)
 
 static void test_default_model(void)
 {
-    check_sdc_model(SDC_SDC_BUILTIN_CLEAN);
-    for (size_t i = 0; i < sdc_nn_builtin_count(); i++)
-        if (strcmp(sdc_nn_builtin_name(i), SDC_SDC_BUILTIN_NOISY) == 0)
-            check_sdc_model(SDC_SDC_BUILTIN_NOISY);
+    check_sdc_model("sdc-default");
 }
 
 int main(void)

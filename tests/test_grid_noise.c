@@ -1,11 +1,11 @@
 /* The grid noise estimate and the built-in model choice: exact analytic SDFs read well under
  * 0.05 cell, Gaussian noise of a known std reads within 10 % of it, the same for any thread
- * count, and the choice follows SDC_SDC_NOISY_SIGMA; bad arguments. */
+ * count, and refinement's noise threshold separates the two; bad arguments. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include "sdc/sdc.h"
-#include "sdc/sdcmesh.h"
+#include "sdc/refine.h"
 #include "sdc/train.h"
 #include "support/check.h"
 #include "support/fixtures.h"
@@ -30,7 +30,7 @@ static void test_estimate(void)
         CHECK(memcmp(&a, &b, sizeof a) == 0);
         CHECKF(a.samples > 1000 && a.sigma < 0.05, "%s: sigma %g (%zu samples)",
                sdc_shape_name(shapes[t]), a.sigma, a.samples);
-        CHECK(strcmp(sdc_sdc_builtin_for(&g, 0.0f, 1, NULL), SDC_SDC_BUILTIN_CLEAN) == 0);
+        CHECK(a.sigma < SDC_REFINE_NOISY_SIGMA);
         const double stds[] = { 0.1, 0.2, 1.0 / 3.0 };
         for (int k = 0; k < 3; k++) {
             sdc_grid n = g;
@@ -44,15 +44,7 @@ static void test_estimate(void)
             CHECK(sdc_grid_noise_estimate(&n, 0.0, 2, &e) == SDC_OK);
             CHECKF(fabs(e.sigma - stds[k]) <= 0.1 * stds[k] + 0.01, "%s std %g: sigma %g",
                    sdc_shape_name(shapes[t]), stds[k], e.sigma);
-            double s;
-            const char *name = sdc_sdc_builtin_for(&n, 0.0f, 1, &s);
-            CHECK(s == e.sigma);
-            int have_noisy = 0;
-            for (size_t i = 0; i < sdc_nn_builtin_count(); i++)
-                if (!strcmp(sdc_nn_builtin_name(i), SDC_SDC_BUILTIN_NOISY)) have_noisy = 1;
-            const char *want = have_noisy && e.sigma >= SDC_SDC_NOISY_SIGMA ? SDC_SDC_BUILTIN_NOISY
-                                                                            : SDC_SDC_BUILTIN_CLEAN;
-            CHECK(strcmp(name, want) == 0);
+            CHECK(e.sigma >= SDC_REFINE_NOISY_SIGMA);
             free(n.values);
         }
         sdc_grid_free(&g);
@@ -73,7 +65,6 @@ static void test_bad(void)
     CHECK(sdc_grid_init(&g, 2, 9, 9) == SDC_OK);
     fixture_cubic_bounds(&g);
     CHECK(sdc_grid_noise_estimate(&g, 0.0, 1, &e) == SDC_OK && e.samples == 0 && e.sigma == 0.0);
-    CHECK(strcmp(sdc_sdc_builtin_for(&g, 0.0f, 1, NULL), SDC_SDC_BUILTIN_CLEAN) == 0);
     sdc_grid_free(&g);
 }
 

@@ -119,7 +119,7 @@ sdc_status sdc_grid_stats(const sdc_grid *g, double level, sdc_grid_summary *out
  * nodes within 2 cells of the level (the median ignores the kinks at sharp edges): about the
  * noise std in cells for a noisy SDF, and under 0.02-0.05 for exact SDFs of meshes (more for
  * shapes whose curvature radius is a few cells). Read from a histogram of bin 1/1024 cell.
- * `sdc mesh` uses it to pick the built-in model (docs/default-model.md). */
+ * `sdc mesh --refine` uses it to skip noisy grids (SDC_REFINE_NOISY_SIGMA, sdc/refine.h). */
 typedef struct sdc_grid_noise {
     double sigma;      /* the estimate, in cells (0 when samples = 0) */
     double median_d2;  /* median |second difference|, cells */

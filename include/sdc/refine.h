@@ -10,13 +10,14 @@
  * cell. The result is the offsets of the lowest loss seen (the start included), so refinement
  * never raises L. The connectivity does not change: refinement moves vertices only.
  *
- * Cost: one sdc_loss_eval per iteration (about 20-40 ms at 64^3 on one core; docs/refine.md).
+ * Cost: one sdc_loss_eval per iteration (15-20 ms at 64^3 on one core; docs/refine.md).
  * Deterministic: identical output for any thread count. */
 #ifndef SDC_REFINE_H
 #define SDC_REFINE_H
 
 #include "sdc/grid.h"
 #include "sdc/dual.h"
+#include "sdc/grid.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -25,6 +26,10 @@ extern "C" {
 #define SDC_REFINE_DEFAULT_ITERS 30
 #define SDC_REFINE_DEFAULT_LR 0.02
 #define SDC_REFINE_MARGIN 1e-3
+/* Refinement takes the grid as the truth, so on a noisy grid it fits the noise; `sdc mesh
+ * --refine` skips grids whose sdc_grid_noise_estimate is at least this many cells (exact SDFs
+ * of meshes read 0.0003-0.03, 1/3-cell noise 0.33-0.35). */
+#define SDC_REFINE_NOISY_SIGMA 0.1
 
 typedef struct sdc_refine_options {
     int iters;            /* Adam steps (loss evaluations = iters + 1); <= 0 means none */

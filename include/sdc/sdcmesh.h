@@ -78,19 +78,6 @@ size_t sdc_sdc_offsets_to_cell(const sdc_dual *d, const float *offsets, sdc_nn_h
 void sdc_sdc_cell_to_world(const sdc_grid *g, const sdc_dual *d, const float *cell, int strict,
                            float *world);
 
-/* ---- Which built-in model ----------------------------------------------------------------
- * Two built-in SDC models ship (docs/default-model.md): "sdc-default", trained for exact and
- * smooth SDFs (from meshes, neural fields, simulations), and "sdc-noisy", trained to withstand
- * noise of about a third of a cell (scans, noisy fields). sdc_sdc_builtin_for returns the name
- * of the one for g: "sdc-noisy" when sdc_grid_noise_estimate(g, level) gives sigma >=
- * SDC_SDC_NOISY_SIGMA cells and this build has that model, else "sdc-default" (also when the
- * estimate fails or has no samples). sigma (may be NULL) receives the estimate (-1 if none).
- * `sdc mesh` uses it when no model is named. */
-#define SDC_SDC_BUILTIN_CLEAN "sdc-default"
-#define SDC_SDC_BUILTIN_NOISY "sdc-noisy"
-#define SDC_SDC_NOISY_SIGMA 0.1
-const char *sdc_sdc_builtin_for(const sdc_grid *g, float level, int threads, double *sigma);
-
 /* ---- The residual head (SDC_NN_HEAD_RESIDUAL) ----------------------------------------------
  * The network corrects a classical vertex instead of predicting one from nothing:
  *   base   = the cell's Dual Contouring point (QEF of the grid's Hermite data, clamped into the

@@ -1,13 +1,13 @@
 #!/bin/sh
-# sdc mesh --refine, --refine-lr, --refine-noisy and the built-in model choice by the grid's
-# noise estimate (--builtin). Prints "N passed, N failed".
+# sdc mesh --refine, --refine-lr and --refine-noisy (refinement skipped on grids whose noise
+# estimate says they are noisy). Prints "N passed, N failed".
 set -u
 . "$(dirname "$0")/lib/harness.sh"
 
 expect 0 "$SDC" gen sphere --res 32 --center 0.013 0.007 0.003 -o "$T/s.npy"
 expect 0 "$SDC" noise "$T/s.npy" --std 0.3333333 --seed 0 -o "$T/n.npy"
-# clean: the chosen model is named with the estimate, refinement runs and lowers the loss
-expect 0 "$SDC" mesh "$T/s.npy" -o "$T/a.ply" --refine 8; says "refined 8 steps"; says "noise estimate 0.0"
+# clean: refinement runs and moves the vertices
+expect 0 "$SDC" mesh "$T/s.npy" -o "$T/a.ply" --refine 8; says "refined 8 steps"
 expect 0 "$SDC" mesh "$T/s.npy" -o "$T/b.ply" --refine 8 --threads 1
 expect 0 "$SDC" mesh "$T/s.npy" -o "$T/c.ply" --refine 8 --threads 2
 if cmp -s "$T/b.ply" "$T/c.ply"; then ok; else bad "refined mesh differs between 1 and 2 threads"; fi
@@ -23,9 +23,5 @@ expect 0 "$SDC" mesh "$T/n.npy" -o "$T/h.ply" --refine 4 --refine-noisy; says "r
 expect 2 "$SDC" mesh "$T/s.npy" -o "$T/x.ply" --method dc --refine; says "refine"
 expect 2 "$SDC" mesh "$T/s.npy" -o "$T/x.ply" --refine-lr 0; says "refine-lr"
 expect 2 "$SDC" mesh "$T/s.npy" -o "$T/x.ply" --refine-lr 2; says "refine-lr"
-expect 2 "$SDC" mesh "$T/s.npy" -o "$T/x.ply" --builtin; says "builtin"
-expect 2 "$SDC" mesh "$T/s.npy" -o "$T/x.ply" --method mc --builtin sdc-default; says "builtin"
-expect 1 "$SDC" mesh "$T/s.npy" -o "$T/x.ply" --builtin no-such-model; says "no built-in model"
-expect 0 "$SDC" mesh "$T/s.npy" -o "$T/x.ply" --builtin sdc-default; says "model sdc-default"
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

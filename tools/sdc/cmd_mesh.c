@@ -28,9 +28,7 @@ static void mesh_usage(FILE *f)
             "  --refine-lr R   the refinement's first step size in cells [default: 0.02]\n"
             "  --refine-noisy  refine even a grid whose noise estimate is >= 0.1 cell (skipped\n"
             "                  by default: refinement takes the grid as the truth)\n"
-            "  --builtin NAME  sdc: the built-in model to use: sdc-default (exact and smooth\n"
-            "                  SDFs) or sdc-noisy (noise of ~1/3 cell); by default the grid's\n"
-            "                  noise estimate picks one (sdc-noisy from 0.1 cell)\n"
+
             "  --no-weld       mc only: keep the coincident vertices and zero-area triangles MC\n"
             "                  makes at nodes exactly on the level (skimage's output); by\n"
             "                  default they are welded (sdc_mesh_weld)\n"
@@ -112,7 +110,6 @@ int cmd_mesh(int argc, char **argv)
     long threads = cli_default_threads();
     long refine = 0;
     double refine_lr = 0.0;
-    const char *builtin_name = NULL;
     int refine_noisy = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -142,12 +139,6 @@ int cmd_mesh(int argc, char **argv)
                     return 2;
                 }
             }
-        } else if (strcmp(a, "--builtin") == 0) {
-            if (++i >= argc) {
-                cli_error("--builtin needs a model name (sdc-default, sdc-noisy)");
-                return 2;
-            }
-            builtin_name = argv[i];
         } else if (strcmp(a, "--refine-noisy") == 0) {
             refine_noisy = 1;
         } else if (strcmp(a, "--refine-lr") == 0) {
@@ -198,10 +189,6 @@ int cmd_mesh(int argc, char **argv)
         cli_error("mesh: --no-weld applies to --method mc only");
         return 2;
     }
-    if (builtin_name && (model_path || !is_sdc || is_ndc)) {
-        cli_error("mesh: --builtin applies to --method sdc without --model");
-        return 2;
-    }
     if (refine && !is_sdc) {
         cli_error("mesh: --refine applies to --method sdc or ndc only");
         return 2;
@@ -218,26 +205,21 @@ int cmd_mesh(int argc, char **argv)
     if (cli_read_grid(in, &g, have_bounds ? lo : NULL, have_bounds ? hi : NULL, NULL)) return 1;
     if (!quiet) orientation_warning(in, &g, level);
     sdc_nn_model model = { 0 };
-    const char *builtin = NULL;
-    double sigma = -1.0;
-    if (is_sdc && !model_path) {
-        builtin = is_ndc ? "ndc-default" : builtin_name ? builtin_name
-                                         : sdc_sdc_builtin_for(&g, (float)level, (int)threads, &sigma);
-    }
+    const char *builtin = is_ndc ? "ndc-default" : "sdc-default";
     if (refine && is_sdc) {
         /* Refinement takes the grid as the truth: on a noisy grid it fits the noise (on 1/3-cell
          * noise it raised SDC's CD from 4.90 to 6.44, docs/refine.md), so it is skipped there
          * unless asked for by --refine-noisy. */
-        if (sigma < 0.0) {
-            sdc_grid_noise ne;
-            if (sdc_grid_noise_estimate(&g, level, (int)threads, &ne) == SDC_OK && ne.samples)
-                sigma = ne.sigma;
-        }
-        if (sigma >= SDC_SDC_NOISY_SIGMA && !refine_noisy) {
+        sdc_grid_noise ne;
+        double sigma = -1.0;
+        if (!refine_noisy && sdc_grid_noise_estimate(&g, level, (int)threads, &ne) == SDC_OK &&
+            ne.samples)
+            sigma = ne.sigma;
+        if (sigma >= SDC_REFINE_NOISY_SIGMA) {
             if (!quiet)
                 fprintf(stderr, "sdc: warning: %s: the grid looks noisy (noise estimate %.3f cell "
                                 ">= %.2f): refinement would fit the noise; not refining "
-                                "(--refine-noisy refines anyway)\n", in, sigma, SDC_SDC_NOISY_SIGMA);
+                                "(--refine-noisy refines anyway)\n", in, sigma, SDC_REFINE_NOISY_SIGMA);
             refine = 0;
         }
     }
@@ -275,10 +257,6 @@ int cmd_mesh(int argc, char **argv)
             int k = snprintf(stats, sizeof stats, "%s: %zu cells, %zu clipped",
                              model.cfg.head != SDC_NN_HEAD_LINEAR ? "sdc" : "ndc", s.cells,
                              s.clipped);
-            if (builtin && k > 0 && (size_t)k < sizeof stats)
-                k += snprintf(stats + k, sizeof stats - (size_t)k, sigma >= 0.0
-                              ? "; model %s (noise estimate %.3f cell)" : "; model %s", builtin,
-                              sigma);
             if (refine && k > 0 && (size_t)k < sizeof stats)
                 snprintf(stats + k, sizeof stats - (size_t)k,
                          "; refined %ld steps, L %.6g -> %.6g", refine, s.loss_start,
