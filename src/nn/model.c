@@ -10,6 +10,7 @@
 #endif
 #include "sdc/nn.h"
 #include "nn/nn_internal.h"
+#include "core/adam.h"
 #include "core/diag.h"
 
 void sdc_nn_config_ndc(sdc_nn_config *cfg, int width, sdc_nn_head head)
@@ -166,18 +167,8 @@ sdc_status sdc_nn_adam_step(sdc_nn_model *m, const sdc_nn_adam *opt, float lr)
     /* torch.optim.Adam: g += wd*p; m = b1 m + (1-b1) g; v = b2 v + (1-b2) g^2;
      * p -= lr/(1-b1^t) * m / (sqrt(v)/sqrt(1-b2^t) + eps), t = step + 1. */
     long long t = m->step + 1;
-    double bc1 = 1.0 - pow((double)opt->beta1, (double)t);
-    double bc2 = 1.0 - pow((double)opt->beta2, (double)t);
-    float step_size = (float)(lr / bc1);
-    float bc2_sqrt = (float)sqrt(bc2);
-    float b1 = opt->beta1, b2 = opt->beta2, eps = opt->eps, wd = opt->weight_decay;
-    for (size_t i = 0; i < m->nparams; i++) {
-        float g = m->grads[i] + wd * m->params[i];
-        m->m[i] = b1 * m->m[i] + (1.0f - b1) * g;
-        m->v[i] = b2 * m->v[i] + (1.0f - b2) * g * g;
-        float denom = sqrtf(m->v[i]) / bc2_sqrt + eps;
-        m->params[i] -= step_size * m->m[i] / denom;
-    }
+    sdc__adam_update(m->params, m->grads, m->m, m->v, m->nparams, t, lr, opt->beta1, opt->beta2,
+                     opt->eps, opt->weight_decay);
     m->step = t;
     return SDC_OK;
 }

@@ -8,6 +8,7 @@
 #include <string.h>
 #include "sdc/refine.h"
 #include "sdc/loss.h"
+#include "core/adam.h"
 
 void sdc_refine_options_default(sdc_refine_options *opt)
 {
@@ -45,7 +46,6 @@ sdc_status sdc_refine_offsets(const sdc_grid *g, const sdc_dual *d, const sdc_re
     for (size_t t = 0; t < n; t++) cur[t] = project(offsets[t]);
     memset(m, 0, 2 * n * sizeof(float));
     sdc_loss_options lo = { o.band, o.alpha_normal, o.threads };
-    const double b1 = 0.9, b2 = 0.999, eps = 1e-8;
     double best_loss = INFINITY;
     int best_iter = 0, it = 0;
     sdc_status st = SDC_OK;
@@ -67,14 +67,8 @@ sdc_status sdc_refine_offsets(const sdc_grid *g, const sdc_dual *d, const sdc_re
         if (it == o.iters) break;
         /* the rate decays from lr to lr / 10 (cosine over the steps) */
         double lr = o.lr * (0.1 + 0.9 * 0.5 * (1.0 + cos(3.14159265358979323846 * (double)it / (double)o.iters)));
-        double c1 = 1.0 - pow(b1, it + 1), c2 = 1.0 - pow(b2, it + 1);
-        for (size_t t = 0; t < n; t++) {
-            double gt = grad[t];
-            double mt = b1 * m[t] + (1.0 - b1) * gt, vt = b2 * s[t] + (1.0 - b2) * gt * gt;
-            m[t] = (float)mt;
-            s[t] = (float)vt;
-            cur[t] = project((double)cur[t] - lr * (mt / c1) / (sqrt(vt / c2) + eps));
-        }
+        sdc__adam_update(cur, grad, m, s, n, it + 1, (float)lr, 0.9f, 0.999f, 1e-8f, 0.0f);
+        for (size_t t = 0; t < n; t++) cur[t] = project(cur[t]);
     }
     if (!st) {
         memcpy(offsets, best, n * sizeof(float));
