@@ -59,7 +59,7 @@ static void check_sdc_model(const char *name)
         sdc_grid g;
         CHECK(make_grid(&g, shapes[s], 65) == 0);
         sdc_mesh a = { 0 }, b = { 0 };
-        sdc_sdc_options o1 = { 0.0f, 1, 0, 0.0 }, o2 = { 0.0f, 2, 0, 0.0 };
+        sdc_sdc_options o1 = { 0.0f, 1, 0, 0.0, 0.0, 0.0 }, o2 = { 0.0f, 2, 0, 0.0, 0.0, 0.0 };
         sdc_sdc_stats st;
         CHECK(sdc_sdc_extract(&g, &m, &o1, &a, &st) == SDC_OK && a.nt > 0);
         CHECK(sdc_sdc_extract(&g, &m, &o2, &b, NULL) == SDC_OK);
@@ -70,6 +70,15 @@ static void check_sdc_model(const char *name)
          * do several times better (DC: ~0.01-0.05). */
         double e = mean_vertex_error(&g, shapes[s], &a);
         CHECKF(e < 0.08, "%s %s: mean |f(vertex)| %.4f cells", name, sdc_shape_name(shapes[s]), e);
+        /* The default options add the smooth-region gate: on these smooth or piecewise-smooth
+         * shapes the vertices come several times closer (measured at 65^3: 0.007-0.013 against
+         * 0.039-0.043 cells without it). */
+        sdc_mesh gm = { 0 };
+        CHECK(sdc_sdc_extract(&g, &m, NULL, &gm, NULL) == SDC_OK && gm.nt == a.nt);
+        double eg = mean_vertex_error(&g, shapes[s], &gm);
+        CHECKF(eg < 0.5 * e && eg < 0.02, "%s %s gated: mean |f(vertex)| %.4f cells (not gated %.4f)",
+               name, sdc_shape_name(shapes[s]), eg, e);
+        sdc_mesh_free(&gm);
         sdc_dual du;
         CHECK(sdc_dual_build(&g, 0.0f, 1, &du) == SDC_OK && du.ncells == a.nv);
         for (size_t c = 0; c < du.ncells; c++)
@@ -91,7 +100,7 @@ static void check_sdc_model(const char *name)
     sdc_grid g;
     CHECK(make_grid(&g, SDC_SHAPE_TORUS, 129) == 0);
     sdc_mesh a = { 0 };
-    sdc_sdc_options o = { 0.0f, 2, 0, 0.0 };
+    sdc_sdc_options o = { 0.0f, 2, 0, 0.0, 0.0, 0.0 };
     CHECK(sdc_sdc_extract(&g, &m, &o, &a, NULL) == SDC_OK && a.nt > 0);
     double e = mean_vertex_error(&g, SDC_SHAPE_TORUS, &a);
     CHECKF(e < 0.08, "%s torus 129^3: mean |f(vertex)| %.4f cells", name, e);

@@ -114,6 +114,14 @@ sdc_status sdc_dc_solve(const sdc_grid *g, const sdc_dual *d, const sdc_dc_optio
 sdc_status sdc_dc_mass_points(const sdc_grid *g, const sdc_dual *d, const sdc_dc_options *opt,
                               float *cell_verts, sdc_dc_stats *stats);
 
+/* The normal spread of every active cell: the largest angle (radians, in [0, pi]) between
+ * one of its edge-crossing normals (the Hermite normals sdc_dc_solve uses) and their
+ * normalised mean. Near 0 where the cell sees one smooth sheet, large at sharp features, thin
+ * parts and noise; pi where a crossing normal or the mean vanishes. spread has d->ncells
+ * entries. Same contract as sdc_dc_solve (d built from g at `level`); allocates nothing. */
+sdc_status sdc_dc_normal_spread(const sdc_grid *g, const sdc_dual *d, float level, int threads,
+                                float *spread);
+
 /* Dual Contouring of g: sdc_dual_build + sdc_dc_solve + sdc_dual_to_mesh. Any previous
  * contents of *out are freed; on failure *out is left empty. stats may be NULL. opt may be
  * NULL (level 0, defaults). The mesh is in world coordinates (origin + spacing * index). */

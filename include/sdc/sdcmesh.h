@@ -36,12 +36,24 @@ extern "C" {
 /* The residual head's base offsets are clamped to [eps, 1 - eps] (a finite logit). */
 #define SDC_SDC_BASE_EPS 0.01
 
+/* The smooth-region gate's default thresholds in degrees (sdc_sdc_smooth_blend), chosen on
+ * validation shapes (docs/gate.md). */
+#define SDC_SDC_GATE_LO 3.0
+#define SDC_SDC_GATE_HI 10.0
+
 typedef struct sdc_sdc_options {
     float level;  /* iso-level (0 for an SDF) */
     int threads;  /* OpenMP threads; <= 0 means 1 */
     int refine;   /* test-time refinement steps after the network (sdc/refine.h; 0: none) */
     double refine_lr; /* refinement's first Adam rate in cells per step (<= 0: the default) */
+    double gate_lo, gate_hi; /* smooth-region gate in degrees (sdc_sdc_smooth_blend), applied
+                              * after the network and before refinement; gate_hi <= 0: off;
+                              * not applied to a linear head (NDC, the supervised baseline) */
 } sdc_sdc_options;
+
+/* level 0, 1 thread, no refinement, the gate at SDC_SDC_GATE_LO..SDC_SDC_GATE_HI (what
+ * sdc_sdc_extract uses for opt = NULL and `sdc mesh` for an SDC model). */
+void sdc_sdc_options_default(sdc_sdc_options *o);
 
 typedef struct sdc_sdc_stats {
     size_t cells;    /* active cells (= vertices) */
@@ -49,11 +61,12 @@ typedef struct sdc_sdc_stats {
     size_t clipped;  /* cells with an offset component clamped (linear head: outside [0,1];
                       * sigmoid head: saturated beyond the eps margin) */
     double loss_start, loss_end;  /* with refine: L before and after refinement */
+    size_t gated;    /* with the gate: cells whose vertex moved toward the QEF point */
 } sdc_sdc_stats;
 
 /* Meshes g with the network `model` (3 outputs; sigmoid head = SDC, linear head = NDC). Any
- * previous contents of *out are freed; on failure *out is left empty. opt may be NULL (level
- * 0, 1 thread); stats may be NULL. The mesh is sdc_dual_to_mesh of the predicted vertices, in
+ * previous contents of *out are freed; on failure *out is left empty. opt may be NULL
+ * (sdc_sdc_options_default); stats may be NULL. The mesh is sdc_dual_to_mesh of the predicted vertices, in
  * world coordinates. Errors: SDC_ERR_INVALID (NULL, a model whose last layer does not have 3
  * channels, a non-finite level, bad geometry), SDC_ERR_NUMERIC (a non-finite grid value or
  * network output), SDC_ERR_RANGE (grid larger than the network's site limit), SDC_ERR_NOMEM.
@@ -101,6 +114,29 @@ void sdc_sdc_residual_forward(const float *base, const float *x, float head_scal
  * alias doffsets. */
 void sdc_sdc_residual_backward(const float *offsets, const float *doffsets, float head_scale,
                                size_t n, float *dx);
+
+/* ---- The smooth-region gate ---------------------------------------------------------------
+ * A learned vertex is no more precise than the network's fit, which scatters by a few hundredths
+ * of a cell on smooth surfaces, where the classical estimate is already second-order accurate.
+ * The gate keeps the network where it helps and the classical point where it is exact:
+ *   s = sdc_dc_normal_spread of the cell (the largest angle between a Hermite normal and their
+ *       mean), in degrees;
+ *   w = smoothstep((s - lo) / (hi - lo)), 0 below lo, 1 above hi;
+ *   offset = w * network offset + (1 - w) * base, base as for the residual head (the clamped QEF
+ *   point, kept SDC_SDC_BASE_EPS inside the cell).
+ * On exact SDFs of smooth shapes most cells are below lo; sharp edges, corners and thin parts
+ * spread their normals by tens of degrees, and noise of a tenth of a cell or more does too, so
+ * the network keeps those cells (the blend is a convex combination: the vertex stays in its
+ * cell). The gate is a fixed rule of the input grid, not trained. */
+
+/* w above; 0 for a NaN spread is never reached (spreads are finite). */
+double sdc_sdc_gate_weight(double spread_deg, double lo_deg, double hi_deg);
+/* Applies the gate to offsets [ncells][3] (cell units, after the head) of the cells of d
+ * (built from g at level 0). gated (may be NULL) receives the number of cells with w < 1.
+ * SDC_ERR_INVALID for NULL, non-finite or unordered thresholds (need 0 <= lo < hi);
+ * SDC_ERR_NOMEM. Working memory: 16 bytes per active cell. */
+sdc_status sdc_sdc_smooth_blend(const sdc_grid *g, const sdc_dual *d, double lo_deg,
+                                double hi_deg, int threads, float *offsets, size_t *gated);
 
 /* ---- Training helper ---------------------------------------------------------------------
  * One shape's forward pass, laid out for a training step:

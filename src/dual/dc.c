@@ -131,6 +131,83 @@ static cell_result solve_cell(const dc_ctx *c, const uint32_t cell[3], float out
     return r;
 }
 
+/* The spread where no plane can be trusted (pi). */
+#define SPREAD_NONE 3.14159265358979323846f
+
+/* Largest angle (radians) between a crossing normal of the cell and their normalised mean;
+ * 0 for a cell whose crossings all see one plane, pi when the mean vanishes. */
+static float cell_spread(const dc_ctx *c, const uint32_t cell[3])
+{
+    const sdc_grid *g = c->g;
+    const float *f0 = g->values + sdc_grid_index(g, cell[0], cell[1], cell[2]);
+    const size_t *coff = c->coff;
+    double f[8], nrm[8][3], ne[12][3], m[3] = { 0.0, 0.0, 0.0 };
+    int inside[8], have_n[8] = { 0 }, ne_count = 0;
+    for (int k = 0; k < 8; k++) {
+        f[k] = (double)f0[coff[k]];
+        inside[k] = f[k] < c->level;
+    }
+    for (int e = 0; e < 12; e++) {
+        int k0 = cell_edges[e][0], axis = cell_edges[e][1], k1 = k0 + (4 >> axis);
+        if (inside[k0] == inside[k1]) continue;
+        double t = (c->level - f[k0]) / (f[k1] - f[k0]), len2 = 0.0;
+        for (int s = 0; s < 2; s++) {
+            int k = s ? k1 : k0;
+            if (have_n[k]) continue;
+            size_t idx[3] = { cell[0] + ((k >> 2) & 1), cell[1] + ((k >> 1) & 1),
+                              cell[2] + (k & 1) };
+            node_normal(c, idx, f0 + coff[k], nrm[k]);
+            have_n[k] = 1;
+        }
+        for (int a = 0; a < 3; a++) {
+            ne[ne_count][a] = (1.0 - t) * nrm[k0][a] + t * nrm[k1][a];
+            len2 += ne[ne_count][a] * ne[ne_count][a];
+        }
+        if (!(len2 > 0.0)) return SPREAD_NONE; /* a vanishing gradient: no plane to trust */
+        normalise_or_zero(ne[ne_count], len2);
+        for (int a = 0; a < 3; a++) m[a] += ne[ne_count][a];
+        ne_count++;
+    }
+    double mlen2 = m[0] * m[0] + m[1] * m[1] + m[2] * m[2];
+    if (ne_count == 0 || !(mlen2 > 1e-24)) return SPREAD_NONE;
+    normalise_or_zero(m, mlen2);
+    double cmin = 1.0;
+    for (int e = 0; e < ne_count; e++) {
+        double d = ne[e][0] * m[0] + ne[e][1] * m[1] + ne[e][2] * m[2];
+        if (d < cmin) cmin = d;
+    }
+    return (float)acos(cmin < -1.0 ? -1.0 : cmin);
+}
+
+sdc_status sdc_dc_normal_spread(const sdc_grid *g, const sdc_dual *d, float level, int threads,
+                                float *spread)
+{
+    if (!g || !g->values || !d || (d->ncells && (!spread || !d->cells))) return SDC_ERR_INVALID;
+    if (d->dims[0] != g->nx || d->dims[1] != g->ny || d->dims[2] != g->nz ||
+        !(d->level == level))
+        return SDC_ERR_INVALID;
+    sdc_status gs = sdc_grid_check_geometry(g, NULL);
+    if (gs) return gs;
+    dc_ctx c;
+    memset(&c, 0, sizeof c);
+    c.g = g;
+    c.dim[0] = g->nx, c.dim[1] = g->ny, c.dim[2] = g->nz;
+    c.stride[0] = g->ny * g->nz, c.stride[1] = g->nz, c.stride[2] = 1;
+    for (int k = 0; k < 8; k++)
+        c.coff[k] = ((k >> 2) & 1) * c.stride[0] + ((k >> 1) & 1) * c.stride[1] + (k & 1);
+    for (int a = 0; a < 3; a++) {
+        c.h[a] = g->spacing[a];
+        c.inv_h[a] = 1.0 / g->spacing[a];
+        c.inv_2h[a] = 0.5 / g->spacing[a];
+    }
+    c.level = (double)level;
+    int nt = threads > 0 ? threads : 1;
+    long long n = (long long)d->ncells;
+#pragma omp parallel for num_threads(nt) schedule(static, 1024)
+    for (long long i = 0; i < n; i++) spread[i] = cell_spread(&c, d->cells + 3 * i);
+    return SDC_OK;
+}
+
 static sdc_status solve_all(const sdc_grid *g, const sdc_dual *d, const sdc_dc_options *opt,
                             int mass_only, float *cell_verts, sdc_dc_stats *stats)
 {

@@ -144,6 +144,15 @@ sdc_status sdc_sdc_frame_forward(sdc_sdc_frame *f, const sdc_nn_model *model, sd
     return SDC_OK;
 }
 
+void sdc_sdc_options_default(sdc_sdc_options *o)
+{
+    if (!o) return;
+    memset(o, 0, sizeof *o);
+    o->threads = 1;
+    o->gate_lo = SDC_SDC_GATE_LO;
+    o->gate_hi = SDC_SDC_GATE_HI;
+}
+
 sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
                            const sdc_sdc_options *opt, sdc_mesh *out, sdc_sdc_stats *stats)
 {
@@ -153,7 +162,8 @@ sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
     if (!g || !g->values) return SDC_ERR_INVALID;
     sdc_status st = check_model(model);
     if (st) return st;
-    sdc_sdc_options o = { 0.0f, 1, 0, 0.0 };
+    sdc_sdc_options o;
+    sdc_sdc_options_default(&o);
     if (opt) o = *opt;
     if (!isfinite(o.level)) return SDC_ERR_INVALID;
     int nt = o.threads > 0 ? o.threads : 1;
@@ -188,6 +198,12 @@ sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
         if (st) goto done;
         st = sdc_sdc_frame_forward(&f, model, &ws, in, nt);
         if (st) goto done;
+        size_t gated = 0;
+        if (o.gate_hi > 0.0 && model->cfg.head != SDC_NN_HEAD_LINEAR) {
+            st = sdc_sdc_smooth_blend(in, &f.dual, o.gate_lo, o.gate_hi, nt, f.offsets, &gated);
+            if (st) goto done;
+        }
+        if (stats) stats->gated = gated;
         if (o.refine > 0) {
             /* the network's offsets, inside their cells, as the start of the refinement */
             sdc_refine_options ro;

@@ -8,7 +8,8 @@ static void mesh_usage(FILE *f)
 {
     fprintf(f,
             "usage: sdc mesh IN -o OUT [--method sdc|ndc|mc|dc] [--model FILE] [--level L] [--clamp] [--refine [N]]\n"
-            "                [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX] [--threads N] [--quiet]\n"
+            "                [--gate LO:HI|off] [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX] [--threads N]\n"
+            "                [--quiet]\n"
             "\n"
             "Meshes the level set of a signed distance grid (negative inside).\n"
             "  IN              .npy (float32/float64, 3-D) or .sdf (NDC binary or SDFGen text)\n"
@@ -22,6 +23,10 @@ static void mesh_usage(FILE *f)
             "                  a sigmoid or residual head meshes as SDC, a linear head as NDC)\n"
             "  --level L       iso-level [default: 0]\n"
             "  --clamp         dc only: keep every vertex inside its cell\n"
+            "  --gate LO:HI    sdc: where the Hermite normals of a cell spread by less than HI\n"
+            "                  degrees, blend the network's vertex toward the cell's clamped QEF\n"
+            "                  point (fully below LO); 'off' keeps the network everywhere\n"
+            "                  [default: 3:10] (docs/gate.md)\n"
             "  --refine [N]    sdc/ndc: then minimise the self-supervised loss of this grid over\n"
             "                  the vertices for N steps (Adam; vertices stay in their cells)\n"
             "                  [default N: 30]; slower, closer to the surface (docs/refine.md)\n"
@@ -110,6 +115,8 @@ int cmd_mesh(int argc, char **argv)
     long threads = cli_default_threads();
     long refine = 0;
     double refine_lr = 0.0;
+    double gate_lo = SDC_SDC_GATE_LO, gate_hi = SDC_SDC_GATE_HI;
+    int gate_set = 0;
     int refine_noisy = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -146,6 +153,24 @@ int cmd_mesh(int argc, char **argv)
                 refine_lr > 1.0) {
                 cli_error("--refine-lr needs a rate in (0, 1] cells per step");
                 return 2;
+            }
+        } else if (strcmp(a, "--gate") == 0) {
+            gate_set = 1;
+            char *colon = ++i < argc ? strchr(argv[i], ':') : NULL;
+            if (i < argc && strcmp(argv[i], "off") == 0) {
+                gate_lo = gate_hi = 0.0;
+            } else if (!colon) {
+                cli_error("--gate needs LO:HI in degrees (0 <= LO < HI <= 180) or 'off'");
+                return 2;
+            } else {
+                *colon = '\0';
+                int bad = cli_parse_double(argv[i], &gate_lo) ||
+                          cli_parse_double(colon + 1, &gate_hi);
+                *colon = ':';
+                if (bad || !(gate_lo >= 0.0) || !(gate_hi > gate_lo) || gate_hi > 180.0) {
+                    cli_error("--gate needs LO:HI in degrees (0 <= LO < HI <= 180) or 'off'");
+                    return 2;
+                }
             }
         } else if (strcmp(a, "--no-weld") == 0) {
             weld = 0;
@@ -242,6 +267,13 @@ int cmd_mesh(int argc, char **argv)
             return 1;
         }
     }
+    if (gate_set && (!is_sdc || model.cfg.head == SDC_NN_HEAD_LINEAR)) {
+        cli_error("mesh: --gate applies to SDC models (--method sdc) only");
+        sdc_nn_model_free(&model);
+        sdc_grid_free(&g);
+        return 2;
+    }
+    if (is_sdc && model.cfg.head == SDC_NN_HEAD_LINEAR) gate_lo = gate_hi = 0.0; /* NDC: none */
     sdc_mesh m = { 0 };
     sdc_status st;
     char stats[256] = "";
@@ -249,7 +281,8 @@ int cmd_mesh(int argc, char **argv)
     size_t dims[3] = { g.nx, g.ny, g.nz };
     double t0 = cli_now();
     if (is_sdc) {
-        sdc_sdc_options o = { (float)level, (int)threads, (int)refine, refine_lr };
+        sdc_sdc_options o = { (float)level, (int)threads, (int)refine, refine_lr, gate_lo,
+                              gate_hi };
         sdc_sdc_stats s;
         st = sdc_sdc_extract(&g, &model, &o, &m, &s);
         if (!st) active = s.cells;
@@ -257,6 +290,8 @@ int cmd_mesh(int argc, char **argv)
             int k = snprintf(stats, sizeof stats, "%s: %zu cells, %zu clipped",
                              model.cfg.head != SDC_NN_HEAD_LINEAR ? "sdc" : "ndc", s.cells,
                              s.clipped);
+            if (gate_hi > 0.0 && k > 0 && (size_t)k < sizeof stats)
+                k += snprintf(stats + k, sizeof stats - (size_t)k, ", %zu gated", s.gated);
             if (refine && k > 0 && (size_t)k < sizeof stats)
                 snprintf(stats + k, sizeof stats - (size_t)k,
                          "; refined %ld steps, L %.6g -> %.6g", refine, s.loss_start,
