@@ -71,13 +71,13 @@ static void test_spread(void)
     sdc_dual d;
     CHECK(sdc_dual_build(&g, 0.0f, 1, &d) == SDC_OK && d.ncells > 100);
     float *s = malloc(d.ncells * sizeof(float));
-    CHECK(sdc_dc_normal_spread(&g, &d, 0.0f, 1, s) == SDC_OK);
+    CHECK(sdc_dc_normal_spread(&g, &d, 0.0f, 1, s, NULL) == SDC_OK);
     double mx = 0.0;
     for (size_t c = 0; c < d.ncells; c++) mx = fmax(mx, (double)s[c]);
     CHECKF(mx * deg < 1e-3, "plane: largest spread %g degrees", mx * deg);
-    CHECK(sdc_dc_normal_spread(&g, &d, 0.5f, 1, s) == SDC_ERR_INVALID); /* d is at level 0 */
-    CHECK(sdc_dc_normal_spread(NULL, &d, 0.0f, 1, s) == SDC_ERR_INVALID);
-    CHECK(sdc_dc_normal_spread(&g, &d, 0.0f, 1, NULL) == SDC_ERR_INVALID);
+    CHECK(sdc_dc_normal_spread(&g, &d, 0.5f, 1, s, NULL) == SDC_ERR_INVALID); /* d is at level 0 */
+    CHECK(sdc_dc_normal_spread(NULL, &d, 0.0f, 1, s, NULL) == SDC_ERR_INVALID);
+    CHECK(sdc_dc_normal_spread(&g, &d, 0.0f, 1, NULL, NULL) == SDC_ERR_INVALID);
     free(s);
     sdc_dual_free(&d);
     sdc_grid_free(&g);
@@ -88,8 +88,8 @@ static void test_spread(void)
     CHECK(sdc_dual_build(&g, 0.0f, 1, &d) == SDC_OK);
     s = malloc(d.ncells * sizeof(float));
     float *s2 = malloc(d.ncells * sizeof(float));
-    CHECK(sdc_dc_normal_spread(&g, &d, 0.0f, 1, s) == SDC_OK);
-    CHECK(sdc_dc_normal_spread(&g, &d, 0.0f, 2, s2) == SDC_OK);
+    CHECK(sdc_dc_normal_spread(&g, &d, 0.0f, 1, s, NULL) == SDC_OK);
+    CHECK(sdc_dc_normal_spread(&g, &d, 0.0f, 2, s2, NULL) == SDC_OK);
     CHECK(memcmp(s, s2, d.ncells * sizeof(float)) == 0);
     size_t flat = 0, sharp = 0;
     for (size_t c = 0; c < d.ncells; c++) {
@@ -121,9 +121,9 @@ static void test_blend(void)
     for (size_t t = 0; t < 3 * n; t++) net[t] = (float)fixture_unit(&rng);
     memcpy(out, net, 3 * n * sizeof(float));
     size_t gated = 0;
-    CHECK(sdc_sdc_smooth_blend(&g, &d, 3.0, 10.0, 1, out, &gated) == SDC_OK);
+    CHECK(sdc_sdc_smooth_blend(&g, &d, 3.0, 10.0, 0.0, 0.0, 1, out, &gated) == SDC_OK);
     CHECK(sdc_sdc_base_offsets(&g, &d, 1, base) == SDC_OK);
-    CHECK(sdc_dc_normal_spread(&g, &d, 0.0f, 1, s) == SDC_OK);
+    CHECK(sdc_dc_normal_spread(&g, &d, 0.0f, 1, s, NULL) == SDC_OK);
     size_t bad = 0, below = 0, above = 0;
     for (size_t c = 0; c < n; c++) {
         double w = sdc_sdc_gate_weight((double)s[c] * deg, 3.0, 10.0);
@@ -141,13 +141,13 @@ static void test_blend(void)
     /* Threads: the same bytes. */
     float *out2 = malloc(3 * n * sizeof(float));
     memcpy(out2, net, 3 * n * sizeof(float));
-    CHECK(sdc_sdc_smooth_blend(&g, &d, 3.0, 10.0, 2, out2, NULL) == SDC_OK);
+    CHECK(sdc_sdc_smooth_blend(&g, &d, 3.0, 10.0, 0.0, 0.0, 2, out2, NULL) == SDC_OK);
     CHECK(memcmp(out, out2, 3 * n * sizeof(float)) == 0);
     /* Bad thresholds. */
-    CHECK(sdc_sdc_smooth_blend(&g, &d, 10.0, 3.0, 1, out2, NULL) == SDC_ERR_INVALID);
-    CHECK(sdc_sdc_smooth_blend(&g, &d, -1.0, 3.0, 1, out2, NULL) == SDC_ERR_INVALID);
-    CHECK(sdc_sdc_smooth_blend(&g, &d, 0.0, NAN, 1, out2, NULL) == SDC_ERR_INVALID);
-    CHECK(sdc_sdc_smooth_blend(&g, &d, 3.0, 10.0, 1, NULL, NULL) == SDC_ERR_INVALID);
+    CHECK(sdc_sdc_smooth_blend(&g, &d, 10.0, 3.0, 0.0, 0.0, 1, out2, NULL) == SDC_ERR_INVALID);
+    CHECK(sdc_sdc_smooth_blend(&g, &d, -1.0, 3.0, 0.0, 0.0, 1, out2, NULL) == SDC_ERR_INVALID);
+    CHECK(sdc_sdc_smooth_blend(&g, &d, 0.0, NAN, 0.0, 0.0, 1, out2, NULL) == SDC_ERR_INVALID);
+    CHECK(sdc_sdc_smooth_blend(&g, &d, 3.0, 10.0, 0.0, 0.0, 1, NULL, NULL) == SDC_ERR_INVALID);
     free(net);
     free(out);
     free(out2);

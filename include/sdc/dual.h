@@ -117,10 +117,15 @@ sdc_status sdc_dc_mass_points(const sdc_grid *g, const sdc_dual *d, const sdc_dc
 /* The normal spread of every active cell: the largest angle (radians, in [0, pi]) between
  * one of its edge-crossing normals (the Hermite normals sdc_dc_solve uses) and their
  * normalised mean. Near 0 where the cell sees one smooth sheet, large at sharp features, thin
- * parts and noise; pi where a crossing normal or the mean vanishes. spread has d->ncells
- * entries. Same contract as sdc_dc_solve (d built from g at `level`); allocates nothing. */
+ * parts and noise; pi where a crossing normal or the mean vanishes. defect (may be NULL)
+ * receives the gradient defect of each cell: the largest | |grad f| - 1 | over the nodes of
+ * its sign-changing edges (the unnormalised finite differences, world units), about 0 where
+ * g is a distance field sampled away from its kinks, large near the medial axis (thin parts,
+ * concave edges) and for fields that are not distances (1 where a gradient vanishes).
+ * spread and defect have d->ncells entries. Same contract as sdc_dc_solve (d built from g at
+ * `level`); allocates nothing. */
 sdc_status sdc_dc_normal_spread(const sdc_grid *g, const sdc_dual *d, float level, int threads,
-                                float *spread);
+                                float *spread, float *defect);
 
 /* Dual Contouring of g: sdc_dual_build + sdc_dc_solve + sdc_dual_to_mesh. Any previous
  * contents of *out are freed; on failure *out is left empty. stats may be NULL. opt may be

@@ -40,6 +40,9 @@ extern "C" {
  * validation shapes (docs/gate.md). */
 #define SDC_SDC_GATE_LO 3.0
 #define SDC_SDC_GATE_HI 10.0
+/* ... and of the gradient-defect test (| |grad f| - 1 |, dimensionless). */
+#define SDC_SDC_GATE_DEFECT_LO 0.1
+#define SDC_SDC_GATE_DEFECT_HI 0.3
 
 typedef struct sdc_sdc_options {
     float level;  /* iso-level (0 for an SDF) */
@@ -49,10 +52,13 @@ typedef struct sdc_sdc_options {
     double gate_lo, gate_hi; /* smooth-region gate in degrees (sdc_sdc_smooth_blend), applied
                               * after the network and before refinement; gate_hi <= 0: off;
                               * not applied to a linear head (NDC, the supervised baseline) */
+    double gate_defect_lo, gate_defect_hi; /* its gradient-defect test (gate_defect_hi <= 0:
+                                            * spread alone) */
 } sdc_sdc_options;
 
-/* level 0, 1 thread, no refinement, the gate at SDC_SDC_GATE_LO..SDC_SDC_GATE_HI (what
- * sdc_sdc_extract uses for opt = NULL and `sdc mesh` for an SDC model). */
+/* level 0, 1 thread, no refinement, the gate at SDC_SDC_GATE_LO..SDC_SDC_GATE_HI degrees
+ * and SDC_SDC_GATE_DEFECT_LO..HI (what sdc_sdc_extract uses for opt = NULL and `sdc mesh` for
+ * an SDC model). */
 void sdc_sdc_options_default(sdc_sdc_options *o);
 
 typedef struct sdc_sdc_stats {
@@ -61,7 +67,7 @@ typedef struct sdc_sdc_stats {
     size_t clipped;  /* cells with an offset component clamped (linear head: outside [0,1];
                       * sigmoid head: saturated beyond the eps margin) */
     double loss_start, loss_end;  /* with refine: L before and after refinement */
-    size_t gated;    /* with the gate: cells whose vertex moved toward the QEF point */
+    size_t gated;    /* with the gate: cells whose vertex moved toward the QEF point (w < 1) */
 } sdc_sdc_stats;
 
 /* Meshes g with the network `model` (3 outputs; sigmoid head = SDC, linear head = NDC). Any
@@ -118,25 +124,34 @@ void sdc_sdc_residual_backward(const float *offsets, const float *doffsets, floa
 /* ---- The smooth-region gate ---------------------------------------------------------------
  * A learned vertex is no more precise than the network's fit, which scatters by a few hundredths
  * of a cell on smooth surfaces, where the classical estimate is already second-order accurate.
- * The gate keeps the network where it helps and the classical point where it is exact:
+ * The gate keeps the network where it helps and the classical point where it is exact
+ * (docs/gate.md):
  *   s = sdc_dc_normal_spread of the cell (the largest angle between a Hermite normal and their
- *       mean), in degrees;
- *   w = smoothstep((s - lo) / (hi - lo)), 0 below lo, 1 above hi;
+ *       mean), in degrees; e = its gradient defect (the largest | |grad f| - 1 | at the nodes
+ *       of its sign-changing edges);
+ *   w = max(smoothstep((s - lo) / (hi - lo)), smoothstep((e - defect_lo) / (defect_hi -
+ *       defect_lo))), each 0 below its lo and 1 above its hi (the second term only when
+ *       defect_hi > 0);
  *   offset = w * network offset + (1 - w) * base, base as for the residual head (the clamped QEF
  *   point, kept SDC_SDC_BASE_EPS inside the cell).
- * On exact SDFs of smooth shapes most cells are below lo; sharp edges, corners and thin parts
- * spread their normals by tens of degrees, and noise of a tenth of a cell or more does too, so
- * the network keeps those cells (the blend is a convex combination: the vertex stays in its
- * cell). The gate is a fixed rule of the input grid, not trained. */
+ * On exact SDFs of smooth shapes most cells pass both tests; sharp edges, corners and thin parts
+ * spread their normals by tens of degrees, the finite differences that straddle the medial axis
+ * (thin walls, concave edges) are shorter than 1, and noise of a tenth of a cell or more fails
+ * both, so the network keeps those cells. A field that is not a distance (a scaled SDF, an
+ * occupancy) fails the defect test everywhere and is meshed by the network alone. The blend is
+ * a convex combination: the vertex stays in its cell. The gate is a fixed rule of the input
+ * grid, not trained. */
 
-/* w above; 0 for a NaN spread is never reached (spreads are finite). */
-double sdc_sdc_gate_weight(double spread_deg, double lo_deg, double hi_deg);
+/* The smoothstep above: 0 for x <= lo, 1 for x >= hi (also for a NaN x: 0). */
+double sdc_sdc_gate_weight(double x, double lo, double hi);
 /* Applies the gate to offsets [ncells][3] (cell units, after the head) of the cells of d
  * (built from g at level 0). gated (may be NULL) receives the number of cells with w < 1.
- * SDC_ERR_INVALID for NULL, non-finite or unordered thresholds (need 0 <= lo < hi);
- * SDC_ERR_NOMEM. Working memory: 16 bytes per active cell. */
+ * SDC_ERR_INVALID for NULL, non-finite or unordered thresholds (need 0 <= lo < hi, and
+ * 0 <= defect_lo < defect_hi unless defect_hi <= 0); SDC_ERR_NOMEM. Working memory: 20 bytes
+ * per active cell. */
 sdc_status sdc_sdc_smooth_blend(const sdc_grid *g, const sdc_dual *d, double lo_deg,
-                                double hi_deg, int threads, float *offsets, size_t *gated);
+                                double hi_deg, double defect_lo, double defect_hi, int threads,
+                                float *offsets, size_t *gated);
 
 /* ---- Training helper ---------------------------------------------------------------------
  * One shape's forward pass, laid out for a training step:

@@ -40,10 +40,9 @@ static void normalise_or_zero(double n[3], double len2)
     }
 }
 
-/* Normalised finite-difference gradient at node (i,j,k) (f its value pointer): central
- * differences (f+ - f-) / 2h inside, one-sided (f1 - f0) / h at the grid boundary; zero where
- * the difference vanishes. */
-static void node_normal(const dc_ctx *c, const size_t idx[3], const float *f, double n[3])
+/* Finite-difference gradient at node (i,j,k) (f its value pointer): central differences
+ * (f+ - f-) / 2h inside, one-sided (f1 - f0) / h at the grid boundary. Returns |g|^2. */
+static double node_gradient(const dc_ctx *c, const size_t idx[3], const float *f, double n[3])
 {
     double len2 = 0.0;
     for (int a = 0; a < 3; a++) {
@@ -57,7 +56,13 @@ static void node_normal(const dc_ctx *c, const size_t idx[3], const float *f, do
         }
         len2 += n[a] * n[a];
     }
-    normalise_or_zero(n, len2);
+    return len2;
+}
+
+/* The gradient above, normalised; zero where the difference vanishes. */
+static void node_normal(const dc_ctx *c, const size_t idx[3], const float *f, double n[3])
+{
+    normalise_or_zero(n, node_gradient(c, idx, f, n));
 }
 
 typedef struct cell_result {
@@ -136,8 +141,9 @@ static cell_result solve_cell(const dc_ctx *c, const uint32_t cell[3], float out
 
 /* Largest angle (radians) between a crossing normal of the cell and their normalised mean;
  * 0 for a cell whose crossings all see one plane, pi when the mean vanishes. */
-static float cell_spread(const dc_ctx *c, const uint32_t cell[3])
+static float cell_spread(const dc_ctx *c, const uint32_t cell[3], float *defect)
 {
+    double dmax = 0.0;
     const sdc_grid *g = c->g;
     const float *f0 = g->values + sdc_grid_index(g, cell[0], cell[1], cell[2]);
     const size_t *coff = c->coff;
@@ -156,18 +162,25 @@ static float cell_spread(const dc_ctx *c, const uint32_t cell[3])
             if (have_n[k]) continue;
             size_t idx[3] = { cell[0] + ((k >> 2) & 1), cell[1] + ((k >> 1) & 1),
                               cell[2] + (k & 1) };
-            node_normal(c, idx, f0 + coff[k], nrm[k]);
+            double len2k = node_gradient(c, idx, f0 + coff[k], nrm[k]);
+            double dk = fabs(sqrt(len2k) - 1.0);
+            if (!(dk <= dmax)) dmax = dk; /* also a NaN, which finite values never give */
+            normalise_or_zero(nrm[k], len2k);
             have_n[k] = 1;
         }
         for (int a = 0; a < 3; a++) {
             ne[ne_count][a] = (1.0 - t) * nrm[k0][a] + t * nrm[k1][a];
             len2 += ne[ne_count][a] * ne[ne_count][a];
         }
-        if (!(len2 > 0.0)) return SPREAD_NONE; /* a vanishing gradient: no plane to trust */
+        if (!(len2 > 0.0)) { /* a vanishing gradient: no plane to trust */
+            *defect = 1.0f;
+            return SPREAD_NONE;
+        }
         normalise_or_zero(ne[ne_count], len2);
         for (int a = 0; a < 3; a++) m[a] += ne[ne_count][a];
         ne_count++;
     }
+    *defect = (float)dmax;
     double mlen2 = m[0] * m[0] + m[1] * m[1] + m[2] * m[2];
     if (ne_count == 0 || !(mlen2 > 1e-24)) return SPREAD_NONE;
     normalise_or_zero(m, mlen2);
@@ -180,7 +193,7 @@ static float cell_spread(const dc_ctx *c, const uint32_t cell[3])
 }
 
 sdc_status sdc_dc_normal_spread(const sdc_grid *g, const sdc_dual *d, float level, int threads,
-                                float *spread)
+                                float *spread, float *defect)
 {
     if (!g || !g->values || !d || (d->ncells && (!spread || !d->cells))) return SDC_ERR_INVALID;
     if (d->dims[0] != g->nx || d->dims[1] != g->ny || d->dims[2] != g->nz ||
@@ -204,7 +217,11 @@ sdc_status sdc_dc_normal_spread(const sdc_grid *g, const sdc_dual *d, float leve
     int nt = threads > 0 ? threads : 1;
     long long n = (long long)d->ncells;
 #pragma omp parallel for num_threads(nt) schedule(static, 1024)
-    for (long long i = 0; i < n; i++) spread[i] = cell_spread(&c, d->cells + 3 * i);
+    for (long long i = 0; i < n; i++) {
+        float df = 0.0f;
+        spread[i] = cell_spread(&c, d->cells + 3 * i, &df);
+        if (defect) defect[i] = df;
+    }
     return SDC_OK;
 }
 

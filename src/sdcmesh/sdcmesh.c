@@ -151,6 +151,8 @@ void sdc_sdc_options_default(sdc_sdc_options *o)
     o->threads = 1;
     o->gate_lo = SDC_SDC_GATE_LO;
     o->gate_hi = SDC_SDC_GATE_HI;
+    o->gate_defect_lo = SDC_SDC_GATE_DEFECT_LO;
+    o->gate_defect_hi = SDC_SDC_GATE_DEFECT_HI;
 }
 
 sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
@@ -200,7 +202,8 @@ sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
         if (st) goto done;
         size_t gated = 0;
         if (o.gate_hi > 0.0 && model->cfg.head != SDC_NN_HEAD_LINEAR) {
-            st = sdc_sdc_smooth_blend(in, &f.dual, o.gate_lo, o.gate_hi, nt, f.offsets, &gated);
+            st = sdc_sdc_smooth_blend(in, &f.dual, o.gate_lo, o.gate_hi, o.gate_defect_lo,
+                                      o.gate_defect_hi, nt, f.offsets, &gated);
             if (st) goto done;
         }
         if (stats) stats->gated = gated;

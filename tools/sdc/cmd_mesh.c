@@ -24,9 +24,9 @@ static void mesh_usage(FILE *f)
             "  --level L       iso-level [default: 0]\n"
             "  --clamp         dc only: keep every vertex inside its cell\n"
             "  --gate LO:HI    sdc: where the Hermite normals of a cell spread by less than HI\n"
-            "                  degrees, blend the network's vertex toward the cell's clamped QEF\n"
-            "                  point (fully below LO); 'off' keeps the network everywhere\n"
-            "                  [default: 3:10] (docs/gate.md)\n"
+            "                  degrees (and its SDF gradients have length 1), blend the network's\n"
+            "                  vertex toward the cell's clamped QEF point (fully below LO); 'off'\n"
+            "                  keeps the network everywhere [default: 3:10] (docs/gate.md)\n"
             "  --refine [N]    sdc/ndc: then minimise the self-supervised loss of this grid over\n"
             "                  the vertices for N steps (Adam; vertices stay in their cells)\n"
             "                  [default N: 30]; slower, closer to the surface (docs/refine.md)\n"
@@ -281,8 +281,14 @@ int cmd_mesh(int argc, char **argv)
     size_t dims[3] = { g.nx, g.ny, g.nz };
     double t0 = cli_now();
     if (is_sdc) {
-        sdc_sdc_options o = { (float)level, (int)threads, (int)refine, refine_lr, gate_lo,
-                              gate_hi };
+        sdc_sdc_options o;
+        sdc_sdc_options_default(&o);
+        o.level = (float)level;
+        o.threads = (int)threads;
+        o.refine = (int)refine;
+        o.refine_lr = refine_lr;
+        o.gate_lo = gate_lo;
+        o.gate_hi = gate_hi;
         sdc_sdc_stats s;
         st = sdc_sdc_extract(&g, &model, &o, &m, &s);
         if (!st) active = s.cells;
