@@ -1,5 +1,6 @@
-/* The smooth-region gate of the SDC mesher: the normal spread of sdc_dc_normal_spread (0 on a
- * plane, large at a box's edges), the smoothstep weight, the blend (the QEF point where the
+/* The smooth-region gate of the SDC mesher: the normal spread and gradient defect of
+ * sdc_dc_normal_spread (0 on a plane, large at a box's edges; defect 1 for a scaled field,
+ * which is then not gated), the smoothstep weight, the blend (the QEF point where the
  * normals agree, the network's vertex where they spread), the default options, thread
  * determinism, and that on a sphere the gated mesh lies much closer to the surface than the
  * network's alone. */
@@ -70,11 +71,20 @@ static void test_spread(void)
     CHECK(make_plane(&g, 20) == 0);
     sdc_dual d;
     CHECK(sdc_dual_build(&g, 0.0f, 1, &d) == SDC_OK && d.ncells > 100);
-    float *s = malloc(d.ncells * sizeof(float));
-    CHECK(sdc_dc_normal_spread(&g, &d, 0.0f, 1, s, NULL) == SDC_OK);
-    double mx = 0.0;
-    for (size_t c = 0; c < d.ncells; c++) mx = fmax(mx, (double)s[c]);
+    float *s = malloc(d.ncells * sizeof(float)), *df = malloc(d.ncells * sizeof(float));
+    CHECK(sdc_dc_normal_spread(&g, &d, 0.0f, 1, s, df) == SDC_OK);
+    double mx = 0.0, dmx = 0.0;
+    for (size_t c = 0; c < d.ncells; c++) mx = fmax(mx, (double)s[c]), dmx = fmax(dmx, (double)df[c]);
     CHECKF(mx * deg < 1e-3, "plane: largest spread %g degrees", mx * deg);
+    CHECKF(dmx < 1e-4, "plane: largest gradient defect %g", dmx);
+    /* The same plane scaled by 2 is not a distance: defect 1 everywhere, spread unchanged. */
+    for (size_t i = 0; i < g.nx * g.ny * g.nz; i++) g.values[i] *= 2.0f;
+    CHECK(sdc_dc_normal_spread(&g, &d, 0.0f, 1, s, df) == SDC_OK);
+    mx = 0.0, dmx = 2.0;
+    for (size_t c = 0; c < d.ncells; c++) mx = fmax(mx, (double)s[c]), dmx = fmin(dmx, (double)df[c]);
+    CHECKF(mx * deg < 1e-3 && fabs(dmx - 1.0) < 1e-4, "scaled plane: spread %g, defect %g",
+           mx * deg, dmx);
+    free(df);
     CHECK(sdc_dc_normal_spread(&g, &d, 0.5f, 1, s, NULL) == SDC_ERR_INVALID); /* d is at level 0 */
     CHECK(sdc_dc_normal_spread(NULL, &d, 0.0f, 1, s, NULL) == SDC_ERR_INVALID);
     CHECK(sdc_dc_normal_spread(&g, &d, 0.0f, 1, NULL, NULL) == SDC_ERR_INVALID);
@@ -179,6 +189,7 @@ static void test_sphere_and_defaults(void)
     sdc_sdc_options_default(&o);
     CHECK(o.level == 0.0f && o.threads == 1 && o.refine == 0 && o.refine_lr == 0.0);
     CHECK(o.gate_lo == SDC_SDC_GATE_LO && o.gate_hi == SDC_SDC_GATE_HI);
+    CHECK(o.gate_defect_lo == SDC_SDC_GATE_DEFECT_LO && o.gate_defect_hi == SDC_SDC_GATE_DEFECT_HI);
 
     sdc_nn_model m;
     CHECK(make_model(&m, 8, 11) == 0); /* an untrained network: vertices anywhere in the cell */
@@ -200,6 +211,25 @@ static void test_sphere_and_defaults(void)
     CHECK(dflt.nv == on.nv && memcmp(on.verts, dflt.verts, on.nv * 3 * sizeof(float)) == 0);
     double e_off = sphere_error(&off, &g, c, r), e_on = sphere_error(&on, &g, c, r);
     CHECKF(e_on < 0.02 && e_on < 0.2 * e_off, "sphere: %g cells gated, %g not", e_on, e_off);
+    /* A field that is not a distance (the SDF scaled by 3) fails the defect test: no cell is
+     * gated and the mesh is the network's; without the defect test the spread gates it. */
+    sdc_grid g3;
+    CHECK(make_shape(&g3, SDC_SHAPE_SPHERE, 41) == 0);
+    for (size_t i = 0; i < g3.nx * g3.ny * g3.nz; i++) g3.values[i] *= 3.0f;
+    sdc_mesh s3 = { 0 }, s3off = { 0 };
+    CHECK(sdc_sdc_extract(&g3, &m, NULL, &s3, &st) == SDC_OK && st.gated == 0);
+    CHECK(sdc_sdc_extract(&g3, &m, &none, &s3off, NULL) == SDC_OK);
+    CHECK(s3.nv == s3off.nv && memcmp(s3.verts, s3off.verts, s3.nv * 3 * sizeof(float)) == 0);
+    sdc_sdc_options spread_only = o;
+    spread_only.gate_defect_hi = 0.0;
+    CHECK(sdc_sdc_extract(&g3, &m, &spread_only, &s3, &st) == SDC_OK && st.gated > st.cells / 2);
+    sdc_mesh_free(&s3);
+    sdc_mesh_free(&s3off);
+    sdc_grid_free(&g3);
+    /* Bad defect thresholds. */
+    sdc_sdc_options bd = o;
+    bd.gate_defect_lo = 0.5, bd.gate_defect_hi = 0.2;
+    CHECK(sdc_sdc_extract(&g, &m, &bd, &s3, NULL) == SDC_ERR_INVALID && s3.nt == 0);
     /* A linear head (NDC) is not gated. */
     sdc_nn_model lin;
     sdc_nn_config cfg;
