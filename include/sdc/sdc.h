@@ -15,6 +15,7 @@
 #include "sdc/metrics.h"
 #include "sdc/loss.h"
 #include "sdc/sdcmesh.h"
+#include "sdc/untangle.h"
 #include "sdc/train.h"
 #include "sdc/render.h"
 #include "sdc/ndc.h"

@@ -3,13 +3,34 @@
 #include <string.h>
 #include "cli.h"
 #include "sdc/sdcmesh.h"
+#include "sdc/untangle.h"
+#include "sdc/metrics.h"
+
+/* What the written mesh is (issue 11): a closed 2-manifold or not, and its self-intersections
+ * (sdc_si_count's exact test), on stderr. Skipped by --quiet (it costs about a third of a
+ * 64^3 SDC run). */
+static void mesh_check(const sdc_mesh *m, int threads)
+{
+    if (m->nt == 0) return;
+    sdc_mesh_topology tp;
+    sdc_si_result si;
+    if (sdc_mesh_topology_compute(m, &tp) || sdc_si_count(m, threads, &si, NULL, NULL)) return;
+    int closed = tp.boundary_edges == 0 && tp.nonmanifold_edges == 0 && tp.misoriented_edges == 0;
+    fprintf(stderr, "sdc: mesh: %s (%zu boundary, %zu non-manifold, %zu misoriented edges; "
+                    "Euler characteristic %lld, %zu component%s), %zu self-intersecting "
+                    "triangle%s%s\n",
+            closed ? "watertight" : "not watertight",
+            tp.boundary_edges, tp.nonmanifold_edges, tp.misoriented_edges, tp.euler,
+            tp.components, tp.components == 1 ? "" : "s", si.si, si.si == 1 ? "" : "s",
+            si.si ? " (--no-self-intersections removes them)" : "");
+}
 
 static void mesh_usage(FILE *f)
 {
     fprintf(f,
             "usage: sdc mesh IN -o OUT [--method sdc|ndc|mc|dc] [--model FILE] [--level L] [--clamp] [--refine [N]]\n"
-            "                [--gate LO:HI|off] [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX] [--threads N]\n"
-            "                [--quiet]\n"
+            "                [--gate LO:HI|off] [--no-self-intersections]\n"
+            "                [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX] [--threads N] [--quiet]\n"
             "\n"
             "Meshes the level set of a signed distance grid (negative inside).\n"
             "  IN              .npy (float32/float64, 3-D) or .sdf (NDC binary or SDFGen text)\n"
@@ -34,6 +55,9 @@ static void mesh_usage(FILE *f)
             "  --refine-noisy  refine even a grid whose noise estimate is >= 0.1 cell (skipped\n"
             "                  by default: refinement takes the grid as the truth)\n"
 
+            "  --no-self-intersections  sdc/ndc/dc: then move the vertices of self-intersecting\n"
+            "                  triangles toward their cell centres until none is left\n"
+            "                  (docs/untangle.md)\n"
             "  --no-weld       mc only: keep the coincident vertices and zero-area triangles MC\n"
             "                  makes at nodes exactly on the level (skimage's output); by\n"
             "                  default they are welded (sdc_mesh_weld)\n"
@@ -41,7 +65,8 @@ static void mesh_usage(FILE *f)
             "                  default: the file's geometry, else the bounds in IN.json (written\n"
             "                  by 'sdc sdf'), else [-0.5,0.5]^3 (NDC's convention)\n"
             "  --threads N     worker threads [default: all processors]; output is identical\n"
-            "  --quiet         no statistics on stderr\n");
+            "  --quiet         no statistics on stderr (and no topology / self-intersection\n"
+            "                  check of the written mesh)\n");
 }
 
 /* No triangles: say why. Either no cell changes sign (the level set is empty), or it crosses
@@ -116,7 +141,7 @@ int cmd_mesh(int argc, char **argv)
     long refine = 0;
     double refine_lr = 0.0;
     double gate_lo = SDC_SDC_GATE_LO, gate_hi = SDC_SDC_GATE_HI;
-    int gate_set = 0;
+    int gate_set = 0, no_si = 0;
     int refine_noisy = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -172,6 +197,8 @@ int cmd_mesh(int argc, char **argv)
                     return 2;
                 }
             }
+        } else if (strcmp(a, "--no-self-intersections") == 0 || strcmp(a, "--no-si") == 0) {
+            no_si = 1;
         } else if (strcmp(a, "--no-weld") == 0) {
             weld = 0;
         } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
@@ -216,6 +243,10 @@ int cmd_mesh(int argc, char **argv)
     }
     if (refine && !is_sdc) {
         cli_error("mesh: --refine applies to --method sdc or ndc only");
+        return 2;
+    }
+    if (no_si && !is_dc && !is_sdc) {
+        cli_error("mesh: --no-self-intersections applies to the dual methods (sdc, ndc, dc) only");
         return 2;
     }
     if (clamp && !is_dc) {
@@ -324,6 +355,22 @@ int cmd_mesh(int argc, char **argv)
                      s.cells_active, s.interior_vertices, ws.merged_vertices,
                      ws.dropped_triangles);
     }
+    char untangled[160] = "";
+    if (!st && no_si) {
+        /* The meshers' connectivity, rebuilt (deterministic: vertex c of m is cell c of d). */
+        sdc_dual du;
+        st = sdc_dual_build(&g, (float)level, (int)threads, &du);
+        if (!st) {
+            sdc_untangle_stats us;
+            st = sdc_dual_untangle(&g, &du, (int)threads, &m, &us);
+            if (!st)
+                snprintf(untangled, sizeof untangled,
+                         "; untangled %zu -> %zu self-intersecting triangles, %zu vertices "
+                         "moved (%zu to their cell centre) in %d rounds",
+                         us.si_before, us.si_after, us.moved, us.centred, us.rounds);
+            sdc_dual_free(&du);
+        }
+    }
     double t1 = cli_now();
     sdc_grid_free(&g);
     sdc_nn_model_free(&model);
@@ -340,9 +387,11 @@ int cmd_mesh(int argc, char **argv)
         sdc_mesh_free(&m);
         return 1;
     }
-    if (!quiet)
-        fprintf(stderr, "sdc: %s -> %s: %zu vertices, %zu triangles in %.1f ms (%s)\n", in, out,
-                m.nv, m.nt, 1e3 * (t1 - t0), stats);
+    if (!quiet) {
+        fprintf(stderr, "sdc: %s -> %s: %zu vertices, %zu triangles in %.1f ms (%s%s)\n", in,
+                out, m.nv, m.nt, 1e3 * (t1 - t0), stats, untangled);
+        mesh_check(&m, (int)threads);
+    }
     sdc_mesh_free(&m);
     return 0;
 }

@@ -1,0 +1,45 @@
+/* sdc/untangle.h - self-intersection removal for dual meshes (DC, NDC, SDC), docs/untangle.md.
+ *
+ * Any dual mesh (one vertex per active cell, two triangles per quad: sdc_dual_to_mesh) can be
+ * made free of self-intersections by moving vertices inside their cells: with every vertex at
+ * its cell's centre the mesh consists of faces of the dual lattice, which meet only where they
+ * share vertices, so the exact test of sdc_si_count (sdc/metrics.h) finds nothing. The pass
+ * moves only the vertices of triangles that test intersecting or degenerate: four rounds halve
+ * their distance to the centre (starting from the vertex clamped into its cell), then each round
+ * puts them on the centre, until none is flagged. Vertices already inside their cell stay
+ * inside it (the centre and the halfway points are inside). */
+#ifndef SDC_UNTANGLE_H
+#define SDC_UNTANGLE_H
+
+#include "sdc/grid.h"
+#include "sdc/mesh.h"
+#include "sdc/dual.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define SDC_UNTANGLE_SHRINK_ROUNDS 4
+
+typedef struct sdc_untangle_stats {
+    size_t si_before;  /* sdc_si_count's si (intersecting + degenerate triangles) at the start */
+    size_t si_after;   /* at the end: 0, except for cells narrower than a float step */
+    size_t moved;      /* vertices moved */
+    size_t centred;    /* of those, on their cell's centre at the end */
+    int rounds;        /* rounds that moved vertices */
+} sdc_untangle_stats;
+
+/* Moves vertices of m, the mesh of d (sdc_dual_to_mesh: vertex c = cell c, world coordinates
+ * of g's geometry), until it has no self-intersecting or degenerate triangle by
+ * sdc_si_count's rules. The connectivity is unchanged. threads as sdc_si_count (the result
+ * does not depend on it). Errors: SDC_ERR_INVALID (NULL, m->nv != d->ncells),
+ * sdc_grid_check_geometry's and sdc_si_count's errors, SDC_ERR_NOMEM; on an error the
+ * vertices may be partly moved. Working memory: sdc_si_count's plus 3 bytes per vertex and
+ * 1 per triangle. Cost: one sdc_si_count per round (most meshes need 1-6 rounds). */
+sdc_status sdc_dual_untangle(const sdc_grid *g, const sdc_dual *d, int threads, sdc_mesh *m,
+                             sdc_untangle_stats *stats);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,101 @@
+/* Self-intersection removal for dual meshes (sdc/untangle.h, docs/untangle.md): the vertices of
+ * intersecting or degenerate triangles move toward their cell's centre until the exact test of
+ * sdc_si_count finds none.
+ *
+ * Why it terminates with none: with every vertex at its cell centre, a dual mesh is made of
+ * faces of the dual lattice (each quad is the square of cell centres around a grid edge), and
+ * two such squares meet only along lattice edges and corners they share by index, where the
+ * test reports nothing (no coplanar fold, no crossing). Centres are computed per axis from the
+ * index alone, so the float coordinates keep that structure exactly. A round moves only
+ * vertices of flagged triangles; after SDC_UNTANGLE_SHRINK_ROUNDS rounds of halving their
+ * offset from the centre, each round puts every flagged vertex on its centre, so each round
+ * either ends with no flagged triangle or centres at least one more vertex (a flagged pair
+ * always has a vertex off its centre).
+ *
+ * Legend: d the dual connectivity, m its mesh (vertex c = cell c, world coordinates), ctr the
+ * world centre of a cell, flags[t] sdc_si_count's per-triangle flags, mark[c] the vertices to
+ * move this round. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include "sdc/untangle.h"
+#include "sdc/metrics.h"
+
+static float centre(const sdc_grid *g, int a, uint32_t i)
+{
+    return (float)(g->origin[a] + g->spacing[a] * ((double)i + 0.5));
+}
+
+sdc_status sdc_dual_untangle(const sdc_grid *g, const sdc_dual *d, int threads, sdc_mesh *m,
+                             sdc_untangle_stats *stats)
+{
+    if (stats) memset(stats, 0, sizeof *stats);
+    if (!g || !d || !m || (d->ncells && !d->cells)) return SDC_ERR_INVALID;
+    if (m->nv != d->ncells || (m->nt && (!m->tris || !m->verts))) return SDC_ERR_INVALID;
+    sdc_status st = sdc_grid_check_geometry(g, NULL);
+    if (st) return st;
+    size_t nv = m->nv, nt = m->nt;
+    sdc_untangle_stats s;
+    memset(&s, 0, sizeof s);
+    uint8_t *flags = malloc(nt ? nt : 1), *mark = malloc(nv ? nv : 1);
+    uint8_t *moved = calloc(nv ? nv : 1, 1);
+    if (!flags || !mark || !moved) {
+        st = SDC_ERR_NOMEM;
+        goto done;
+    }
+    for (int round = 0;; round++) {
+        sdc_si_result r;
+        st = sdc_si_count(m, threads, &r, flags, NULL);
+        if (st) goto done;
+        if (round == 0) s.si_before = r.si;
+        s.si_after = r.si;
+        if (r.si == 0) break;
+        memset(mark, 0, nv);
+        for (size_t t = 0; t < nt; t++)
+            if (flags[t])
+                for (int k = 0; k < 3; k++) mark[m->tris[3 * t + k]] = 1;
+        int snap = round >= SDC_UNTANGLE_SHRINK_ROUNDS;
+        size_t changed = 0;
+        for (size_t c = 0; c < nv; c++) {
+            if (!mark[c]) continue;
+            float *v = m->verts + 3 * c;
+            int diff = 0;
+            for (int a = 0; a < 3; a++) {
+                uint32_t i = d->cells[3 * c + a];
+                float ca = centre(g, a, i);
+                float x = ca;
+                if (!snap) {
+                    /* halfway to the centre, from the vertex clamped into its closed cell */
+                    double lo = g->origin[a] + g->spacing[a] * (double)i;
+                    double hi = lo + g->spacing[a], p = (double)v[a];
+                    p = p < lo ? lo : p > hi ? hi : p;
+                    x = (float)(0.5 * ((double)ca + p));
+                }
+                diff |= x != v[a];
+                v[a] = x;
+            }
+            if (diff) {
+                changed++;
+                if (!moved[c]) moved[c] = 1, s.moved++;
+            }
+        }
+        s.rounds = round + 1;
+        if (changed == 0) {
+            /* Every flagged vertex is on its centre: only a geometry whose cells are narrower
+             * than a float step gets here (centres of different cells round together). */
+            break;
+        }
+    }
+    for (size_t c = 0; c < nv; c++) {
+        if (!moved[c]) continue;
+        int at = 1;
+        for (int a = 0; a < 3; a++) at &= m->verts[3 * c + a] == centre(g, a, d->cells[3 * c + a]);
+        s.centred += (size_t)at;
+    }
+    if (stats) *stats = s;
+done:
+    free(flags);
+    free(mark);
+    free(moved);
+    return st;
+}
