@@ -3,6 +3,9 @@
 #   make test             build and run the test suite (prints "N passed, N failed")
 #   make check            test suite in release and sanitize configurations
 #   make bench            build the benchmarks (run them from bench/)
+#   make python           the Python package, in place: PYTHONPATH=build/<config>/python
+#   make fuzz             libFuzzer over every tests/fuzz/ harness, FUZZ_SECONDS each (clang;
+#                         docs/fuzzing.md); `make test` replays their corpora without it
 #   make install PREFIX=/usr/local DESTDIR=
 # Sources are discovered by glob: src/<module>/*.c is the library, tools/sdc/*.c the CLI,
 # tests/test_*.c one test program each, bench/*.c one benchmark program each.
@@ -43,6 +46,11 @@ TEST_SRC  := $(sort $(wildcard tests/test_*.c))
 TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 TESTLIB_SRC := $(sort $(wildcard tests/support/*.c))
 TESTLIB_OBJ := $(TESTLIB_SRC:%.c=$(BUILD)/%.o)
+# Fuzz harnesses: tests/fuzz/fuzz_T.c, one per reader. `make test` links each with the replay
+# driver (tests/fuzz/replay.c) as $(BUILD)/tests/fuzz/replay_T, run over its corpus and crashes.
+FUZZ_SRC  := $(sort $(wildcard tests/fuzz/fuzz_*.c))
+FUZZ_TARGETS := $(FUZZ_SRC:tests/fuzz/fuzz_%.c=%)
+REPLAY_BIN := $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz/replay_%)
 BENCH_SRC := $(sort $(wildcard bench/*.c))
 BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 
@@ -51,7 +59,7 @@ SHARED  := $(BUILD)/libsdc.so.$(VERSION)
 PROG    := $(BUILD)/sdc
 PC      := $(BUILD)/sdc.pc
 
-.PHONY: all lib test check bench install clean
+.PHONY: all lib test check bench fuzz install clean python
 .SECONDARY:
 all: lib $(PROG) $(PC)
 lib: $(STATIC) $(SHARED)
@@ -86,6 +94,9 @@ $(PROG): $(TOOL_OBJ) $(STATIC)
 $(BUILD)/tests/%: $(BUILD)/tests/%.o $(TESTLIB_OBJ) $(STATIC)
 	$(CC) -o $@ $< $(TESTLIB_OBJ) $(STATIC) $(LDFLAGS_ALL) $(LIBS)
 
+$(BUILD)/tests/fuzz/replay_%: $(BUILD)/tests/fuzz/fuzz_%.o $(BUILD)/tests/fuzz/replay.o $(STATIC)
+	$(CC) -o $@ $^ $(LDFLAGS_ALL) $(LIBS)
+
 $(BUILD)/bench/%: $(BUILD)/bench/%.o $(STATIC)
 	$(CC) -o $@ $< $(STATIC) $(LDFLAGS_ALL) $(LIBS)
 
@@ -95,14 +106,59 @@ $(PC): sdc.pc.in Makefile
 
 # The test runner: every tests/test_* program prints "N passed, N failed" as its last line;
 # tests/run.sh runs them (and the CLI tests) and prints the total.
-test: $(TEST_BIN) $(PROG)
-	@SDC_BUILD=$(BUILD) sh tests/run.sh $(TEST_BIN)
+test: $(TEST_BIN) $(REPLAY_BIN) $(PROG)
+	@SDC_BUILD=$(BUILD) sh tests/run.sh $(TEST_BIN) $(REPLAY_BIN)
 
 check:
 	$(MAKE) config=release test
 	$(MAKE) config=sanitize test
 
 bench: $(BENCH_BIN) $(PROG)
+
+# The Python package (python/, docs/python.md) built in place against this configuration's
+# static library with Debian's python3 and numpy: import it with PYTHONPATH=$(BUILD)/python.
+# (A sanitize build links ASan and loads only with libasan preloaded.)
+PYTHON  ?= /usr/bin/python3
+python: $(STATIC)
+	cd python && SDC_LIB=$(abspath $(STATIC)) SDC_LDFLAGS="$(filter -fsanitize=%,$(OPT))" \
+	  $(PYTHON) setup.py -q build --build-lib $(abspath $(BUILD))/python \
+	  --build-temp $(abspath $(BUILD))/python-tmp
+
+# libFuzzer (docs/fuzzing.md): the library built with clang into build/fuzz/ (whatever the
+# config), each harness run FUZZ_SECONDS over a scratch copy of its seed corpus; fails on any
+# crash, leak or timeout (the input is left in build/fuzz/artifacts/T/).
+FUZZ_CC      ?= clang
+FUZZ_SECONDS ?= 60
+FUZZ_BUILD   := build/fuzz
+FUZZ_CFLAGS  := -std=c11 -D_POSIX_C_SOURCE=200809L -fopenmp -Iinclude -Isrc $(WARN) -O1 -g \
+                -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,address,undefined \
+                -fno-sanitize-recover=undefined -Wno-pass-failed -Wno-unused-function
+FUZZ_LIB_OBJ := $(LIB_SRC:%.c=$(FUZZ_BUILD)/%.o) $(FUZZ_BUILD)/gen/builtin_models.o
+FUZZ_BIN     := $(FUZZ_TARGETS:%=$(FUZZ_BUILD)/fuzz_%)
+
+$(FUZZ_BUILD)/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) -MMD -MP -c $< -o $@
+
+$(FUZZ_BUILD)/host/bin2c: tools/embed/bin2c.c
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) -std=c11 -O2 $(WARN) -o $@ $<
+
+$(FUZZ_BUILD)/gen/builtin_models.c: $(MODELS) $(FUZZ_BUILD)/host/bin2c Makefile
+	@mkdir -p $(dir $@)
+	$(FUZZ_BUILD)/host/bin2c $@ $(foreach f,$(MODELS),$(basename $(notdir $(f)))=$(f))
+
+$(FUZZ_BUILD)/gen/builtin_models.o: $(FUZZ_BUILD)/gen/builtin_models.c
+	$(FUZZ_CC) $(FUZZ_CFLAGS) -c $< -o $@
+
+$(FUZZ_BUILD)/libsdc.a: $(FUZZ_LIB_OBJ)
+	rm -f $@ && ar rcs $@ $^
+
+$(FUZZ_BUILD)/fuzz_%: $(FUZZ_BUILD)/tests/fuzz/fuzz_%.o $(FUZZ_BUILD)/libsdc.a
+	$(FUZZ_CC) -fsanitize=fuzzer,address,undefined -fopenmp -o $@ $^ -lm
+
+fuzz: $(FUZZ_BIN)
+	@sh tests/fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_SECONDS) $(FUZZ_TARGETS)
 
 install: all
 	install -d $(DESTDIR)$(PREFIX)/include/sdc $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/bin
@@ -118,3 +174,5 @@ clean:
 	rm -rf build
 
 -include $(LIB_OBJ:.o=.d) $(TOOL_OBJ:.o=.d) $(TEST_BIN:=.d) $(BENCH_BIN:=.d) $(TESTLIB_OBJ:.o=.d)
+-include $(FUZZ_SRC:%.c=$(BUILD)/%.d) $(BUILD)/tests/fuzz/replay.d
+-include $(FUZZ_LIB_OBJ:.o=.d) $(FUZZ_SRC:%.c=$(FUZZ_BUILD)/%.d)

@@ -226,6 +226,12 @@ static void test_manifest(void)
           d.line == 2);
     CHECK(sdc_train_manifest_parse(&m, "", 0, NULL, &d) == SDC_ERR_FORMAT);
     CHECK(m.nshapes == 0 && m.shapes == NULL);
+    /* a NUL byte would truncate the field (an id "\0x" read as empty): binary content
+     * (found by tests/fuzz/fuzz_manifest; tests/fuzz/crashes/manifest/nul-in-id.tsv) */
+    const char bad3[] = "id\tsplit\n\0x\ttrain\n";
+    CHECK(sdc_train_manifest_parse(&m, bad3, sizeof bad3 - 1, NULL, &d) == SDC_ERR_FORMAT &&
+          d.line == 2 && d.offset == 9 && strstr(d.msg, "NUL"));
+    CHECK(m.nshapes == 0 && m.shapes == NULL);
 }
 
 /* ---- augmentation ----------------------------------------------------------------------- */
@@ -730,6 +736,25 @@ static void test_train_checkpoint_ranges(void)
     if (!b) return;
     /* layout (docs/training.md): magic 8, version 4, flags 4, 13 u64 fields from offset 16 */
     CHECK(get_le(b + 16, 8) == 2 && get_le(b + 24, 8) == 0 && get_le(b + 32, 8) == 2);
+    /* the in-memory parser: the same fields, views into the buffer, every prefix refused */
+    sdc_train_checkpoint ck;
+    sdc_diag d;
+    CHECK(sdc_train_checkpoint_parse(&ck, b, n, &d) == SDC_OK);
+    CHECK(ck.version == 2 && ck.step == 2 && ck.epoch == 0 && ck.position == 2 &&
+          ck.items == 3 && (ck.rng_inc & 1) && ck.seconds >= 0 && ck.plotted <= ck.step);
+    CHECK(ck.model == b + 16 + 8 * 13 + 8 && ck.model_size == get_le(b + 16 + 8 * 13, 8));
+    CHECK(ck.grid_table == ck.model + ck.model_size + 8 && ck.grid_entries >= ck.items &&
+          ck.grid_table + 24 * ck.grid_entries + 4 == b + n);
+    sdc_nn_model cm = { 0 };
+    CHECK(sdc_nn_model_read_mem(&cm, ck.model, ck.model_size, NULL) == SDC_OK && cm.m);
+    sdc_nn_model_free(&cm);
+    int prefixes_ok = 1;
+    for (size_t k = 0; k < n; k++)
+        if (sdc_train_checkpoint_parse(&ck, b, k, &d) != SDC_ERR_FORMAT || ck.model)
+            prefixes_ok = 0;
+    CHECK(prefixes_ok);
+    CHECK(sdc_train_checkpoint_parse(NULL, b, n, &d) == SDC_ERR_INVALID);
+    CHECK(sdc_train_checkpoint_parse(&ck, NULL, n, &d) == SDC_ERR_INVALID);
     double neg = -1.0;
     uint64_t negbits;
     memcpy(&negbits, &neg, 8);

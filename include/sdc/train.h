@@ -144,7 +144,8 @@ typedef struct sdc_train_manifest {
 /* Parses a tab-separated manifest with a header row naming the columns: `id` and `split` are
  * required; `mesh` and `grid_N` (N = cells per axis) are used when present, any other column
  * is ignored. Relative paths are resolved against base_dir (may be NULL: kept as they are);
- * empty fields mean "none". On failure *m is zeroed. Free with sdc_train_manifest_free. */
+ * empty fields mean "none". A NUL byte anywhere (binary content) is SDC_ERR_FORMAT. On
+ * failure *m is zeroed. Free with sdc_train_manifest_free. */
 sdc_status sdc_train_manifest_parse(sdc_train_manifest *m, const char *text, size_t len,
                                     const char *base_dir, sdc_diag *diag);
 /* Reads the file; paths are relative to its directory. */
@@ -255,6 +256,40 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
                          const sdc_train_config *cfg, int resume, int threads,
                          const sdc_train_hooks *hooks, sdc_train_result *result,
                          sdc_diag *diag);
+
+/* ---- Checkpoint files (checkpoint.sdct; the layout is in docs/training.md) --------------- */
+
+/* A checkpoint's header fields as stored, and views of its model and grid table into the
+ * parsed buffer (valid while that buffer is). The fields are not range-checked here: what is
+ * in range depends on the run (epochs, items), which sdc_train_run checks on resume. */
+typedef struct sdc_train_checkpoint {
+    uint32_t version;          /* 1 (no grid table) or 2 */
+    uint64_t step;             /* steps done in all */
+    uint64_t epoch;            /* current epoch, 0-based */
+    uint64_t position;         /* items done in this epoch's order */
+    uint64_t rng_state, rng_inc; /* the step RNG (PCG32) */
+    double seconds;            /* training seconds so far (any bits: NaN possible) */
+    uint64_t log_bytes, val_bytes; /* lengths of log.csv and val.csv */
+    uint64_t items_hash, items; /* hash and count of the training items */
+    uint64_t run_hash, seed;   /* hash of the run-defining configuration; its seed */
+    uint64_t plotted;          /* training steps in the loss plot */
+    const unsigned char *model; /* the model file with optimiser state (model_size bytes;
+                                 * sdc_nn_model_read_mem reads it) */
+    size_t model_size;
+    const unsigned char *grid_table; /* version 2: grid_entries entries of 24 bytes, each u64
+                                      * key, u64 file size, u64 content hash (little-endian);
+                                      * NULL for version 1 */
+    size_t grid_entries;
+} sdc_train_checkpoint;
+
+/* Parses a checkpoint file's bytes: magic, version (1 or 2, flags 0), exact length (the model
+ * and grid table sizes against the buffer) and CRC-32; then fills *ck. Safe for untrusted
+ * input; allocates nothing (ck points into data). Errors: SDC_ERR_FORMAT (not a checkpoint,
+ * truncated or padded, CRC mismatch), SDC_ERR_UNSUPPORTED (another version or non-zero flags),
+ * SDC_ERR_INVALID (NULL arguments); on failure *ck is zeroed and diag says why. sdc_train_run
+ * reads dir/checkpoint.sdct with this on resume, the messages prefixed with the path. */
+sdc_status sdc_train_checkpoint_parse(sdc_train_checkpoint *ck, const void *data, size_t size,
+                                      sdc_diag *diag);
 
 /* ---- PNG plot --------------------------------------------------------------------------- */
 

@@ -82,6 +82,14 @@ sdc_status sdc_train_manifest_parse(sdc_train_manifest *m, const char *text, siz
         const char *le = e;
         if (le > p && le[-1] == '\r') le--;
         line++;
+        /* a NUL would cut a field short once it is a C string: binary content, refused */
+        const char *nul = memchr(p, 0, (size_t)(e - p));
+        if (nul) {
+            st = sdc__fail(diag, SDC_ERR_FORMAT, line, (long long)(nul - text),
+                           "NUL byte at offset %lld: binary content, not a text manifest",
+                           (long long)(nul - text));
+            goto fail;
+        }
         if (le == p) goto next; /* blank line */
         int n = split_tabs(p, le, fields, lens);
         if (ncols == 0) { /* header */

@@ -832,7 +832,7 @@ static sdc_status validate(session *S, sdc_train_event *ev)
         sdc_eval_options eo;
         eval_opts(S, &eo, have_gt);
         sdc_eval_result r;
-        sdc_sdc_options so = { 0.0f, S->threads, 0, 0.0 };
+        sdc_sdc_options so = { 0.0f, S->threads, 0, 0.0, 0.0, 0.0, 0.0, 0.0 };
         st = sdc_dual_build(g, 0.0f, S->threads, &d);
         /* the mesh `sdc mesh --model` would give (the test-time eps margin included) */
         if (!st && d.nquads) st = sdc_sdc_extract(g, &S->model, &so, &pred, NULL);
@@ -985,22 +985,21 @@ static sdc_status write_checkpoint(session *S)
     return st;
 }
 
-/* Checks the grid files against the checkpoint's table (t: the count, then the entries):
- * every training item at its index, every val item found by key (a val item the checkpoint
- * did not have, e.g. a larger val_max, is not checked). */
-static sdc_status check_grid_table(session *S, const unsigned char *t)
+/* Checks the grid files against the checkpoint's table (t: its m entries): every training
+ * item at its index, every val item found by key (a val item the checkpoint did not have,
+ * e.g. a larger val_max, is not checked). */
+static sdc_status check_grid_table(session *S, const unsigned char *t, uint64_t m)
 {
-    uint64_t m = get_u64(t);
     for (size_t i = 0; i < S->ntrain + S->nval; i++) {
         int is_val = i >= S->ntrain;
         const item *it = is_val ? &S->val[i - S->ntrain] : &S->train[i];
         uint64_t key = item_key(S, it, is_val);
         const unsigned char *e = NULL;
         if (!is_val) {
-            if (i < m && get_u64(t + 8 + CKPT_ENTRY * i) == key) e = t + 8 + CKPT_ENTRY * i;
+            if (i < m && get_u64(t + CKPT_ENTRY * i) == key) e = t + CKPT_ENTRY * i;
         } else {
             for (uint64_t j = S->ntrain; j < m && !e; j++)
-                if (get_u64(t + 8 + CKPT_ENTRY * j) == key) e = t + 8 + CKPT_ENTRY * j;
+                if (get_u64(t + CKPT_ENTRY * j) == key) e = t + CKPT_ENTRY * j;
             if (!e) continue;
         }
         const char *id = S->man.shapes[it->shape].id;
@@ -1033,62 +1032,62 @@ static sdc_status bad_field(session *S, const char *name, uint64_t v, const char
                      S->path_ckpt, name, (unsigned long long)v, (long long)v, why);
 }
 
-/* The range checks of the header fields f (after the CRC, the items and configuration checks,
+/* The range checks of the header fields (after the CRC, the items and configuration checks,
  * before any is used). step = epoch * items + position always holds: the loop advances step
  * and position together and the position returns to 0 when the epoch advances. */
-static sdc_status check_fields(session *S, const uint64_t *f)
+static sdc_status check_fields(session *S, const sdc_train_checkpoint *ck)
 {
     char why[160];
     const uint64_t smax = (uint64_t)INT64_MAX, items = (uint64_t)S->ntrain;
-    if (f[1] > (uint64_t)S->cfg.epochs) {
+    if (ck->epoch > (uint64_t)S->cfg.epochs) {
         snprintf(why, sizeof why, "the epoch must be 0..%ld (epochs)%s", S->cfg.epochs,
-                 f[1] <= smax ? "; raise --epochs to continue past the checkpoint" : "");
-        return bad_field(S, "epoch", f[1], why);
+                 ck->epoch <= smax ? "; raise --epochs to continue past the checkpoint" : "");
+        return bad_field(S, "epoch", ck->epoch, why);
     }
-    if (f[2] > items) {
+    if (ck->position > items) {
         snprintf(why, sizeof why, "the position in the epoch must be 0..%llu (items per epoch)",
                  (unsigned long long)items);
-        return bad_field(S, "position", f[2], why);
+        return bad_field(S, "position", ck->position, why);
     }
-    if (f[0] > smax) return bad_field(S, "step", f[0], "negative or beyond 2^63-1");
-    int overflow = items && f[1] > (smax - f[2]) / items;
-    uint64_t want = overflow ? 0 : f[1] * items + f[2];
-    if (overflow || f[0] != want) {
+    if (ck->step > smax) return bad_field(S, "step", ck->step, "negative or beyond 2^63-1");
+    int overflow = items && ck->epoch > (smax - ck->position) / items;
+    uint64_t want = overflow ? 0 : ck->epoch * items + ck->position;
+    if (overflow || ck->step != want) {
         snprintf(why, sizeof why, "epoch %llu x %llu items + position %llu gives step %llu",
-                 (unsigned long long)f[1], (unsigned long long)items, (unsigned long long)f[2],
-                 (unsigned long long)want);
-        return bad_field(S, "step", f[0], why);
+                 (unsigned long long)ck->epoch, (unsigned long long)items,
+                 (unsigned long long)ck->position, (unsigned long long)want);
+        return bad_field(S, "step", ck->step, why);
     }
-    if (!(f[4] & 1)) return bad_field(S, "rng increment", f[4], "a PCG32 increment is odd");
-    double secs;
-    memcpy(&secs, &f[5], 8);
-    if (!isfinite(secs) || secs < 0) {
-        snprintf(why, sizeof why, "%g s is not a finite non-negative time", secs);
-        return bad_field(S, "seconds", f[5], why);
+    if (!(ck->rng_inc & 1))
+        return bad_field(S, "rng increment", ck->rng_inc, "a PCG32 increment is odd");
+    if (!isfinite(ck->seconds) || ck->seconds < 0) {
+        uint64_t bits;
+        memcpy(&bits, &ck->seconds, 8);
+        snprintf(why, sizeof why, "%g s is not a finite non-negative time", ck->seconds);
+        return bad_field(S, "seconds", bits, why);
     }
-    if (f[6] > smax) return bad_field(S, "log.csv length", f[6], "beyond 2^63-1");
-    if (f[7] > smax) return bad_field(S, "val.csv length", f[7], "beyond 2^63-1");
-    if (f[12] > f[0]) return bad_field(S, "plotted steps", f[12], "more than the steps done");
+    if (ck->log_bytes > smax)
+        return bad_field(S, "log.csv length", ck->log_bytes, "beyond 2^63-1");
+    if (ck->val_bytes > smax)
+        return bad_field(S, "val.csv length", ck->val_bytes, "beyond 2^63-1");
+    if (ck->plotted > ck->step)
+        return bad_field(S, "plotted steps", ck->plotted, "more than the steps done");
     return SDC_OK;
 }
 
-static sdc_status read_checkpoint(session *S, uint64_t *log_bytes, uint64_t *val_bytes)
+sdc_status sdc_train_checkpoint_parse(sdc_train_checkpoint *ck, const void *data, size_t size,
+                                      sdc_diag *diag)
 {
-    unsigned char *b = NULL;
-    size_t n = 0;
-    sdc_status st = sdc_read_file(S->path_ckpt, (size_t)1 << 31, &b, &n, S->diag);
-    if (st) return st;
-    st = SDC_ERR_FORMAT;
-    if (n < CKPT_HEAD + 4 || memcmp(b, CKPT_MAGIC, 8) != 0) {
-        sdc__fail(S->diag, st, 0, 0, "%s: not an sdc training checkpoint", S->path_ckpt);
-        goto out;
-    }
+    if (!ck) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "NULL argument");
+    memset(ck, 0, sizeof *ck);
+    if (!data && size) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "NULL argument");
+    const unsigned char *b = data;
+    size_t n = size;
+    if (n < CKPT_HEAD + 4 || memcmp(b, CKPT_MAGIC, 8) != 0)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, 0, "not an sdc training checkpoint");
     uint32_t version = get_u32(b + 8);
-    if ((version != 1 && version != CKPT_VERSION) || get_u32(b + 12) != 0) {
-        st = sdc__fail(S->diag, SDC_ERR_UNSUPPORTED, 0, 8, "%s: checkpoint version %u",
-                       S->path_ckpt, version);
-        goto out;
-    }
+    if ((version != 1 && version != CKPT_VERSION) || get_u32(b + 12) != 0)
+        return sdc__fail(diag, SDC_ERR_UNSUPPORTED, 0, 8, "checkpoint version %u", version);
     uint64_t mlen = get_u64(b + 16 + 8 * CKPT_FIELDS);
     size_t body = n - CKPT_HEAD - 4; /* the model, then (version 2) the grid table */
     int sized = mlen <= body;
@@ -1098,52 +1097,84 @@ static sdc_status read_checkpoint(session *S, uint64_t *log_bytes, uint64_t *val
         sized = rest >= 8 && (rest - 8) % CKPT_ENTRY == 0 &&
                 get_u64(b + CKPT_HEAD + mlen) == (rest - 8) / CKPT_ENTRY;
     }
-    if (!sized) {
-        sdc__fail(S->diag, st, 0, (long long)n, "%s: truncated or padded checkpoint",
-                  S->path_ckpt);
-        goto out;
-    }
-    if (sdc__crc32(0, b, n - 4) != get_u32(b + n - 4)) {
-        sdc__fail(S->diag, st, 0, (long long)n - 4, "%s: checkpoint CRC mismatch", S->path_ckpt);
-        goto out;
-    }
+    if (!sized)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)n,
+                         "truncated or padded checkpoint");
+    if (sdc__crc32(0, b, n - 4) != get_u32(b + n - 4))
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)n - 4, "checkpoint CRC mismatch");
     uint64_t f[CKPT_FIELDS];
     for (int i = 0; i < CKPT_FIELDS; i++) f[i] = get_u64(b + 16 + 8 * i);
-    if (f[8] != S->items_hash || f[9] != (uint64_t)S->ntrain) {
+    ck->version = version;
+    ck->step = f[0];
+    ck->epoch = f[1];
+    ck->position = f[2];
+    ck->rng_state = f[3];
+    ck->rng_inc = f[4];
+    memcpy(&ck->seconds, &f[5], 8);
+    ck->log_bytes = f[6];
+    ck->val_bytes = f[7];
+    ck->items_hash = f[8];
+    ck->items = f[9];
+    ck->run_hash = f[10];
+    ck->seed = f[11];
+    ck->plotted = f[12];
+    ck->model = b + CKPT_HEAD;
+    ck->model_size = (size_t)mlen;
+    if (version >= 2) {
+        ck->grid_table = b + CKPT_HEAD + mlen + 8;
+        ck->grid_entries = (size_t)get_u64(b + CKPT_HEAD + mlen);
+    }
+    return SDC_OK;
+}
+
+static sdc_status read_checkpoint(session *S, uint64_t *log_bytes, uint64_t *val_bytes)
+{
+    unsigned char *b = NULL;
+    size_t n = 0;
+    sdc_status st = sdc_read_file(S->path_ckpt, (size_t)1 << 31, &b, &n, S->diag);
+    if (st) return st;
+    sdc_train_checkpoint ck;
+    sdc_diag d = { { 0 }, 0, -1 };
+    st = sdc_train_checkpoint_parse(&ck, b, n, &d);
+    if (st) {
+        sdc__fail(S->diag, st, d.line, d.offset, "%s: %s", S->path_ckpt, d.msg);
+        goto out;
+    }
+    if (ck.items_hash != S->items_hash || ck.items != (uint64_t)S->ntrain) {
         st = sdc__fail(S->diag, SDC_ERR_INVALID, 0, -1,
                        "the training set differs from the checkpoint's (%llu items then, %zu "
                        "now): resume needs the same manifest, files and max_shapes",
-                       (unsigned long long)f[9], S->ntrain);
+                       (unsigned long long)ck.items, S->ntrain);
         goto out;
     }
-    if (f[10] != S->run_hash || f[11] != S->cfg.seed) {
+    if (ck.run_hash != S->run_hash || ck.seed != S->cfg.seed) {
         st = sdc__fail(S->diag, SDC_ERR_INVALID, 0, -1,
                        "the configuration differs from the checkpoint's run (only epochs, "
                        "max_steps, checkpoint_*, val_* and cache_mb may change on resume)");
         goto out;
     }
-    if ((st = check_fields(S, f))) goto out;
-    if (version >= 2) {
-        if ((st = check_grid_table(S, b + CKPT_HEAD + mlen))) goto out;
+    if ((st = check_fields(S, &ck))) goto out;
+    if (ck.version >= 2) {
+        if ((st = check_grid_table(S, ck.grid_table, ck.grid_entries))) goto out;
     } else {
         warn(S, "%s: a version 1 checkpoint has no grid file hashes: changed grid files are not "
                 "detected on this resume (the next checkpoint has them)", S->path_ckpt);
     }
     sdc_nn_model_free(&S->model);
-    st = sdc_nn_model_read_mem(&S->model, b + CKPT_HEAD, (size_t)mlen, S->diag);
+    st = sdc_nn_model_read_mem(&S->model, ck.model, ck.model_size, S->diag);
     if (st) goto out;
     if (!S->model.m) {
         st = sdc__fail(S->diag, SDC_ERR_FORMAT, 0, -1, "checkpoint model lacks Adam state");
         goto out;
     }
-    S->step = (long long)f[0];
-    S->epoch = (long)f[1];
-    S->pos = (size_t)f[2];
-    S->rng.state = f[3];
-    S->rng.inc = f[4];
-    memcpy(&S->seconds_before, &f[5], 8);
-    *log_bytes = f[6];
-    *val_bytes = f[7];
+    S->step = (long long)ck.step;
+    S->epoch = (long)ck.epoch;
+    S->pos = (size_t)ck.position;
+    S->rng.state = ck.rng_state;
+    S->rng.inc = ck.rng_inc;
+    S->seconds_before = ck.seconds;
+    *log_bytes = ck.log_bytes;
+    *val_bytes = ck.val_bytes;
     st = SDC_OK;
 out:
     free(b);

@@ -1,0 +1,13 @@
+/* libFuzzer harness: the .npy grid reader (sdc_grid_read_npy_mem). */
+#include "sdc/grid.h"
+#include "fuzz.h"
+#include "fuzz_grid.h"
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    sdc_grid g = { 0 };
+    sdc_diag diag;
+    if (sdc_grid_read_npy_mem(&g, data, size, &diag) == SDC_OK) fuzz_use_grid(&g);
+    sdc_grid_free(&g);
+    return 0;
+}

@@ -1,0 +1,10 @@
+/* libFuzzer harness: the STL mesh reader (sdc_mesh_read_stl_mem). */
+#include "sdc/mesh.h"
+#include "fuzz.h"
+#include "fuzz_mesh.h"
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    FUZZ_MESH_BODY(sdc_mesh_read_stl_mem);
+    return 0;
+}
