@@ -22,17 +22,32 @@ for m in sdc ndc mc dc; do
     expect 0 "$SDC" mesh "$T/sdf.sdf" -o "$T/o.obj" --method $m; lacks "warning"
     expect 0 "$SDC" mesh "$T/pos.sdf" -o "$T/o.obj" --method $m
     says "warning: .*pos.sdf: the grid looks inside out"; says "100.0% of its boundary nodes"
-    says "negate the field"; says "--inside positive"; says "level 0.5"
+    says "use --inside positive"; says "level 0.5"
     expect 0 "$SDC" mesh "$T/pos.sdf" -o "$T/o.obj" --method $m --quiet; lacks "warning"
     expect 0 "$SDC" mesh "$T/occ.sdf" -o "$T/o.obj" --method $m --level 0.5
     says "looks inside out"
     expect 0 "$SDC" mesh "$T/occ.sdf" -o "$T/o.obj" --method $m
-    says "looks like an occupancy or density grid"; says "--level -0.5"; lacks "inside out"
+    says "looks like an occupancy or density grid"; says "--inside positive --level 0.5"
+    lacks "inside out"
     expect 0 "$SDC" mesh "$T/occ.sdf" -o "$T/o.obj" --method $m --quiet; lacks "occupancy"
 done
-# The warning's advice works: the negated occupancy grid at --level -0.5 meshes quietly.
+# The warning's advice works: the negated occupancy grid at --level -0.5 meshes quietly, and
+# --inside positive --level 0.5 gives the same mesh from the grid itself, for every method; a
+# positive-inside SDF with --inside positive is the SDF's mesh.
 awk 'NR <= 3 { print; next } { print -$1 }' "$T/occ.sdf" >"$T/neg.sdf"
-expect 0 "$SDC" mesh "$T/neg.sdf" -o "$T/o.obj" --level -0.5; lacks "warning"; says "triangles"
+for m in sdc ndc mc dc; do
+    expect 0 "$SDC" mesh "$T/neg.sdf" -o "$T/neg.obj" --level -0.5 --method $m; lacks "warning"
+    says "triangles"
+    expect 0 "$SDC" mesh "$T/occ.sdf" -o "$T/occp.obj" --inside positive --level 0.5 --method $m
+    lacks "warning"; same "$T/neg.obj" "$T/occp.obj"
+    expect 0 "$SDC" mesh "$T/sdf.sdf" -o "$T/a.obj" --method $m
+    expect 0 "$SDC" mesh "$T/pos.sdf" -o "$T/b.obj" --inside positive --method $m; lacks "warning"
+    same "$T/a.obj" "$T/b.obj"
+    expect 0 "$SDC" mesh "$T/sdf.sdf" -o "$T/c.obj" --inside negative --method $m
+    same "$T/a.obj" "$T/c.obj"
+done
+expect 2 "$SDC" mesh "$T/sdf.sdf" -o "$T/o.obj" --inside up; says "--inside needs"
+expect 2 "$SDC" mesh "$T/sdf.sdf" -o "$T/o.obj" --inside; says "--inside needs"
 
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

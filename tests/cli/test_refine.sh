@@ -11,8 +11,11 @@ expect 0 "$SDC" mesh "$T/s.npy" -o "$T/a.ply" --refine 8; says "refined 8 steps"
 expect 0 "$SDC" mesh "$T/s.npy" -o "$T/b.ply" --refine 8 --threads 1
 expect 0 "$SDC" mesh "$T/s.npy" -o "$T/c.ply" --refine 8 --threads 2
 if cmp -s "$T/b.ply" "$T/c.ply"; then ok; else bad "refined mesh differs between 1 and 2 threads"; fi
-expect 0 "$SDC" mesh "$T/s.npy" -o "$T/d.ply"
-if cmp -s "$T/a.ply" "$T/d.ply"; then bad "refinement changed nothing"; else ok; fi
+# (without the gate: on this sphere the gated start is already at the loss's floor, and
+# refinement keeps the best iterate, the start included)
+expect 0 "$SDC" mesh "$T/s.npy" -o "$T/a0.ply" --refine 8 --gate off
+expect 0 "$SDC" mesh "$T/s.npy" -o "$T/d.ply" --gate off
+if cmp -s "$T/a0.ply" "$T/d.ply"; then bad "refinement changed nothing"; else ok; fi
 expect 0 "$SDC" mesh "$T/s.npy" -o "$T/e.ply" --refine --refine-lr 0.01; says "refined 30 steps"
 expect 0 "$SDC" mesh "$T/s.npy" -o "$T/f.ply" --method ndc --refine 4; says "refined 4 steps"
 # noisy: refinement would fit the noise, so it is skipped with a warning unless forced

@@ -253,6 +253,38 @@ static int read_sidecar_bounds(const char *path, double lo[3], double hi[3])
     return ok;
 }
 
+int cli_read_sidecar_transform(const char *path, sdc_sdf_transform *xf)
+{
+    char side[4096];
+    if (snprintf(side, sizeof side, "%s.json", path) >= (int)sizeof side) {
+        cli_error("%s: path too long", path);
+        return -1;
+    }
+    unsigned char *data;
+    size_t size;
+    sdc_diag d = { { 0 }, 0, -1 };
+    if (sdc_read_file(side, 1 << 20, &data, &size, &d) != SDC_OK) {
+        cli_error("--to-source needs %s (the sidecar 'sdc sdf' writes beside its grid, with the "
+                  "normalisation it applied): %s", side, d.msg);
+        return -1;
+    }
+    const char *text = (const char *)data, *s = strstr(text, "\"scale\""),
+               *t = strstr(text, "\"translate\"");
+    double sc = 0.0, tr[3] = { 0.0, 0.0, 0.0 };
+    int ok = s && t && sscanf(s, "\"scale\" : %lf", &sc) == 1 &&
+             sscanf(t, "\"translate\" : [ %lf , %lf , %lf ]", &tr[0], &tr[1], &tr[2]) == 3 &&
+             isfinite(sc) && sc > 0.0 && isfinite(tr[0]) && isfinite(tr[1]) && isfinite(tr[2]);
+    free(data);
+    if (!ok) {
+        cli_error("%s: no usable \"scale\" and \"translate\" (a positive scale and three finite "
+                  "numbers) for --to-source", side);
+        return -1;
+    }
+    xf->scale = sc;
+    for (int a = 0; a < 3; a++) xf->translate[a] = tr[a];
+    return 0;
+}
+
 int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double *hi,
                   int *from_sidecar)
 {

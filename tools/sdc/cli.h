@@ -71,6 +71,9 @@ int cli_parse_bounds(char **argv, int argc, int i, double lo[3], double hi[3]);
  * `sdc sdf` writes (*from_sidecar = 1); else NDC's [-0.5,0.5]^3. from_sidecar may be NULL.
  * A geometry sdc_grid_check_geometry refuses (e.g. bounds whose spacing for this node count
  * is below FLT_MIN) is an error naming the axis and the numbers. */
+/* The transform x' = scale x + translate of the sidecar PATH.json ('sdc sdf'), for
+ * --to-source; prints the error and returns -1 without one. */
+int cli_read_sidecar_transform(const char *path, sdc_sdf_transform *xf);
 int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double *hi,
                   int *from_sidecar);
 /* Reads a mesh file (sdc_mesh_read), printing the error on failure: 0, or -1. */

@@ -144,6 +144,7 @@ typedef struct eval_cfg {
     sdc_vertex_offset_options vo;   /* radius 0: one cell, else the LSD-P cell */
     double cell;                    /* prediction's cell in its coordinates; 0 unknown */
     size_t ncol;                    /* NCOL, or NCOL + NVOFF */
+    int warn_frame;                 /* print the partial-overlap warning (single pair) */
 } eval_cfg;
 
 /* The voff values (output units) of vr; cell_eval is the cell in the evaluation frame (NaN if
@@ -255,6 +256,74 @@ typedef struct pair {
 
 /* Evaluates one pair: 0 and v filled (cfg->ncol values; vr too with --vertex-offsets), or -1
  * with why (a message). */
+/* Bounding box of the referenced vertices (lo > hi when there are none). */
+static void mesh_box(const sdc_mesh *m, double lo[3], double hi[3])
+{
+    for (int a = 0; a < 3; a++) lo[a] = INFINITY, hi[a] = -INFINITY;
+    for (size_t t = 0; t < 3 * m->nt; t++) {
+        const float *v = m->verts + 3 * (size_t)m->tris[t];
+        for (int a = 0; a < 3; a++) {
+            if (v[a] < lo[a]) lo[a] = v[a];
+            if (v[a] > hi[a]) hi[a] = v[a];
+        }
+    }
+}
+
+/* The two meshes must share a frame (issue 12): in the frame of the measurement (the GT mapped
+ * as --normalize sdf maps it, else as it is; diag maps both alike), disjoint bounding boxes
+ * are refused (every metric would only measure the offset); boxes that share less than a
+ * quarter of the smaller one's extent along some axis, or whose diagonals differ by more than
+ * 1.5x, get a warning. Returns -1 with why set
+ * when refused. */
+static int frame_check(const sdc_mesh *p, const sdc_mesh *g, const sdc_eval_options *o,
+                       const char *pred_path, const char *gt_path, int warn, char *why,
+                       size_t nwhy)
+{
+    double plo[3], phi[3], glo[3], ghi[3];
+    mesh_box(p, plo, phi);
+    mesh_box(g, glo, ghi);
+    if (!(plo[0] <= phi[0]) || !(glo[0] <= ghi[0])) return 0; /* an empty mesh: sdc_eval says */
+    if (o->normalize == SDC_EVAL_NORMALIZE_GT_SDF) {
+        sdc_sdf_transform xf;
+        if (sdc_sdf_normalize(g, o->margin > 0 ? o->margin : 1.0 / 32.0, &xf, NULL)) return 0;
+        for (int a = 0; a < 3; a++) {
+            glo[a] = xf.scale * glo[a] + xf.translate[a];
+            ghi[a] = xf.scale * ghi[a] + xf.translate[a];
+        }
+    }
+    double worst = 1.0;
+    for (int a = 0; a < 3; a++) {
+        double ov = fmin(phi[a], ghi[a]) - fmax(plo[a], glo[a]);
+        double ext = fmin(phi[a] - plo[a], ghi[a] - glo[a]);
+        double f = ext > 0.0 ? ov / ext : (ov >= 0.0 ? 1.0 : -1.0);
+        if (f < worst) worst = f;
+    }
+    const char *hint = o->normalize == SDC_EVAL_NORMALIZE_GT_SDF
+                           ? "the prediction is not in the frame 'sdc sdf' normalises the GT to"
+                           : "a mesh of 'sdc mesh' is in the grid's (normalised) frame: pass "
+                             "--normalize sdf, or mesh with --to-source";
+    if (worst < 0.0) {
+        snprintf(why, nwhy, "%s and %s do not overlap (boxes [%.4g %.4g %.4g]-[%.4g %.4g %.4g] and "
+                 "[%.4g %.4g %.4g]-[%.4g %.4g %.4g] in the measured frame): %s",
+                 pred_path, gt_path, plo[0], plo[1], plo[2], phi[0], phi[1], phi[2], glo[0],
+                 glo[1], glo[2], ghi[0], ghi[1], ghi[2], hint);
+        return -1;
+    }
+    double dp = 0.0, dg = 0.0;
+    for (int a = 0; a < 3; a++) {
+        dp += (phi[a] - plo[a]) * (phi[a] - plo[a]);
+        dg += (ghi[a] - glo[a]) * (ghi[a] - glo[a]);
+    }
+    double ratio = dp > 0.0 && dg > 0.0 ? sqrt(fmax(dp / dg, dg / dp)) : 1.0;
+    if (warn && worst < 0.25)
+        fprintf(stderr, "sdc: warning: %s and %s overlap by only %.0f%% along one axis: are they "
+                        "in the same frame? (%s)\n", pred_path, gt_path, 100.0 * worst, hint);
+    else if (warn && ratio > 1.5)
+        fprintf(stderr, "sdc: warning: the bounding boxes of %s and %s differ %.1fx in size: are "
+                        "they in the same frame? (%s)\n", pred_path, gt_path, ratio, hint);
+    return 0;
+}
+
 static int eval_pair(const char *pred_path, const char *gt_path, const eval_cfg *cfg,
                      sdc_eval_result *r, sdc_vertex_offset_result *vr, double *v, char *why,
                      size_t nwhy)
@@ -274,6 +343,7 @@ static int eval_pair(const char *pred_path, const char *gt_path, const eval_cfg 
         cli_status_message(why, nwhy, gt_path, st, &d);
         goto done;
     }
+    if (frame_check(&p, &g, o, pred_path, gt_path, cfg->warn_frame, why, nwhy)) goto done;
     memset(&d, 0, sizeof d);
     st = sdc_eval(&p, &g, o, r, &d);
     double cell_eval = NAN;
@@ -339,8 +409,11 @@ static void print_text(const char *pred, const char *gt, const eval_cfg *cfg,
                        const double *v)
 {
     const sdc_eval_options *o = &cfg->o;
-    printf("%s vs %s (%zu samples per mesh, seed %llu)\n", pred, gt, r->samples,
-           (unsigned long long)o->seed);
+    printf("%s vs %s (%zu samples per mesh, seed %llu; frame: %s)\n", pred, gt, r->samples,
+           (unsigned long long)o->seed,
+           o->normalize == SDC_EVAL_NORMALIZE_GT_SDF ? "the GT normalised as 'sdc sdf' does"
+           : o->normalize == SDC_EVAL_NORMALIZE_GT_DIAG ? "both scaled to the GT's unit diagonal"
+                                                        : "the meshes' own coordinates");
     for (size_t c = 0; c < NCOL; c++) {
         char buf[64];
         fmt_value(buf, sizeof buf, &columns[c], v[c]);
@@ -849,6 +922,7 @@ int cmd_eval(int argc, char **argv)
     cli_progress_init(&bar, "eval", quiet);
     cfg.o.progress = cli_progress_cb;
     cfg.o.progress_user = &bar;
+    cfg.warn_frame = 1;
     int failed = eval_pair(pos[0], pos[1], &cfg, &r, &vr, val, why, sizeof why);
     cli_progress_end(&bar);
     if (failed) {

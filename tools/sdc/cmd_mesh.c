@@ -29,7 +29,8 @@ static void mesh_usage(FILE *f)
 {
     fprintf(f,
             "usage: sdc mesh IN -o OUT [--method sdc|ndc|mc|dc] [--model FILE] [--level L] [--clamp] [--refine [N]]\n"
-            "                [--gate LO:HI|off] [--no-self-intersections]\n"
+            "                [--inside negative|positive] [--to-source] [--gate LO:HI|off]\n"
+            "                [--no-self-intersections]\n"
             "                [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX] [--threads N] [--quiet]\n"
             "\n"
             "Meshes the level set of a signed distance grid (negative inside).\n"
@@ -43,6 +44,11 @@ static void mesh_usage(FILE *f)
             "  --model FILE    sdc/ndc: another vertex network (model file, docs/model-format.md;\n"
             "                  a sigmoid or residual head meshes as SDC, a linear head as NDC)\n"
             "  --level L       iso-level [default: 0]\n"
+            "  --inside S      negative: values below the level are inside (an SDF) [default];\n"
+            "                  positive: values above it are (a positive-inside SDF; an\n"
+            "                  occupancy or density grid with --level 0.5)\n"
+            "  --to-source     write the mesh in the source mesh's coordinates, undoing the\n"
+            "                  normalisation recorded in IN.json by 'sdc sdf' (docs/conventions.md)\n"
             "  --clamp         dc only: keep every vertex inside its cell\n"
             "  --gate LO:HI    sdc: where the Hermite normals of a cell spread by less than HI\n"
             "                  degrees (and its SDF gradients have length 1), blend the network's\n"
@@ -119,16 +125,13 @@ static void orientation_warning(const char *in, const sdc_grid *g, double level)
         fprintf(stderr, "sdc: warning: %s: all values lie in [0, 1] and the level is 0: this looks "
                         "like an occupancy or density grid, which has no node inside (value < 0) "
                         "here; it needs level 0.5 with inside = above the level, and sdc takes "
-                        "values below the level as inside: mesh the negated field at --level -0.5 "
-                        "(a future --inside positive will do it)\n", in);
+                        "values below the level as inside: use --inside positive --level 0.5\n", in);
     else if (o.inside_out)
         fprintf(stderr, "sdc: warning: %s: the grid looks inside out: %.1f%% of its boundary "
                         "nodes are inside (value < level %g) while interior nodes are outside; "
                         "sdc takes values below the level as inside, so a positive-inside SDF or "
-                        "an occupancy/density grid is meshed inside out: negate the field and the "
-                        "level (a future --inside positive will do it); a 0/1 occupancy or "
-                        "density grid needs level 0.5 with inside = above it: the negated field "
-                        "at --level -0.5\n", in,
+                        "an occupancy/density grid is meshed inside out: use --inside positive "
+                        "(a 0/1 occupancy or density grid also needs --level 0.5)\n", in,
                 100.0 * (double)o.boundary_inside / (double)o.boundary, level);
 }
 
@@ -141,7 +144,7 @@ int cmd_mesh(int argc, char **argv)
     long refine = 0;
     double refine_lr = 0.0;
     double gate_lo = SDC_SDC_GATE_LO, gate_hi = SDC_SDC_GATE_HI;
-    int gate_set = 0, no_si = 0;
+    int gate_set = 0, no_si = 0, inside_positive = 0, to_source = 0;
     int refine_noisy = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -161,6 +164,16 @@ int cmd_mesh(int argc, char **argv)
                 cli_error("--level needs a finite decimal number (such as 0.25 or -1e-3)");
                 return 2;
             }
+        } else if (strcmp(a, "--inside") == 0) {
+            if (++i < argc && strcmp(argv[i], "positive") == 0) inside_positive = 1;
+            else if (i < argc && strcmp(argv[i], "negative") == 0) inside_positive = 0;
+            else {
+                cli_error("--inside needs 'negative' (an SDF: value < level is inside) or "
+                          "'positive' (a positive-inside SDF, an occupancy or density grid)");
+                return 2;
+            }
+        } else if (strcmp(a, "--to-source") == 0) {
+            to_source = 1;
         } else if (strcmp(a, "--clamp") == 0) {
             clamp = 1;
         } else if (strcmp(a, "--refine") == 0) {
@@ -259,7 +272,19 @@ int cmd_mesh(int argc, char **argv)
     }
     sdc_grid g;
     if (cli_read_grid(in, &g, have_bounds ? lo : NULL, have_bounds ? hi : NULL, NULL)) return 1;
-    if (!quiet) orientation_warning(in, &g, level);
+    if (inside_positive) {
+        /* value > level is inside: mesh -value at -level, the same surface with the meshers'
+         * convention (and outward normals); the learned methods see the negated distances. */
+        size_t nn = g.nx * g.ny * g.nz;
+        for (size_t k = 0; k < nn; k++) g.values[k] = -g.values[k];
+        level = -level;
+    }
+    sdc_sdf_transform src_xf = { 1.0, { 0.0, 0.0, 0.0 } };
+    if (to_source && cli_read_sidecar_transform(in, &src_xf)) {
+        sdc_grid_free(&g);
+        return 1;
+    }
+    if (!quiet && !inside_positive) orientation_warning(in, &g, level);
     sdc_nn_model model = { 0 };
     const char *builtin = is_ndc ? "ndc-default" : "sdc-default";
     if (refine && is_sdc) {
@@ -380,6 +405,13 @@ int cmd_mesh(int argc, char **argv)
         return 1;
     }
     if (m.nt == 0 && !quiet) empty_mesh_warning(in, level, is_dc || is_sdc, active, dims);
+    if (to_source) {
+        /* The grid's frame is x' = scale x + translate (the sidecar): back to x, in double. */
+        for (size_t k = 0; k < 3 * m.nv; k++) {
+            int a = (int)(k % 3);
+            m.verts[k] = (float)(((double)m.verts[k] - src_xf.translate[a]) / src_xf.scale);
+        }
+    }
     sdc_diag d = { { 0 }, 0, -1 };
     st = sdc_mesh_write(&m, out, &d);
     if (st) {

@@ -1,0 +1,41 @@
+#!/bin/sh
+# Frames (issue 12): `sdc mesh --to-source` writes the mesh in the source mesh's coordinates
+# from the sidecar of `sdc sdf`; `sdc eval` says which frame it measured in, refuses meshes whose
+# boxes do not overlap and warns when they look like different frames. Prints "N passed, N failed".
+set -u
+. "$(dirname "$0")/lib/harness.sh"
+
+box 5 "$T/big.off"                      # a source mesh far from the unit cube: [-5, 5]^3
+expect 0 "$SDC" sdf "$T/big.off" --res 16 -o "$T/big.npy" --quiet
+for m in sdc mc dc; do
+    expect 0 "$SDC" mesh "$T/big.npy" -o "$T/n-$m.obj" --method $m --quiet
+    expect 0 "$SDC" mesh "$T/big.npy" -o "$T/s-$m.obj" --method $m --to-source --quiet
+    # the source frame: the box spans about [-5, 5] (the normalised one about [-0.47, 0.47])
+    expect 0 "$SDC" info "$T/s-$m.obj"
+    if awk '/bbox/ { gsub(/[][]/, " "); for (i = 2; i <= NF; i++) if ($i != "-") v[++n] = $i }
+            END { for (i = 1; i <= 3; i++) if (v[i] > -4.5 || v[i] < -5.5) exit 1
+                  for (i = 4; i <= 6; i++) if (v[i] < 4.5 || v[i] > 5.5) exit 1 }' "$T/out"
+    then ok; else bad "--to-source ($m): bbox not about [-5, 5]^3: $(grep bbox "$T/out")"; fi
+    expect 0 "$SDC" eval "$T/s-$m.obj" "$T/big.off" --samples 2000 --no-iou --no-lsdp
+    prints "frame: the meshes' own coordinates"
+    if grep -q warning "$T/err"; then bad "warning on the same frame: $(cat "$T/err")"; else ok; fi
+    # the normalised mesh against the source: nested boxes of different sizes, a warning
+    expect 0 "$SDC" eval "$T/n-$m.obj" "$T/big.off" --samples 2000 --no-iou --no-lsdp
+    says "differ"; says "--normalize sdf"
+    expect 0 "$SDC" eval "$T/n-$m.obj" "$T/big.off" --samples 2000 --no-iou --no-lsdp --normalize sdf
+    prints "frame: the GT normalised as 'sdc sdf' does"
+    if grep -q warning "$T/err"; then bad "warning with --normalize sdf: $(cat "$T/err")"; else ok; fi
+done
+# disjoint boxes are refused, naming both files and the fix
+box 0.3 "$T/small.off"
+awk '/^OFF/ || NF != 3 || NR == 2 { print; next } { print $1 + 20, $2, $3 }' "$T/small.off" >"$T/far.off"
+expect 1 "$SDC" eval "$T/far.off" "$T/small.off" --samples 2000; says "do not overlap"
+says "far.off"; says "small.off"
+# no sidecar, or a broken one: --to-source says what it needs
+expect 0 "$SDC" gen sphere --res 8 -o "$T/s.npy"
+expect 1 "$SDC" mesh "$T/s.npy" -o "$T/x.obj" --to-source; says "s.npy.json"; says "sdc sdf"
+echo '{ "scale": -1, "translate": [0, 0, 0] }' >"$T/s.npy.json"
+expect 1 "$SDC" mesh "$T/s.npy" -o "$T/x.obj" --to-source; says "positive scale"
+if [ -e "$T/x.obj" ]; then bad "an output was written after the error"; else ok; fi
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]
