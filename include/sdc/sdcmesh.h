@@ -144,10 +144,20 @@ void sdc_sdc_residual_backward(const float *offsets, const float *doffsets, floa
 
 /* The smoothstep above: 0 for x <= lo, 1 for x >= hi (also for a NaN x: 0). */
 double sdc_sdc_gate_weight(double x, double lo, double hi);
+/* The gate's two ingredients for the cells of d (built from g at level 0): w [ncells], the
+ * network's weight per cell, and base [ncells][3], the clamped QEF offsets (cell units).
+ * Errors as sdc_sdc_smooth_blend. Used by training with the gate in the loop
+ * (docs/training.md, key gate), whose loss gradient then reaches the network times w. */
+sdc_status sdc_sdc_gate_weights(const sdc_grid *g, const sdc_dual *d, double lo_deg,
+                                double hi_deg, double defect_lo, double defect_hi, int threads,
+                                double *w, float *base);
+/* offsets[c] = w[c] offsets[c] + (1 - w[c]) base[c] per cell (computed in double; cells with
+ * w >= 1 untouched), c < n. */
+void sdc_sdc_gate_apply(const double *w, const float *base, size_t n, float *offsets);
 /* Applies the gate to offsets [ncells][3] (cell units, after the head) of the cells of d
  * (built from g at level 0). gated (may be NULL) receives the number of cells with w < 1.
  * SDC_ERR_INVALID for NULL, non-finite or unordered thresholds (need 0 <= lo < hi, and
- * 0 <= defect_lo < defect_hi unless defect_hi <= 0); SDC_ERR_NOMEM. Working memory: 20 bytes
+ * 0 <= defect_lo < defect_hi unless defect_hi <= 0); SDC_ERR_NOMEM. Working memory: 28 bytes
  * per active cell. */
 sdc_status sdc_sdc_smooth_blend(const sdc_grid *g, const sdc_dual *d, double lo_deg,
                                 double hi_deg, double defect_lo, double defect_hi, int threads,

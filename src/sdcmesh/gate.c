@@ -19,12 +19,11 @@ double sdc_sdc_gate_weight(double spread_deg, double lo_deg, double hi_deg)
     return t * t * (3.0 - 2.0 * t);
 }
 
-sdc_status sdc_sdc_smooth_blend(const sdc_grid *g, const sdc_dual *d, double lo_deg,
+sdc_status sdc_sdc_gate_weights(const sdc_grid *g, const sdc_dual *d, double lo_deg,
                                 double hi_deg, double defect_lo, double defect_hi, int threads,
-                                float *offsets, size_t *gated)
+                                double *w, float *base)
 {
-    if (gated) *gated = 0;
-    if (!g || !d || (d->ncells && !offsets)) return SDC_ERR_INVALID;
+    if (!g || !d || (d->ncells && (!w || !base))) return SDC_ERR_INVALID;
     if (!isfinite(lo_deg) || !isfinite(hi_deg) || lo_deg < 0.0 || !(hi_deg > lo_deg))
         return SDC_ERR_INVALID;
     const int use_defect = defect_hi > 0.0;
@@ -33,33 +32,59 @@ sdc_status sdc_sdc_smooth_blend(const sdc_grid *g, const sdc_dual *d, double lo_
         return SDC_ERR_INVALID;
     size_t n = d->ncells;
     if (n == 0) return SDC_OK;
-    float *spread = malloc(n * sizeof(float)), *base = malloc(3 * n * sizeof(float));
-    float *defect = malloc(n * sizeof(float));
+    float *spread = malloc(n * sizeof(float)), *defect = malloc(n * sizeof(float));
     sdc_status st = SDC_ERR_NOMEM;
-    if (!spread || !base || !defect) goto done;
+    if (!spread || !defect) goto done;
     st = sdc_dc_normal_spread(g, d, 0.0f, threads, spread, defect);
     if (st) goto done;
     st = sdc_sdc_base_offsets(g, d, threads, base);
     if (st) goto done;
     const double deg = 180.0 / 3.14159265358979323846;
-    size_t count = 0;
     for (size_t c = 0; c < n; c++) {
-        double w = sdc_sdc_gate_weight((double)spread[c] * deg, lo_deg, hi_deg);
+        double wc = sdc_sdc_gate_weight((double)spread[c] * deg, lo_deg, hi_deg);
         if (use_defect) {
             double wd = sdc_sdc_gate_weight((double)defect[c], defect_lo, defect_hi);
-            if (wd > w) w = wd;
+            if (wd > wc) wc = wd;
         }
-        if (w >= 1.0) continue;
-        count++;
-        for (int a = 0; a < 3; a++) {
-            size_t t = 3 * c + a;
-            offsets[t] = (float)(w * (double)offsets[t] + (1.0 - w) * (double)base[t]);
-        }
+        w[c] = wc;
     }
-    if (gated) *gated = count;
 done:
     free(spread);
-    free(base);
     free(defect);
+    return st;
+}
+
+void sdc_sdc_gate_apply(const double *w, const float *base, size_t n, float *offsets)
+{
+    for (size_t c = 0; c < n; c++) {
+        double wc = w[c];
+        if (wc >= 1.0) continue;
+        for (int a = 0; a < 3; a++) {
+            size_t t = 3 * c + a;
+            offsets[t] = (float)(wc * (double)offsets[t] + (1.0 - wc) * (double)base[t]);
+        }
+    }
+}
+
+sdc_status sdc_sdc_smooth_blend(const sdc_grid *g, const sdc_dual *d, double lo_deg,
+                                double hi_deg, double defect_lo, double defect_hi, int threads,
+                                float *offsets, size_t *gated)
+{
+    if (gated) *gated = 0;
+    if (!g || !d || (d->ncells && !offsets)) return SDC_ERR_INVALID;
+    size_t n = d->ncells;
+    double *w = malloc((n ? n : 1) * sizeof(double));
+    float *base = malloc((n ? n : 1) * 3 * sizeof(float));
+    sdc_status st = SDC_ERR_NOMEM;
+    if (w && base)
+        st = sdc_sdc_gate_weights(g, d, lo_deg, hi_deg, defect_lo, defect_hi, threads, w, base);
+    if (!st) {
+        sdc_sdc_gate_apply(w, base, n, offsets);
+        size_t count = 0;
+        for (size_t c = 0; c < n; c++) count += w[c] < 1.0;
+        if (gated) *gated = count;
+    }
+    free(w);
+    free(base);
     return st;
 }
