@@ -142,7 +142,7 @@ static sdc_status run(const char *name, const sdc_train_config *cfg, int resume,
     mkdir(dir, 0777);
     run_ctx local = { -1, -1, 0, 0, -1 };
     if (!rc) rc = &local;
-    sdc_train_hooks h = { loss, NULL, on_event, on_stop, rc };
+    sdc_train_hooks h = { loss, NULL, on_event, on_stop, rc, NULL };
     sdc_diag d;
     memset(&d, 0, sizeof d);
     sdc_status st = sdc_train_run(man, dir, cfg, resume, threads, &h, res, &d);
@@ -683,7 +683,7 @@ static void test_train_bad_inputs(void)
     /* no loss hook */
     char man[512];
     snprintf(man, sizeof man, "%s/m.tsv", g_dir);
-    sdc_train_hooks h = { NULL, NULL, NULL, NULL, NULL };
+    sdc_train_hooks h = { NULL, NULL, NULL, NULL, NULL, NULL };
     CHECK(sdc_train_run(man, g_dir, &cfg, 0, 1, &h, &r, NULL) == SDC_ERR_INVALID);
     /* a missing manifest */
     h.loss = stand_in_loss;
@@ -896,6 +896,61 @@ static void test_train_real_loss(void)
     CHECK(rows == 4 && finite);
 }
 
+/* gate = 1 (the smooth-region gate in the loop) and a fresh run from an initial model. */
+static void test_train_gate_and_init(void)
+{
+    sdc_train_config cfg;
+    tiny_config(&cfg);
+    cfg.epochs = 1;
+    cfg.lr = 1e-3;
+    cfg.gate = 1;
+    sdc_train_result r;
+    CHECK(run("g1", &cfg, 0, 1, real_loss, NULL, &r) == SDC_OK && r.steps == 3);
+    CHECK(run("g2", &cfg, 0, 2, real_loss, NULL, &r) == SDC_OK);
+    char pa[512], pb[512], man[512], dir[512];
+    path_in(pa, sizeof pa, "g1", "model.sdcnn");
+    path_in(pb, sizeof pb, "g2", "model.sdcnn");
+    CHECK(fixture_same_file(pa, pb));
+    /* the gate changes the training */
+    cfg.gate = 0;
+    CHECK(run("g0", &cfg, 0, 1, real_loss, NULL, &r) == SDC_OK);
+    path_in(pb, sizeof pb, "g0", "model.sdcnn");
+    CHECK(!fixture_same_file(pa, pb));
+    cfg.gate = 1;
+    cfg.supervised = 1;
+    sdc_diag d;
+    CHECK(sdc_train_config_check(&cfg, &d) == SDC_ERR_INVALID && strstr(d.msg, "gate"));
+    cfg.supervised = 0;
+
+    /* init: a fresh run from g1's weights at a vanishing rate keeps them */
+    sdc_nn_model init = { 0 }, got = { 0 };
+    memset(&d, 0, sizeof d);
+    CHECK(sdc_nn_model_read(&init, pa, &d) == SDC_OK);
+    cfg.lr = 1e-12; /* the smallest allowed: an Adam step of 1e-12 is below float resolution */
+    snprintf(man, sizeof man, "%s/m.tsv", g_dir);
+    snprintf(dir, sizeof dir, "%s/%s", g_dir, "fi");
+    mkdir(dir, 0777);
+    run_ctx rc = { -1, -1, 0, 0, -1 };
+    sdc_train_hooks h = { real_loss, NULL, on_event, on_stop, &rc, &init };
+    CHECK(sdc_train_run(man, dir, &cfg, 0, 1, &h, &r, &d) == SDC_OK && r.steps == 3);
+    path_in(pb, sizeof pb, "fi", "model.sdcnn");
+    CHECK(sdc_nn_model_read(&got, pb, &d) == SDC_OK);
+    double md = got.nparams == init.nparams ? 0.0 : 1e9;
+    for (size_t i = 0; md < 1e9 && i < init.nparams; i++)
+        md = fmax(md, fabs((double)got.params[i] - (double)init.params[i]));
+    CHECKF(md < 1e-7, "largest weight change %g", md); /* a fresh initialisation: ~0.1 */
+    sdc_nn_model_free(&got);
+    /* a different architecture is refused */
+    cfg.width = 4;
+    snprintf(dir, sizeof dir, "%s/%s", g_dir, "fw");
+    mkdir(dir, 0777);
+    memset(&d, 0, sizeof d);
+    sdc_status wst = sdc_train_run(man, dir, &cfg, 0, 1, &h, &r, &d);
+    CHECKF(wst == SDC_ERR_INVALID && strstr(d.msg, "initial model"), "status %d: %s", (int)wst,
+           d.msg);
+    sdc_nn_model_free(&init);
+}
+
 int main(void)
 {
     if (fixture_temp_dir(g_dir, sizeof g_dir, "train")) return 1;
@@ -912,6 +967,7 @@ int main(void)
     RUN(test_train_checkpoint_ranges);
     RUN(test_train_changed_grid);
     RUN(test_train_real_loss);
+    RUN(test_train_gate_and_init);
     fixture_rm_rf(g_dir);
     return check_report();
 }

@@ -57,6 +57,7 @@
 #include "sdc/grid.h"
 #include "sdc/dual.h"
 #include "sdc/loss.h"
+#include "sdc/nn.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -101,6 +102,11 @@ typedef struct sdc_train_config {
     int lr_cosine;           /* lr_cosine  1: cosine decay from lr to lr_min over max_steps
                               * steps instead of the step schedule (needs max_steps) (0) */
     double lr_min;           /* lr_min    the cosine schedule's final rate (0) */
+    int gate;                /* gate      1: the smooth-region gate in the loop (sdc/sdcmesh.h,
+                              * default thresholds): each cell's vertex is blended toward its
+                              * clamped QEF point on the (noisy) input as `sdc mesh` does, and
+                              * the loss gradient reaches the network times the cell's weight;
+                              * validation meshes with the gate too (0) */
 } sdc_train_config;
 
 /* The defaults above. */
@@ -232,6 +238,9 @@ typedef struct sdc_train_hooks {
     void (*event)(void *ctx, const sdc_train_event *ev);  /* may be NULL */
     int (*stop)(void *ctx, long long step);  /* polled before each step; may be NULL */
     void *ctx;               /* for event and stop */
+    const sdc_nn_model *init; /* may be NULL: a fresh run starts from these weights instead of
+                               * the seed's initialisation (fine-tuning; the width and head
+                               * must be the configuration's); ignored on resume */
 } sdc_train_hooks;
 
 typedef struct sdc_train_result {

@@ -78,6 +78,7 @@ static const key_def keys[] = {
     { "noise_clean", K_DOUBLE, F(noise_clean), 0.0, 1.0 },
     { "lr_cosine", K_INT, F(lr_cosine), 0, 1 },
     { "lr_min", K_DOUBLE, F(lr_min), 0.0, 10.0 },
+    { "gate", K_INT, F(gate), 0, 1 },
 };
 #undef F
 #define NKEYS (sizeof keys / sizeof keys[0])
@@ -258,6 +259,9 @@ sdc_status sdc_train_config_check(const sdc_train_config *c, sdc_diag *diag)
     if (c->lr_cosine && c->max_steps <= 0)
         return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
                          "lr_cosine = 1 needs max_steps > 0 (the schedule's length)");
+    if (c->gate && c->supervised)
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
+                         "gate = 1 is for the self-supervised SDC (supervised = 0)");
     if (c->lr_cosine && c->lr_min > c->lr)
         return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "lr_min = %g is above lr = %g",
                          c->lr_min, c->lr);

@@ -199,18 +199,19 @@ static int file_exists(const char *p)
  * multiply-rotate over little-endian words, the tail zero-padded, then the lanes and the size
  * mixed by splitmix64). Not cryptographic: it detects a file that was rewritten, not an
  * adversary. A file that cannot be read gets size UINT64_MAX and hash 0 (it is skipped later,
- * with a warning, when the loop reads it). */
-static void file_hash(const char *path, uint64_t *size, uint64_t *hash)
+ * with a warning, when the loop reads it). SDC_ERR_NOMEM if the read buffer cannot be had (a
+ * hash of 0 would then make the checkpoint differ), else SDC_OK. */
+static sdc_status file_hash(const char *path, uint64_t *size, uint64_t *hash)
 {
     *size = UINT64_MAX;
     *hash = 0;
     FILE *f = fopen(path, "rb");
-    if (!f) return;
+    if (!f) return SDC_OK;
     enum { BUF = 1 << 16 };
     unsigned char *buf = malloc(BUF + 32);
     if (!buf) {
         fclose(f);
-        return;
+        return SDC_ERR_NOMEM;
     }
     const uint64_t P1 = 0x9e3779b185ebca87ull, P2 = 0xc2b2ae3d27d4eb4full;
     uint64_t h[4] = { P1, P2, ~P1, ~P2 }, total = 0;
@@ -233,11 +234,12 @@ static void file_hash(const char *path, uint64_t *size, uint64_t *hash)
     if (ferror(f)) err = 1;
     fclose(f);
     free(buf);
-    if (err) return;
+    if (err) return SDC_OK;
     uint64_t r = sdc__train_mix64(total);
     for (int l = 0; l < 4; l++) r = sdc__train_mix64(r ^ h[l]);
     *size = total;
     *hash = r;
+    return SDC_OK;
 }
 
 /* The key of an item in the checkpoint's grid table: its split, id and resolution. */
@@ -319,10 +321,11 @@ static sdc_status build_items(session *S)
     S->items_hash = h;
     /* every grid file's content, once, for the checkpoint's table (a resume with a changed
      * grid is refused, naming it) */
-    for (size_t i = 0; i < S->ntrain; i++)
-        file_hash(S->train[i].path, &S->train[i].fsize, &S->train[i].fhash);
-    for (size_t i = 0; i < S->nval; i++)
-        file_hash(S->val[i].path, &S->val[i].fsize, &S->val[i].fhash);
+    for (size_t i = 0; i < S->ntrain + S->nval; i++) {
+        item *it = i < S->ntrain ? &S->train[i] : &S->val[i - S->ntrain];
+        if (file_hash(it->path, &it->fsize, &it->fhash))
+            return sdc__fail(S->diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
+    }
     S->order = malloc(S->ntrain * sizeof(size_t));
     if (!S->order) return sdc__fail(S->diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
     S->cache_left = (size_t)S->cfg.cache_mb << 20;
@@ -330,14 +333,19 @@ static sdc_status build_items(session *S)
 }
 
 /* The grid of an item: the cached one, or read into *tmp (then *tmp owns it). NULL if the
- * file cannot be read (a warning, once per item). */
-static const sdc_grid *item_grid(session *S, item *it, sdc_grid *tmp)
+ * file cannot be read (a warning, once per item), or with *err = SDC_ERR_NOMEM (the run fails:
+ * skipping the item would change the result) if memory ran out. */
+static const sdc_grid *item_grid(session *S, item *it, sdc_grid *tmp, sdc_status *err)
 {
     if (it->grid.values) return &it->grid;
     if (it->bad) return NULL;
     sdc_diag d;
     memset(&d, 0, sizeof d);
     sdc_status st = sdc_grid_read(tmp, it->path, &d);
+    if (st == SDC_ERR_NOMEM) {
+        *err = st;
+        return NULL;
+    }
     if (st) {
         it->bad = 1;
         warn(S, "%s: %s; skipped from now on", it->path, d.msg[0] ? d.msg : sdc_status_str(st));
@@ -504,9 +512,10 @@ static sdc_status train_step(session *S, item *it, double lr, sdc_loss_terms *te
     memset(&gtmp, 0, sizeof gtmp);
     float *buf = NULL;
     uint8_t *tmask = NULL;
+    double *gw = NULL; /* gate = 1: the network's weight per cell */
     uint32_t *sc = NULL;
     sdc_status st = SDC_OK;
-    const sdc_grid *clean = item_grid(S, it, &tmp);
+    const sdc_grid *clean = item_grid(S, it, &tmp, &st);
     if (!clean) goto done;
     const sdc__train_gt *gt = NULL;
     if (S->cfg.supervised && !(gt = item_gt(S, it, 0, clean, &gtmp))) goto done;
@@ -575,6 +584,19 @@ static sdc_status train_step(session *S, item *it, double lr, sdc_loss_terms *te
         if ((st = residual_head(S, ig, &d, verts, rbase))) goto done;
         memcpy(toff, verts, n3 * sizeof(float));
     }
+    if (S->cfg.gate) {
+        /* 5'. the gate on the noisy input, as `sdc mesh` applies it; rbase is scratch */
+        gw = malloc(d.ncells * sizeof(double));
+        if (!gw) {
+            st = SDC_ERR_NOMEM;
+            goto done;
+        }
+        st = sdc_sdc_gate_weights(ig, &d, SDC_SDC_GATE_LO, SDC_SDC_GATE_HI,
+                                  SDC_SDC_GATE_DEFECT_LO, SDC_SDC_GATE_DEFECT_HI, S->threads,
+                                  gw, rbase);
+        if (st) goto done;
+        sdc_sdc_gate_apply(gw, rbase, d.ncells, verts);
+    }
     if (S->cfg.supervised) {
         /* 6'. NDC: masked MSE of the raw offsets against the ground truth under the same
          * symmetry and crop; cells of the noisy connectivity without a clean target are out */
@@ -595,6 +617,8 @@ static sdc_status train_step(session *S, item *it, double lr, sdc_loss_terms *te
         loss_options(S, &lo_);
         st = S->hooks->loss(S->hooks->loss_ctx, ig, tg, &d, verts, &lo_, terms, grad);
         if (st) goto done;
+        if (gw)
+            for (size_t t = 0; t < n3; t++) grad[t] = (float)((double)grad[t] * gw[t / 3]);
         if (residual)
             sdc_sdc_residual_backward(toff, grad, S->model.cfg.head_scale, d.ncells, grad);
     }
@@ -606,6 +630,7 @@ static sdc_status train_step(session *S, item *it, double lr, sdc_loss_terms *te
     if (st) goto done;
     *cells_out = d.ncells;
 done:
+    free(gw);
     free(sc);
     free(buf);
     free(tmask);
@@ -646,6 +671,9 @@ static sdc_status infer(session *S, const sdc_grid *g, sdc_dual *d, float **vert
         st = base ? residual_head(S, g, d, v, base) : SDC_ERR_NOMEM;
         free(base);
     }
+    if (!st && S->cfg.gate)
+        st = sdc_sdc_smooth_blend(g, d, SDC_SDC_GATE_LO, SDC_SDC_GATE_HI, SDC_SDC_GATE_DEFECT_LO,
+                                  SDC_SDC_GATE_DEFECT_HI, S->threads, v, NULL);
     if (!st && offsets) {
         *offsets = malloc(d->ncells * 3 * sizeof(float));
         if (!*offsets) st = SDC_ERR_NOMEM;
@@ -758,7 +786,8 @@ static sdc_status validate(session *S, sdc_train_event *ev)
     loss_options(S, &lo);
     for (size_t i = 0; i < S->nval; i++) {
         sdc_grid tmp = { 0 };
-        const sdc_grid *g = item_grid(S, &S->val[i], &tmp);
+        const sdc_grid *g = item_grid(S, &S->val[i], &tmp, &st);
+        if (st) return st;
         if (!g) continue;
         sdc_dual d = { 0 };
         float *v = NULL, *off = NULL;
@@ -823,7 +852,8 @@ static sdc_status validate(session *S, sdc_train_event *ev)
     for (size_t k = 0; k < S->nmetric; k++) {
         item *it = &S->val[S->metric_item[k]];
         sdc_grid tmp = { 0 };
-        const sdc_grid *g = item_grid(S, it, &tmp);
+        const sdc_grid *g = item_grid(S, it, &tmp, &st);
+        if (st) return st;
         if (!g) continue;
         sdc_dual d = { 0 };
         float *v = NULL;
@@ -832,7 +862,10 @@ static sdc_status validate(session *S, sdc_train_event *ev)
         sdc_eval_options eo;
         eval_opts(S, &eo, have_gt);
         sdc_eval_result r;
-        sdc_sdc_options so = { 0.0f, S->threads, 0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+        sdc_sdc_options so;
+        sdc_sdc_options_default(&so);
+        so.threads = S->threads;
+        if (!S->cfg.gate) so.gate_hi = 0.0; /* the network alone, as trained */
         st = sdc_dual_build(g, 0.0f, S->threads, &d);
         /* the mesh `sdc mesh --model` would give (the test-time eps margin included) */
         if (!st && d.nquads) st = sdc_sdc_extract(g, &S->model, &so, &pred, NULL);
@@ -1361,7 +1394,24 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
             goto fail;
         }
         sdc_nn_model_init_params(&S->model, cfg->seed);
-        if (cfg->residual) {
+        if (hooks->init) {
+            /* fine-tuning: the given weights, same architecture */
+            const sdc_nn_model *im = hooks->init;
+            int same = im->params && im->nparams == S->model.nparams &&
+                       im->cfg.nlayers == nc.nlayers && im->cfg.head == nc.head &&
+                       im->cfg.head_scale == nc.head_scale;
+            for (int i = 0; same && i <= nc.nlayers; i++)
+                same = im->cfg.channels[i] == nc.channels[i];
+            if (!same) {
+                st = sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
+                               "the initial model's network differs from the configuration's "
+                               "(width %d, %s head, head_scale %g)", cfg->width,
+                               head == SDC_NN_HEAD_RESIDUAL ? "residual" : "sigmoid",
+                               cfg->head_scale);
+                goto fail;
+            }
+            memcpy(S->model.params, im->params, S->model.nparams * sizeof(float));
+        } else if (cfg->residual) {
             /* the residual head starts at the classical vertex: x = 0 gives the base */
             int L = nc.nlayers;
             size_t a = S->model.w_off[L - 1], b = S->model.b_off[L - 1] + (size_t)nc.channels[L];

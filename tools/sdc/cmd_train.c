@@ -19,7 +19,7 @@ static void train_usage(FILE *f)
             "usage: sdc train --data MANIFEST --out DIR [--config FILE] [--resume]\n"
             "                 [--epochs E] [--threads T] [--seed S] [--width W]\n"
             "                 [--max-shapes N] [--time-limit SECONDS] [--set KEY=VALUE]...\n"
-            "                 [--supervised] [--quiet]\n"
+            "                 [--supervised] [--init MODEL] [--quiet]\n"
             "\n"
             "Trains the SDC vertex network on the train split of a dataset manifest\n"
             "(docs/dataset.md), validating on its val split after every epoch. docs/training.md\n"
@@ -41,6 +41,8 @@ static void train_usage(FILE *f)
             "  --supervised      the supervised NDC baseline (config key supervised = 1):\n"
             "                    linear head, masked MSE against ground-truth DC vertices of\n"
             "                    the manifest's meshes (docs/ndc.md); writes gt_times.csv\n"
+            "  --init MODEL      start from MODEL's weights (a .sdcnn file, or builtin:NAME such\n"
+            "                    as builtin:sdc-default): fine-tuning; same width and head\n"
             "  --quiet           no progress lines (warnings and errors only)\n"
             "SIGINT/SIGTERM also stop cleanly at the next step. The same data, seed and config\n"
             "give the same model bytes, with or without interruptions.\n");
@@ -190,7 +192,7 @@ int cmd_train(int argc, char **argv)
     int nsets = 0, resume = 0, quiet = 0, supervised = 0;
     long threads = cli_default_threads(), epochs = -1, width = -1, max_shapes = -1;
     double time_limit = 0;
-    const char *seed = NULL;
+    const char *seed = NULL, *init = NULL;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         int more = i + 1 < argc;
@@ -205,6 +207,8 @@ int cmd_train(int argc, char **argv)
             config = argv[++i];
         } else if (strcmp(a, "--supervised") == 0) {
             supervised = 1;
+        } else if (strcmp(a, "--init") == 0 && more) {
+            init = argv[++i];
         } else if (strcmp(a, "--resume") == 0) {
             resume = 1;
         } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
@@ -245,7 +249,8 @@ int cmd_train(int argc, char **argv)
         } else if (a[0] == '-' && a[1]) {
             if (!more && (strcmp(a, "--data") == 0 || strcmp(a, "--out") == 0 ||
                           strcmp(a, "-o") == 0 || strcmp(a, "--config") == 0 ||
-                          strcmp(a, "--seed") == 0 || strcmp(a, "--set") == 0))
+                          strcmp(a, "--seed") == 0 || strcmp(a, "--set") == 0 ||
+                          strcmp(a, "--init") == 0))
                 cli_error("%s needs a value", a);
             else
                 cli_error("unknown option '%s' (run 'sdc train --help')", a);
@@ -263,9 +268,9 @@ int cmd_train(int argc, char **argv)
         cli_error("no run folder given (--out DIR)");
         return 2;
     }
-    if (resume && (config || width >= 0 || max_shapes >= 0 || seed || supervised)) {
+    if (resume && (config || width >= 0 || max_shapes >= 0 || seed || supervised || init)) {
         cli_error("--resume continues the run in %s with its config.txt: --config, --width, "
-                  "--seed, --max-shapes and --supervised cannot change it", out);
+                  "--seed, --max-shapes, --supervised and --init cannot change it", out);
         return 2;
     }
     char path[4096];
@@ -317,7 +322,19 @@ int cmd_train(int argc, char **argv)
         cli_error("configuration: %s", d.msg);
         return 2;
     }
+    sdc_nn_model init_model = { 0 };
+    if (init) {
+        sdc_diag md = { { 0 }, 0, -1 };
+        sdc_status ms = strncmp(init, "builtin:", 8) == 0
+                            ? sdc_nn_model_builtin(&init_model, init + 8, &md)
+                            : sdc_nn_model_read(&init_model, init, &md);
+        if (ms) {
+            cli_error_status(init, ms, &md);
+            return 1;
+        }
+    }
     if (mkdir(out, 0777) != 0 && errno != EEXIST) {
+        sdc_nn_model_free(&init_model);
         cli_error("cannot create %s: %s", out, strerror(errno));
         return 1;
     }
@@ -335,10 +352,12 @@ int cmd_train(int argc, char **argv)
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
-    sdc_train_hooks hooks = { real_loss, NULL, on_event, should_stop, &c };
+    sdc_train_hooks hooks = { real_loss, NULL, on_event, should_stop, &c,
+                              init ? &init_model : NULL };
     sdc_train_result res;
     memset(&d, 0, sizeof d);
     sdc_status st = sdc_train_run(data, out, &cfg, resume, (int)threads, &hooks, &res, &d);
+    sdc_nn_model_free(&init_model);
     if (st) {
         cli_error_status("train", st, &d);
         return 1;
