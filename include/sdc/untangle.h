@@ -4,9 +4,10 @@
  * made free of self-intersections by moving vertices inside their cells: with every vertex at
  * its cell's centre the mesh consists of faces of the dual lattice, which meet only where they
  * share vertices, so the exact test of sdc_si_count (sdc/metrics.h) finds nothing. The pass
- * moves only the vertices of triangles that test intersecting or degenerate: four rounds halve
- * their distance to the centre (starting from the vertex clamped into its cell), then each round
- * puts them on the centre, until none is flagged. Vertices already inside their cell stay
+ * moves only the vertices of triangles that test intersecting or degenerate: each of the first
+ * SDC_UNTANGLE_SHRINK_ROUNDS rounds moves them a tenth of the way to the centre (starting from
+ * the vertex clamped into its cell), each later round puts them on the centre, until none is
+ * flagged. Vertices already inside their cell stay
  * inside it (the centre and the halfway points are inside). */
 #ifndef SDC_UNTANGLE_H
 #define SDC_UNTANGLE_H
@@ -19,7 +20,11 @@
 extern "C" {
 #endif
 
-#define SDC_UNTANGLE_SHRINK_ROUNDS 4
+#define SDC_UNTANGLE_SHRINK_ROUNDS 16
+/* The fraction of a flagged vertex's offset from its cell centre kept by a shrinking round
+ * (chosen on validation shapes with 1/3-cell noise: 0.5 cost 2.6 % CD, 0.75 0.9 %, 0.9 0.45 %;
+ * docs/untangle.md). */
+#define SDC_UNTANGLE_KEEP 0.9
 
 typedef struct sdc_untangle_stats {
     size_t si_before;  /* sdc_si_count's si (intersecting + degenerate triangles) at the start */

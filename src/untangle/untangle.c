@@ -7,8 +7,8 @@
  * two such squares meet only along lattice edges and corners they share by index, where the
  * test reports nothing (no coplanar fold, no crossing). Centres are computed per axis from the
  * index alone, so the float coordinates keep that structure exactly. A round moves only
- * vertices of flagged triangles; after SDC_UNTANGLE_SHRINK_ROUNDS rounds of halving their
- * offset from the centre, each round puts every flagged vertex on its centre, so each round
+ * vertices of flagged triangles; after SDC_UNTANGLE_SHRINK_ROUNDS rounds of shrinking their
+ * offset from the centre by SDC_UNTANGLE_KEEP, each round puts every flagged vertex on its centre, so each round
  * either ends with no flagged triangle or centres at least one more vertex (a flagged pair
  * always has a vertex off its centre).
  *
@@ -65,11 +65,11 @@ sdc_status sdc_dual_untangle(const sdc_grid *g, const sdc_dual *d, int threads, 
                 float ca = centre(g, a, i);
                 float x = ca;
                 if (!snap) {
-                    /* halfway to the centre, from the vertex clamped into its closed cell */
+                    /* toward the centre, from the vertex clamped into its closed cell */
                     double lo = g->origin[a] + g->spacing[a] * (double)i;
                     double hi = lo + g->spacing[a], p = (double)v[a];
                     p = p < lo ? lo : p > hi ? hi : p;
-                    x = (float)(0.5 * ((double)ca + p));
+                    x = (float)((double)ca + SDC_UNTANGLE_KEEP * (p - (double)ca));
                 }
                 diff |= x != v[a];
                 v[a] = x;
