@@ -71,7 +71,7 @@ static void check_sdc_model(const char *name)
         double e = mean_vertex_error(&g, shapes[s], &a);
         CHECKF(e < 0.08, "%s %s: mean |f(vertex)| %.4f cells", name, sdc_shape_name(shapes[s]), e);
         /* The default options add the smooth-region gate: on these smooth or piecewise-smooth
-         * shapes the vertices come several times closer (measured at 65^3: 0.007-0.013 against
+         * shapes the vertices come several times closer (measured at 65^3: 0.007-0.012 against
          * 0.039-0.043 cells without it). */
         sdc_mesh gm = { 0 };
         CHECK(sdc_sdc_extract(&g, &m, NULL, &gm, NULL) == SDC_OK && gm.nt == a.nt);

@@ -133,6 +133,112 @@ sdc_status sdc_dc_normal_spread(const sdc_grid *g, const sdc_dual *d, float leve
 sdc_status sdc_dc_extract(const sdc_grid *g, const sdc_dc_options *opt, sdc_mesh *out,
                           sdc_dc_stats *stats);
 
+/* ---- Manifold dual connectivity (docs/manifold.md) -----------------------------------------
+ * One vertex per surface patch of a cell instead of one per cell. The contour of the level set
+ * on a cell's 6 faces is a set of segments joining its sign-changing edges: 1 per face with 2
+ * sign-changing edges, 2 on an ambiguous face (two diagonally opposite corners inside, the other
+ * two outside), paired by the asymptotic decider on the face's 4 values a_i = value - level:
+ * the two inside corners are joined (the segments cut off the outside corners) iff the product
+ * of their a's is larger than the product of the outside corners' (the bilinear saddle is
+ * inside; a tie is outside, like a node at the level). Both cells sharing a face compute it
+ * from the same values in the same order, so they agree. Following segments from edge to edge
+ * gives closed loops; each sign-changing edge of the cell is on exactly one. A *patch* is a
+ * loop: it gets a vertex, and the quad of every interior sign-changing edge joins, in each of
+ * its 4 cells, the patch whose loop holds the edge. Where two patches across an ambiguous face
+ * both hold both of its segments (they would be joined by two quads' worth of edges, a tube
+ * collapsed to 2 edges), a *face vertex* is inserted on each segment: the quad side crossing
+ * that segment becomes a path through it and the quads become pentagons (or more), fanned from
+ * their first face vertex. On a level set closed inside the grid the mesh is a closed, oriented
+ * 2-manifold: every edge is used by exactly 2 triangles in opposite directions and the
+ * triangles around every vertex form one fan (the argument is in docs/manifold.md). Where every
+ * cell has one patch and no face vertex is inserted, the mesh is that of sdc_dual_to_mesh,
+ * byte for byte. */
+
+/* A vertex inserted on an ambiguous face: the face between cell `cell` (index into
+ * sdc_dual.cells, the lower of the two) and its neighbour along `axis`, on the segment that
+ * joins the cell's local edges edge[0] and edge[1] (0..11, sdc_dual_cell_edge's numbering). */
+typedef struct sdc_dual_face_vertex {
+    uint32_t cell;
+    uint8_t axis;
+    uint8_t edge[2];
+} sdc_dual_face_vertex;
+
+/* The polygon of quad q of the connectivity: v[i] is the patch of cell dual.quads[q].q[i]
+ * that holds the quad's edge; side[i] is the vertex inserted between v[i] and v[(i+1)%4]
+ * (a mesh vertex index, npatches + face vertex) or UINT32_MAX. */
+typedef struct sdc_dual_mpoly {
+    uint32_t v[4];
+    uint32_t side[4];
+} sdc_dual_mpoly;
+
+typedef struct sdc_dual_manifold {
+    sdc_dual dual;            /* the per-cell connectivity it refines (cells, quads) */
+    size_t npatches;          /* patch vertices: mesh vertices 0..npatches-1 */
+    uint32_t *patch_cell;     /* npatches: its cell (index into dual.cells); a cell's patches
+                               * are consecutive, in cell order, ordered by lowest edge */
+    uint16_t *patch_edges;    /* npatches: bit e = local edge e (0..11) is on its loop */
+    uint32_t *cell_first;     /* dual.ncells + 1: first patch of each cell (exclusive scan) */
+    size_t multi_cells;       /* cells with more than one patch */
+    size_t nface;             /* face vertices: mesh vertices npatches..npatches+nface-1 */
+    sdc_dual_face_vertex *face; /* ordered by cell, then axis, then lowest edge */
+    sdc_dual_mpoly *polys;    /* dual.nquads, parallel to dual.quads */
+    size_t ntris;             /* triangles of the mesh: 2 per quad + 1 per inserted vertex */
+} sdc_dual_manifold;
+
+/* Local edge e (0..11) of a cell: lower corner (0..7, corner c at offset ((c>>2)&1,
+ * (c>>1)&1, c&1) from the cell's lowest node) and axis. Edges 0-3 run along x, 4-7 along y,
+ * 8-11 along z. */
+void sdc_dual_cell_edge(int e, int *corner, int *axis);
+
+/* Builds the manifold connectivity of g at `level` (sdc_dual_build, then patches, face vertices
+ * and polygons) with up to `threads` threads. On success *out owns new arrays (free with
+ * sdc_dual_manifold_free); on failure *out is zeroed. Errors as sdc_dual_build. Output:
+ * sdc_dual's, plus 6 bytes per patch, 4 per cell, 32 per quad, 8 per face vertex; working
+ * memory 9 bytes per active cell. Deterministic: the same bytes for any thread count. */
+sdc_status sdc_dual_manifold_build(const sdc_grid *g, float level, int threads,
+                                   sdc_dual_manifold *out);
+/* Frees the arrays and zeroes *m. Safe on a zeroed value and on NULL. */
+void sdc_dual_manifold_free(sdc_dual_manifold *m);
+/* Mesh vertices: npatches + nface. */
+size_t sdc_dual_manifold_nverts(const sdc_dual_manifold *m);
+/* World positions of the face vertices (rows npatches.. of verts, which has
+ * sdc_dual_manifold_nverts rows): the midpoint of the two linear edge crossings of the
+ * vertex's segment, on the face. m built from g. SDC_ERR_INVALID for NULL or a mismatch. */
+sdc_status sdc_dual_manifold_face_points(const sdc_grid *g, const sdc_dual_manifold *m,
+                                         float *verts);
+/* Makes the mesh: vertex i = verts row i (sdc_dual_manifold_nverts rows, world coordinates);
+ * per quad in quad order, (v0,v1,v2),(v0,v2,v3) when no vertex is inserted on its sides, else
+ * its polygon (v0, side0, v1, side1, ...) fanned from its first inserted vertex. Any previous
+ * contents of *out are freed; on failure *out is left empty. */
+sdc_status sdc_dual_manifold_to_mesh(const sdc_dual_manifold *m, const float *verts,
+                                     sdc_mesh *out);
+
+/* DC vertex of every patch (rows 0..npatches-1 of verts: one QEF over the Hermite data of its
+ * loop's edges, as sdc_dc_solve; a patch of a cell with several patches is always clamped into
+ * the cell, the sole patch of a cell follows opt->clamp, which makes it bitwise the vertex
+ * sdc_dc_solve gives the cell) and the face vertices (sdc_dual_manifold_face_points). stats
+ * counts cells = patches. Same errors as sdc_dc_solve. */
+sdc_status sdc_dc_solve_manifold(const sdc_grid *g, const sdc_dual_manifold *m,
+                                 const sdc_dc_options *opt, float *verts, sdc_dc_stats *stats);
+/* The mass point of every patch (the mean of its loop's edge crossings) and the face vertices;
+ * opt->cutoff and clamp are not used. */
+sdc_status sdc_dc_mass_points_manifold(const sdc_grid *g, const sdc_dual_manifold *m,
+                                       const sdc_dc_options *opt, float *verts,
+                                       sdc_dc_stats *stats);
+/* What a manifold mesher made (for its report). */
+typedef struct sdc_dual_manifold_stats {
+    size_t cells;        /* active cells */
+    size_t patches;      /* patch vertices */
+    size_t multi_cells;  /* cells with more than one patch */
+    size_t face_vertices; /* vertices inserted on ambiguous faces */
+} sdc_dual_manifold_stats;
+
+/* Dual Contouring with manifold connectivity: sdc_dual_manifold_build + sdc_dc_solve_manifold
+ * + sdc_dual_manifold_to_mesh. Contract as sdc_dc_extract; stats->cells counts patches,
+ * stats->quads quads; mstats (may be NULL) gets the counts above. */
+sdc_status sdc_dc_extract_manifold(const sdc_grid *g, const sdc_dc_options *opt, sdc_mesh *out,
+                                   sdc_dc_stats *stats, sdc_dual_manifold_stats *mstats);
+
 #ifdef __cplusplus
 }
 #endif

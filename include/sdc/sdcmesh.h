@@ -38,8 +38,8 @@ extern "C" {
 
 /* The smooth-region gate's default thresholds in degrees (sdc_sdc_smooth_blend), chosen on
  * validation shapes (docs/gate.md). */
-#define SDC_SDC_GATE_LO 3.0
-#define SDC_SDC_GATE_HI 10.0
+#define SDC_SDC_GATE_LO 8.0
+#define SDC_SDC_GATE_HI 20.0
 /* ... and of the gradient-defect test (| |grad f| - 1 |, dimensionless). */
 #define SDC_SDC_GATE_DEFECT_LO 0.1
 #define SDC_SDC_GATE_DEFECT_HI 0.3
@@ -80,6 +80,22 @@ typedef struct sdc_sdc_stats {
  * (sdc_nn_ws_bytes), plus a shifted copy of the grid when level != 0. */
 sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
                            const sdc_sdc_options *opt, sdc_mesh *out, sdc_sdc_stats *stats);
+
+/* As sdc_sdc_extract, with manifold dual connectivity (sdc/dual.h's sdc_dual_manifold_build,
+ * docs/manifold.md): one vertex per surface patch (contour loop) of a cell instead of one per
+ * cell. The network still gives one offset per cell (after the gate and refinement, as
+ * sdc_sdc_extract); the sole patch of a cell takes the cell's vertex, so a grid where every cell
+ * has one patch and no face vertex is inserted gives the bytes of sdc_sdc_extract. Each patch of
+ * a cell with several takes the QEF point of its loop's Hermite data clamped into the cell
+ * (sdc_dc_solve_manifold; strictly inside for the sigmoid heads, by SDC_SDC_OFFSET_EPS), which
+ * measured closer to the surface than the cell's network offset moved by (patch mass point -
+ * cell mass point) or the patch mass point. Face vertices (rare) lie on their face, at the
+ * midpoint of their segment's edge crossings: the only vertices not strictly inside a cell. On a
+ * level set closed inside the grid the mesh is a closed, oriented 2-manifold. mstats (may be
+ * NULL) receives the connectivity's statistics. */
+sdc_status sdc_sdc_extract_manifold(const sdc_grid *g, const sdc_nn_model *model,
+                                    const sdc_sdc_options *opt, sdc_mesh *out,
+                                    sdc_sdc_stats *stats, sdc_dual_manifold_stats *mstats);
 
 /* Vertices from network offsets (ncells*3 each, row c = cell c of d), in cell units:
  * verts = cells + offsets, with the test-time rule of `head` applied when clip != 0 (sigmoid:

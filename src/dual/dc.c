@@ -69,7 +69,10 @@ typedef struct cell_result {
     int fallback, left;
 } cell_result;
 
-static cell_result solve_cell(const dc_ctx *c, const uint32_t cell[3], float out[3])
+/* The vertex of the cell's crossings on the local edges in `mask` (0xfff: all; a manifold
+ * patch: its loop's), clamped into the cell when `clamp`. */
+static cell_result solve_cell(const dc_ctx *c, const uint32_t cell[3], unsigned mask, int clamp,
+                              float out[3])
 {
     const sdc_grid *g = c->g;
     const double *h = c->h;
@@ -85,7 +88,7 @@ static cell_result solve_cell(const dc_ctx *c, const uint32_t cell[3], float out
     memset(&q, 0, sizeof q);
     for (int e = 0; e < 12; e++) {
         int k0 = cell_edges[e][0], axis = cell_edges[e][1], k1 = k0 + (4 >> axis);
-        if (inside[k0] == inside[k1]) continue;
+        if (inside[k0] == inside[k1] || !(mask >> e & 1)) continue;
         /* Linear zero crossing: f0 + t (f1 - f0) = level; f0 != f1 since exactly one side is
          * < level, and t = 1 exactly when f1 == level (a node on the level is outside). */
         double t = (c->level - f[k0]) / (f[k1] - f[k0]);
@@ -128,7 +131,7 @@ static cell_result solve_cell(const dc_ctx *c, const uint32_t cell[3], float out
             /* A mass point is a convex combination of points in the cell: outside only by
              * rounding, which is clamped silently. */
             r.left = !c->mass_only;
-            if (c->clamp || c->mass_only) x[a] = x[a] < 0.0 ? 0.0 : h[a];
+            if (clamp || c->mass_only) x[a] = x[a] < 0.0 ? 0.0 : h[a];
         }
     }
     for (int a = 0; a < 3; a++)
@@ -225,12 +228,11 @@ sdc_status sdc_dc_normal_spread(const sdc_grid *g, const sdc_dual *d, float leve
     return SDC_OK;
 }
 
-static sdc_status solve_all(const sdc_grid *g, const sdc_dual *d, const sdc_dc_options *opt,
-                            int mass_only, float *cell_verts, sdc_dc_stats *stats)
+/* Checks g, d and opt and fills the solver's context. */
+static sdc_status solve_setup(const sdc_grid *g, const sdc_dual *d, const sdc_dc_options *opt,
+                              int mass_only, dc_ctx *ctx)
 {
-    if (stats) memset(stats, 0, sizeof *stats);
-    if (!g || !g->values || !d || !opt || (d->ncells && (!cell_verts || !d->cells)))
-        return SDC_ERR_INVALID;
+    if (!g || !g->values || !d || !opt || (d->ncells && !d->cells)) return SDC_ERR_INVALID;
     if (d->dims[0] != g->nx || d->dims[1] != g->ny || d->dims[2] != g->nz ||
         !(d->level == opt->level))
         return SDC_ERR_INVALID;
@@ -252,6 +254,18 @@ static sdc_status solve_all(const sdc_grid *g, const sdc_dual *d, const sdc_dc_o
     c.cutoff = opt->cutoff > 0.0 ? opt->cutoff : SDC_DC_DEFAULT_CUTOFF;
     c.clamp = opt->clamp;
     c.mass_only = mass_only;
+    *ctx = c;
+    return SDC_OK;
+}
+
+static sdc_status solve_all(const sdc_grid *g, const sdc_dual *d, const sdc_dc_options *opt,
+                            int mass_only, float *cell_verts, sdc_dc_stats *stats)
+{
+    if (stats) memset(stats, 0, sizeof *stats);
+    if (d && d->ncells && !cell_verts) return SDC_ERR_INVALID;
+    dc_ctx c;
+    sdc_status st = solve_setup(g, d, opt, mass_only, &c);
+    if (st) return st;
     int nt = opt->threads > 0 ? opt->threads : 1;
     long long n = (long long)d->ncells;
     size_t fallbacks = 0, clamped = 0;
@@ -260,7 +274,7 @@ static sdc_status solve_all(const sdc_grid *g, const sdc_dual *d, const sdc_dc_o
 #pragma omp parallel for num_threads(nt) schedule(static, 1024) \
     reduction(+ : fallbacks, clamped)
     for (long long i = 0; i < n; i++) {
-        cell_result r = solve_cell(&c, d->cells + 3 * i, cell_verts + 3 * i);
+        cell_result r = solve_cell(&c, d->cells + 3 * i, 0xfffu, c.clamp, cell_verts + 3 * i);
         fallbacks += (size_t)r.fallback;
         clamped += (size_t)r.left;
     }
@@ -271,6 +285,97 @@ static sdc_status solve_all(const sdc_grid *g, const sdc_dual *d, const sdc_dc_o
         stats->clamped = clamped;
     }
     return SDC_OK;
+}
+
+/* Patch vertices of a manifold connectivity: a sole patch as its cell (opt->clamp), the patches
+ * of a cell with several always clamped; then the face vertices. */
+static sdc_status solve_manifold(const sdc_grid *g, const sdc_dual_manifold *m,
+                                 const sdc_dc_options *opt, int mass_only, float *verts,
+                                 sdc_dc_stats *stats)
+{
+    if (stats) memset(stats, 0, sizeof *stats);
+    if (!m || (sdc_dual_manifold_nverts(m) && !verts) ||
+        (m->npatches && (!m->patch_cell || !m->patch_edges || !m->cell_first)))
+        return SDC_ERR_INVALID;
+    const sdc_dual *d = &m->dual;
+    dc_ctx c;
+    sdc_status st = solve_setup(g, d, opt, mass_only, &c);
+    if (st) return st;
+    int nt = opt->threads > 0 ? opt->threads : 1;
+    long long n = (long long)m->npatches;
+    size_t fallbacks = 0, clamped = 0;
+    int bad = 0;
+#pragma omp parallel for num_threads(nt) schedule(static, 1024) \
+    reduction(+ : fallbacks, clamped) reduction(| : bad)
+    for (long long p = 0; p < n; p++) {
+        uint32_t cell = m->patch_cell[p];
+        if (cell >= d->ncells) {
+            bad = 1;
+            continue;
+        }
+        int sole = m->cell_first[cell + 1] - m->cell_first[cell] == 1;
+        cell_result r = solve_cell(&c, d->cells + 3 * (size_t)cell, m->patch_edges[p],
+                                   sole ? c.clamp : 1, verts + 3 * p);
+        fallbacks += (size_t)r.fallback;
+        clamped += (size_t)r.left;
+    }
+    if (bad) return SDC_ERR_INVALID;
+    st = sdc_dual_manifold_face_points(g, m, verts);
+    if (st) return st;
+    if (stats) {
+        stats->cells = m->npatches;
+        stats->quads = d->nquads;
+        stats->fallbacks = fallbacks;
+        stats->clamped = clamped;
+    }
+    return SDC_OK;
+}
+
+sdc_status sdc_dc_solve_manifold(const sdc_grid *g, const sdc_dual_manifold *m,
+                                 const sdc_dc_options *opt, float *verts, sdc_dc_stats *stats)
+{
+    return solve_manifold(g, m, opt, 0, verts, stats);
+}
+
+sdc_status sdc_dc_mass_points_manifold(const sdc_grid *g, const sdc_dual_manifold *m,
+                                       const sdc_dc_options *opt, float *verts,
+                                       sdc_dc_stats *stats)
+{
+    return solve_manifold(g, m, opt, 1, verts, stats);
+}
+
+sdc_status sdc_dc_extract_manifold(const sdc_grid *g, const sdc_dc_options *opt, sdc_mesh *out,
+                                   sdc_dc_stats *stats, sdc_dual_manifold_stats *mstats)
+{
+    if (stats) memset(stats, 0, sizeof *stats);
+    if (mstats) memset(mstats, 0, sizeof *mstats);
+    if (!out) return SDC_ERR_INVALID;
+    sdc_mesh_free(out);
+    sdc_dc_options o = { 0.0f, 0, 0.0, 1 };
+    if (opt) o = *opt;
+    sdc_dual_manifold m;
+    sdc_status st = sdc_dual_manifold_build(g, o.level, o.threads, &m);
+    if (st) return st;
+    size_t nv = sdc_dual_manifold_nverts(&m);
+    float *verts = malloc((nv ? nv : 1) * 3 * sizeof(float));
+    if (!verts) {
+        st = SDC_ERR_NOMEM;
+        goto done;
+    }
+    st = sdc_dc_solve_manifold(g, &m, &o, verts, stats);
+    if (st) goto done;
+    st = sdc_dual_manifold_to_mesh(&m, verts, out);
+    if (!st && mstats) {
+        mstats->cells = m.dual.ncells;
+        mstats->patches = m.npatches;
+        mstats->multi_cells = m.multi_cells;
+        mstats->face_vertices = m.nface;
+    }
+done:
+    if (st && stats) memset(stats, 0, sizeof *stats);
+    free(verts);
+    sdc_dual_manifold_free(&m);
+    return st;
 }
 
 sdc_status sdc_dc_solve(const sdc_grid *g, const sdc_dual *d, const sdc_dc_options *opt,

@@ -155,10 +155,107 @@ void sdc_sdc_options_default(sdc_sdc_options *o)
     o->gate_defect_hi = SDC_SDC_GATE_DEFECT_HI;
 }
 
-sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
-                           const sdc_sdc_options *opt, sdc_mesh *out, sdc_sdc_stats *stats)
+/* Manifold connectivity for the network's vertices (sdc/sdcmesh.h, docs/manifold.md): the
+ * sole patch of a cell takes the cell's vertex (world coordinates, cell_world); a patch of a cell
+ * with several takes its loop's clamped QEF point (measured closer to the surface than the
+ * network's offset moved by the patch's mass point, or the mass point itself); face vertices
+ * are the segment midpoints. in: the grid at level 0 (f's). */
+static sdc_status manifold_mesh(const sdc_grid *g, const sdc_grid *in, const sdc_sdc_frame *f,
+                                const float *cell_world, int strict, int threads, sdc_mesh *out,
+                                sdc_dual_manifold_stats *mstats)
+{
+    sdc_dual_manifold m;
+    sdc_status st = sdc_dual_manifold_build(in, 0.0f, threads, &m);
+    if (st) return st;
+    size_t nv = sdc_dual_manifold_nverts(&m), n = m.dual.ncells;
+    float *verts = malloc((nv ? nv : 1) * 3 * sizeof(float));
+    float *pm = NULL;
+    uint32_t *sub_cell = NULL;
+    uint16_t *sub_edges = NULL;
+    if (!verts) {
+        st = SDC_ERR_NOMEM;
+        goto done;
+    }
+    if (n != f->dual.ncells) {
+        st = SDC_ERR_INVALID; /* the same signs give the same cells: not reached */
+        goto done;
+    }
+    size_t k = 0; /* row of the next multi-patch patch in pm */
+    if (m.multi_cells) {
+        /* QEF points of the patches of multi-patch cells only: a view of m holding just them
+         * (cell_first still says how many patches each cell has, so they are clamped). */
+        size_t nm = 0;
+        for (size_t p = 0; p < m.npatches; p++)
+            nm += m.cell_first[m.patch_cell[p] + 1] - m.cell_first[m.patch_cell[p]] > 1;
+        pm = malloc(nm * 3 * sizeof(float));
+        sub_cell = malloc(nm * sizeof *sub_cell);
+        sub_edges = malloc(nm * sizeof *sub_edges);
+        if (!pm || !sub_cell || !sub_edges) {
+            st = SDC_ERR_NOMEM;
+            goto done;
+        }
+        for (size_t p = 0; p < m.npatches; p++)
+            if (m.cell_first[m.patch_cell[p] + 1] - m.cell_first[m.patch_cell[p]] > 1) {
+                sub_cell[k] = m.patch_cell[p];
+                sub_edges[k++] = m.patch_edges[p];
+            }
+        sdc_dual_manifold view = m;
+        view.npatches = nm;
+        view.patch_cell = sub_cell;
+        view.patch_edges = sub_edges;
+        view.nface = 0;
+        view.face = NULL;
+        sdc_dc_options o = { 0.0f, 1, 0.0, threads };
+        st = sdc_dc_solve_manifold(in, &view, &o, pm, NULL);
+        if (st) goto done;
+        k = 0;
+    }
+    for (size_t p = 0; p < m.npatches; p++) {
+        uint32_t c = m.patch_cell[p];
+        if (m.cell_first[c + 1] - m.cell_first[c] == 1) {
+            memcpy(verts + 3 * p, cell_world + 3 * (size_t)c, 3 * sizeof(float));
+            continue;
+        }
+        /* In cell units, kept inside the cell (strictly for the sigmoid heads, by
+         * SDC_SDC_OFFSET_EPS). */
+        double lo = strict ? SDC_SDC_OFFSET_EPS : 0.0, hi = 1.0 - lo;
+        for (int a = 0; a < 3; a++) {
+            double h = g->spacing[a], o0 = g->origin[a], i = (double)m.dual.cells[3 * c + a];
+            double off = ((double)pm[3 * k + a] - o0) / h - i;
+            off = off < lo ? lo : off > hi ? hi : off;
+            verts[3 * p + a] = (float)(i + off);
+        }
+        /* cell units -> world, with the strict-inside rule of the head */
+        sdc_dual view = { { 0, 0, 0 }, 0.0f, 1, m.dual.cells + 3 * (size_t)c, 0, NULL };
+        sdc_sdc_cell_to_world(g, &view, verts + 3 * p, strict, verts + 3 * p);
+        k++;
+    }
+    st = sdc_dual_manifold_face_points(in, &m, verts);
+    if (!st) {
+        /* the face points of `in` are in g's world frame already (same geometry) */
+        st = sdc_dual_manifold_to_mesh(&m, verts, out);
+    }
+    if (!st && mstats) {
+        mstats->cells = n;
+        mstats->patches = m.npatches;
+        mstats->multi_cells = m.multi_cells;
+        mstats->face_vertices = m.nface;
+    }
+done:
+    free(verts);
+    free(pm);
+    free(sub_cell);
+    free(sub_edges);
+    sdc_dual_manifold_free(&m);
+    return st;
+}
+
+static sdc_status extract(const sdc_grid *g, const sdc_nn_model *model, const sdc_sdc_options *opt,
+                          int manifold, sdc_mesh *out, sdc_sdc_stats *stats,
+                          sdc_dual_manifold_stats *mstats)
 {
     if (stats) memset(stats, 0, sizeof *stats);
+    if (mstats) memset(mstats, 0, sizeof *mstats);
     if (!out) return SDC_ERR_INVALID;
     sdc_mesh_free(out);
     if (!g || !g->values) return SDC_ERR_INVALID;
@@ -224,7 +321,11 @@ sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
         sdc_sdc_cell_to_world(g, &f.dual, f.verts, model->cfg.head != SDC_NN_HEAD_LINEAR,
                               f.verts);
     }
-    st = sdc_dual_to_mesh(&f.dual, f.verts, out);
+    if (manifold)
+        st = manifold_mesh(g, in, &f, f.verts, model->cfg.head != SDC_NN_HEAD_LINEAR, nt, out,
+                           mstats);
+    else
+        st = sdc_dual_to_mesh(&f.dual, f.verts, out);
     if (st) goto done;
     if (stats) {
         stats->cells = n;
@@ -237,4 +338,17 @@ done:
     sdc_sdc_frame_free(&f);
     free(shifted.values);
     return st;
+}
+
+sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
+                           const sdc_sdc_options *opt, sdc_mesh *out, sdc_sdc_stats *stats)
+{
+    return extract(g, model, opt, 0, out, stats, NULL);
+}
+
+sdc_status sdc_sdc_extract_manifold(const sdc_grid *g, const sdc_nn_model *model,
+                                    const sdc_sdc_options *opt, sdc_mesh *out,
+                                    sdc_sdc_stats *stats, sdc_dual_manifold_stats *mstats)
+{
+    return extract(g, model, opt, 1, out, stats, mstats);
 }

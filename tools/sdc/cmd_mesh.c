@@ -1,5 +1,6 @@
 /* sdc mesh IN -o OUT: grid to triangle mesh. */
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include "cli.h"
 #include "sdc/sdcmesh.h"
@@ -30,7 +31,7 @@ static void mesh_usage(FILE *f)
     fprintf(f,
             "usage: sdc mesh IN -o OUT [--method sdc|ndc|mc|dc] [--model FILE] [--level L] [--clamp] [--refine [N]]\n"
             "                [--inside negative|positive] [--to-source] [--gate LO:HI|off]\n"
-            "                [--no-self-intersections]\n"
+            "                [--no-self-intersections] [--manifold]\n"
             "                [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX] [--threads N] [--quiet]\n"
             "\n"
             "Meshes the level set of a signed distance grid (negative inside).\n"
@@ -53,7 +54,7 @@ static void mesh_usage(FILE *f)
             "  --gate LO:HI    sdc: where the Hermite normals of a cell spread by less than HI\n"
             "                  degrees (and its SDF gradients have length 1), blend the network's\n"
             "                  vertex toward the cell's clamped QEF point (fully below LO); 'off'\n"
-            "                  keeps the network everywhere [default: 3:10] (docs/gate.md)\n"
+            "                  keeps the network everywhere [default: 8:20] (docs/gate.md)\n"
             "  --refine [N]    sdc/ndc: then minimise the self-supervised loss of this grid over\n"
             "                  the vertices for N steps (Adam; vertices stay in their cells)\n"
             "                  [default N: 30]; slower, closer to the surface (docs/refine.md)\n"
@@ -64,6 +65,10 @@ static void mesh_usage(FILE *f)
             "  --no-self-intersections  sdc/ndc/dc: then move the vertices of self-intersecting\n"
             "                  triangles toward their cell centres until none is left\n"
             "                  (docs/untangle.md)\n"
+            "  --manifold      sdc/ndc/dc: one vertex per surface patch of a cell (its contour\n"
+            "                  loop) instead of one per cell, so a closed surface gives a closed,\n"
+            "                  oriented 2-manifold with no non-manifold edge or vertex; the same\n"
+            "                  mesh where every cell holds one patch (docs/manifold.md)\n"
             "  --no-weld       mc only: keep the coincident vertices and zero-area triangles MC\n"
             "                  makes at nodes exactly on the level (skimage's output); by\n"
             "                  default they are welded (sdc_mesh_weld)\n"
@@ -145,7 +150,7 @@ int cmd_mesh(int argc, char **argv)
     double refine_lr = 0.0;
     double gate_lo = SDC_SDC_GATE_LO, gate_hi = SDC_SDC_GATE_HI;
     int gate_set = 0, no_si = 0, inside_positive = 0, to_source = 0;
-    int refine_noisy = 0;
+    int refine_noisy = 0, manifold = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (cli_is_help(a)) {
@@ -212,6 +217,8 @@ int cmd_mesh(int argc, char **argv)
             }
         } else if (strcmp(a, "--no-self-intersections") == 0 || strcmp(a, "--no-si") == 0) {
             no_si = 1;
+        } else if (strcmp(a, "--manifold") == 0) {
+            manifold = 1;
         } else if (strcmp(a, "--no-weld") == 0) {
             weld = 0;
         } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
@@ -260,6 +267,10 @@ int cmd_mesh(int argc, char **argv)
     }
     if (no_si && !is_dc && !is_sdc) {
         cli_error("mesh: --no-self-intersections applies to the dual methods (sdc, ndc, dc) only");
+        return 2;
+    }
+    if (manifold && !is_dc && !is_sdc) {
+        cli_error("mesh: --manifold applies to the dual methods (sdc, ndc, dc) only");
         return 2;
     }
     if (clamp && !is_dc) {
@@ -335,6 +346,7 @@ int cmd_mesh(int argc, char **argv)
     char stats[256] = "";
     size_t active = 0; /* cells the level set crosses, for the warning on an empty mesh */
     size_t dims[3] = { g.nx, g.ny, g.nz };
+    sdc_dual_manifold_stats ms = { 0, 0, 0, 0 };
     double t0 = cli_now();
     if (is_sdc) {
         sdc_sdc_options o;
@@ -346,7 +358,8 @@ int cmd_mesh(int argc, char **argv)
         o.gate_lo = gate_lo;
         o.gate_hi = gate_hi;
         sdc_sdc_stats s;
-        st = sdc_sdc_extract(&g, &model, &o, &m, &s);
+        st = manifold ? sdc_sdc_extract_manifold(&g, &model, &o, &m, &s, &ms)
+                      : sdc_sdc_extract(&g, &model, &o, &m, &s);
         if (!st) active = s.cells;
         if (!st) {
             int k = snprintf(stats, sizeof stats, "%s: %zu cells, %zu clipped",
@@ -362,7 +375,8 @@ int cmd_mesh(int argc, char **argv)
     } else if (is_dc) {
         sdc_dc_options o = { (float)level, clamp, 0.0, (int)threads };
         sdc_dc_stats s;
-        st = sdc_dc_extract(&g, &o, &m, &s);
+        st = manifold ? sdc_dc_extract_manifold(&g, &o, &m, &s, &ms) : sdc_dc_extract(&g, &o, &m, &s);
+        if (!st && manifold) s.cells = ms.cells;
         if (!st) active = s.cells;
         if (!st)
             snprintf(stats, sizeof stats, "dc: %zu cells, %zu QEF fallbacks, %zu %s", s.cells,
@@ -380,8 +394,39 @@ int cmd_mesh(int argc, char **argv)
                      s.cells_active, s.interior_vertices, ws.merged_vertices,
                      ws.dropped_triangles);
     }
+    if (!st && manifold) {
+        size_t k = strlen(stats);
+        snprintf(stats + k, sizeof stats - k, "; manifold: %zu patches, %zu cells with several, "
+                 "%zu face vertices", ms.patches, ms.multi_cells, ms.face_vertices);
+    }
     char untangled[160] = "";
-    if (!st && no_si) {
+    if (!st && no_si && manifold) {
+        /* Vertex v of m is patch v (its cell) or a face vertex (the lower cell of its face):
+         * an sdc_dual whose row v is that cell, which is all the pass reads. */
+        sdc_dual_manifold mf;
+        st = sdc_dual_manifold_build(&g, (float)level, (int)threads, &mf);
+        uint32_t *vc = NULL;
+        size_t nv = st ? 0 : sdc_dual_manifold_nverts(&mf);
+        if (!st && !(vc = malloc((nv ? nv : 1) * 3 * sizeof *vc))) st = SDC_ERR_NOMEM;
+        if (!st) {
+            for (size_t v = 0; v < nv; v++) {
+                uint32_t c = v < mf.npatches ? mf.patch_cell[v] : mf.face[v - mf.npatches].cell;
+                memcpy(vc + 3 * v, mf.dual.cells + 3 * (size_t)c, 3 * sizeof *vc);
+            }
+            sdc_dual view = mf.dual;
+            view.ncells = nv;
+            view.cells = vc;
+            sdc_untangle_stats us;
+            st = sdc_dual_untangle(&g, &view, (int)threads, &m, &us);
+            if (!st)
+                snprintf(untangled, sizeof untangled,
+                         "; untangled %zu -> %zu self-intersecting triangles, %zu vertices "
+                         "moved (%zu to their cell centre) in %d rounds",
+                         us.si_before, us.si_after, us.moved, us.centred, us.rounds);
+        }
+        free(vc);
+        sdc_dual_manifold_free(&mf);
+    } else if (!st && no_si) {
         /* The meshers' connectivity, rebuilt (deterministic: vertex c of m is cell c of d). */
         sdc_dual du;
         st = sdc_dual_build(&g, (float)level, (int)threads, &du);

@@ -1,0 +1,29 @@
+#!/bin/sh
+# sdc mesh --manifold (docs/manifold.md): the bundled example, non-manifold with one vertex per
+# cell, is watertight with it for sdc, ndc and dc; thread-independent bytes; a grid with one
+# patch per cell gives the same bytes as without; with --no-self-intersections; usage errors.
+# Prints "N passed, N failed".
+set -u
+. "$(dirname "$0")/lib/harness.sh"
+
+G=examples/example001-64.npy
+expect 0 "$SDC" mesh "$G" -o "$T/a.ply" --method dc
+if grep -q " 0 non-manifold" "$T/err"; then bad "the example is manifold without --manifold"; else ok; fi
+for m in sdc ndc dc; do
+    expect 0 "$SDC" mesh "$G" -o "$T/$m-1.ply" --method "$m" --manifold --threads 1
+    says "watertight (0 boundary, 0 non-manifold, 0 misoriented"; says "patches"
+    expect 0 "$SDC" mesh "$G" -o "$T/$m-2.ply" --method "$m" --manifold --threads 2
+    same "$T/$m-1.ply" "$T/$m-2.ply"
+done
+expect 0 "$SDC" mesh "$G" -o "$T/u.ply" --manifold --no-self-intersections; says "untangled"
+says "0 non-manifold"
+# a sphere: one patch per cell, so the same bytes as the per-cell connectivity
+expect 0 "$SDC" gen sphere --res 32 --center 0.013 0.007 0.003 -o "$T/s.npy"
+for m in sdc dc; do
+    expect 0 "$SDC" mesh "$T/s.npy" -o "$T/s-$m.ply" --method "$m"
+    expect 0 "$SDC" mesh "$T/s.npy" -o "$T/s-$m-m.ply" --method "$m" --manifold
+    same "$T/s-$m.ply" "$T/s-$m-m.ply"
+done
+expect 2 "$SDC" mesh "$T/s.npy" -o "$T/x.ply" --method mc --manifold; says "applies to the dual"
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]
