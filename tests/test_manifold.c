@@ -443,6 +443,43 @@ static void test_helper(void)
     sdc_mesh_free(&b);
 }
 
+/* DMC: the same connectivity as DC's manifold mesh (same triangles), a closed 2-manifold, every
+ * patch vertex the mean of its crossings, hence inside its closed cell. */
+static void test_dmc(void)
+{
+    counts c = { 0 };
+    size_t outside = 0, diff_tris = 0;
+    for (int it = 0; it < 500; it++) {
+        sdc_grid g;
+        grid_alloc(&g, 4 + (size_t)(rnd() * 4), 4 + (size_t)(rnd() * 4), 4 + (size_t)(rnd() * 4));
+        random_grid(&g, it % 4 == 3);
+        sdc_dc_options o = { 0.0f, 0, 0.0, 1 };
+        sdc_mesh a = { 0 }, b = { 0 };
+        sdc_dual_manifold_stats ms;
+        CHECK(sdc_dmc_extract(&g, &o, &a, NULL, &ms) == SDC_OK);
+        CHECK(sdc_dc_extract_manifold(&g, &o, &b, NULL, NULL) == SDC_OK);
+        diff_tris += a.nt != b.nt || (a.nt && memcmp(a.tris, b.tris, a.nt * 3 * sizeof(uint32_t)));
+        mesh_counts(&a, &c, NULL);
+        sdc_dual_manifold m;
+        CHECK(sdc_dual_manifold_build(&g, 0.0f, 1, &m) == SDC_OK);
+        for (size_t p = 0; p < m.npatches && p < a.nv; p++) {
+            const uint32_t *cell = m.dual.cells + 3 * (size_t)m.patch_cell[p];
+            for (int ax = 0; ax < 3; ax++) {
+                double lo = g.origin[ax] + g.spacing[ax] * (double)cell[ax];
+                double x = a.verts[3 * p + ax];
+                outside += x < lo - 1e-6 || x > lo + g.spacing[ax] + 1e-6;
+            }
+        }
+        sdc_dual_manifold_free(&m);
+        sdc_mesh_free(&a);
+        sdc_mesh_free(&b);
+        sdc_grid_free(&g);
+    }
+    CHECKF(closed_manifold(&c) && outside == 0 && diff_tris == 0,
+           "dmc: %zu boundary, %zu nm edges, %zu nm vertices, %zu outside, %zu differ", c.boundary,
+           c.nm_edges, c.nm_verts, outside, diff_tris);
+}
+
 static void test_bad_args(void)
 {
     sdc_dual_manifold m;
@@ -471,6 +508,7 @@ int main(void)
     RUN(test_analytic);
     RUN(test_real_grids);
     RUN(test_sdc);
+    RUN(test_dmc);
     RUN(test_threads);
     return check_report();
 }

@@ -239,6 +239,13 @@ typedef struct sdc_dual_manifold_stats {
 sdc_status sdc_dc_extract_manifold(const sdc_grid *g, const sdc_dc_options *opt, sdc_mesh *out,
                                    sdc_dc_stats *stats, sdc_dual_manifold_stats *mstats);
 
+/* Dual Marching Cubes (Nielson 2004), the manifold dual reference: the manifold connectivity
+ * above with every patch vertex at the mean of its loop's linear edge crossings, which is
+ * FlexiCubes' vertex at its initial (uniform) weights, before any optimisation (the SDC
+ * paper's "DMC" row). Contract as sdc_dc_extract_manifold; opt->clamp and cutoff unused. */
+sdc_status sdc_dmc_extract(const sdc_grid *g, const sdc_dc_options *opt, sdc_mesh *out,
+                           sdc_dc_stats *stats, sdc_dual_manifold_stats *mstats);
+
 #ifdef __cplusplus
 }
 #endif

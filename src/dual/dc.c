@@ -344,8 +344,10 @@ sdc_status sdc_dc_mass_points_manifold(const sdc_grid *g, const sdc_dual_manifol
     return solve_manifold(g, m, opt, 1, verts, stats);
 }
 
-sdc_status sdc_dc_extract_manifold(const sdc_grid *g, const sdc_dc_options *opt, sdc_mesh *out,
-                                   sdc_dc_stats *stats, sdc_dual_manifold_stats *mstats)
+/* sdc_dc_extract_manifold (mass = 0) and sdc_dmc_extract (mass = 1). */
+static sdc_status extract_manifold(const sdc_grid *g, const sdc_dc_options *opt, int mass,
+                                   sdc_mesh *out, sdc_dc_stats *stats,
+                                   sdc_dual_manifold_stats *mstats)
 {
     if (stats) memset(stats, 0, sizeof *stats);
     if (mstats) memset(mstats, 0, sizeof *mstats);
@@ -362,7 +364,8 @@ sdc_status sdc_dc_extract_manifold(const sdc_grid *g, const sdc_dc_options *opt,
         st = SDC_ERR_NOMEM;
         goto done;
     }
-    st = sdc_dc_solve_manifold(g, &m, &o, verts, stats);
+    st = mass ? sdc_dc_mass_points_manifold(g, &m, &o, verts, stats)
+              : sdc_dc_solve_manifold(g, &m, &o, verts, stats);
     if (st) goto done;
     st = sdc_dual_manifold_to_mesh(&m, verts, out);
     if (!st && mstats) {
@@ -376,6 +379,18 @@ done:
     free(verts);
     sdc_dual_manifold_free(&m);
     return st;
+}
+
+sdc_status sdc_dc_extract_manifold(const sdc_grid *g, const sdc_dc_options *opt, sdc_mesh *out,
+                                   sdc_dc_stats *stats, sdc_dual_manifold_stats *mstats)
+{
+    return extract_manifold(g, opt, 0, out, stats, mstats);
+}
+
+sdc_status sdc_dmc_extract(const sdc_grid *g, const sdc_dc_options *opt, sdc_mesh *out,
+                           sdc_dc_stats *stats, sdc_dual_manifold_stats *mstats)
+{
+    return extract_manifold(g, opt, 1, out, stats, mstats);
 }
 
 sdc_status sdc_dc_solve(const sdc_grid *g, const sdc_dual *d, const sdc_dc_options *opt,

@@ -25,5 +25,13 @@ for m in sdc dc; do
     same "$T/s-$m.ply" "$T/s-$m-m.ply"
 done
 expect 2 "$SDC" mesh "$T/s.npy" -o "$T/x.ply" --method mc --manifold; says "applies to the dual"
+# DMC: the manifold connectivity with mass points; the same connectivity as dc --manifold
+expect 0 "$SDC" mesh "$G" -o "$T/dmc.ply" --method dmc; says "dmc:"; says "0 non-manifold"
+says "watertight"
+expect 0 "$SDC" mesh "$G" -o "$T/dmc2.ply" --method dmc --threads 2
+same "$T/dmc.ply" "$T/dmc2.ply"
+expect 0 "$SDC" gen torus --res 32 --center 0.013 0.007 0.003 -o "$T/t.npy"
+expect 0 "$SDC" mesh "$T/t.npy" -o "$T/t.ply" --method dmc; says "Euler characteristic 0"
+expect 2 "$SDC" mesh "$T/t.npy" -o "$T/x.ply" --method dmc --clamp; says "clamp"
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

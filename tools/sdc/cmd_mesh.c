@@ -42,6 +42,9 @@ static void mesh_usage(FILE *f)
             "                  ndc: Neural Dual Contouring, the built-in supervised model\n"
             "                  mc: Marching Cubes (Lewiner MC33, topologically consistent)\n"
             "                  dc: Dual Contouring (QEF from grid gradients)\n"
+            "                  dmc: Dual Marching Cubes (manifold dual connectivity, each patch\n"
+            "                       vertex at the mean of its edge crossings: FlexiCubes at its\n"
+            "                       initial weights)\n"
             "  --model FILE    sdc/ndc: another vertex network (model file, docs/model-format.md;\n"
             "                  a sigmoid or residual head meshes as SDC, a linear head as NDC)\n"
             "  --level L       iso-level [default: 0]\n"
@@ -247,12 +250,18 @@ int cmd_mesh(int argc, char **argv)
         mesh_usage(stderr);
         return 2;
     }
-    int is_dc = strcmp(method, "dc") == 0, is_ndc = strcmp(method, "ndc") == 0;
+    int is_dmc = strcmp(method, "dmc") == 0;
+    int is_dc = strcmp(method, "dc") == 0 || is_dmc, is_ndc = strcmp(method, "ndc") == 0;
     int is_sdc = strcmp(method, "sdc") == 0 || is_ndc;
     if (!is_dc && !is_sdc && strcmp(method, "mc") != 0) {
-        cli_error("mesh: unknown method '%s' (use sdc, ndc, mc or dc)", method);
+        cli_error("mesh: unknown method '%s' (use sdc, ndc, mc, dc or dmc)", method);
         return 2;
     }
+    if (is_dmc && clamp) {
+        cli_error("mesh: --clamp applies to --method dc only (dmc's mass points are inside)");
+        return 2;
+    }
+    if (is_dmc) manifold = 1; /* DMC is the manifold connectivity with mass points */
     if (model_path && !is_sdc) {
         cli_error("mesh: --model applies to --method sdc or ndc only");
         return 2;
@@ -375,10 +384,15 @@ int cmd_mesh(int argc, char **argv)
     } else if (is_dc) {
         sdc_dc_options o = { (float)level, clamp, 0.0, (int)threads };
         sdc_dc_stats s;
-        st = manifold ? sdc_dc_extract_manifold(&g, &o, &m, &s, &ms) : sdc_dc_extract(&g, &o, &m, &s);
+        st = is_dmc     ? sdc_dmc_extract(&g, &o, &m, &s, &ms)
+             : manifold ? sdc_dc_extract_manifold(&g, &o, &m, &s, &ms)
+                        : sdc_dc_extract(&g, &o, &m, &s);
         if (!st && manifold) s.cells = ms.cells;
         if (!st) active = s.cells;
-        if (!st)
+        if (!st && is_dmc)
+            snprintf(stats, sizeof stats, "dmc: %zu cells, %zu patch vertices", ms.cells,
+                     ms.patches);
+        else if (!st)
             snprintf(stats, sizeof stats, "dc: %zu cells, %zu QEF fallbacks, %zu %s", s.cells,
                      s.fallbacks, s.clamped, clamp ? "clamped" : "outside their cell");
     } else {
