@@ -51,6 +51,12 @@ TESTLIB_OBJ := $(TESTLIB_SRC:%.c=$(BUILD)/%.o)
 FUZZ_SRC  := $(sort $(wildcard tests/fuzz/fuzz_*.c))
 FUZZ_TARGETS := $(FUZZ_SRC:tests/fuzz/fuzz_%.c=%)
 REPLAY_BIN := $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz/replay_%)
+# Allocation-failure injection: tests/fault/test_T.c, each linked with the allocator wrapped
+# (FAULT_WRAP) so that the n-th allocation can be made to fail; `make test` runs them
+# (docs/fuzzing.md, "Allocation failures").
+FAULT_SRC := $(sort $(wildcard tests/fault/test_*.c))
+FAULT_BIN := $(FAULT_SRC:tests/fault/%.c=$(BUILD)/tests/fault/%)
+FAULT_WRAP := -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free,--wrap=posix_memalign
 BENCH_SRC := $(sort $(wildcard bench/*.c))
 BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 
@@ -94,6 +100,9 @@ $(PROG): $(TOOL_OBJ) $(STATIC)
 $(BUILD)/tests/%: $(BUILD)/tests/%.o $(TESTLIB_OBJ) $(STATIC)
 	$(CC) -o $@ $< $(TESTLIB_OBJ) $(STATIC) $(LDFLAGS_ALL) $(LIBS)
 
+$(BUILD)/tests/fault/%: $(BUILD)/tests/fault/%.o $(TESTLIB_OBJ) $(STATIC)
+	$(CC) -o $@ $< $(TESTLIB_OBJ) $(STATIC) $(LDFLAGS_ALL) $(FAULT_WRAP) $(LIBS)
+
 $(BUILD)/tests/fuzz/replay_%: $(BUILD)/tests/fuzz/fuzz_%.o $(BUILD)/tests/fuzz/replay.o $(STATIC)
 	$(CC) -o $@ $^ $(LDFLAGS_ALL) $(LIBS)
 
@@ -106,8 +115,8 @@ $(PC): sdc.pc.in Makefile
 
 # The test runner: every tests/test_* program prints "N passed, N failed" as its last line;
 # tests/run.sh runs them (and the CLI tests) and prints the total.
-test: $(TEST_BIN) $(REPLAY_BIN) $(PROG)
-	@SDC_BUILD=$(BUILD) sh tests/run.sh $(TEST_BIN) $(REPLAY_BIN)
+test: $(TEST_BIN) $(REPLAY_BIN) $(FAULT_BIN) $(PROG)
+	@SDC_BUILD=$(BUILD) sh tests/run.sh $(TEST_BIN) $(REPLAY_BIN) $(FAULT_BIN)
 
 check:
 	$(MAKE) config=release test
@@ -174,5 +183,5 @@ clean:
 	rm -rf build
 
 -include $(LIB_OBJ:.o=.d) $(TOOL_OBJ:.o=.d) $(TEST_BIN:=.d) $(BENCH_BIN:=.d) $(TESTLIB_OBJ:.o=.d)
--include $(FUZZ_SRC:%.c=$(BUILD)/%.d) $(BUILD)/tests/fuzz/replay.d
+-include $(FUZZ_SRC:%.c=$(BUILD)/%.d) $(BUILD)/tests/fuzz/replay.d $(FAULT_BIN:=.d)
 -include $(FUZZ_LIB_OBJ:.o=.d) $(FUZZ_SRC:%.c=$(FUZZ_BUILD)/%.d)

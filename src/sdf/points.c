@@ -45,8 +45,9 @@ sdc_status sdc_sdf_points(const sdc_mesh *m, const sdc_sdf_transform *xf, const 
     }
     int sign = o.sign != SDC_SDF_SIGN_NONE;
     if (sign) {
-        s.closed = sdc_sdf_mesh_is_closed(m);
-        st = sdc_bvh_prepare_winding(&bvh);
+        int closed = sdc__sdf_closed(m);
+        s.closed = closed == 1;
+        st = closed < 0 ? SDC_ERR_NOMEM : sdc_bvh_prepare_winding(&bvh);
         if (st) {
             sdc__bvh4_free(&b4);
             sdc_bvh_free(&bvh);

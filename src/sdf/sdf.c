@@ -135,14 +135,19 @@ static int cmp_half(const void *a, const void *b)
     return x < y ? -1 : x > y;
 }
 
-int sdc_sdf_mesh_is_closed(const sdc_mesh *m)
+int sdc_sdf_mesh_is_closed(const sdc_mesh *m) { return sdc__sdf_closed(m) == 1; }
+
+int sdc__sdf_closed(const sdc_mesh *m)
 {
     if (!m || m->nt == 0 || !m->tris || m->nt > SIZE_MAX / 3) return 0;
     size_t nv = m->nv, ne = 3 * m->nt;
     size_t *start = calloc(nv + 1, sizeof *start);
     half_edge *he = malloc(ne * sizeof *he);
     int closed = 0;
-    if (!start || !he) goto done;
+    if (!start || !he) {
+        closed = -1;
+        goto done;
+    }
     /* Counting sort of the edges by their smaller vertex, then sort each bucket by the larger. */
     for (size_t t = 0; t < m->nt; t++)
         for (int k = 0; k < 3; k++) {
@@ -499,8 +504,9 @@ sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
 
     s.sign_used = o.sign;
     if (o.sign != SDC_SDF_SIGN_NONE) {
-        s.closed = sdc_sdf_mesh_is_closed(m);
-        st = sdc_bvh_prepare_winding(&bvh);
+        int closed = sdc__sdf_closed(m);
+        s.closed = closed == 1;
+        st = closed < 0 ? SDC_ERR_NOMEM : sdc_bvh_prepare_winding(&bvh);
         if (!st) {
             if (o.sign == SDC_SDF_SIGN_AUTO && s.closed) {
                 st = sdc__sdf_sign_closed(&bvh, out, o.beta, o.threads, &s);

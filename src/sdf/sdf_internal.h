@@ -22,6 +22,10 @@ sdc_status sdc__sdf_build_bvh(const sdc_mesh *m, const sdc_sdf_transform *xf, sd
  * Fills s's sign fields (sign_used, components, winding_evals, inside, checked, check_failed,
  * fell_back); the others are left alone. Separate so tests can feed it wrong distances.
  * SDC_ERR_NOMEM (g then unsigned) or SDC_OK. */
+/* sdc_sdf_mesh_is_closed, telling out of memory apart: 1 closed, 0 not (or invalid input),
+ * -1 an allocation failed (so the callers fail instead of signing by another method and
+ * reporting the mesh open). */
+int sdc__sdf_closed(const sdc_mesh *m);
 sdc_status sdc__sdf_sign_closed(const sdc_bvh *bvh, sdc_grid *g, double beta, int threads,
                                 sdc_sdf_stats *s);
 

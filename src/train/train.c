@@ -364,9 +364,9 @@ static const sdc_grid *item_grid(session *S, item *it, sdc_grid *tmp, sdc_status
 /* Supervised mode: the targets of an item whose clean grid is g: the cached ones, or computed
  * into *tmp (then *tmp owns them). Every computation is timed, reported (a GT event) and
  * logged in gt_times.csv. NULL if the item has no mesh or the computation failed (a warning,
- * once per item). */
+ * once per item), or with *err = SDC_ERR_NOMEM if memory ran out (as item_grid). */
 static const sdc__train_gt *item_gt(session *S, item *it, int is_val, const sdc_grid *g,
-                                    sdc__train_gt *tmp)
+                                    sdc__train_gt *tmp, sdc_status *err)
 {
     if (it->gt.offsets) return &it->gt;
     if (it->gt_bad) return NULL;
@@ -378,6 +378,10 @@ static const sdc__train_gt *item_gt(session *S, item *it, int is_val, const sdc_
     sdc_diag d;
     memset(&d, 0, sizeof d);
     sdc_status st = sdc__train_gt_compute(tmp, g, sh->mesh, S->threads, &d);
+    if (st == SDC_ERR_NOMEM) {
+        *err = st;
+        return NULL;
+    }
     if (st) {
         it->gt_bad = 1;
         warn(S, "%s: ground-truth targets failed (%s); skipped from now on", sh->mesh,
@@ -518,7 +522,7 @@ static sdc_status train_step(session *S, item *it, double lr, sdc_loss_terms *te
     const sdc_grid *clean = item_grid(S, it, &tmp, &st);
     if (!clean) goto done;
     const sdc__train_gt *gt = NULL;
-    if (S->cfg.supervised && !(gt = item_gt(S, it, 0, clean, &gtmp))) goto done;
+    if (S->cfg.supervised && !(gt = item_gt(S, it, 0, clean, &gtmp, &st))) goto done;
     const size_t clean_n[3] = { clean->nx, clean->ny, clean->nz };
     /* 1. augmentation: the target */
     st = sdc_train_augment(&target, clean, (int)code, S->threads);
@@ -720,7 +724,9 @@ static sdc_status metric_setup(session *S)
         if (mp) {
             sdc_diag d;
             memset(&d, 0, sizeof d);
-            if (!file_exists(mp) || sdc_mesh_read(&S->gt[k], mp, &d)) {
+            sdc_status ms = file_exists(mp) ? sdc_mesh_read(&S->gt[k], mp, &d) : SDC_ERR_IO;
+            if (ms == SDC_ERR_NOMEM) return ms; /* not "unreadable": the run fails */
+            if (ms) {
                 sdc_mesh_free(&S->gt[k]);
                 memset(&S->gt[k], 0, sizeof S->gt[k]);
                 warn(S, "%s: ground-truth mesh unreadable (%s)", mp, d.msg[0] ? d.msg : "missing");
@@ -756,9 +762,9 @@ static sdc_status val_sup_loss(session *S, item *it, const sdc_grid *g, const sd
     *loss = NAN;
     sdc__train_gt tmp;
     memset(&tmp, 0, sizeof tmp);
-    const sdc__train_gt *gt = item_gt(S, it, 1, g, &tmp);
-    if (!gt) return SDC_OK;
     sdc_status st = SDC_OK;
+    const sdc__train_gt *gt = item_gt(S, it, 1, g, &tmp, &st);
+    if (!gt) return st;
     float *t = malloc((d->ncells * 3 + 1) * sizeof(float));
     uint8_t *mask = malloc(d->ncells + 1);
     if (!t || !mask) {
@@ -821,8 +827,11 @@ static sdc_status validate(session *S, sdc_train_event *ev)
                     for (size_t c = 0; c < d.ncells; c++)
                         for (int a = 0; a < 3; a++)
                             v[3 * c + a] = (float)((v[3 * c + a] - g->origin[a]) / g->spacing[a]);
-                    if (S->hooks->loss(S->hooks->loss_ctx, g, g, &d, v, &lo, &t, NULL) == SDC_OK)
+                    sdc_status ls = S->hooks->loss(S->hooks->loss_ctx, g, g, &d, v, &lo, &t, NULL);
+                    if (ls == SDC_OK)
                         dl[0] = t.total, dl[1] = t.dist, dl[2] = t.normal;
+                    else if (ls == SDC_ERR_NOMEM) /* not a NaN for the whole run: fail */
+                        st = ls;
                 }
             }
             if (!st && isfinite(dl[0])) {
@@ -877,18 +886,24 @@ static sdc_status validate(session *S, sdc_train_event *ev)
                 st = sdc_dc_extract(g, &dco, &dcm, NULL);
             }
             const sdc_mesh *ref = have_gt ? &S->gt[k] : &dcm;
-            if (!st && sdc_eval(&pred, ref, &eo, &r, NULL) == SDC_OK) {
+            /* an unmeasurable mesh is left out of the means, but out of memory fails the
+             * run (leaving it out would change val.csv) */
+            sdc_status es = st ? st : sdc_eval(&pred, ref, &eo, &r, NULL);
+            if (!st && es == SDC_OK) {
                 cd += r.cd;
                 nc += r.nc;
                 m++;
             }
+            if (es == SDC_ERR_NOMEM) st = es;
             if (!st && have_gt && !S->dc_done) {
                 S->dc_cd[k] = NAN;
                 S->dc_nc[k] = NAN;
-                if (sdc_eval(&dcm, ref, &eo, &r, NULL) == SDC_OK) {
+                es = sdc_eval(&dcm, ref, &eo, &r, NULL);
+                if (es == SDC_OK) {
                     S->dc_cd[k] = r.cd;
                     S->dc_nc[k] = r.nc;
                 }
+                if (es == SDC_ERR_NOMEM) st = es;
             }
             if (have_gt && isfinite(S->dc_cd[k])) {
                 cdd += S->dc_cd[k];
@@ -1229,9 +1244,11 @@ static sdc_status reopen_log(session *S, const char *path, uint64_t bytes, FILE 
     return SDC_OK;
 }
 
-/* Rebuilds the plot series from the (truncated) logs. */
-static void reload_series(session *S)
+/* Rebuilds the plot series from the (truncated) logs. SDC_ERR_NOMEM if a series cannot grow
+ * (its length goes into the checkpoint: a point dropped would change the run's bytes). */
+static sdc_status reload_series(session *S)
 {
+    int err = 0;
     FILE *f = fopen(S->path_log, "r");
     char line[512];
     if (f) {
@@ -1240,7 +1257,7 @@ static void reload_series(session *S)
             long ep;
             double lr, l, ld, ln;
             if (sscanf(line, "%lld,%ld,%lf,%lf,%lf,%lf", &step, &ep, &lr, &l, &ld, &ln) == 6)
-                series_push(&S->tr, (double)step, l, ld, ln);
+                err |= series_push(&S->tr, (double)step, l, ld, ln);
         }
         fclose(f);
     }
@@ -1256,10 +1273,11 @@ static void reload_series(session *S)
                 const char *c = strrchr(line, ',');
                 if (!c || sscanf(c + 1, "%lf", &l) != 1) continue;
             }
-            series_push(&S->va, (double)step, l, ld, ln);
+            err |= series_push(&S->va, (double)step, l, ld, ln);
         }
         fclose(f);
     }
+    return err ? SDC_ERR_NOMEM : SDC_OK;
 }
 
 static sdc_status write_plot(session *S)
@@ -1387,7 +1405,10 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
         if ((st = reopen_log(S, S->path_log, log_bytes, &S->log)) ||
             (st = reopen_log(S, S->path_val, val_bytes, &S->valf)))
             goto fail;
-        reload_series(S);
+        if ((st = reload_series(S))) {
+            sdc__fail(diag, st, 0, -1, "out of memory");
+            goto fail;
+        }
     } else {
         if ((st = sdc_nn_model_init(&S->model, &nc)) || (st = sdc_nn_model_alloc_train(&S->model))) {
             sdc__fail(diag, st, 0, -1, "cannot allocate the model");
@@ -1479,9 +1500,12 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
                 if (cfg->supervised) fprintf(S->valf, ",%.9g", ev.val_loss_sup);
                 fputc('\n', S->valf);
                 /* the plot's val points: the loss being trained */
-                series_push(&S->va, (double)S->step,
-                            cfg->supervised ? ev.val_loss_sup : ev.loss.total, ev.loss.dist,
-                            ev.loss.normal);
+                if (series_push(&S->va, (double)S->step,
+                                cfg->supervised ? ev.val_loss_sup : ev.loss.total, ev.loss.dist,
+                                ev.loss.normal)) {
+                    st = sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
+                    goto fail;
+                }
                 emit(S, &ev);
             }
             S->epoch++;
@@ -1515,7 +1539,10 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
         double secs = S->seconds_before + (now_s() - S->t0);
         fprintf(S->log, "%lld,%ld,%.9g,%.9g,%.9g,%.9g,%zu,%.3f\n", S->step, S->epoch, lr,
                 terms.total, terms.dist, terms.normal, cells, secs);
-        if (cells) series_push(&S->tr, (double)S->step, terms.total, terms.dist, terms.normal);
+        if (cells && series_push(&S->tr, (double)S->step, terms.total, terms.dist, terms.normal)) {
+            st = sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
+            goto fail;
+        }
         memset(&ev, 0, sizeof ev);
         ev.kind = SDC_TRAIN_EVENT_STEP;
         ev.step = S->step;
