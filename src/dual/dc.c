@@ -139,6 +139,23 @@ static cell_result solve_cell(const dc_ctx *c, const uint32_t cell[3], unsigned 
     return r;
 }
 
+/* The grid's part of the context: strides, corner offsets, spacings; the rest zeroed. */
+static void ctx_fill(dc_ctx *c, const sdc_grid *g, double level)
+{
+    memset(c, 0, sizeof *c);
+    c->g = g;
+    c->dim[0] = g->nx, c->dim[1] = g->ny, c->dim[2] = g->nz;
+    c->stride[0] = g->ny * g->nz, c->stride[1] = g->nz, c->stride[2] = 1;
+    for (int k = 0; k < 8; k++)
+        c->coff[k] = ((k >> 2) & 1) * c->stride[0] + ((k >> 1) & 1) * c->stride[1] + (k & 1);
+    for (int a = 0; a < 3; a++) {
+        c->h[a] = g->spacing[a];
+        c->inv_h[a] = 1.0 / g->spacing[a];
+        c->inv_2h[a] = 0.5 / g->spacing[a];
+    }
+    c->level = level;
+}
+
 /* The spread where no plane can be trusted (pi). */
 #define SPREAD_NONE 3.14159265358979323846f
 
@@ -205,18 +222,7 @@ sdc_status sdc_dc_normal_spread(const sdc_grid *g, const sdc_dual *d, float leve
     sdc_status gs = sdc_grid_check_geometry(g, NULL);
     if (gs) return gs;
     dc_ctx c;
-    memset(&c, 0, sizeof c);
-    c.g = g;
-    c.dim[0] = g->nx, c.dim[1] = g->ny, c.dim[2] = g->nz;
-    c.stride[0] = g->ny * g->nz, c.stride[1] = g->nz, c.stride[2] = 1;
-    for (int k = 0; k < 8; k++)
-        c.coff[k] = ((k >> 2) & 1) * c.stride[0] + ((k >> 1) & 1) * c.stride[1] + (k & 1);
-    for (int a = 0; a < 3; a++) {
-        c.h[a] = g->spacing[a];
-        c.inv_h[a] = 1.0 / g->spacing[a];
-        c.inv_2h[a] = 0.5 / g->spacing[a];
-    }
-    c.level = (double)level;
+    ctx_fill(&c, g, (double)level);
     int nt = threads > 0 ? threads : 1;
     long long n = (long long)d->ncells;
 #pragma omp parallel for num_threads(nt) schedule(static, 1024)
@@ -240,17 +246,7 @@ static sdc_status solve_setup(const sdc_grid *g, const sdc_dual *d, const sdc_dc
     sdc_status gs = sdc_grid_check_geometry(g, NULL);
     if (gs) return gs;
     dc_ctx c;
-    c.g = g;
-    c.dim[0] = g->nx, c.dim[1] = g->ny, c.dim[2] = g->nz;
-    c.stride[0] = g->ny * g->nz, c.stride[1] = g->nz, c.stride[2] = 1;
-    for (int k = 0; k < 8; k++)
-        c.coff[k] = ((k >> 2) & 1) * c.stride[0] + ((k >> 1) & 1) * c.stride[1] + (k & 1);
-    for (int a = 0; a < 3; a++) {
-        c.h[a] = g->spacing[a];
-        c.inv_h[a] = 1.0 / g->spacing[a];
-        c.inv_2h[a] = 0.5 / g->spacing[a];
-    }
-    c.level = (double)opt->level;
+    ctx_fill(&c, g, (double)opt->level);
     c.cutoff = opt->cutoff > 0.0 ? opt->cutoff : SDC_DC_DEFAULT_CUTOFF;
     c.clamp = opt->clamp;
     c.mass_only = mass_only;
