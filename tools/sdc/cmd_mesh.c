@@ -414,6 +414,8 @@ int cmd_mesh(int argc, char **argv)
                  "%zu face vertices", ms.patches, ms.multi_cells, ms.face_vertices);
     }
     char untangled[160] = "";
+    sdc_untangle_stats us;
+    memset(&us, 0, sizeof us);
     if (!st && no_si && manifold) {
         /* Vertex v of m is patch v (its cell) or a face vertex (the lower cell of its face):
          * an sdc_dual whose row v is that cell, which is all the pass reads. */
@@ -430,13 +432,7 @@ int cmd_mesh(int argc, char **argv)
             sdc_dual view = mf.dual;
             view.ncells = nv;
             view.cells = vc;
-            sdc_untangle_stats us;
             st = sdc_dual_untangle(&g, &view, (int)threads, &m, &us);
-            if (!st)
-                snprintf(untangled, sizeof untangled,
-                         "; untangled %zu -> %zu self-intersecting triangles, %zu vertices "
-                         "moved (%zu to their cell centre) in %d rounds",
-                         us.si_before, us.si_after, us.moved, us.centred, us.rounds);
         }
         free(vc);
         sdc_dual_manifold_free(&mf);
@@ -445,15 +441,21 @@ int cmd_mesh(int argc, char **argv)
         sdc_dual du;
         st = sdc_dual_build(&g, (float)level, (int)threads, &du);
         if (!st) {
-            sdc_untangle_stats us;
             st = sdc_dual_untangle(&g, &du, (int)threads, &m, &us);
-            if (!st)
-                snprintf(untangled, sizeof untangled,
-                         "; untangled %zu -> %zu self-intersecting triangles, %zu vertices "
-                         "moved (%zu to their cell centre) in %d rounds",
-                         us.si_before, us.si_after, us.moved, us.centred, us.rounds);
             sdc_dual_free(&du);
         }
+    }
+    if (!st && no_si) {
+        snprintf(untangled, sizeof untangled,
+                 "; untangled %zu -> %zu self-intersecting triangles, %zu vertices moved (%zu to "
+                 "their cell centre) in %d rounds",
+                 us.si_before, us.si_after, us.moved, us.centred, us.rounds);
+        if (us.si_after && !quiet)
+            fprintf(stderr, "sdc: warning: %s: %zu self-intersecting triangles remain%s\n", in,
+                    us.si_after,
+                    manifold ? ": with --manifold, patch vertices of one cell can meet at its "
+                               "centre (docs/untangle.md)"
+                             : " (cells narrower than a float step)");
     }
     double t1 = cli_now();
     sdc_grid_free(&g);
