@@ -366,7 +366,8 @@ def read_grid(path, with_geometry=False, sidecar=True):
     with_geometry: return (array, geometry), geometry a dict of origin, spacing (node (i,j,k)
     at origin + spacing * (i,j,k)), has_geometry and source: "file" (SDFGen text .sdf),
     "sidecar" (the bounds in PATH.json, written by `sdc sdf`, when sidecar is true) or
-    "default" ([-0.5, 0.5]^3, NDC's convention) -- the frame `sdc mesh PATH` meshes in, so
+    "default" ([-0.5, 0.5]^3, NDC's convention; a non-cubic array gets cubic cells, its
+    longest axis spanning [-0.5, 0.5], centred) -- the frame `sdc mesh PATH` meshes in, so
     sdc.mesh(a, spacing=g["spacing"], origin=g["origin"]) writes what the CLI writes -- and
     transform: the sidecar's normalisation (scale, translate), x' = scale * x + translate, or
     None; sdc.to_source(verts, g["transform"]) maps vertices back to the source mesh's frame.
@@ -386,6 +387,12 @@ def read_grid(path, with_geometry=False, sidecar=True):
             origin = lo
             spacing = tuple((h - l) / float(n - 1) for l, h, n in zip(lo, hi, arr.shape))
             source = "sidecar"
+    if source == "default" and len(set(arr.shape)) > 1:
+        # `sdc mesh`'s default for a bare non-cubic array: cubic cells, the longest axis
+        # spanning [-0.5, 0.5], centred (cli_read_grid's arithmetic, in the same doubles).
+        h = 1.0 / float(max(arr.shape) - 1)
+        spacing = (h, h, h)
+        origin = tuple(-0.5 * h * float(n - 1) for n in arr.shape)
     return arr, {"origin": tuple(origin), "spacing": tuple(spacing),
                  "has_geometry": bool(has_geometry), "source": source, "transform": transform}
 

@@ -119,6 +119,26 @@ def test_mesh_file_frame_equals_cli(tmp_path):
 
 
 @needs_cli
+def test_noncubic_default_frame_and_spacing_equal_cli(tmp_path):
+    """A bare non-cubic array: cubic cells by default (read_grid's geometry is the CLI's), and
+    `--spacing/--origin` as sdc.mesh's spacing/origin, byte for byte."""
+    vol = torus((29, 17, 23), (1, 1, 1), (0, 0, 0))
+    np.save(tmp_path / "nc.npy", vol / 28.0)
+    arr, geo = sdc.read_grid(tmp_path / "nc.npy", with_geometry=True)
+    h = 1.0 / 28.0
+    assert geo["source"] == "default" and geo["spacing"] == (h, h, h)
+    assert geo["origin"] == (-0.5 * h * 28, -0.5 * h * 16, -0.5 * h * 22)
+    cli("mesh", tmp_path / "nc.npy", "-o", tmp_path / "cli.ply", "--quiet")
+    got = sdc.mesh(arr, spacing=geo["spacing"], origin=geo["origin"])
+    assert_same_mesh(got, sdc.read_mesh(tmp_path / "cli.ply"))
+    sp, org = (0.5, 0.25, 2.0), (3.0, -1.0, 0.5)
+    cli("mesh", tmp_path / "nc.npy", "-o", tmp_path / "cli2.ply", "--quiet", "--method", "mc",
+        "--spacing", *sp, "--origin", *org)
+    got = sdc.mesh(arr, spacing=sp, origin=org, method="mc")
+    assert_same_mesh(got, sdc.read_mesh(tmp_path / "cli2.ply"))
+
+
+@needs_cli
 def test_bounds_equal_cli(tmp_path):
     vol = torus((21, 17, 19), (1, 1, 1), (0, 0, 0))
     np.save(tmp_path / "g.npy", vol / 20.0)
@@ -344,8 +364,9 @@ def test_grid_files(tmp_path):
     np.save(tmp_path / "f.npy", np.asfortranarray(vol.astype(">f8")))
     assert np.array_equal(sdc.read_grid(tmp_path / "f.npy"), vol)
     arr, geo = sdc.read_grid(tmp_path / "g.npy", with_geometry=True)
-    assert geo["source"] == "default" and geo["origin"] == (-0.5, -0.5, -0.5)
-    assert geo["spacing"] == (1 / 8, 1 / 6, 1 / 4)
+    # a non-cubic bare array: cubic cells, the longest axis spanning [-0.5, 0.5]
+    assert geo["source"] == "default" and geo["origin"] == (-0.5, -0.375, -0.25)
+    assert geo["spacing"] == (1 / 8, 1 / 8, 1 / 8)
 
 
 def test_grid_file_errors(tmp_path):

@@ -37,5 +37,31 @@ expect 1 "$SDC" mesh "$T/s.npy" -o "$T/x.obj" --to-source; says "s.npy.json"; sa
 echo '{ "scale": -1, "translate": [0, 0, 0] }' >"$T/s.npy.json"
 expect 1 "$SDC" mesh "$T/s.npy" -o "$T/x.obj" --to-source; says "positive scale"
 if [ -e "$T/x.obj" ]; then bad "an output was written after the error"; else ok; fi
+# sdc sdf --no-normalize samples only the grid's box: a mesh reaching outside is warned about
+expect 0 "$SDC" sdf "$T/big.off" --res 8 -o "$T/cut.npy" --no-normalize
+says "reaches outside the grid"; says "drop --no-normalize"
+expect 0 "$SDC" sdf "$T/big.off" --res 8 -o "$T/cut.npy" --bounds -1 -1 -1 1 1 1; says "widen --bounds"
+expect 0 "$SDC" sdf "$T/big.off" --res 8 -o "$T/cut.npy" --bounds -6 -6 -6 6 6 6
+if grep -q warning "$T/err"; then bad "warned with the mesh inside --bounds"; else ok; fi
+expect 0 "$SDC" sdf "$T/big.off" --res 8 -o "$T/cut.npy"
+if grep -q warning "$T/err"; then bad "warned on a normalised mesh"; else ok; fi
+# a bare non-cubic .npy gets cubic cells; --spacing/--origin place node (i,j,k) at o + s*(i,j,k)
+/usr/bin/python3 -c 'import numpy' 2>/dev/null && {
+    /usr/bin/python3 -c "
+import numpy as np
+i, j, k = np.meshgrid(np.arange(33), np.arange(17), np.arange(25), indexing='ij')
+d = np.sqrt((i - 16.0) ** 2 + (j - 8.0) ** 2 + (k - 12.0) ** 2) - 6.0
+np.save('$T/nc.npy', (d / 32.0).astype(np.float32)); np.save('$T/nc1.npy', d.astype(np.float32))"
+    expect 0 "$SDC" info "$T/nc.npy"; prints "0.03125 0.03125 0.03125"; prints "-0.25"
+    expect 0 "$SDC" mesh "$T/nc1.npy" -o "$T/sp.obj" --spacing 1 1 1 --origin 100 0 0 --method mc --quiet
+    expect 0 "$SDC" info "$T/sp.obj"
+    if awk '/bbox/ { gsub(/[][]/, " "); n = 0; for (i = 2; i <= NF; i++) if ($i != "-") v[++n] = $i
+            exit !(v[1] > 109.9 && v[1] < 110.1 && v[4] > 121.9 && v[4] < 122.1) }' "$T/out"
+    then ok; else bad "--spacing/--origin: $(grep bbox "$T/out")"; fi
+    expect 2 "$SDC" mesh "$T/nc1.npy" -o "$T/x.obj" --spacing 1 0 1; says "positive"
+    expect 2 "$SDC" mesh "$T/nc1.npy" -o "$T/x.obj" --spacing 1 1 1 --bounds 0 0 0 1 1 1
+    says "give one"
+    expect 2 "$SDC" mesh "$T/nc1.npy" -o "$T/x.obj" --origin 1 2; says "three numbers"
+}
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

@@ -306,6 +306,19 @@ int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double 
         }
         if (from_sidecar) *from_sidecar = 1;
     }
+    if (!(lo && hi) && !g->has_geometry && (g->nx != g->ny || g->ny != g->nz)) {
+        /* A bare non-cubic array: isotropic cells (as scikit-image's spacing (1,1,1) scaled),
+         * the longest axis spanning [-0.5, 0.5], centred; NDC's per-axis 1/(n-1) would stretch
+         * the shape. */
+        size_t dims[3] = { g->nx, g->ny, g->nz }, mx = g->nx;
+        if (g->ny > mx) mx = g->ny;
+        if (g->nz > mx) mx = g->nz;
+        double h = 1.0 / (double)(mx - 1);
+        for (int a = 0; a < 3; a++) {
+            g->spacing[a] = h;
+            g->origin[a] = -0.5 * h * (double)(dims[a] - 1);
+        }
+    }
     if (lo && hi && sdc_grid_set_bounds(g, lo, hi) != SDC_OK) {
         /* The numbers were fine alone (cli_parse_bounds); the node count makes the spacing. */
         sdc_grid_check_bounds(g, lo, hi, &d);

@@ -32,7 +32,8 @@ static void mesh_usage(FILE *f)
             "usage: sdc mesh IN -o OUT [--method sdc|ndc|mc|dc] [--model FILE] [--level L] [--clamp] [--refine [N]]\n"
             "                [--inside negative|positive] [--to-source] [--gate LO:HI|off]\n"
             "                [--no-self-intersections] [--manifold]\n"
-            "                [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX] [--threads N] [--quiet]\n"
+            "                [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX | --spacing X Y Z --origin X Y Z]\n"
+            "                [--threads N] [--quiet]\n"
             "\n"
             "Meshes the level set of a signed distance grid (negative inside).\n"
             "  IN              .npy (float32/float64, 3-D) or .sdf (NDC binary or SDFGen text)\n"
@@ -75,9 +76,13 @@ static void mesh_usage(FILE *f)
             "  --no-weld       mc only: keep the coincident vertices and zero-area triangles MC\n"
             "                  makes at nodes exactly on the level (skimage's output); by\n"
             "                  default they are welded (sdc_mesh_weld)\n"
+            "  --spacing X Y Z, --origin X Y Z  scikit-image's geometry: node (i,j,k) at\n"
+            "                  origin + spacing * (i,j,k) (defaults (1,1,1) and (0,0,0) once one\n"
+            "                  is given); the learned methods read the values in these units\n"
             "  --bounds ...    world box the grid spans (node 0 at MIN, last node at MAX);\n"
             "                  default: the file's geometry, else the bounds in IN.json (written\n"
-            "                  by 'sdc sdf'), else [-0.5,0.5]^3 (NDC's convention)\n"
+            "                  by 'sdc sdf'), else [-0.5,0.5]^3 (NDC's convention; a non-cubic\n"
+            "                  array gets cubic cells, its longest axis spanning [-0.5,0.5])\n"
             "  --threads N     worker threads [default: all processors]; output is identical\n"
             "  --quiet         no statistics on stderr (and no topology / self-intersection\n"
             "                  check of the written mesh)\n");
@@ -147,7 +152,8 @@ int cmd_mesh(int argc, char **argv)
 {
     const char *in = NULL, *out = NULL, *method = "sdc", *model_path = NULL;
     double level = 0.0, lo[3], hi[3];
-    int clamp = 0, have_bounds = 0, quiet = 0, weld = 1;
+    int clamp = 0, have_bounds = 0, quiet = 0, weld = 1, have_spacing = 0, have_origin = 0;
+    double spacing[3] = { 1.0, 1.0, 1.0 }, origin[3] = { 0.0, 0.0, 0.0 };
     long threads = cli_default_threads();
     long refine = 0;
     double refine_lr = 0.0;
@@ -231,6 +237,23 @@ int cmd_mesh(int argc, char **argv)
                 cli_error("--threads needs an integer in 1..1024");
                 return 2;
             }
+        } else if (strcmp(a, "--spacing") == 0 || strcmp(a, "--origin") == 0) {
+            int sp = a[2] == 's';
+            double *v = sp ? spacing : origin;
+            if (i + 3 >= argc) {
+                cli_error("%s needs three numbers (x y z)", a);
+                return 2;
+            }
+            for (int k = 0; k < 3; k++) {
+                if (cli_parse_double(argv[i + 1 + k], &v[k]) || (sp && !(v[k] > 0.0))) {
+                    cli_error("%s: '%s' is not a %s decimal number", a, argv[i + 1 + k],
+                              sp ? "positive" : "finite");
+                    return 2;
+                }
+            }
+            i += 3;
+            if (sp) have_spacing = 1;
+            else have_origin = 1;
         } else if (strcmp(a, "--bounds") == 0) {
             if (cli_parse_bounds(argv, argc, i, lo, hi)) return 2;
             have_bounds = 1;
@@ -290,8 +313,25 @@ int cmd_mesh(int argc, char **argv)
         cli_error("mesh: cannot tell the output format of '%s' (use .obj, .ply, .stl or .off)", out);
         return 2;
     }
+    if (have_bounds && (have_spacing || have_origin)) {
+        cli_error("mesh: --bounds and --spacing/--origin both set the geometry: give one");
+        return 2;
+    }
     sdc_grid g;
     if (cli_read_grid(in, &g, have_bounds ? lo : NULL, have_bounds ? hi : NULL, NULL)) return 1;
+    if (have_spacing || have_origin) {
+        /* scikit-image's convention: node (i,j,k) at origin + spacing * (i,j,k); a missing
+         * one of the two defaults to (1,1,1) / (0,0,0), as skimage.measure.marching_cubes. */
+        sdc_diag gd = { { 0 }, 0, -1 };
+        for (int a = 0; a < 3; a++) g.spacing[a] = spacing[a], g.origin[a] = origin[a];
+        g.has_geometry = 1;
+        if (sdc_grid_check_geometry(&g, &gd) != SDC_OK) {
+            cli_error("%s: unusable --spacing/--origin for this %zu x %zu x %zu grid: %s", in,
+                      g.nx, g.ny, g.nz, gd.msg);
+            sdc_grid_free(&g);
+            return 1;
+        }
+    }
     if (inside_positive) {
         /* value > level is inside: mesh -value at -level, the same surface with the meshers'
          * convention (and outward normals); the learned methods see the negated distances. */

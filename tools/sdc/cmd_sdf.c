@@ -1,4 +1,5 @@
 /* sdc sdf MESH -o OUT --res N: exact signed distance grids from triangle meshes (sdc/sdf.h). */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -119,6 +120,28 @@ int cmd_sdf(int argc, char **argv)
         cli_error("sdf: --res %ld: %s", res, sdc_status_str(st));
         rc = 2;
         goto done;
+    }
+    if (!normalize || have_bounds) {
+        /* The grid samples only its box: say so when the mesh reaches outside it. */
+        double mlo[3] = { INFINITY, INFINITY, INFINITY }, mhi[3] = { -INFINITY, -INFINITY, -INFINITY };
+        for (size_t t = 0; t < 3 * m.nt; t++)
+            for (int a = 0; a < 3; a++) {
+                double x = meta.transform.scale * (double)m.verts[3 * (size_t)m.tris[t] + a] +
+                           meta.transform.translate[a];
+                mlo[a] = fmin(mlo[a], x);
+                mhi[a] = fmax(mhi[a], x);
+            }
+        int outside = 0;
+        for (int a = 0; a < 3; a++)
+            outside |= mlo[a] < meta.domain.lo[a] || mhi[a] > meta.domain.hi[a];
+        if (outside && !quiet)
+            fprintf(stderr, "sdc: warning: %s: the mesh ([%g %g %g] - [%g %g %g]) reaches outside "
+                            "the grid ([%g %g %g] - [%g %g %g]): the grid holds only the part "
+                            "inside; %s\n", in, mlo[0], mlo[1], mlo[2], mhi[0], mhi[1], mhi[2],
+                    meta.domain.lo[0], meta.domain.lo[1], meta.domain.lo[2], meta.domain.hi[0],
+                    meta.domain.hi[1], meta.domain.hi[2],
+                    have_bounds ? "widen --bounds" : "drop --no-normalize (the mesh is then "
+                                                     "mapped into the grid) or give --bounds");
     }
     sdc_sdf_options o;
     sdc_sdf_options_default(&o);
