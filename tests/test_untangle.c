@@ -109,7 +109,8 @@ static void test_random_dc(void)
         size_t after = si_of(&m);
         left += after + st.si_after;
         outside += outside_moved(&g, &d, &m0, &m);
-        changed_topo += m.nt != m0.nt || memcmp(m.tris, m0.tris, m.nt * 3 * sizeof(uint32_t));
+        changed_topo += m.nt != m0.nt ||
+                        (m.nt && memcmp(m.tris, m0.tris, m.nt * 3 * sizeof(uint32_t)));
         sdc_mesh_free(&m);
         sdc_mesh_free(&m0);
         free(v);
