@@ -62,6 +62,20 @@ np.save('$T/nc.npy', (d / 32.0).astype(np.float32)); np.save('$T/nc1.npy', d.ast
     expect 2 "$SDC" mesh "$T/nc1.npy" -o "$T/x.obj" --spacing 1 1 1 --bounds 0 0 0 1 1 1
     says "give one"
     expect 2 "$SDC" mesh "$T/nc1.npy" -o "$T/x.obj" --origin 1 2; says "three numbers"
+    # an SDF in world units with its world geometry meshes as the normalised one, scaled (the
+    # learned methods read value / spacing; the gate's unit-gradient test holds in any unit)
+    expect 0 "$SDC" gen csg --res 32 -o "$T/c.npy"
+    /usr/bin/python3 -c "import numpy as np; np.save('$T/c10.npy', (np.load('$T/c.npy') * 10).astype(np.float32))"
+    expect 0 "$SDC" mesh "$T/c.npy" -o "$T/c.obj" --quiet
+    expect 0 "$SDC" mesh "$T/c10.npy" -o "$T/c10.obj" --bounds -5 -5 -5 5 5 5 --quiet
+    if /usr/bin/python3 - "$T/c.obj" "$T/c10.obj" <<'PY'
+import sys
+def verts(p):
+    return [list(map(float, l.split()[1:4])) for l in open(p) if l.startswith("v ")]
+a, b = verts(sys.argv[1]), verts(sys.argv[2])
+sys.exit(not (len(a) == len(b) and max(abs(q / 10 - p) for u, v in zip(a, b) for p, q in zip(u, v)) < 1e-6))
+PY
+    then ok; else bad "a world-unit SDF with world bounds is not the normalised mesh scaled"; fi
 }
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]
