@@ -4,7 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "core/png.h"
-#include "nn/nn_internal.h" /* sdc__crc32 */
+#include "core/checksum.h"
 
 static void put_be32(unsigned char *p, uint32_t v)
 {

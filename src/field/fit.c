@@ -15,7 +15,7 @@
 #include "sdc/metrics.h"
 #include "core/diag.h"
 #include "field/field_internal.h"
-#include "nn/nn_internal.h"
+#include "core/rng.h"
 
 #define TWO_PI 6.283185307179586476925286766559
 #define WINDOW 100 /* steps averaged by loss_first / loss_last */

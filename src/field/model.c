@@ -10,7 +10,7 @@
 #include "sdc/field.h"
 #include "core/diag.h"
 #include "field/field_internal.h"
-#include "nn/nn_internal.h"
+#include "core/rng.h"
 #include <omp.h>
 
 #define BLK 256

@@ -7,7 +7,7 @@
 #include <math.h>
 #include <string.h>
 #include "sdc/field.h"
-#include "nn/nn_internal.h"
+#include "nn/gemm.h"
 
 #define PI 3.14159265358979323846
 /* Rows per parallel block (a multiple of the GEMM's 6-row register block). */

@@ -6,35 +6,9 @@
 #include <math.h>
 #include <stdint.h>
 #include "sdc/nn.h"
-
-/* GEMM kernels. */
-enum { SDC__GEMM_AUTO = 0, SDC__GEMM_SCALAR = 1, SDC__GEMM_AVX2 = 2, SDC__GEMM_AVX512 = 3 };
-/* 1 if this CPU (and build) can run the AVX2+FMA / AVX-512F kernel. The AVX-512 kernel covers
- * 64-column panels and gives the same bits as the AVX2 one (one FMA per term, same order). */
-int sdc__gemm_have_avx2(void);
-int sdc__gemm_have_avx512(void);
-
-/* Gathered GEMM:  C[m][n] (+)= sum_{p<P} sum_{t<K} A[m][p][t] * B[p*K + t][n]
- * arows [M][P]: pointer to the K contiguous floats of segment p of row m.
- * B [(P*K)][ldb] row-major (n < N <= ldb), C [M][ldc]. accumulate = 0 overwrites C.
- * The sum for each C element runs p = 0.., t = 0.. in order, whatever the blocking. */
-void sdc__gemm_gather(size_t M, size_t N, size_t P, size_t K, const float *const *arows,
-                      const float *B, size_t ldb, float *C, size_t ldc, int accumulate,
-                      int impl);
-
-/* Forward epilogue of a gathered GEMM in overwrite mode: C = act(sum + bias[n]), applied while
- * the tile is in registers; the same float operations as sdc_nn_bias_forward followed by
- * sdc_nn_leaky_forward (act LEAKY, slope) or sdc_nn_sigmoid_forward (act SIGMOID, slope is
- * the head scale), so the bits equal the unfused ops'. bias may be NULL. */
-enum { SDC__ACT_NONE = 0, SDC__ACT_LEAKY = 1, SDC__ACT_SIGMOID = 2 };
-typedef struct sdc__epi {
-    const float *bias; /* [N] or NULL */
-    int act;
-    float slope;
-} sdc__epi;
-void sdc__gemm_gather_epi(size_t M, size_t N, size_t P, size_t K, const float *const *arows,
-                          const float *B, size_t ldb, float *C, size_t ldc, int accumulate,
-                          int impl, const sdc__epi *epi);
+#include "core/checksum.h"
+#include "core/rng.h"
+#include "nn/gemm.h"
 
 /* sigmoid(z), evaluated so exp never overflows (the head's formula, shared by the op and the
  * fused epilogue). */
@@ -61,13 +35,6 @@ sdc_status sdc__conv1_chain_forward(float *const *outs, const float *in, const f
                                    const sdc__epi *epi, const int *ch, int nl, size_t n,
                                    int threads);
 
-/* CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320, as zlib's crc32). */
-uint32_t sdc__crc32(uint32_t crc, const void *data, size_t n);
-
-/* PCG32 (XSH-RR). */
-typedef struct sdc__pcg32 { uint64_t state, inc; } sdc__pcg32;
-void sdc__pcg32_seed(sdc__pcg32 *r, uint64_t seed, uint64_t seq);
-uint32_t sdc__pcg32_next(sdc__pcg32 *r);
 
 /* ---- Dense reference (double, channels-last, x slowest). -------------------------------
  * A dense volume of X*Y*Z sites with C channels is [X][Y][Z][C]. */

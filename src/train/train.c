@@ -15,7 +15,8 @@
 #include "sdc/sdcmesh.h"
 #include "sdc/ndc.h"
 #include "core/diag.h"
-#include "nn/nn_internal.h"
+#include "core/checksum.h"
+#include "core/rng.h"
 #include "train/train_internal.h"
 
 #define CKPT_MAGIC "SDCTRAIN"
