@@ -92,6 +92,9 @@ typedef struct sdc_dc_options {
     int threads;       /* OpenMP threads; <= 0 means 1 */
 } sdc_dc_options;
 
+/* level 0, no clamp, cutoff SDC_DC_DEFAULT_CUTOFF, 1 thread (what opt = NULL means). */
+void sdc_dc_options_default(sdc_dc_options *o);
+
 typedef struct sdc_dc_stats {
     size_t cells;       /* active cells (= vertices) */
     size_t quads;       /* quads (triangles = 2 * quads) */

@@ -123,6 +123,9 @@ typedef struct sdc_bvh_options {
     int sah_bins;    /* binned SAH bins per axis; <= 0 means 16; 1 means median split */
 } sdc_bvh_options;
 
+/* leaf_size 4, sah_bins 16 (what opt = NULL means). */
+void sdc_bvh_options_default(sdc_bvh_options *o);
+
 /* Builds a BVH over nt triangles `tris` (3 indices each, < nv) of vertices `verts` (nv * 3
  * doubles). Deterministic (single-threaded binned SAH, ties broken by axis then position).
  * Zero-area triangles are kept (they have distances, but no winding contribution).

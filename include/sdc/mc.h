@@ -34,6 +34,9 @@ typedef struct sdc_mc_options {
     int threads;        /* OpenMP threads; <= 0 means 1 */
 } sdc_mc_options;
 
+/* level 0, 1 thread (what opt = NULL means). */
+void sdc_mc_options_default(sdc_mc_options *o);
+
 typedef struct sdc_mc_stats {
     size_t cells_active;      /* cells the surface crosses */
     size_t interior_vertices; /* interior vertices added by MC33 tilings (one per such cell) */

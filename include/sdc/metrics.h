@@ -131,6 +131,11 @@ typedef struct sdc_eval_options {
     void *progress_user;
 } sdc_eval_options;
 
+/* Every field at the default its comment names (samples 100000, seed 0, 1 thread, f1_tau
+ * 0.003, edge_radius 0.004, edge_cos 0.2, lsdp_res 64, lsdp_band 2, iou_res 64, winding_beta
+ * 2, NORMALIZE_NONE, margin 1/32, nothing skipped, no progress): what opt = NULL means. */
+void sdc_eval_options_default(sdc_eval_options *o);
+
 #define SDC_EVAL_STAGES 8
 
 /* The finite-ness cases of ECD (docs/metrics.md). */
@@ -214,6 +219,9 @@ typedef struct sdc_vertex_offset_options {
     sdc_eval_normalize normalize; /* the frame, exactly as sdc_eval's option */
     double margin;       /* for NORMALIZE_GT_SDF; <= 0 means SDC_SDF_DEFAULT_MARGIN (1/32) */
 } sdc_vertex_offset_options;
+
+/* The defaults the comments name, with radius 0 (the caller must set a radius > 0). */
+void sdc_vertex_offset_options_default(sdc_vertex_offset_options *o);
 
 /* Signed offsets of one set of vertices. Every field but count is NaN when count is 0. */
 typedef struct sdc_offset_stats {

@@ -46,6 +46,9 @@ typedef struct sdc_ndc_options {
     int threads;   /* OpenMP threads; <= 0 means 1 */
 } sdc_ndc_options;
 
+/* reg SDC_NDC_DEFAULT_REG, 1 thread. */
+void sdc_ndc_options_default(sdc_ndc_options *o);
+
 typedef struct sdc_ndc_stats {
     size_t cells;          /* active cells of the dual */
     size_t targets;        /* cells with a target (mask 1) */

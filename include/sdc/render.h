@@ -75,6 +75,8 @@ typedef struct sdc_render_options {
  * fit box, no wire (width 1), white background, light grey front, blue back, dark grey wire,
  * flags 1 and 2 red (sdc_si_count's intersecting and degenerate faces), flag 3 green. */
 void sdc_render_options_init(sdc_render_options *o);
+/* The same as sdc_render_options_init, under the name every other options struct uses. */
+void sdc_render_options_default(sdc_render_options *o);
 
 /* Renders m into rgb (o->width * o->height * 3 bytes, caller-owned) with up to `threads`
  * OpenMP threads (<= 0 means 1). flags: NULL, or m->nt bytes (0 = base colour, k > 0 = flag

@@ -426,3 +426,11 @@ done:
     sdc_dual_free(&d);
     return st;
 }
+
+void sdc_dc_options_default(sdc_dc_options *o)
+{
+    if (!o) return;
+    memset(o, 0, sizeof *o);
+    o->cutoff = SDC_DC_DEFAULT_CUTOFF;
+    o->threads = 1;
+}

@@ -748,3 +748,10 @@ double sdc_bvh_winding(const sdc_bvh *bvh, const double p[3], double beta)
     }
     return sum / (4 * PI);
 }
+
+void sdc_bvh_options_default(sdc_bvh_options *o)
+{
+    if (!o) return;
+    o->leaf_size = 4;
+    o->sah_bins = 16;
+}

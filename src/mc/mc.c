@@ -587,3 +587,10 @@ sdc_status sdc_mc_extract(const sdc_grid *g, const sdc_mc_options *opt, sdc_mesh
 {
     return sdc__mc_extract(g, opt, 0, out, stats);
 }
+
+void sdc_mc_options_default(sdc_mc_options *o)
+{
+    if (!o) return;
+    memset(o, 0, sizeof *o);
+    o->threads = 1;
+}

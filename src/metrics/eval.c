@@ -428,3 +428,20 @@ done:
     free(occ_g);
     return st;
 }
+
+void sdc_eval_options_default(sdc_eval_options *o)
+{
+    if (!o) return;
+    memset(o, 0, sizeof *o);
+    o->samples = 100000;
+    o->threads = 1;
+    o->f1_tau = 0.003;
+    o->edge_radius = 0.004;
+    o->edge_cos = 0.2;
+    o->lsdp_res = 64;
+    o->lsdp_band = 2.0;
+    o->iou_res = 64;
+    o->winding_beta = 2.0;
+    o->normalize = SDC_EVAL_NORMALIZE_NONE;
+    o->margin = SDC_SDF_DEFAULT_MARGIN;
+}

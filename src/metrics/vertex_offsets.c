@@ -374,3 +374,15 @@ done:
     free(tmp);
     return st;
 }
+
+void sdc_vertex_offset_options_default(sdc_vertex_offset_options *o)
+{
+    if (!o) return;
+    memset(o, 0, sizeof *o);
+    o->sharp_cos = 0.2;
+    o->curved_deg = 2.0;
+    o->winding_beta = 2.0;
+    o->threads = 1;
+    o->normalize = SDC_EVAL_NORMALIZE_NONE;
+    o->margin = SDC_SDF_DEFAULT_MARGIN;
+}

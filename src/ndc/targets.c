@@ -240,3 +240,11 @@ sdc_status sdc_ndc_targets_mesh(const sdc_grid *g, const sdc_dual *d, const sdc_
     if (st) sdc__fail(diag, st, 0, -1, "ground-truth targets: %s", sdc_status_str(st));
     return st;
 }
+
+void sdc_ndc_options_default(sdc_ndc_options *o)
+{
+    if (!o) return;
+    memset(o, 0, sizeof *o);
+    o->reg = SDC_NDC_DEFAULT_REG;
+    o->threads = 1;
+}

@@ -105,3 +105,8 @@ int sdc__camera_project(const sdc__camera *cam, const double p[3], double *x, do
     *key = 1 / w;
     return 1;
 }
+
+void sdc_render_options_default(sdc_render_options *o)
+{
+    sdc_render_options_init(o);
+}
