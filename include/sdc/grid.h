@@ -133,6 +133,23 @@ typedef struct sdc_grid_noise {
 sdc_status sdc_grid_noise_estimate(const sdc_grid *g, double level, int threads,
                                    sdc_grid_noise *out);
 
+/* ---- Fields that are not distances -------------------------------------------------------
+ * A density, an occupancy probability or any smooth monotone function of the distance has the
+ * right zero set but not the values the learned meshers were trained on (an SDF in world units:
+ * the network reads value / spacing in cells). sdc_grid_distance_estimate gives
+ *   d = (v - level) / |grad v|    (central differences, one-sided at the grid's faces),
+ * the first-order distance to the level set, clamped to +-SDC_GRID_DISTANCE_CAP cells, with the
+ * sign of v - level kept exactly (0 stays 0), so the mesh connectivity does not change and the
+ * result is meshed at level 0. Near the surface of a density such as sigmoid(-sdf / w) it is
+ * the SDF to second order; a 0/1 occupancy grid stays a staircase (its gradient carries no
+ * position). `sdc mesh --field density` applies it (docs/conventions.md has the measurements).
+ * *out is initialised here (sdc_grid_free it), with g's geometry. Errors: SDC_ERR_INVALID
+ * (NULL, non-finite level, bad geometry), SDC_ERR_NUMERIC (a non-finite value), SDC_ERR_NOMEM.
+ * Identical bytes for any thread count. */
+#define SDC_GRID_DISTANCE_CAP 4.0
+sdc_status sdc_grid_distance_estimate(const sdc_grid *g, double level, int threads,
+                                      sdc_grid *out);
+
 /* Whether a grid looks like it follows another sign convention than ours (negative inside),
  * so that meshing it at `level` would give an inside-out surface or none. Computed from one
  * pass over the six boundary faces; the interior is read only to confirm a suspicion, stopping

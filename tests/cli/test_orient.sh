@@ -46,6 +46,16 @@ for m in sdc ndc mc dc; do
     expect 0 "$SDC" mesh "$T/sdf.sdf" -o "$T/c.obj" --inside negative --method $m
     same "$T/a.obj" "$T/c.obj"
 done
+# --field density: the distance estimate (v - level) / |grad v| first, every method; on an SDF
+# it is the SDF itself near the surface, so DC's mesh barely moves
+for m in sdc ndc mc dc; do
+    expect 0 "$SDC" mesh "$T/occ.sdf" -o "$T/fd.obj" --inside positive --level 0.5 --field density --method $m
+    says "triangles"; lacks "warning"
+done
+expect 0 "$SDC" mesh "$T/sdf.sdf" -o "$T/fd1.obj" --field density --threads 1
+expect 0 "$SDC" mesh "$T/sdf.sdf" -o "$T/fd2.obj" --field density --threads 2
+same "$T/fd1.obj" "$T/fd2.obj"
+expect 2 "$SDC" mesh "$T/sdf.sdf" -o "$T/o.obj" --field occupancy; says "--field needs"
 expect 2 "$SDC" mesh "$T/sdf.sdf" -o "$T/o.obj" --inside up; says "--inside needs"
 expect 2 "$SDC" mesh "$T/sdf.sdf" -o "$T/o.obj" --inside; says "--inside needs"
 

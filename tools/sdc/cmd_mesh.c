@@ -30,8 +30,8 @@ static void mesh_usage(FILE *f)
 {
     fprintf(f,
             "usage: sdc mesh IN -o OUT [--method sdc|ndc|mc|dc] [--model FILE] [--level L] [--clamp] [--refine [N]]\n"
-            "                [--inside negative|positive] [--to-source] [--gate LO:HI|off]\n"
-            "                [--no-self-intersections] [--manifold]\n"
+            "                [--inside negative|positive] [--field sdf|density] [--to-source]\n"
+            "                [--gate LO:HI|off] [--no-self-intersections] [--manifold]\n"
             "                [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX | --spacing X Y Z --origin X Y Z]\n"
             "                [--threads N] [--quiet]\n"
             "\n"
@@ -52,6 +52,9 @@ static void mesh_usage(FILE *f)
             "  --inside S      negative: values below the level are inside (an SDF) [default];\n"
             "                  positive: values above it are (a positive-inside SDF; an\n"
             "                  occupancy or density grid with --level 0.5)\n"
+            "  --field F       sdf: the values are signed distances [default]; density: any\n"
+            "                  smooth monotone field (a density, an occupancy probability), meshed\n"
+            "                  from its distance estimate (v - level) / |grad v| (docs/conventions.md)\n"
             "  --to-source     write the mesh in the source mesh's coordinates, undoing the\n"
             "                  normalisation recorded in IN.json by 'sdc sdf' (docs/conventions.md)\n"
             "  --clamp         dc only: keep every vertex inside its cell\n"
@@ -138,7 +141,8 @@ static void orientation_warning(const char *in, const sdc_grid *g, double level)
         fprintf(stderr, "sdc: warning: %s: all values lie in [0, 1] and the level is 0: this looks "
                         "like an occupancy or density grid, which has no node inside (value < 0) "
                         "here; it needs level 0.5 with inside = above the level, and sdc takes "
-                        "values below the level as inside: use --inside positive --level 0.5\n", in);
+                        "values below the level as inside: use --inside positive --level 0.5 (and, for a smooth "
+                        "density with the learned methods, --field density)\n", in);
     else if (o.inside_out)
         fprintf(stderr, "sdc: warning: %s: the grid looks inside out: %.1f%% of its boundary "
                         "nodes are inside (value < level %g) while interior nodes are outside; "
@@ -158,7 +162,7 @@ int cmd_mesh(int argc, char **argv)
     long refine = 0;
     double refine_lr = 0.0;
     double gate_lo = SDC_SDC_GATE_LO, gate_hi = SDC_SDC_GATE_HI;
-    int gate_set = 0, no_si = 0, inside_positive = 0, to_source = 0;
+    int gate_set = 0, no_si = 0, inside_positive = 0, to_source = 0, density = 0;
     int refine_noisy = 0, manifold = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -184,6 +188,14 @@ int cmd_mesh(int argc, char **argv)
             else {
                 cli_error("--inside needs 'negative' (an SDF: value < level is inside) or "
                           "'positive' (a positive-inside SDF, an occupancy or density grid)");
+                return 2;
+            }
+        } else if (strcmp(a, "--field") == 0) {
+            if (++i < argc && strcmp(argv[i], "density") == 0) density = 1;
+            else if (i < argc && strcmp(argv[i], "sdf") == 0) density = 0;
+            else {
+                cli_error("--field needs 'sdf' (a signed distance, the default) or 'density' "
+                          "(any smooth monotone field: meshed from (v - level) / |grad v|)");
                 return 2;
             }
         } else if (strcmp(a, "--to-source") == 0) {
@@ -338,6 +350,19 @@ int cmd_mesh(int argc, char **argv)
         size_t nn = g.nx * g.ny * g.nz;
         for (size_t k = 0; k < nn; k++) g.values[k] = -g.values[k];
         level = -level;
+    }
+    if (density) {
+        /* (v - level) / |grad v|: a distance near the surface, meshed at level 0 */
+        sdc_grid dg;
+        sdc_status ds = sdc_grid_distance_estimate(&g, level, (int)threads, &dg);
+        if (ds) {
+            cli_error("%s: --field density: %s", in, sdc_status_str(ds));
+            sdc_grid_free(&g);
+            return 1;
+        }
+        sdc_grid_free(&g);
+        g = dg;
+        level = 0.0;
     }
     sdc_sdf_transform src_xf = { 1.0, { 0.0, 0.0, 0.0 } };
     if (to_source && cli_read_sidecar_transform(in, &src_xf)) {
