@@ -154,6 +154,22 @@ static void test_sdc_threads_and_args(void)
             CHECK(memcmp(a.verts, b.verts, a.nv * 3 * sizeof(float)) == 0);
             CHECK(s1.si_before == s2.si_before && s1.moved == s2.moved && s1.rounds == s2.rounds);
             CHECK(s1.si_after == 0 && si_of(&a) == 0);
+            /* explicit targets at the cell centres: the same pass */
+            {
+                sdc_mesh c0 = { 0 };
+                CHECK(sdc_sdc_extract(&g, &model, NULL, &c0, NULL) == SDC_OK);
+                float *tg = malloc(d.ncells * 3 * sizeof(float));
+                for (size_t c = 0; c < d.ncells; c++)
+                    for (int ax = 0; ax < 3; ax++)
+                        tg[3 * c + ax] = (float)(g.origin[ax] +
+                                                 g.spacing[ax] * ((double)d.cells[3 * c + ax] + 0.5));
+                sdc_untangle_stats s3;
+                CHECK(sdc_dual_untangle_to(&g, &d, tg, 1, &c0, &s3) == SDC_OK);
+                CHECK(memcmp(c0.verts, a.verts, a.nv * 3 * sizeof(float)) == 0 &&
+                      s3.moved == s1.moved);
+                free(tg);
+                sdc_mesh_free(&c0);
+            }
             removed += s1.si_before;
             /* SDC's vertices stay strictly inside their cells. */
             size_t bad = 0;

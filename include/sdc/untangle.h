@@ -43,6 +43,14 @@ typedef struct sdc_untangle_stats {
  * 1 per triangle. Cost: one sdc_si_count per round (most meshes need 1-6 rounds). */
 sdc_status sdc_dual_untangle(const sdc_grid *g, const sdc_dual *d, int threads, sdc_mesh *m,
                              sdc_untangle_stats *stats);
+/* As sdc_dual_untangle, moving each flagged vertex c toward targets[3c..3c+2] (world
+ * coordinates, m->nv rows) instead of its cell centre; targets = NULL is sdc_dual_untangle.
+ * The guarantee above holds for the cell centres only: with other targets the pass ends when
+ * every flagged vertex sits on its target, and si_after says what is left. The manifold
+ * mesher's use: each patch vertex heads for its patch's mass point (Dual Marching Cubes'
+ * vertex), since a cell with several patches has no single safe centre (docs/untangle.md). */
+sdc_status sdc_dual_untangle_to(const sdc_grid *g, const sdc_dual *d, const float *targets,
+                                int threads, sdc_mesh *m, sdc_untangle_stats *stats);
 
 #ifdef __cplusplus
 }

@@ -29,6 +29,12 @@ static float centre(const sdc_grid *g, int a, uint32_t i)
 sdc_status sdc_dual_untangle(const sdc_grid *g, const sdc_dual *d, int threads, sdc_mesh *m,
                              sdc_untangle_stats *stats)
 {
+    return sdc_dual_untangle_to(g, d, NULL, threads, m, stats);
+}
+
+sdc_status sdc_dual_untangle_to(const sdc_grid *g, const sdc_dual *d, const float *targets,
+                                int threads, sdc_mesh *m, sdc_untangle_stats *stats)
+{
     if (stats) memset(stats, 0, sizeof *stats);
     if (!g || !d || !m || (d->ncells && !d->cells)) return SDC_ERR_INVALID;
     if (m->nv != d->ncells || (m->nt && (!m->tris || !m->verts))) return SDC_ERR_INVALID;
@@ -62,7 +68,7 @@ sdc_status sdc_dual_untangle(const sdc_grid *g, const sdc_dual *d, int threads, 
             int diff = 0;
             for (int a = 0; a < 3; a++) {
                 uint32_t i = d->cells[3 * c + a];
-                float ca = centre(g, a, i);
+                float ca = targets ? targets[3 * c + a] : centre(g, a, i);
                 float x = ca;
                 if (!snap) {
                     /* toward the centre, from the vertex clamped into its closed cell */
@@ -89,7 +95,9 @@ sdc_status sdc_dual_untangle(const sdc_grid *g, const sdc_dual *d, int threads, 
     for (size_t c = 0; c < nv; c++) {
         if (!moved[c]) continue;
         int at = 1;
-        for (int a = 0; a < 3; a++) at &= m->verts[3 * c + a] == centre(g, a, d->cells[3 * c + a]);
+        for (int a = 0; a < 3; a++)
+            at &= m->verts[3 * c + a] ==
+                  (targets ? targets[3 * c + a] : centre(g, a, d->cells[3 * c + a]));
         s.centred += (size_t)at;
     }
     if (stats) *stats = s;

@@ -16,6 +16,7 @@ for m in sdc ndc dc; do
     same "$T/$m-1.ply" "$T/$m-2.ply"
 done
 expect 0 "$SDC" mesh "$G" -o "$T/u.ply" --manifold --no-self-intersections; says "untangled"
+says "0 self-intersecting triangles"
 says "0 non-manifold"
 # a sphere: one patch per cell, so the same bytes as the per-cell connectivity
 expect 0 "$SDC" gen sphere --res 32 --center 0.013 0.007 0.003 -o "$T/s.npy"

@@ -497,7 +497,16 @@ int cmd_mesh(int argc, char **argv)
             sdc_dual view = mf.dual;
             view.ncells = nv;
             view.cells = vc;
-            st = sdc_dual_untangle(&g, &view, (int)threads, &m, &us);
+            /* targets: Dual Marching Cubes' vertices (patch mass points; face vertices stay),
+             * since a cell with several patches has no single safe centre */
+            float *tg = malloc((nv ? nv : 1) * 3 * sizeof *tg);
+            sdc_dc_options mo;
+            sdc_dc_options_default(&mo);
+            mo.level = (float)level;
+            mo.threads = (int)threads;
+            st = tg ? sdc_dc_mass_points_manifold(&g, &mf, &mo, tg, NULL) : SDC_ERR_NOMEM;
+            if (!st) st = sdc_dual_untangle_to(&g, &view, tg, (int)threads, &m, &us);
+            free(tg);
         }
         free(vc);
         sdc_dual_manifold_free(&mf);
@@ -512,14 +521,15 @@ int cmd_mesh(int argc, char **argv)
     }
     if (!st && no_si) {
         snprintf(untangled, sizeof untangled,
-                 "; untangled %zu -> %zu self-intersecting triangles, %zu vertices moved (%zu to "
-                 "their cell centre) in %d rounds",
-                 us.si_before, us.si_after, us.moved, us.centred, us.rounds);
+                 "; untangled %zu -> %zu self-intersecting triangles, %zu vertices moved (%zu "
+                 "onto their %s) in %d rounds",
+                 us.si_before, us.si_after, us.moved, us.centred,
+                 manifold ? "patch's mass point" : "cell centre", us.rounds);
         if (us.si_after && !quiet)
             fprintf(stderr, "sdc: warning: %s: %zu self-intersecting triangles remain%s\n", in,
                     us.si_after,
-                    manifold ? ": with --manifold, patch vertices of one cell can meet at its "
-                               "centre (docs/untangle.md)"
+                    manifold ? ": with --manifold the vertices head for their patches' mass "
+                               "points, which guarantee nothing (docs/untangle.md)"
                              : " (cells narrower than a float step)");
     }
     double t1 = cli_now();
