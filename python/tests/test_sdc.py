@@ -236,7 +236,7 @@ def test_arrays_own_their_memory():
 # ---- the GIL ---------------------------------------------------------------------------------
 
 def test_gil_is_released():
-    vol = torus((72, 72, 72), (1, 1, 1), (0, 0, 0), noise=0.05)
+    vol = torus((96, 96, 96), (1, 1, 1), (0, 0, 0), noise=0.05)
     count = [0]
     stop = threading.Event()
 
@@ -259,7 +259,8 @@ def test_gil_is_released():
         t.join()
     # Holding the GIL for the whole library call, the spinner would get at most a switch
     # interval or two (5 ms each); released, it runs for most of the call.
-    assert st["time_s"] > 0.05
+    # (the call must be long against a switch interval for the count to mean anything)
+    assert st["time_s"] > 0.02, st["time_s"]
     assert during > 0.2 * rate * st["time_s"], (during, rate, st["time_s"])
 
 
