@@ -51,6 +51,13 @@ sdc_status sdc_dual_untangle(const sdc_grid *g, const sdc_dual *d, int threads, 
  * vertex), since a cell with several patches has no single safe centre (docs/untangle.md). */
 sdc_status sdc_dual_untangle_to(const sdc_grid *g, const sdc_dual *d, const float *targets,
                                 int threads, sdc_mesh *m, sdc_untangle_stats *stats);
+/* The whole pass on a mesh of g made by a dual mesher at `level` (DC, NDC, SDC; manifold = 1:
+ * their --manifold connectivity, or DMC): rebuilds that connectivity (the meshers' is
+ * deterministic) and calls sdc_dual_untangle, or with manifold sdc_dual_untangle_to toward the
+ * patches' mass points. SDC_ERR_INVALID when m is not such a mesh (vertex count); else the
+ * errors above. What `sdc mesh --no-self-intersections` runs. */
+sdc_status sdc_dual_untangle_mesh(const sdc_grid *g, float level, int manifold, int threads,
+                                  sdc_mesh *m, sdc_untangle_stats *stats);
 
 #ifdef __cplusplus
 }

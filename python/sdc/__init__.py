@@ -35,7 +35,7 @@ __all__ = ["mesh", "sdf", "eval", "read_grid", "write_grid", "read_mesh", "write
            "UnsupportedError", "RangeError", "FileError", "NoMemoryError", "MeshWarning"]
 __version__ = "0.1.0"
 
-METHODS = ("sdc", "ndc", "mc", "dc")
+METHODS = ("sdc", "ndc", "mc", "dc", "dmc")
 MAX_NODES = _sdc.MAX_NODES
 
 
@@ -108,7 +108,8 @@ def _path(path):
 
 def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), method="sdc",
          threads=0, model=None, refine=0, *, bounds=None, refine_lr=0.0, refine_noisy=False,
-         clamp=False, weld=True, gate=None, inside="negative", return_stats=False, warn=True):
+         clamp=False, weld=True, gate=None, inside="negative", return_stats=False, warn=True,
+         manifold=False, no_self_intersections=False, field="sdf"):
     """Meshes the level set of a signed distance grid (negative inside).
 
     volume: 3-D array (nx, ny, nz), any real dtype, C or Fortran order (converted to float32
@@ -124,7 +125,15 @@ def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), met
     bounds: ((xmin, ymin, zmin), (xmax, ymax, zmax)), instead of spacing/origin: node 0 at the
         min corner, the last node at the max corner, exactly as `sdc mesh --bounds`.
     method: "sdc" (the built-in self-supervised model, default), "ndc" (the built-in
-        supervised model), "mc" (Marching Cubes, MC33), "dc" (Dual Contouring).
+        supervised model), "mc" (Marching Cubes, MC33), "dc" (Dual Contouring), "dmc" (Dual
+        Marching Cubes: the manifold dual connectivity with mass points).
+    manifold: dual methods: one vertex per surface patch of a cell, a closed 2-manifold on a
+        closed surface (`--manifold`, docs/manifold.md).
+    no_self_intersections: dual methods: move the vertices of self-intersecting triangles
+        toward safe positions in their cells until none is left (`--no-self-intersections`,
+        docs/untangle.md); stats gain si_before, si_after and moved.
+    field: "sdf" (the values are signed distances, default) or "density" (any smooth monotone
+        field, meshed from its distance estimate (v - level) / |grad v|: `--field density`).
     threads: OpenMP threads, 0 = every processor; the output is identical for any count.
     model: sdc/ndc only: path of another trained model (.sdcnn).
     refine: sdc/ndc only: steps of test-time refinement (True: 30), skipped with a MeshWarning
@@ -144,7 +153,9 @@ def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), met
     stats). The bytes equal those `sdc mesh` writes for the same grid and frame.
     """
     if method not in METHODS:
-        raise ValueError("unknown method %r (use 'sdc', 'ndc', 'mc' or 'dc')" % (method,))
+        raise ValueError("unknown method %r (use 'sdc', 'ndc', 'mc', 'dc' or 'dmc')" % (method,))
+    if field not in ("sdf", "density"):
+        raise ValueError("field must be 'sdf' or 'density' (got %r)" % (field,))
     if inside not in ("negative", "positive"):
         raise ValueError("inside must be 'negative' (an SDF) or 'positive' (got %r)" % (inside,))
     vol = _volume(volume)
@@ -177,7 +188,8 @@ def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), met
                                      _vec3(spacing, "spacing"), method, int(threads), model,
                                      int(refine), float(refine_lr), bool(refine_noisy),
                                      bool(clamp), bool(weld), bounds, gate_lo, gate_hi,
-                                     bool(warn) and inside == "negative")
+                                     bool(warn) and inside == "negative", bool(manifold),
+                                     bool(no_self_intersections), field == "density")
     if warn:
         _mesh_warnings(stats, level, vol.shape, method)
     if return_stats:

@@ -405,7 +405,8 @@ static PyObject *vec3(const double v[3])
 
 PyDoc_STRVAR(mesh_doc,
 "_mesh(volume, level, origin, spacing, method, threads, model, refine, refine_lr,\n"
-"      refine_noisy, clamp, weld, bounds, gate_lo, gate_hi, orient) -> (verts, faces, stats)\n\n"
+"      refine_noisy, clamp, weld, bounds, gate_lo, gate_hi, orient, manifold, no_si,\n"
+"      density) -> (verts, faces, stats)\n\n"
 "volume: 3-D C-contiguous float32; bounds: None or ((lo), (hi)), which then replaces\n"
 "origin/spacing exactly as sdc_grid_set_bounds (the CLI's --bounds); gate_lo < 0: the\n"
 "library's default gate, else the gate in degrees (0, 0: off); orient: run the orientation\n"
@@ -416,10 +417,11 @@ static PyObject *py_mesh(PyObject *self, PyObject *args)
     PyObject *vol, *origin_o, *spacing_o, *bounds_o, *model_o;
     double level, refine_lr, gate_lo, gate_hi;
     const char *method;
-    int threads, refine, refine_noisy, clamp, weld, orient;
-    if (!PyArg_ParseTuple(args, "OdOOsiOidpppOddp", &vol, &level, &origin_o, &spacing_o, &method,
-                          &threads, &model_o, &refine, &refine_lr, &refine_noisy, &clamp, &weld,
-                          &bounds_o, &gate_lo, &gate_hi, &orient))
+    int threads, refine, refine_noisy, clamp, weld, orient, manifold, no_si, density;
+    if (!PyArg_ParseTuple(args, "OdOOsiOidpppOddpppp", &vol, &level, &origin_o, &spacing_o,
+                          &method, &threads, &model_o, &refine, &refine_lr, &refine_noisy, &clamp,
+                          &weld, &bounds_o, &gate_lo, &gate_hi, &orient, &manifold, &no_si,
+                          &density))
         return NULL;
     int gate_set = gate_lo >= 0.0;
     if (gate_set && !(gate_lo == 0.0 && gate_hi == 0.0) &&
@@ -446,11 +448,17 @@ static PyObject *py_mesh(PyObject *self, PyObject *args)
             return NULL;
         if (grid_geometry(&g, origin, spacing)) return NULL;
     }
-    int is_mc = strcmp(method, "mc") == 0, is_dc = strcmp(method, "dc") == 0;
+    int is_mc = strcmp(method, "mc") == 0, is_dmc = strcmp(method, "dmc") == 0;
+    int is_dc = strcmp(method, "dc") == 0 || is_dmc;
+    if (is_dmc) manifold = 1; /* DMC is the manifold connectivity with mass points */
     int is_ndc = strcmp(method, "ndc") == 0, is_sdc = strcmp(method, "sdc") == 0 || is_ndc;
     if (!is_mc && !is_dc && !is_sdc)
-        return PyErr_Format(PyExc_ValueError, "unknown method '%s' (use 'sdc', 'ndc', 'mc' or "
-                            "'dc')", method);
+        return PyErr_Format(PyExc_ValueError, "unknown method '%s' (use 'sdc', 'ndc', 'mc', "
+                            "'dc' or 'dmc')", method);
+    if ((manifold || no_si) && is_mc)
+        return raise_msg(PyExc_ValueError, "manifold and no_self_intersections apply to the dual "
+                         "methods (sdc, ndc, dc, dmc) only");
+    if (is_dmc && clamp) return raise_msg(PyExc_ValueError, "clamp applies to method 'dc' only");
     if (model_o != Py_None && !is_sdc)
         return raise_msg(PyExc_ValueError, "model applies to method 'sdc' or 'ndc' only");
     if (refine < 0 || refine > 100000)
@@ -468,10 +476,25 @@ static PyObject *py_mesh(PyObject *self, PyObject *args)
      * crossed edges (elsewhere NaN counts as outside), so the pass runs first there. */
     double t_in = now_s();
     threads = resolve_threads(threads);
-    if (is_mc && check_finite(&g, "volume", threads)) return NULL;
+    if ((is_mc || density) && check_finite(&g, "volume", threads)) return NULL;
+    /* field = "density": the distance estimate (v - level) / |grad v| replaces the values, at
+     * level 0 (`sdc mesh --field density`); its buffer is freed at every exit below. */
+    sdc_grid dg = { 0 };
+    if (density) {
+        sdc_status ds;
+        Py_BEGIN_ALLOW_THREADS
+        ds = sdc_grid_distance_estimate(&g, level, threads, &dg);
+        Py_END_ALLOW_THREADS
+        if (ds) return raise_status(ds, NULL, "field='density'", NULL);
+        g.values = dg.values;
+        level = 0.0;
+    }
 
     PyObject *stats = PyDict_New();
-    if (!stats) return NULL;
+    if (!stats) {
+        free(dg.values);
+        return NULL;
+    }
     sdc_nn_model model = { 0 };
     sdc_mesh m = { 0 };
     sdc_status st = SDC_OK;
@@ -501,7 +524,8 @@ static PyObject *py_mesh(PyObject *self, PyObject *args)
             goto fail;
         }
     } else if (gate_set) {
-        return raise_msg(PyExc_ValueError, "gate applies to method 'sdc' only");
+        PyErr_SetString(PyExc_ValueError, "gate applies to method 'sdc' only");
+        goto fail_stats;
     }
     /* The CLI's warnings (inside-out grids; refinement of a noisy grid) are reported through
      * stats, and the package turns them into Python warnings. */
@@ -541,7 +565,8 @@ static PyObject *py_mesh(PyObject *self, PyObject *args)
         memset(&s, 0, sizeof s);
         Py_BEGIN_ALLOW_THREADS
         t0 = now_s();
-        st = sdc_sdc_extract(&g, &model, &so, &m, &s);
+        st = manifold ? sdc_sdc_extract_manifold(&g, &model, &so, &m, &s, NULL)
+                      : sdc_sdc_extract(&g, &model, &so, &m, &s);
         t1 = now_s();
         Py_END_ALLOW_THREADS
         if (!st) {
@@ -567,12 +592,15 @@ static PyObject *py_mesh(PyObject *self, PyObject *args)
         memset(&s, 0, sizeof s);
         Py_BEGIN_ALLOW_THREADS
         t0 = now_s();
-        st = sdc_dc_extract(&g, &dop, &m, &s);
+        st = is_dmc     ? sdc_dmc_extract(&g, &dop, &m, &s, NULL)
+             : manifold ? sdc_dc_extract_manifold(&g, &dop, &m, &s, NULL)
+                        : sdc_dc_extract(&g, &dop, &m, &s);
         t1 = now_s();
         Py_END_ALLOW_THREADS
         if (!st) {
             active = s.cells;
-            if (SET_S(stats, "method", "dc") || SET_SIZE(stats, "cells", s.cells) ||
+            if (SET_S(stats, "method", is_dmc ? "dmc" : "dc") ||
+                SET_SIZE(stats, "cells", s.cells) ||
                 SET_SIZE(stats, "quads", s.quads) || SET_SIZE(stats, "fallbacks", s.fallbacks) ||
                 SET_SIZE(stats, "clamped", s.clamped))
                 goto fail;
@@ -599,10 +627,22 @@ static PyObject *py_mesh(PyObject *self, PyObject *args)
         }
     }
     sdc_nn_model_free(&model);
+    sdc_untangle_stats us;
+    memset(&us, 0, sizeof us);
+    if (!st && no_si) {
+        Py_BEGIN_ALLOW_THREADS
+        st = sdc_dual_untangle_mesh(&g, (float)level, manifold, threads, &m, &us);
+        Py_END_ALLOW_THREADS
+    }
     if (st) {
         sdc_mesh_free(&m);
         if (st != SDC_ERR_NUMERIC || !check_finite(&g, "volume", threads))
             raise_status(st, NULL, "meshing failed", NULL);
+        goto fail_stats;
+    }
+    if (no_si && (SET_SIZE(stats, "si_before", us.si_before) ||
+                  SET_SIZE(stats, "si_after", us.si_after) || SET_SIZE(stats, "moved", us.moved))) {
+        sdc_mesh_free(&m);
         goto fail_stats;
     }
     if (SET_SIZE(stats, "vertices", m.nv) || SET_SIZE(stats, "triangles", m.nt) ||
@@ -620,12 +660,14 @@ static PyObject *py_mesh(PyObject *self, PyObject *args)
     PyObject *r = Py_BuildValue("(OOO)", PyTuple_GET_ITEM(vf, 0), PyTuple_GET_ITEM(vf, 1), stats);
     Py_DECREF(vf);
     Py_DECREF(stats);
+    free(dg.values);
     return r;
 fail:
     sdc_nn_model_free(&model);
     sdc_mesh_free(&m);
 fail_stats:
     Py_DECREF(stats);
+    free(dg.values);
     return NULL;
 }
 

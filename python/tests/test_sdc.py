@@ -139,6 +139,47 @@ def test_noncubic_default_frame_and_spacing_equal_cli(tmp_path):
 
 
 @needs_cli
+@pytest.mark.parametrize("args,kw", [
+    (["--manifold"], dict(manifold=True)),
+    (["--method", "dc", "--manifold"], dict(method="dc", manifold=True)),
+    (["--method", "dmc"], dict(method="dmc")),
+    (["--no-self-intersections"], dict(no_self_intersections=True)),
+    (["--method", "dc", "--no-self-intersections"], dict(method="dc", no_self_intersections=True)),
+    (["--manifold", "--no-self-intersections"], dict(manifold=True, no_self_intersections=True)),
+])
+def test_manifold_and_untangle_equal_cli(tmp_path, args, kw):
+    """Two sheets close together (two tori) and noise: multi-patch cells and intersections."""
+    t = torus((40, 40, 40), (1, 1, 1), (0, 0, 0), noise=0.3)
+    vol = np.minimum(t, np.roll(t, 3, axis=0)).astype(np.float32)
+    np.save(tmp_path / "g.npy", vol / 39.0)
+    arr, geo = sdc.read_grid(tmp_path / "g.npy", with_geometry=True)
+    cli("mesh", tmp_path / "g.npy", "-o", tmp_path / "cli.ply", "--quiet", *args)
+    got = sdc.mesh(arr, spacing=geo["spacing"], origin=geo["origin"], **kw)
+    assert_same_mesh(got, sdc.read_mesh(tmp_path / "cli.ply"))
+    if "no_self_intersections" in kw:
+        _, _, st = sdc.mesh(arr, spacing=geo["spacing"], origin=geo["origin"], return_stats=True,
+                            **kw)
+        assert st["si_after"] == 0 or kw.get("manifold")
+
+
+@needs_cli
+def test_field_density_equals_cli(tmp_path):
+    vol = torus((33, 33, 33), (1, 1, 1), (0, 0, 0)) / 32.0
+    dens = (1.0 / (1.0 + np.exp(vol / (1.5 / 32.0)))).astype(np.float32)
+    np.save(tmp_path / "d.npy", dens)
+    for method in ("sdc", "mc", "dc"):
+        cli("mesh", tmp_path / "d.npy", "-o", tmp_path / "cli.ply", "--quiet", "--method", method,
+            "--inside", "positive", "--level", "0.5", "--field", "density")
+        got = sdc.mesh(dens, level=0.5, inside="positive", field="density", method=method,
+                       spacing=1.0 / 32.0, origin=-0.5)
+        assert_same_mesh(got, sdc.read_mesh(tmp_path / "cli.ply"))
+    with pytest.raises(ValueError):
+        sdc.mesh(dens, field="occupancy")
+    with pytest.raises(ValueError):
+        sdc.mesh(dens, method="mc", manifold=True)
+
+
+@needs_cli
 def test_bounds_equal_cli(tmp_path):
     vol = torus((21, 17, 19), (1, 1, 1), (0, 0, 0))
     np.save(tmp_path / "g.npy", vol / 20.0)

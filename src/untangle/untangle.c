@@ -107,3 +107,51 @@ done:
     free(moved);
     return st;
 }
+
+sdc_status sdc_dual_untangle_mesh(const sdc_grid *g, float level, int manifold, int threads,
+                                  sdc_mesh *m, sdc_untangle_stats *stats)
+{
+    if (stats) memset(stats, 0, sizeof *stats);
+    if (!g || !m) return SDC_ERR_INVALID;
+    sdc_status st;
+    if (!manifold) {
+        /* The meshers' connectivity, rebuilt (deterministic: vertex c of m is cell c of d). */
+        sdc_dual du;
+        st = sdc_dual_build(g, level, threads, &du);
+        if (st) return st;
+        st = sdc_dual_untangle(g, &du, threads, m, stats);
+        sdc_dual_free(&du);
+        return st;
+    }
+    /* Vertex v of m is patch v (its cell) or a face vertex (the lower cell of its face): an
+     * sdc_dual whose row v is that cell, which is all the pass reads; the targets are Dual
+     * Marching Cubes' vertices (patch mass points; face vertices stay). */
+    sdc_dual_manifold mf;
+    st = sdc_dual_manifold_build(g, level, threads, &mf);
+    if (st) return st;
+    size_t nv = sdc_dual_manifold_nverts(&mf);
+    uint32_t *vc = malloc((nv ? nv : 1) * 3 * sizeof *vc);
+    float *tg = malloc((nv ? nv : 1) * 3 * sizeof *tg);
+    if (!vc || !tg) {
+        st = SDC_ERR_NOMEM;
+        goto done;
+    }
+    for (size_t v = 0; v < nv; v++) {
+        uint32_t c = v < mf.npatches ? mf.patch_cell[v] : mf.face[v - mf.npatches].cell;
+        memcpy(vc + 3 * v, mf.dual.cells + 3 * (size_t)c, 3 * sizeof *vc);
+    }
+    sdc_dual view = mf.dual;
+    view.ncells = nv;
+    view.cells = vc;
+    sdc_dc_options mo;
+    sdc_dc_options_default(&mo);
+    mo.level = level;
+    mo.threads = threads;
+    st = sdc_dc_mass_points_manifold(g, &mf, &mo, tg, NULL);
+    if (!st) st = sdc_dual_untangle_to(g, &view, tg, threads, m, stats);
+done:
+    free(vc);
+    free(tg);
+    sdc_dual_manifold_free(&mf);
+    return st;
+}

@@ -481,44 +481,8 @@ int cmd_mesh(int argc, char **argv)
     char untangled[160] = "";
     sdc_untangle_stats us;
     memset(&us, 0, sizeof us);
-    if (!st && no_si && manifold) {
-        /* Vertex v of m is patch v (its cell) or a face vertex (the lower cell of its face):
-         * an sdc_dual whose row v is that cell, which is all the pass reads. */
-        sdc_dual_manifold mf;
-        st = sdc_dual_manifold_build(&g, (float)level, (int)threads, &mf);
-        uint32_t *vc = NULL;
-        size_t nv = st ? 0 : sdc_dual_manifold_nverts(&mf);
-        if (!st && !(vc = malloc((nv ? nv : 1) * 3 * sizeof *vc))) st = SDC_ERR_NOMEM;
-        if (!st) {
-            for (size_t v = 0; v < nv; v++) {
-                uint32_t c = v < mf.npatches ? mf.patch_cell[v] : mf.face[v - mf.npatches].cell;
-                memcpy(vc + 3 * v, mf.dual.cells + 3 * (size_t)c, 3 * sizeof *vc);
-            }
-            sdc_dual view = mf.dual;
-            view.ncells = nv;
-            view.cells = vc;
-            /* targets: Dual Marching Cubes' vertices (patch mass points; face vertices stay),
-             * since a cell with several patches has no single safe centre */
-            float *tg = malloc((nv ? nv : 1) * 3 * sizeof *tg);
-            sdc_dc_options mo;
-            sdc_dc_options_default(&mo);
-            mo.level = (float)level;
-            mo.threads = (int)threads;
-            st = tg ? sdc_dc_mass_points_manifold(&g, &mf, &mo, tg, NULL) : SDC_ERR_NOMEM;
-            if (!st) st = sdc_dual_untangle_to(&g, &view, tg, (int)threads, &m, &us);
-            free(tg);
-        }
-        free(vc);
-        sdc_dual_manifold_free(&mf);
-    } else if (!st && no_si) {
-        /* The meshers' connectivity, rebuilt (deterministic: vertex c of m is cell c of d). */
-        sdc_dual du;
-        st = sdc_dual_build(&g, (float)level, (int)threads, &du);
-        if (!st) {
-            st = sdc_dual_untangle(&g, &du, (int)threads, &m, &us);
-            sdc_dual_free(&du);
-        }
-    }
+    if (!st && no_si)
+        st = sdc_dual_untangle_mesh(&g, (float)level, manifold, (int)threads, &m, &us);
     if (!st && no_si) {
         snprintf(untangled, sizeof untangled,
                  "; untangled %zu -> %zu self-intersecting triangles, %zu vertices moved (%zu "
