@@ -129,6 +129,12 @@ sdc_status sdc_dc_mass_points(const sdc_grid *g, const sdc_dual *d, const sdc_dc
  * `level`); allocates nothing. */
 sdc_status sdc_dc_normal_spread(const sdc_grid *g, const sdc_dual *d, float level, int threads,
                                 float *spread, float *defect);
+/* sdc_dc_solve and sdc_dc_normal_spread in one pass over the same Hermite data (the smooth-
+ * region gate needs both): cell_verts as sdc_dc_solve, spread and defect (d->ncells each, both
+ * required) as sdc_dc_normal_spread, bit for bit. */
+sdc_status sdc_dc_solve_spread(const sdc_grid *g, const sdc_dual *d, const sdc_dc_options *opt,
+                               float *cell_verts, float *spread, float *defect,
+                               sdc_dc_stats *stats);
 
 /* Dual Contouring of g: sdc_dual_build + sdc_dc_solve + sdc_dual_to_mesh. Any previous
  * contents of *out are freed; on failure *out is left empty. stats may be NULL. opt may be

@@ -27,6 +27,7 @@ typedef struct dc_ctx {
     double h[3], inv_h[3], inv_2h[3];
     double level, cutoff;
     int clamp, mass_only;
+    int spread_only;    /* only the spread and defect: no QEF (sdc_dc_normal_spread) */
 } dc_ctx;
 
 /* n /= |n| given len2 = |n|^2; n = 0 where len2 is 0 (a vanishing gradient). */
@@ -59,11 +60,8 @@ static double node_gradient(const dc_ctx *c, const size_t idx[3], const float *f
     return len2;
 }
 
-/* The gradient above, normalised; zero where the difference vanishes. */
-static void node_normal(const dc_ctx *c, const size_t idx[3], const float *f, double n[3])
-{
-    normalise_or_zero(n, node_gradient(c, idx, f, n));
-}
+/* The spread where no plane can be trusted (pi). */
+#define SPREAD_NONE 3.14159265358979323846f
 
 typedef struct cell_result {
     int fallback, left;
@@ -71,9 +69,16 @@ typedef struct cell_result {
 
 /* The vertex of the cell's crossings on the local edges in `mask` (0xfff: all; a manifold
  * patch: its loop's), clamped into the cell when `clamp`. */
+/* The cell's vertex (out, unless c->spread_only) and, when sd is not NULL, its normal spread
+ * sd[0] (the largest angle in radians between a crossing normal and their normalised mean; 0
+ * where the crossings see one plane, SPREAD_NONE where a crossing normal or the mean vanishes)
+ * and gradient defect sd[1] (the largest | |grad| - 1 | over the nodes used; 1 where a crossing
+ * normal vanishes), from the same Hermite data. */
 static cell_result solve_cell(const dc_ctx *c, const uint32_t cell[3], unsigned mask, int clamp,
-                              float out[3])
+                              float out[3], float sd[2])
 {
+    double dmax = 0.0, ne[12][3], mean[3] = { 0.0, 0.0, 0.0 };
+    int ne_count = 0, vanished = 0;
     const sdc_grid *g = c->g;
     const double *h = c->h;
     const float *f0 = g->values + sdc_grid_index(g, cell[0], cell[1], cell[2]);
@@ -104,7 +109,12 @@ static cell_result solve_cell(const dc_ctx *c, const uint32_t cell[3], unsigned 
             if (have_n[k]) continue;
             size_t idx[3] = { cell[0] + ((k >> 2) & 1), cell[1] + ((k >> 1) & 1),
                               cell[2] + (k & 1) };
-            node_normal(c, idx, f0 + coff[k], nrm[k]);
+            double len2k = node_gradient(c, idx, f0 + coff[k], nrm[k]);
+            if (sd && !vanished) {
+                double dk = fabs(sqrt(len2k) - 1.0);
+                if (!(dk <= dmax)) dmax = dk; /* also a NaN, which finite values never give */
+            }
+            normalise_or_zero(nrm[k], len2k);
             have_n[k] = 1;
         }
         double n[3], len2 = 0.0;
@@ -113,9 +123,33 @@ static cell_result solve_cell(const dc_ctx *c, const uint32_t cell[3], unsigned 
             len2 += n[a] * n[a];
         }
         normalise_or_zero(n, len2);
-        sdc__qef_add(&q, p, n);
+        if (sd && !vanished) {
+            if (!(len2 > 0.0)) {
+                vanished = 1; /* a vanishing gradient: no plane to trust */
+            } else {
+                for (int a = 0; a < 3; a++) ne[ne_count][a] = n[a], mean[a] += n[a];
+                ne_count++;
+            }
+        }
+        if (!c->spread_only) sdc__qef_add(&q, p, n);
+    }
+    if (sd) {
+        double mlen2 = mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2];
+        sd[1] = vanished ? 1.0f : (float)dmax;
+        if (vanished || ne_count == 0 || !(mlen2 > 1e-24)) {
+            sd[0] = SPREAD_NONE;
+        } else {
+            normalise_or_zero(mean, mlen2);
+            double cmin = 1.0;
+            for (int e = 0; e < ne_count; e++) {
+                double dd = ne[e][0] * mean[0] + ne[e][1] * mean[1] + ne[e][2] * mean[2];
+                if (dd < cmin) cmin = dd;
+            }
+            sd[0] = (float)acos(cmin < -1.0 ? -1.0 : cmin);
+        }
     }
     cell_result r = { 0, 0 };
+    if (c->spread_only) return r;
     double x[3];
     if (q.count == 0) {
         /* Only when d does not match g's values (a contract violation): the cell centre. */
@@ -156,61 +190,6 @@ static void ctx_fill(dc_ctx *c, const sdc_grid *g, double level)
     c->level = level;
 }
 
-/* The spread where no plane can be trusted (pi). */
-#define SPREAD_NONE 3.14159265358979323846f
-
-/* Largest angle (radians) between a crossing normal of the cell and their normalised mean;
- * 0 for a cell whose crossings all see one plane, pi when the mean vanishes. */
-static float cell_spread(const dc_ctx *c, const uint32_t cell[3], float *defect)
-{
-    double dmax = 0.0;
-    const sdc_grid *g = c->g;
-    const float *f0 = g->values + sdc_grid_index(g, cell[0], cell[1], cell[2]);
-    const size_t *coff = c->coff;
-    double f[8], nrm[8][3], ne[12][3], m[3] = { 0.0, 0.0, 0.0 };
-    int inside[8], have_n[8] = { 0 }, ne_count = 0;
-    for (int k = 0; k < 8; k++) {
-        f[k] = (double)f0[coff[k]];
-        inside[k] = f[k] < c->level;
-    }
-    for (int e = 0; e < 12; e++) {
-        int k0 = cell_edges[e][0], axis = cell_edges[e][1], k1 = k0 + (4 >> axis);
-        if (inside[k0] == inside[k1]) continue;
-        double t = (c->level - f[k0]) / (f[k1] - f[k0]), len2 = 0.0;
-        for (int s = 0; s < 2; s++) {
-            int k = s ? k1 : k0;
-            if (have_n[k]) continue;
-            size_t idx[3] = { cell[0] + ((k >> 2) & 1), cell[1] + ((k >> 1) & 1),
-                              cell[2] + (k & 1) };
-            double len2k = node_gradient(c, idx, f0 + coff[k], nrm[k]);
-            double dk = fabs(sqrt(len2k) - 1.0);
-            if (!(dk <= dmax)) dmax = dk; /* also a NaN, which finite values never give */
-            normalise_or_zero(nrm[k], len2k);
-            have_n[k] = 1;
-        }
-        for (int a = 0; a < 3; a++) {
-            ne[ne_count][a] = (1.0 - t) * nrm[k0][a] + t * nrm[k1][a];
-            len2 += ne[ne_count][a] * ne[ne_count][a];
-        }
-        if (!(len2 > 0.0)) { /* a vanishing gradient: no plane to trust */
-            *defect = 1.0f;
-            return SPREAD_NONE;
-        }
-        normalise_or_zero(ne[ne_count], len2);
-        for (int a = 0; a < 3; a++) m[a] += ne[ne_count][a];
-        ne_count++;
-    }
-    *defect = (float)dmax;
-    double mlen2 = m[0] * m[0] + m[1] * m[1] + m[2] * m[2];
-    if (ne_count == 0 || !(mlen2 > 1e-24)) return SPREAD_NONE;
-    normalise_or_zero(m, mlen2);
-    double cmin = 1.0;
-    for (int e = 0; e < ne_count; e++) {
-        double d = ne[e][0] * m[0] + ne[e][1] * m[1] + ne[e][2] * m[2];
-        if (d < cmin) cmin = d;
-    }
-    return (float)acos(cmin < -1.0 ? -1.0 : cmin);
-}
 
 sdc_status sdc_dc_normal_spread(const sdc_grid *g, const sdc_dual *d, float level, int threads,
                                 float *spread, float *defect)
@@ -225,11 +204,13 @@ sdc_status sdc_dc_normal_spread(const sdc_grid *g, const sdc_dual *d, float leve
     ctx_fill(&c, g, (double)level);
     int nt = threads > 0 ? threads : 1;
     long long n = (long long)d->ncells;
+    c.spread_only = 1;
 #pragma omp parallel for num_threads(nt) schedule(static, 1024)
     for (long long i = 0; i < n; i++) {
-        float df = 0.0f;
-        spread[i] = cell_spread(&c, d->cells + 3 * i, &df);
-        if (defect) defect[i] = df;
+        float sd[2];
+        solve_cell(&c, d->cells + 3 * i, 0xfffu, 0, NULL, sd);
+        spread[i] = sd[0];
+        if (defect) defect[i] = sd[1];
     }
     return SDC_OK;
 }
@@ -255,7 +236,8 @@ static sdc_status solve_setup(const sdc_grid *g, const sdc_dual *d, const sdc_dc
 }
 
 static sdc_status solve_all(const sdc_grid *g, const sdc_dual *d, const sdc_dc_options *opt,
-                            int mass_only, float *cell_verts, sdc_dc_stats *stats)
+                            int mass_only, float *cell_verts, float *spread, float *defect,
+                            sdc_dc_stats *stats)
 {
     if (stats) memset(stats, 0, sizeof *stats);
     if (d && d->ncells && !cell_verts) return SDC_ERR_INVALID;
@@ -270,7 +252,10 @@ static sdc_status solve_all(const sdc_grid *g, const sdc_dual *d, const sdc_dc_o
 #pragma omp parallel for num_threads(nt) schedule(static, 1024) \
     reduction(+ : fallbacks, clamped)
     for (long long i = 0; i < n; i++) {
-        cell_result r = solve_cell(&c, d->cells + 3 * i, 0xfffu, c.clamp, cell_verts + 3 * i);
+        float sd[2];
+        cell_result r = solve_cell(&c, d->cells + 3 * i, 0xfffu, c.clamp, cell_verts + 3 * i,
+                                   spread ? sd : NULL);
+        if (spread) spread[i] = sd[0], defect[i] = sd[1];
         fallbacks += (size_t)r.fallback;
         clamped += (size_t)r.left;
     }
@@ -311,7 +296,7 @@ static sdc_status solve_manifold(const sdc_grid *g, const sdc_dual_manifold *m,
         }
         int sole = m->cell_first[cell + 1] - m->cell_first[cell] == 1;
         cell_result r = solve_cell(&c, d->cells + 3 * (size_t)cell, m->patch_edges[p],
-                                   sole ? c.clamp : 1, verts + 3 * p);
+                                   sole ? c.clamp : 1, verts + 3 * p, NULL);
         fallbacks += (size_t)r.fallback;
         clamped += (size_t)r.left;
     }
@@ -392,13 +377,21 @@ sdc_status sdc_dmc_extract(const sdc_grid *g, const sdc_dc_options *opt, sdc_mes
 sdc_status sdc_dc_solve(const sdc_grid *g, const sdc_dual *d, const sdc_dc_options *opt,
                         float *cell_verts, sdc_dc_stats *stats)
 {
-    return solve_all(g, d, opt, 0, cell_verts, stats);
+    return solve_all(g, d, opt, 0, cell_verts, NULL, NULL, stats);
+}
+
+sdc_status sdc_dc_solve_spread(const sdc_grid *g, const sdc_dual *d, const sdc_dc_options *opt,
+                               float *cell_verts, float *spread, float *defect,
+                               sdc_dc_stats *stats)
+{
+    if (d && d->ncells && (!spread || !defect)) return SDC_ERR_INVALID;
+    return solve_all(g, d, opt, 0, cell_verts, spread, defect, stats);
 }
 
 sdc_status sdc_dc_mass_points(const sdc_grid *g, const sdc_dual *d, const sdc_dc_options *opt,
                               float *cell_verts, sdc_dc_stats *stats)
 {
-    return solve_all(g, d, opt, 1, cell_verts, stats);
+    return solve_all(g, d, opt, 1, cell_verts, NULL, NULL, stats);
 }
 
 sdc_status sdc_dc_extract(const sdc_grid *g, const sdc_dc_options *opt, sdc_mesh *out,

@@ -10,6 +10,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include "sdc/sdcmesh.h"
+#include "sdcmesh/sdcmesh_internal.h"
 
 double sdc_sdc_gate_weight(double spread_deg, double lo_deg, double hi_deg)
 {
@@ -35,9 +36,7 @@ sdc_status sdc_sdc_gate_weights(const sdc_grid *g, const sdc_dual *d, double lo_
     float *spread = malloc(n * sizeof(float)), *defect = malloc(n * sizeof(float));
     sdc_status st = SDC_ERR_NOMEM;
     if (!spread || !defect) goto done;
-    st = sdc_dc_normal_spread(g, d, 0.0f, threads, spread, defect);
-    if (st) goto done;
-    st = sdc_sdc_base_offsets(g, d, threads, base);
+    st = sdc__sdc_base_spread(g, d, threads, base, spread, defect);
     if (st) goto done;
     const double deg = 180.0 / 3.14159265358979323846;
     for (size_t c = 0; c < n; c++) {

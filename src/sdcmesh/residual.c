@@ -5,13 +5,21 @@
  * s = head_scale. */
 #include <math.h>
 #include "sdc/sdcmesh.h"
+#include "sdcmesh/sdcmesh_internal.h"
 
 sdc_status sdc_sdc_base_offsets(const sdc_grid *g, const sdc_dual *d, int threads, float *base)
+{
+    return sdc__sdc_base_spread(g, d, threads, base, NULL, NULL);
+}
+
+sdc_status sdc__sdc_base_spread(const sdc_grid *g, const sdc_dual *d, int threads, float *base,
+                                float *spread, float *defect)
 {
     if (!g || !d || (d->ncells && !base)) return SDC_ERR_INVALID;
     if (d->ncells == 0) return SDC_OK;
     sdc_dc_options o = { 0.0f, 1, 0.0, threads };
-    sdc_status st = sdc_dc_solve(g, d, &o, base, NULL);
+    sdc_status st = spread ? sdc_dc_solve_spread(g, d, &o, base, spread, defect, NULL)
+                           : sdc_dc_solve(g, d, &o, base, NULL);
     if (st) return st;
     const double lo = SDC_SDC_BASE_EPS, hi = 1.0 - SDC_SDC_BASE_EPS;
     for (size_t c = 0; c < d->ncells; c++)
