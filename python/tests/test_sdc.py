@@ -159,7 +159,7 @@ def test_manifold_and_untangle_equal_cli(tmp_path, args, kw):
     if "no_self_intersections" in kw:
         _, _, st = sdc.mesh(arr, spacing=geo["spacing"], origin=geo["origin"], return_stats=True,
                             **kw)
-        assert st["si_after"] == 0 or kw.get("manifold")
+        assert st["si_before"] > 0 and st["si_after"] == 0, st
 
 
 @needs_cli

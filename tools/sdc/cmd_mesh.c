@@ -10,12 +10,14 @@
 /* What the written mesh is (issue 11): a closed 2-manifold or not, and its self-intersections
  * (sdc_si_count's exact test), on stderr. Skipped by --quiet (it costs about a third of a
  * 64^3 SDC run). */
-static void mesh_check(const sdc_mesh *m, int threads)
+static void mesh_check(const sdc_mesh *m, int threads, const sdc_untangle_stats *untangled)
 {
     if (m->nt == 0) return;
     sdc_mesh_topology tp;
     sdc_si_result si;
-    if (sdc_mesh_topology_compute(m, &tp) || sdc_si_count(m, threads, &si, NULL, NULL)) return;
+    if (sdc_mesh_topology_compute(m, &tp)) return;
+    if (untangled) si.si = untangled->si_after; /* its last exact count is of this mesh */
+    else if (sdc_si_count(m, threads, &si, NULL, NULL)) return;
     int closed = tp.boundary_edges == 0 && tp.nonmanifold_edges == 0 && tp.misoriented_edges == 0;
     fprintf(stderr, "sdc: mesh: %s (%zu boundary, %zu non-manifold, %zu misoriented edges; "
                     "Euler characteristic %lld, %zu component%s), %zu self-intersecting "
@@ -522,7 +524,7 @@ int cmd_mesh(int argc, char **argv)
     if (!quiet) {
         fprintf(stderr, "sdc: %s -> %s: %zu vertices, %zu triangles in %.1f ms (%s%s)\n", in,
                 out, m.nv, m.nt, 1e3 * (t1 - t0), stats, untangled);
-        mesh_check(&m, (int)threads);
+        mesh_check(&m, (int)threads, no_si ? &us : NULL);
     }
     sdc_mesh_free(&m);
     return 0;
