@@ -2,8 +2,8 @@
  * sdc_dc_normal_spread (0 on a plane, large at a box's edges; defect 1 for a scaled field,
  * which is then not gated), the smoothstep weight, the blend (the QEF point where the
  * normals agree, the network's vertex where they spread), the default options, thread
- * determinism, and that on a sphere the gated mesh lies much closer to the surface than the
- * network's alone. */
+ * determinism, that on a sphere the gated mesh lies much closer to the surface than the
+ * network's alone, and the gate's fade with the grid's noise estimate. */
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -246,11 +246,101 @@ static void test_sphere_and_defaults(void)
     sdc_nn_model_free(&m);
 }
 
+/* Gaussian noise of std `cells` cells on every node (a fixed LCG and Box-Muller). */
+static void add_noise(sdc_grid *g, double cells, uint64_t seed)
+{
+    uint64_t x = seed * 6364136223846793005ull + 1442695040888963407ull;
+    size_t n = g->nx * g->ny * g->nz;
+    for (size_t i = 0; i < n; i++) {
+        double u[2];
+        for (int t = 0; t < 2; t++) {
+            x = x * 6364136223846793005ull + 1442695040888963407ull;
+            u[t] = ((double)(x >> 11) + 0.5) / 9007199254740992.0;
+        }
+        double z = sqrt(-2.0 * log(u[0])) * cos(6.283185307179586 * u[1]);
+        g->values[i] += (float)(z * cells * g->spacing[0]);
+    }
+}
+
+static int same_verts(const sdc_mesh *a, const sdc_mesh *b)
+{
+    return a->nv == b->nv && memcmp(a->verts, b->verts, a->nv * 3 * sizeof(float)) == 0;
+}
+
+static void test_noise_fade(void)
+{
+    sdc_sdc_options o, nofade, off;
+    sdc_sdc_options_default(&o);
+    CHECK(o.gate_noise_lo == SDC_SDC_GATE_NOISE_LO && o.gate_noise_hi == SDC_SDC_GATE_NOISE_HI);
+    CHECK(SDC_SDC_GATE_NOISE_LO >= 0.0 && SDC_SDC_GATE_NOISE_HI > SDC_SDC_GATE_NOISE_LO);
+    nofade = o, nofade.gate_noise_hi = 0.0;
+    off = o, off.gate_hi = 0.0;
+    sdc_nn_model m;
+    CHECK(make_model(&m, 8, 11) == 0);
+    sdc_mesh a = { 0 }, b = { 0 }, c = { 0 };
+    sdc_sdc_stats st;
+    /* Clean: the estimate is far below LO, no fade, the mesh of the gate without the fade. */
+    sdc_grid g;
+    CHECK(make_shape(&g, SDC_SHAPE_SPHERE, 41) == 0);
+    CHECK(sdc_sdc_extract(&g, &m, &o, &a, &st) == SDC_OK);
+    CHECKF(st.noise < 0.05 && st.gate_fade == 0.0 && st.gated > st.cells / 2,
+           "clean: noise %g, fade %g, %zu of %zu gated", st.noise, st.gate_fade, st.gated,
+           st.cells);
+    CHECK(sdc_sdc_extract(&g, &m, &nofade, &b, &st) == SDC_OK && same_verts(&a, &b));
+    CHECK(st.noise == 0.0 && st.gate_fade == 0.0);
+    sdc_grid_free(&g);
+    /* 1/3-cell noise: the estimate is above HI, the gate is off, the mesh is the network's. */
+    CHECK(make_shape(&g, SDC_SHAPE_SPHERE, 41) == 0);
+    add_noise(&g, 1.0 / 3.0, 5);
+    CHECK(sdc_sdc_extract(&g, &m, &o, &a, &st) == SDC_OK);
+    CHECKF(st.noise > SDC_SDC_GATE_NOISE_HI && st.gate_fade == 1.0 && st.gated == 0,
+           "noisy: noise %g, fade %g, %zu gated", st.noise, st.gate_fade, st.gated);
+    CHECK(sdc_sdc_extract(&g, &m, &off, &b, NULL) == SDC_OK && same_verts(&a, &b));
+    CHECK(sdc_sdc_extract(&g, &m, &nofade, &c, &st) == SDC_OK && !same_verts(&a, &c));
+    sdc_grid_free(&g);
+    /* Between LO and HI: a partial fade, neither the gate in full nor the network alone. */
+    CHECK(make_shape(&g, SDC_SHAPE_SPHERE, 41) == 0);
+    add_noise(&g, 0.5 * (SDC_SDC_GATE_NOISE_LO + SDC_SDC_GATE_NOISE_HI), 6);
+    CHECK(sdc_sdc_extract(&g, &m, &o, &a, &st) == SDC_OK);
+    CHECKF(st.gate_fade > 0.05 && st.gate_fade < 0.95, "partial: noise %g, fade %g", st.noise,
+           st.gate_fade);
+    CHECK(sdc_sdc_extract(&g, &m, &off, &b, NULL) == SDC_OK && !same_verts(&a, &b));
+    CHECK(sdc_sdc_extract(&g, &m, &nofade, &c, NULL) == SDC_OK && !same_verts(&a, &c));
+    /* Every vertex still strictly inside its cell: between the two inside points. */
+    for (size_t v = 0; v < a.nv; v++)
+        for (int t = 0; t < 3; t++) {
+            double lo = fmin(b.verts[3 * v + t], c.verts[3 * v + t]);
+            double hi = fmax(b.verts[3 * v + t], c.verts[3 * v + t]);
+            double x = a.verts[3 * v + t], e = 1e-6 * g.spacing[0];
+            if (!(x >= lo - e && x <= hi + e)) {
+                CHECKF(0, "vertex %zu axis %d: %g outside [%g, %g]", v, t, x, lo, hi);
+                v = a.nv;
+                break;
+            }
+        }
+    /* Threads: identical. */
+    sdc_sdc_options o2 = o;
+    o2.threads = 2;
+    CHECK(sdc_sdc_extract(&g, &m, &o2, &b, NULL) == SDC_OK && same_verts(&a, &b));
+    /* Bad fade thresholds. */
+    sdc_sdc_options bad = o;
+    bad.gate_noise_lo = 0.3, bad.gate_noise_hi = 0.2;
+    CHECK(sdc_sdc_extract(&g, &m, &bad, &a, NULL) == SDC_ERR_INVALID && a.nt == 0);
+    bad.gate_noise_lo = NAN, bad.gate_noise_hi = 0.2;
+    CHECK(sdc_sdc_extract(&g, &m, &bad, &a, NULL) == SDC_ERR_INVALID);
+    sdc_grid_free(&g);
+    sdc_mesh_free(&a);
+    sdc_mesh_free(&b);
+    sdc_mesh_free(&c);
+    sdc_nn_model_free(&m);
+}
+
 int main(void)
 {
     RUN(test_weight);
     RUN(test_spread);
     RUN(test_blend);
     RUN(test_sphere_and_defaults);
+    RUN(test_noise_fade);
     return check_report();
 }

@@ -144,8 +144,13 @@ static void test_sdc_threads_and_args(void)
             for (size_t i = 0; i < g.nx * g.ny * g.nz; i++)
                 g.values[i] += (float)(0.4 * g.spacing[0] * (2.0 * fixture_unit(&rng) - 1.0));
             sdc_mesh a = { 0 }, b = { 0 };
-            CHECK(sdc_sdc_extract(&g, &model, NULL, &a, NULL) == SDC_OK);
-            CHECK(sdc_sdc_extract(&g, &model, NULL, &b, NULL) == SDC_OK);
+            /* The gate in full whatever the noise (no fade): its QEF points, built from the
+             * noisy gradients, fold triangles over, which is what this test needs. */
+            sdc_sdc_options so;
+            sdc_sdc_options_default(&so);
+            so.gate_noise_hi = 0.0;
+            CHECK(sdc_sdc_extract(&g, &model, &so, &a, NULL) == SDC_OK);
+            CHECK(sdc_sdc_extract(&g, &model, &so, &b, NULL) == SDC_OK);
             sdc_dual d;
             CHECK(sdc_dual_build(&g, 0.0f, 1, &d) == SDC_OK);
             sdc_untangle_stats s1, s2;
@@ -157,7 +162,7 @@ static void test_sdc_threads_and_args(void)
             /* explicit targets at the cell centres: the same pass */
             {
                 sdc_mesh c0 = { 0 };
-                CHECK(sdc_sdc_extract(&g, &model, NULL, &c0, NULL) == SDC_OK);
+                CHECK(sdc_sdc_extract(&g, &model, &so, &c0, NULL) == SDC_OK);
                 float *tg = malloc(d.ncells * 3 * sizeof(float));
                 for (size_t c = 0; c < d.ncells; c++)
                     for (int ax = 0; ax < 3; ax++)

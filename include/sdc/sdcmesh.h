@@ -43,6 +43,13 @@ extern "C" {
 /* ... and of the gradient-defect test (| |grad f| - 1 |, dimensionless). */
 #define SDC_SDC_GATE_DEFECT_LO 0.1
 #define SDC_SDC_GATE_DEFECT_HI 0.3
+/* ... and its fade with the grid's noise (sdc_grid_noise_estimate, cells): the gate acts fully
+ * on grids whose estimate is at most LO and not at all from HI, since the QEF point is built
+ * from the grid's finite-difference gradients, which noise scatters. A noise of std s reads
+ * about s; exact SDFs of meshes 0.0003 to 0.1 (fine detail reads as noise). LO is the level
+ * from which `--refine` takes a grid for noisy (SDC_REFINE_NOISY_SIGMA). */
+#define SDC_SDC_GATE_NOISE_LO 0.1
+#define SDC_SDC_GATE_NOISE_HI 0.2
 
 typedef struct sdc_sdc_options {
     float level;  /* iso-level (0 for an SDF) */
@@ -54,10 +61,14 @@ typedef struct sdc_sdc_options {
                               * not applied to a linear head (NDC, the supervised baseline) */
     double gate_defect_lo, gate_defect_hi; /* its gradient-defect test (gate_defect_hi <= 0:
                                             * spread alone) */
+    double gate_noise_lo, gate_noise_hi; /* its fade with the grid's noise estimate sigma
+                                          * (cells): every cell's network weight w becomes
+                                          * w + (1 - w) t, t = smoothstep of sigma from lo to
+                                          * hi; gate_noise_hi <= 0: no fade */
 } sdc_sdc_options;
 
-/* level 0, 1 thread, no refinement, the gate at SDC_SDC_GATE_LO..SDC_SDC_GATE_HI degrees
- * and SDC_SDC_GATE_DEFECT_LO..HI (what sdc_sdc_extract uses for opt = NULL and `sdc mesh` for
+/* level 0, 1 thread, no refinement, the gate at SDC_SDC_GATE_LO..SDC_SDC_GATE_HI degrees,
+ * SDC_SDC_GATE_DEFECT_LO..HI and SDC_SDC_GATE_NOISE_LO..HI (what sdc_sdc_extract uses for opt = NULL and `sdc mesh` for
  * an SDC model). */
 void sdc_sdc_options_default(sdc_sdc_options *o);
 
@@ -68,6 +79,8 @@ typedef struct sdc_sdc_stats {
                       * sigmoid head: saturated beyond the eps margin) */
     double loss_start, loss_end;  /* with refine: L before and after refinement */
     size_t gated;    /* with the gate: cells whose vertex moved toward the QEF point (w < 1) */
+    double noise;    /* with the gate's noise fade: the grid's noise estimate (cells), else 0 */
+    double gate_fade; /* the fade t applied (0: the gate in full, 1: the network alone) */
 } sdc_sdc_stats;
 
 /* Meshes g with the network `model` (3 outputs; sigmoid head = SDC, linear head = NDC). Any

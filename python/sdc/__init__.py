@@ -109,7 +109,7 @@ def _path(path):
 def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), method="sdc",
          threads=0, model=None, refine=0, *, bounds=None, refine_lr=0.0, refine_noisy=False,
          clamp=False, weld=True, gate=None, inside="negative", return_stats=False, warn=True,
-         manifold=False, no_self_intersections=False, field="sdf"):
+         manifold=False, no_self_intersections=None, field="sdf"):
     """Meshes the level set of a signed distance grid (negative inside).
 
     volume: 3-D array (nx, ny, nz), any real dtype, C or Fortran order (converted to float32
@@ -131,7 +131,9 @@ def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), met
         closed surface (`--manifold`, docs/manifold.md).
     no_self_intersections: dual methods: move the vertices of self-intersecting triangles
         toward safe positions in their cells until none is left (`--no-self-intersections`,
-        docs/untangle.md); stats gain si_before, si_after and moved.
+        docs/untangle.md); stats gain si_before, si_after and moved. None (the default): on for
+        an SDC model (method "sdc", as `sdc mesh`), off for the baselines (ndc, dc, dmc);
+        False keeps the mesher's own vertices (`--self-intersections`).
     field: "sdf" (the values are signed distances, default) or "density" (any smooth monotone
         field, meshed from its distance estimate (v - level) / |grad v|: `--field density`).
     threads: OpenMP threads, 0 = every processor; the output is identical for any count.
@@ -189,7 +191,8 @@ def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), met
                                      int(refine), float(refine_lr), bool(refine_noisy),
                                      bool(clamp), bool(weld), bounds, gate_lo, gate_hi,
                                      bool(warn) and inside == "negative", bool(manifold),
-                                     bool(no_self_intersections), field == "density")
+                                     -1 if no_self_intersections is None
+                                     else int(bool(no_self_intersections)), field == "density")
     if warn:
         _mesh_warnings(stats, level, vol.shape, method)
     if return_stats:

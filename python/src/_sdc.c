@@ -410,7 +410,8 @@ PyDoc_STRVAR(mesh_doc,
 "volume: 3-D C-contiguous float32; bounds: None or ((lo), (hi)), which then replaces\n"
 "origin/spacing exactly as sdc_grid_set_bounds (the CLI's --bounds); gate_lo < 0: the\n"
 "library's default gate, else the gate in degrees (0, 0: off); orient: run the orientation\n"
-"check (stats inside_out, occupancy). Use sdc.mesh.");
+"check (stats inside_out, occupancy); no_si: 1, 0, or -1 for the method's default (1 for\n"
+"an SDC model, else 0). Use sdc.mesh.");
 
 static PyObject *py_mesh(PyObject *self, PyObject *args)
 {
@@ -418,7 +419,7 @@ static PyObject *py_mesh(PyObject *self, PyObject *args)
     double level, refine_lr, gate_lo, gate_hi;
     const char *method;
     int threads, refine, refine_noisy, clamp, weld, orient, manifold, no_si, density;
-    if (!PyArg_ParseTuple(args, "OdOOsiOidpppOddpppp", &vol, &level, &origin_o, &spacing_o,
+    if (!PyArg_ParseTuple(args, "OdOOsiOidpppOddppip", &vol, &level, &origin_o, &spacing_o,
                           &method, &threads, &model_o, &refine, &refine_lr, &refine_noisy, &clamp,
                           &weld, &bounds_o, &gate_lo, &gate_hi, &orient, &manifold, &no_si,
                           &density))
@@ -455,7 +456,7 @@ static PyObject *py_mesh(PyObject *self, PyObject *args)
     if (!is_mc && !is_dc && !is_sdc)
         return PyErr_Format(PyExc_ValueError, "unknown method '%s' (use 'sdc', 'ndc', 'mc', "
                             "'dc' or 'dmc')", method);
-    if ((manifold || no_si) && is_mc)
+    if ((manifold || no_si > 0) && is_mc)
         return raise_msg(PyExc_ValueError, "manifold and no_self_intersections apply to the dual "
                          "methods (sdc, ndc, dc, dmc) only");
     if (is_dmc && clamp) return raise_msg(PyExc_ValueError, "clamp applies to method 'dc' only");
@@ -523,10 +524,12 @@ static PyObject *py_mesh(PyObject *self, PyObject *args)
             PyErr_SetString(PyExc_ValueError, "gate applies to SDC models (method 'sdc') only");
             goto fail;
         }
+        if (no_si < 0) no_si = !linear; /* SDC models: self-intersection-free by default */
     } else if (gate_set) {
         PyErr_SetString(PyExc_ValueError, "gate applies to method 'sdc' only");
         goto fail_stats;
     }
+    if (no_si < 0) no_si = 0;
     /* The CLI's warnings (inside-out grids; refinement of a noisy grid) are reported through
      * stats, and the package turns them into Python warnings. */
     sdc_grid_orient o;

@@ -163,6 +163,28 @@ def test_manifold_and_untangle_equal_cli(tmp_path, args, kw):
 
 
 @needs_cli
+def test_sdc_is_self_intersection_free_by_default(tmp_path):
+    """As `sdc mesh`: an SDC model's mesh is untangled unless no_self_intersections=False
+    (`--self-intersections`); the baselines keep their vertices."""
+    t = torus((40, 40, 40), (1, 1, 1), (0, 0, 0), noise=0.3)
+    vol = np.minimum(t, np.roll(t, 3, axis=0)).astype(np.float32) / 39.0
+    np.save(tmp_path / "g.npy", vol)
+    arr, geo = sdc.read_grid(tmp_path / "g.npy", with_geometry=True)
+    kw = dict(spacing=geo["spacing"], origin=geo["origin"], return_stats=True)
+    v, f, st = sdc.mesh(arr, **kw)
+    assert st["si_before"] > 0 and st["si_after"] == 0, st
+    v2, f2, st2 = sdc.mesh(arr, no_self_intersections=True, **kw)
+    assert np.array_equal(v, v2) and np.array_equal(f, f2)
+    v3, f3, st3 = sdc.mesh(arr, no_self_intersections=False, **kw)
+    assert "si_before" not in st3 and not np.array_equal(v, v3)
+    cli("mesh", tmp_path / "g.npy", "-o", tmp_path / "k.ply", "--quiet", "--self-intersections")
+    assert_same_mesh((v3, f3), sdc.read_mesh(tmp_path / "k.ply"))
+    for method in ("ndc", "dc"):
+        _, _, s = sdc.mesh(arr, method=method, **kw)
+        assert "si_before" not in s, (method, s)
+
+
+@needs_cli
 def test_field_density_equals_cli(tmp_path):
     vol = torus((33, 33, 33), (1, 1, 1), (0, 0, 0)) / 32.0
     dens = (1.0 / (1.0 + np.exp(vol / (1.5 / 32.0)))).astype(np.float32)

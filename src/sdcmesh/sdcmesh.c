@@ -144,6 +144,45 @@ sdc_status sdc_sdc_frame_forward(sdc_sdc_frame *f, const sdc_nn_model *model, sd
     return SDC_OK;
 }
 
+/* The smooth-region gate with its noise fade (sdc_sdc_options.gate_noise_lo/hi): the weights
+ * of sdc_sdc_gate_weights, each moved toward the network by the fade t of the grid's noise
+ * estimate, then applied. t = 1 leaves the network's offsets untouched. */
+static sdc_status gate_faded(const sdc_grid *g, const sdc_dual *d, const sdc_sdc_options *o,
+                             int nt, float *offsets, size_t *gated, sdc_sdc_stats *stats)
+{
+    double t = 0.0;
+    if (o->gate_noise_hi > 0.0) {
+        if (!isfinite(o->gate_noise_lo) || !isfinite(o->gate_noise_hi) ||
+            o->gate_noise_lo < 0.0 || !(o->gate_noise_hi > o->gate_noise_lo))
+            return SDC_ERR_INVALID;
+        sdc_grid_noise ne;
+        sdc_status st = sdc_grid_noise_estimate(g, 0.0, nt, &ne);
+        if (st) return st;
+        t = sdc_sdc_gate_weight(ne.sigma, o->gate_noise_lo, o->gate_noise_hi);
+        if (stats) stats->noise = ne.sigma, stats->gate_fade = t;
+    }
+    if (t >= 1.0) return SDC_OK;
+    size_t n = d->ncells;
+    double *w = malloc((n ? n : 1) * sizeof(double));
+    float *base = malloc((n ? n : 1) * 3 * sizeof(float));
+    sdc_status st = SDC_ERR_NOMEM;
+    if (w && base)
+        st = sdc_sdc_gate_weights(g, d, o->gate_lo, o->gate_hi, o->gate_defect_lo,
+                                  o->gate_defect_hi, nt, w, base);
+    if (!st) {
+        size_t count = 0;
+        for (size_t c = 0; c < n; c++) {
+            if (t > 0.0) w[c] += (1.0 - w[c]) * t;
+            count += w[c] < 1.0;
+        }
+        sdc_sdc_gate_apply(w, base, n, offsets);
+        *gated = count;
+    }
+    free(w);
+    free(base);
+    return st;
+}
+
 void sdc_sdc_options_default(sdc_sdc_options *o)
 {
     if (!o) return;
@@ -153,6 +192,8 @@ void sdc_sdc_options_default(sdc_sdc_options *o)
     o->gate_hi = SDC_SDC_GATE_HI;
     o->gate_defect_lo = SDC_SDC_GATE_DEFECT_LO;
     o->gate_defect_hi = SDC_SDC_GATE_DEFECT_HI;
+    o->gate_noise_lo = SDC_SDC_GATE_NOISE_LO;
+    o->gate_noise_hi = SDC_SDC_GATE_NOISE_HI;
 }
 
 /* Manifold connectivity for the network's vertices (sdc/sdcmesh.h, docs/manifold.md): the
@@ -299,8 +340,7 @@ static sdc_status extract(const sdc_grid *g, const sdc_nn_model *model, const sd
         if (st) goto done;
         size_t gated = 0;
         if (o.gate_hi > 0.0 && model->cfg.head != SDC_NN_HEAD_LINEAR) {
-            st = sdc_sdc_smooth_blend(in, &f.dual, o.gate_lo, o.gate_hi, o.gate_defect_lo,
-                                      o.gate_defect_hi, nt, f.offsets, &gated);
+            st = gate_faded(in, &f.dual, &o, nt, f.offsets, &gated, stats);
             if (st) goto done;
         }
         if (stats) stats->gated = gated;

@@ -1,6 +1,7 @@
 #!/bin/sh
 # sdc mesh --gate (the smooth-region gate of SDC, docs/gate.md): on by default for SDC models,
-# 'off' and LO:HI change the mesh, thread-independent bytes, never applied to NDC, usage errors.
+# 'off' and LO:HI change the mesh, thread-independent bytes, never applied to NDC, its fade on
+# noisy grids (--gate-noise), usage errors.
 # Prints "N passed, N failed".
 set -u
 . "$(dirname "$0")/lib/harness.sh"
@@ -27,5 +28,21 @@ for bad_gate in 10:3 3 -1:3 3:200 a:b 3:0x10 ""; do
     expect 2 "$SDC" mesh "$T/s.npy" -o "$T/x.ply" --gate "$bad_gate"; says "--gate needs"
 done
 expect 2 "$SDC" mesh "$T/s.npy" -o "$T/x.ply" --gate; says "--gate needs"
+# --gate-noise: the gate fades out on noisy grids (in full at a noise estimate <= 0.1 cell,
+# off from 0.2); on 1/3-cell noise the default mesh is the network's alone
+expect 0 "$SDC" mesh "$T/s.npy" -o "$T/g.ply" --gate-noise off --threads 1
+if cmp -s "$T/b.ply" "$T/g.ply"; then ok; else bad "--gate-noise off changed a clean mesh"; fi
+expect 0 "$SDC" noise "$T/s.npy" --std 0.3333333 --seed 0 -o "$T/n.npy"
+expect 0 "$SDC" mesh "$T/n.npy" -o "$T/n1.ply" --self-intersections; says "gate off"
+expect 0 "$SDC" mesh "$T/n.npy" -o "$T/n2.ply" --gate off --self-intersections
+if cmp -s "$T/n1.ply" "$T/n2.ply"; then ok; else bad "a noisy grid was gated"; fi
+expect 0 "$SDC" mesh "$T/n.npy" -o "$T/n3.ply" --gate-noise off --self-intersections; says "gated"
+if cmp -s "$T/n1.ply" "$T/n3.ply"; then bad "--gate-noise off did not gate the noisy grid"; else ok; fi
+expect 0 "$SDC" noise "$T/s.npy" --std 0.15 --seed 0 -o "$T/m.npy"
+expect 0 "$SDC" mesh "$T/m.npy" -o "$T/m1.ply"; says "gate faded"
+for bad_fade in 0.2:0.1 0.1 -1:0.2 a:b 0.1:inf ""; do
+    expect 2 "$SDC" mesh "$T/s.npy" -o "$T/x.ply" --gate-noise "$bad_fade"; says "--gate-noise needs"
+done
+expect 2 "$SDC" mesh "$T/s.npy" -o "$T/x.ply" --method ndc --gate-noise 0.1:0.2; says "applies to SDC"
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

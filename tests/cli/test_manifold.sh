@@ -1,7 +1,8 @@
 #!/bin/sh
 # sdc mesh --manifold (docs/manifold.md): the bundled example, non-manifold with one vertex per
 # cell, is watertight with it for sdc, ndc and dc; thread-independent bytes; a grid with one
-# patch per cell gives the same bytes as without; with --no-self-intersections; usage errors.
+# patch per cell gives the same bytes as without; with --no-self-intersections; SDC untangled by
+# default, the baselines not; usage errors.
 # Prints "N passed, N failed".
 set -u
 . "$(dirname "$0")/lib/harness.sh"
@@ -34,5 +35,19 @@ same "$T/dmc.ply" "$T/dmc2.ply"
 expect 0 "$SDC" gen torus --res 32 --center 0.013 0.007 0.003 -o "$T/t.npy"
 expect 0 "$SDC" mesh "$T/t.npy" -o "$T/t.ply" --method dmc; says "Euler characteristic 0"
 expect 2 "$SDC" mesh "$T/t.npy" -o "$T/x.ply" --method dmc --clamp; says "clamp"
+# Self-intersections: removed by default for an SDC model, kept by --self-intersections and by
+# the baselines (NDC, DC) unless --no-self-intersections is given
+expect 0 "$SDC" noise "$T/t.npy" --std 0.3333333 --seed 0 -o "$T/tn.npy"
+expect 0 "$SDC" mesh "$T/tn.npy" -o "$T/si-d.ply"; says "untangled"; says " 0 self-intersecting"
+expect 0 "$SDC" mesh "$T/tn.npy" -o "$T/si-n.ply" --no-self-intersections
+same "$T/si-d.ply" "$T/si-n.ply"
+expect 0 "$SDC" mesh "$T/tn.npy" -o "$T/si-k.ply" --self-intersections; says "removes them"
+if grep -q "untangled" "$T/err"; then bad "--self-intersections still untangled"; else ok; fi
+for m in ndc dc; do
+    expect 0 "$SDC" mesh "$T/tn.npy" -o "$T/si-$m.ply" --method "$m"; says "removes them"
+    if grep -q "untangled" "$T/err"; then bad "$m untangled by default"; else ok; fi
+done
+expect 0 "$SDC" mesh "$T/tn.npy" -o "$T/si-q.ply" --quiet
+same "$T/si-d.ply" "$T/si-q.ply"
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

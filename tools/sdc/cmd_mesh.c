@@ -1,4 +1,5 @@
 /* sdc mesh IN -o OUT: grid to triangle mesh. */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -33,7 +34,8 @@ static void mesh_usage(FILE *f)
     fprintf(f,
             "usage: sdc mesh IN -o OUT [--method sdc|ndc|mc|dc] [--model FILE] [--level L] [--clamp] [--refine [N]]\n"
             "                [--inside negative|positive] [--field sdf|density] [--to-source]\n"
-            "                [--gate LO:HI|off] [--no-self-intersections] [--manifold]\n"
+            "                [--gate LO:HI|off] [--gate-noise LO:HI|off] [--[no-]self-intersections]\n"
+            "                [--manifold]\n"
             "                [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX | --spacing X Y Z --origin X Y Z]\n"
             "                [--threads N] [--quiet]\n"
             "\n"
@@ -64,6 +66,9 @@ static void mesh_usage(FILE *f)
             "                  degrees (and its SDF gradients have length 1), blend the network's\n"
             "                  vertex toward the cell's clamped QEF point (fully below LO); 'off'\n"
             "                  keeps the network everywhere [default: 8:20] (docs/gate.md)\n"
+            "  --gate-noise LO:HI  sdc: fade the gate out on noisy grids: in full where the\n"
+            "                  grid's noise estimate is <= LO cells, not at all from HI; 'off'\n"
+            "                  gates whatever the noise [default: 0.1:0.2]\n"
             "  --refine [N]    sdc/ndc: then minimise the self-supervised loss of this grid over\n"
             "                  the vertices for N steps (Adam; vertices stay in their cells)\n"
             "                  [default N: 30]; slower, closer to the surface (docs/refine.md)\n"
@@ -73,7 +78,8 @@ static void mesh_usage(FILE *f)
 
             "  --no-self-intersections  sdc/ndc/dc: then move the vertices of self-intersecting\n"
             "                  triangles toward their cell centres until none is left\n"
-            "                  (docs/untangle.md)\n"
+            "                  (docs/untangle.md); the default for an SDC model\n"
+            "  --self-intersections  sdc: keep the network's vertices where triangles cross\n"
             "  --manifold      sdc/ndc/dc: one vertex per surface patch of a cell (its contour\n"
             "                  loop) instead of one per cell, so a closed surface gives a closed,\n"
             "                  oriented 2-manifold with no non-manifold edge or vertex; the same\n"
@@ -164,7 +170,8 @@ int cmd_mesh(int argc, char **argv)
     long refine = 0;
     double refine_lr = 0.0;
     double gate_lo = SDC_SDC_GATE_LO, gate_hi = SDC_SDC_GATE_HI;
-    int gate_set = 0, no_si = 0, inside_positive = 0, to_source = 0, density = 0;
+    double gnoise_lo = SDC_SDC_GATE_NOISE_LO, gnoise_hi = SDC_SDC_GATE_NOISE_HI;
+    int gate_set = 0, no_si = -1, inside_positive = 0, to_source = 0, density = 0;
     int refine_noisy = 0, manifold = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -238,8 +245,28 @@ int cmd_mesh(int argc, char **argv)
                     return 2;
                 }
             }
+        } else if (strcmp(a, "--gate-noise") == 0) {
+            gate_set = 1;
+            char *colon = ++i < argc ? strchr(argv[i], ':') : NULL;
+            if (i < argc && strcmp(argv[i], "off") == 0) {
+                gnoise_lo = gnoise_hi = 0.0;
+            } else if (!colon) {
+                cli_error("--gate-noise needs LO:HI in cells (0 <= LO < HI) or 'off'");
+                return 2;
+            } else {
+                *colon = '\0';
+                int bad = cli_parse_double(argv[i], &gnoise_lo) ||
+                          cli_parse_double(colon + 1, &gnoise_hi);
+                *colon = ':';
+                if (bad || !(gnoise_lo >= 0.0) || !(gnoise_hi > gnoise_lo) || !isfinite(gnoise_hi)) {
+                    cli_error("--gate-noise needs LO:HI in cells (0 <= LO < HI) or 'off'");
+                    return 2;
+                }
+            }
         } else if (strcmp(a, "--no-self-intersections") == 0 || strcmp(a, "--no-si") == 0) {
             no_si = 1;
+        } else if (strcmp(a, "--self-intersections") == 0) {
+            no_si = 0;
         } else if (strcmp(a, "--manifold") == 0) {
             manifold = 1;
         } else if (strcmp(a, "--no-weld") == 0) {
@@ -311,7 +338,7 @@ int cmd_mesh(int argc, char **argv)
         cli_error("mesh: --refine applies to --method sdc or ndc only");
         return 2;
     }
-    if (no_si && !is_dc && !is_sdc) {
+    if (no_si > 0 && !is_dc && !is_sdc) {
         cli_error("mesh: --no-self-intersections applies to the dual methods (sdc, ndc, dc) only");
         return 2;
     }
@@ -417,6 +444,9 @@ int cmd_mesh(int argc, char **argv)
         return 2;
     }
     if (is_sdc && model.cfg.head == SDC_NN_HEAD_LINEAR) gate_lo = gate_hi = 0.0; /* NDC: none */
+    /* An SDC model's mesh is made free of self-intersections by default (docs/untangle.md); the
+     * baselines (NDC, DC) keep their vertices unless asked. */
+    if (no_si < 0) no_si = is_sdc && model.cfg.head != SDC_NN_HEAD_LINEAR;
     sdc_mesh m = { 0 };
     sdc_status st;
     char stats[256] = "";
@@ -433,6 +463,8 @@ int cmd_mesh(int argc, char **argv)
         o.refine_lr = refine_lr;
         o.gate_lo = gate_lo;
         o.gate_hi = gate_hi;
+        o.gate_noise_lo = gnoise_lo;
+        o.gate_noise_hi = gnoise_hi;
         sdc_sdc_stats s;
         st = manifold ? sdc_sdc_extract_manifold(&g, &model, &o, &m, &s, &ms)
                       : sdc_sdc_extract(&g, &model, &o, &m, &s);
@@ -443,6 +475,11 @@ int cmd_mesh(int argc, char **argv)
                              s.clipped);
             if (gate_hi > 0.0 && k > 0 && (size_t)k < sizeof stats)
                 k += snprintf(stats + k, sizeof stats - (size_t)k, ", %zu gated", s.gated);
+            if (gate_hi > 0.0 && gnoise_hi > 0.0 && s.gate_fade > 0.0 && k > 0 &&
+                (size_t)k < sizeof stats)
+                k += snprintf(stats + k, sizeof stats - (size_t)k,
+                              " (noise estimate %.3f cell: gate %s)", s.noise,
+                              s.gate_fade >= 1.0 ? "off" : "faded");
             if (refine && k > 0 && (size_t)k < sizeof stats)
                 snprintf(stats + k, sizeof stats - (size_t)k,
                          "; refined %ld steps, L %.6g -> %.6g", refine, s.loss_start,
