@@ -129,7 +129,7 @@ typedef struct sdc_grid_noise {
 /* Fills *out for g at `level`. Thread-count independent. Errors: SDC_ERR_INVALID (NULL, bad
  * spacing, non-finite level), SDC_ERR_NUMERIC (a non-finite interior value),
  * SDC_ERR_NOMEM. Grids with fewer than 3 nodes on an axis give samples = 0. Working memory:
- * 32 KiB per x slab. */
+ * 32 KiB per thread. */
 sdc_status sdc_grid_noise_estimate(const sdc_grid *g, double level, int threads,
                                    sdc_grid_noise *out);
 

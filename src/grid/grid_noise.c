@@ -5,12 +5,17 @@
  * difference along a in cell units. A signed distance field is linear along every line away
  * from its kinks (sharp edges, the medial axis), so d2 is about the curvature of the level sets
  * times a cell (0.05 for a radius of 20 cells) at most nodes; i.i.d. noise of std s adds
- * s * sqrt(6) to it. The median is robust to the kinks. Integer histogram counts reduced per
- * slab: the result is the same for any thread count. */
+ * s * sqrt(6) to it. The median is robust to the kinks. Integer histogram counts, one histogram
+ * per thread: the result is the same for any thread count. */
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#ifdef _OPENMP
+#include <omp.h>
+#else
+static int omp_get_thread_num(void) { return 0; }
+#endif
 #include "sdc/grid.h"
 #include "core/diag.h"
 
@@ -28,7 +33,8 @@ sdc_status sdc_grid_noise_estimate(const sdc_grid *g, double level, int threads,
     size_t nx = g->nx, ny = g->ny, nz = g->nz;
     if (nx < 3 || ny < 3 || nz < 3) return SDC_OK; /* no interior node: samples = 0 */
     int nt = threads > 0 ? threads : 1;
-    uint64_t *hist = calloc((size_t)(NOISE_BINS + 1) * nx, sizeof *hist);
+    if ((size_t)nt > nx) nt = (int)nx;
+    uint64_t *hist = calloc((size_t)(NOISE_BINS + 1) * (size_t)nt, sizeof *hist);
     if (!hist) return SDC_ERR_NOMEM;
     const float *v = g->values;
     const size_t sx = ny * nz, sy = nz;
@@ -39,7 +45,7 @@ sdc_status sdc_grid_noise_estimate(const sdc_grid *g, double level, int threads,
     int bad = 0;
 #pragma omp parallel for num_threads(nt) schedule(static) reduction(| : bad)
     for (size_t i = 1; i < nx - 1; i++) {
-        uint64_t *hs = hist + (size_t)(NOISE_BINS + 1) * i;
+        uint64_t *hs = hist + (size_t)(NOISE_BINS + 1) * (size_t)omp_get_thread_num();
         for (size_t j = 1; j < ny - 1; j++)
             for (size_t k = 1; k < nz - 1; k++) {
                 size_t c = i * sx + j * sy + k;
@@ -61,8 +67,9 @@ sdc_status sdc_grid_noise_estimate(const sdc_grid *g, double level, int threads,
         free(hist);
         return SDC_ERR_NUMERIC;
     }
-    /* merge the slabs in order, then the median bin (its centre) */
-    for (size_t i = 1; i < nx; i++)
+    /* merge the threads' counts (integers: the sum does not depend on the grouping), then the
+     * median bin (its centre) */
+    for (size_t i = 1; i < (size_t)nt; i++)
         for (size_t b = 0; b <= NOISE_BINS; b++) hist[b] += hist[(size_t)(NOISE_BINS + 1) * i + b];
     uint64_t n = 0;
     for (size_t b = 0; b <= NOISE_BINS; b++) n += hist[b];
