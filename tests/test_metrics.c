@@ -149,6 +149,32 @@ static void test_orient3d_exact(void)
     CHECK(sdc__orient3d(a, b, c, d0) == 0);
     CHECK(sdc__orient3d(a, b, c, dp) == -sdc__orient3d(a, b, c, dn));
     CHECK(sdc__orient3d(a, b, c, dp) != 0);
+    /* Differences not exact in double (1 - 2^-100 needs 101 bits): the 48-term fallback. */
+    float c1[3] = { 0, 0, 1 };
+    float e0[3] = { 3, 4, 0x1p-100f };
+    CHECK(sdc__orient3d(a, b, c1, e0) == sdc__orient3d_exact(a, b, c1, e0));
+    CHECK(sdc__orient3d(a, b, c1, e0) != 0);
+    /* Filtered + two-stage against the 48-term expansion on nearly coplanar points of mixed
+     * magnitudes (each coordinate scaled by 2^k, k in [-60, 60]: some differences exact in
+     * double, some not), and exactly coplanar ones (d = a + (b - a) + (c - a) on a lattice). */
+    int disagree = 0, zero_cases = 0;
+    for (int it = 0; it < 20000; it++) {
+        float f[4][3];
+        int k = (int)(rnd() % 121) - 60;
+        for (int v = 0; v < 3; v++)
+            for (int i = 0; i < 3; i++)
+                f[v][i] = ldexpf((float)((int)(rnd() % 2001) - 1000), (it % 3 == 0) ? k : -8);
+        for (int i = 0; i < 3; i++) {
+            double dd = (double)f[1][i] + (double)f[2][i] - (double)f[0][i];
+            f[3][i] = (float)dd;
+            if (it % 2) f[3][i] = nextafterf(f[3][i], (rnd() & 1) ? INFINITY : -INFINITY);
+            if (it % 7 == 0) f[3][i] = ldexpf(f[3][i], (int)(rnd() % 5));
+        }
+        int got = sdc__orient3d(f[0], f[1], f[2], f[3]), ex = sdc__orient3d_exact(f[0], f[1], f[2], f[3]);
+        disagree += got != ex;
+        zero_cases += ex == 0;
+    }
+    CHECKF(disagree == 0 && zero_cases > 1000, "%d disagreements, %d zeros", disagree, zero_cases);
     /* orient2d and collinearity. */
     float p[3] = { 0, 0, 0 }, q[3] = { 1, 1, 1 }, r[3] = { 0.5f, 0.5f, 0.5f }, s2[3] = { 0.5f, 0.5f, 0.5000001f };
     CHECK(sdc__collinear(p, q, r));

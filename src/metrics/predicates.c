@@ -16,7 +16,10 @@
  * The exact path runs only when a floating-point filter cannot decide: the determinant of the
  * rounded differences is trusted when its magnitude exceeds (7 + 56 eps) eps times the
  * permanent (the sum of the absolute values of its terms), Shewchuk's (1997) first-stage
- * error bound for this evaluation order; (3 + 16 eps) eps for orient2d. */
+ * error bound for this evaluation order; (3 + 16 eps) eps for orient2d. When the filter
+ * fails, the differences to d are usually exact in double (checked): the determinant is then
+ * the exact sum of three cofactors times a difference, 24 components (coplanar points on a
+ * CAD face, the common case, take this path); otherwise the 48-term expansion above. */
 #include <math.h>
 #include <stddef.h>
 #include "metrics/predicates.h"
@@ -86,6 +89,57 @@ int sdc__orient3d_exact(const float a[3], const float b[3], const float c[3], co
     return expansion_sign(e, n);
 }
 
+/* d = x - y in double, 1 if exact (Knuth's two-diff error is zero). */
+static int diff_exact(float x, float y, double *d)
+{
+    double s = (double)x - (double)y;
+    double bv = (double)x - s, av = s + bv;
+    double err = ((double)x - av) + (bv - (double)y);
+    *d = s;
+    return err == 0.0;
+}
+
+/* Adds z * (x1 y1 - x2 y2) (doubles) to the expansion exactly: the 2x2 cofactor as an
+ * expansion of the four exact product halves (fma), each component then scaled by z exactly. */
+static void add_cofactor(double *e, int *n, double z, double x1, double y1, double x2, double y2)
+{
+    double h1 = x1 * y1, l1 = fma(x1, y1, -h1);
+    double h2 = x2 * y2, l2 = fma(x2, y2, -h2);
+    double c[5];
+    int nc = 0;
+    grow(c, &nc, l1);
+    grow(c, &nc, h1);
+    grow(c, &nc, -l2);
+    grow(c, &nc, -h2);
+    for (int i = 0; i < nc; i++) {
+        double hi = c[i] * z, lo = fma(c[i], z, -hi);
+        grow(e, n, lo);
+        grow(e, n, hi);
+    }
+}
+
+/* The exact sign from the differences to d when all nine are exact in double (the usual case:
+ * coordinates of similar magnitude): 3 cofactors of at most 8 exact components each, a 24-term
+ * expansion instead of the 48 of sdc__orient3d_exact. Returns 2 when a difference is not exact.
+ * Every product is exact: the inputs are floats, so no partial product underflows (each is a
+ * multiple of 2^-447 at least) or overflows (below 2^390). */
+static int orient3d_diff_exact(const float a[3], const float b[3], const float c[3],
+                               const float d[3])
+{
+    double ad[3], bd[3], cd[3];
+    for (int i = 0; i < 3; i++)
+        if (!diff_exact(a[i], d[i], &ad[i]) || !diff_exact(b[i], d[i], &bd[i]) ||
+            !diff_exact(c[i], d[i], &cd[i]))
+            return 2;
+    /* det = adz (bdx cdy - cdx bdy) + bdz (cdx ady - adx cdy) + cdz (adx bdy - bdx ady) */
+    double e[25];
+    int n = 0;
+    add_cofactor(e, &n, ad[2], bd[0], cd[1], cd[0], bd[1]);
+    add_cofactor(e, &n, bd[2], cd[0], ad[1], ad[0], cd[1]);
+    add_cofactor(e, &n, cd[2], ad[0], bd[1], bd[0], ad[1]);
+    return expansion_sign(e, n);
+}
+
 int sdc__orient3d(const float a[3], const float b[3], const float c[3], const float d[3])
 {
     double adx = (double)a[0] - d[0], ady = (double)a[1] - d[1], adz = (double)a[2] - d[2];
@@ -101,7 +155,8 @@ int sdc__orient3d(const float a[3], const float b[3], const float c[3], const fl
     double bound = O3D_BOUND * perm;
     if (det > bound) return 1;
     if (-det > bound) return -1;
-    return sdc__orient3d_exact(a, b, c, d);
+    int o = orient3d_diff_exact(a, b, c, d);
+    return o != 2 ? o : sdc__orient3d_exact(a, b, c, d);
 }
 
 int sdc__orient2d(const float a[3], const float b[3], const float c[3], int u, int v)

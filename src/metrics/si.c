@@ -69,7 +69,9 @@ static int pair_intersects(const float *V, const uint32_t *tf, const uint32_t *t
         /* Shared edge p q; r, s the third vertices (the index not shared: 3 - i - j). */
         const float *p = a[fi[0]], *q = a[fi[1]];
         const float *r = a[3 - fi[0] - fi[1]], *s = b[3 - gi[0] - gi[1]];
-        return sdc__orient3d(p, q, r, s) == 0 && sdc__coplanar_same_side(p, q, r, s);
+        /* Both must hold; the projected side test first, since an unfolded pair on a flat
+         * face (opposite sides) then needs no exact coplanarity test. */
+        return sdc__coplanar_same_side(p, q, r, s) && sdc__orient3d(p, q, r, s) == 0;
     }
     if (ns == 1) {
         /* Shared vertex: the opposite edge of each against the other triangle. */
