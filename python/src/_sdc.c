@@ -1161,6 +1161,229 @@ fail:
     return NULL;
 }
 
+/* ---- nearest triangles (the distance loss of sdc.torch) ------------------------------------
+ * For the distance-to-mesh loss L_SDR = mean_g (|f(g)| - d(g, M))^2 (python/sdc/torch.py), the
+ * only part that is not a few array operations is finding, for every query point, the nearest
+ * triangle of M: the library's BVH (sdc/geom.h) in double, exact, the lowest triangle index
+ * among exact ties. With the nearest triangle T and the barycentric coordinates b of the closest
+ * point fixed, d = |g - sum_i b_i v_i| has the exact gradient b_i (c - g) / d (envelope theorem;
+ * docs/sdc-losses.md), which the Python side applies. */
+
+PyDoc_STRVAR(nearest_doc,
+"_nearest(verts, faces, points, threads) -> (tri, bary, closest, dist2)\n\n"
+"verts: C-contiguous float64 (V, 3); faces: C-contiguous int64 (F, 3), F >= 1; points:\n"
+"C-contiguous float64 (N, 3). For each point the nearest triangle (int64 (N,), an index of\n"
+"faces), the barycentric coordinates (float64 (N, 3), weights of the triangle's 3 vertices in\n"
+"faces order) and the position (float64 (N, 3)) of its closest point, and the squared distance\n"
+"(float64 (N,)). Exact (the library's BVH); the same for any thread count.");
+
+static int f64_rows3(PyObject *o, const char *name)
+{
+    if (!PyArray_Check(o) || PyArray_TYPE((PyArrayObject *)o) != NPY_FLOAT64 ||
+        PyArray_NDIM((PyArrayObject *)o) != 2 || PyArray_DIM((PyArrayObject *)o, 1) != 3 ||
+        !PyArray_ISCARRAY_RO((PyArrayObject *)o)) {
+        PyErr_Format(PyExc_TypeError, "%s must be a C-contiguous float64 (N, 3) array", name);
+        return -1;
+    }
+    return 0;
+}
+
+static PyObject *py_nearest(PyObject *self, PyObject *args)
+{
+    PyObject *vo, *fo, *po;
+    int threads;
+    if (!PyArg_ParseTuple(args, "OOOi", &vo, &fo, &po, &threads)) return NULL;
+    if (f64_rows3(vo, "verts") || f64_rows3(po, "points")) return NULL;
+    if (!PyArray_Check(fo) || PyArray_TYPE((PyArrayObject *)fo) != NPY_INT64 ||
+        PyArray_NDIM((PyArrayObject *)fo) != 2 || PyArray_DIM((PyArrayObject *)fo, 1) != 3 ||
+        !PyArray_ISCARRAY_RO((PyArrayObject *)fo))
+        return raise_msg(PyExc_TypeError, "faces must be a C-contiguous int64 (F, 3) array");
+    size_t nv = (size_t)PyArray_DIM((PyArrayObject *)vo, 0);
+    size_t nt = (size_t)PyArray_DIM((PyArrayObject *)fo, 0);
+    size_t nq = (size_t)PyArray_DIM((PyArrayObject *)po, 0);
+    if (nt == 0) return raise_msg(PyExc_ValueError, "faces is empty: no nearest triangle");
+    if (nv > UINT32_MAX || nt >= UINT32_MAX)
+        return raise_msg(RangeError, "more than 2^32-1 vertices or triangles");
+    const int64_t *fs = (const int64_t *)PyArray_DATA((PyArrayObject *)fo);
+    const double *vs = (const double *)PyArray_DATA((PyArrayObject *)vo);
+    const double *ps = (const double *)PyArray_DATA((PyArrayObject *)po);
+    for (size_t i = 0; i < 3 * nv; i++)
+        if (!isfinite(vs[i]))
+            return PyErr_Format(NumericError, "verts[%zu, %zu] is not finite", i / 3, i % 3);
+    for (size_t i = 0; i < 3 * nq; i++)
+        if (!isfinite(ps[i]))
+            return PyErr_Format(NumericError, "points[%zu, %zu] is not finite", i / 3, i % 3);
+    uint32_t *tris = malloc(3 * nt * sizeof *tris);
+    if (!tris) return PyErr_NoMemory();
+    for (size_t i = 0; i < 3 * nt; i++) {
+        if (fs[i] < 0 || (uint64_t)fs[i] >= nv) {
+            PyErr_Format(InvalidError, "faces[%zu, %zu] = %lld is not a vertex index (%zu "
+                         "vertices)", i / 3, i % 3, (long long)fs[i], nv);
+            free(tris);
+            return NULL;
+        }
+        tris[i] = (uint32_t)fs[i];
+    }
+    npy_intp d1[1] = { (npy_intp)nq }, d3[2] = { (npy_intp)nq, 3 };
+    PyArrayObject *tri_a = (PyArrayObject *)PyArray_SimpleNew(1, d1, NPY_INT64);
+    PyArrayObject *bary_a = (PyArrayObject *)PyArray_SimpleNew(2, d3, NPY_FLOAT64);
+    PyArrayObject *cl_a = (PyArrayObject *)PyArray_SimpleNew(2, d3, NPY_FLOAT64);
+    PyArrayObject *d2_a = (PyArrayObject *)PyArray_SimpleNew(1, d1, NPY_FLOAT64);
+    if (!tri_a || !bary_a || !cl_a || !d2_a) {
+        free(tris);
+        Py_XDECREF(tri_a);
+        Py_XDECREF(bary_a);
+        Py_XDECREF(cl_a);
+        Py_XDECREF(d2_a);
+        return NULL;
+    }
+    int64_t *tri = (int64_t *)PyArray_DATA(tri_a);
+    double *bary = (double *)PyArray_DATA(bary_a), *cl = (double *)PyArray_DATA(cl_a);
+    double *d2 = (double *)PyArray_DATA(d2_a);
+    threads = resolve_threads(threads);
+    sdc_bvh bvh;
+    sdc_diag d = { { 0 }, 0, -1 };
+    sdc_status st;
+    int missed = 0;
+    Py_BEGIN_ALLOW_THREADS
+    st = sdc_bvh_build(&bvh, vs, nv, tris, nt, NULL, &d);
+    if (!st) {
+        /* Chunks of consecutive queries reuse the previous hit as the hint (neighbouring
+         * nodes share nearest triangles); the result does not depend on the hint. */
+        long long nchunk = (long long)((nq + 255) / 256);
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 4) reduction(| : missed)
+        for (long long c = 0; c < nchunk; c++) {
+            uint32_t hint = SDC_BVH_NO_HINT;
+            size_t e = (size_t)c * 256 + 256 < nq ? (size_t)c * 256 + 256 : nq;
+            for (size_t q = (size_t)c * 256; q < e; q++) {
+                sdc_bvh_hit h;
+                if (!sdc_bvh_nearest(&bvh, ps + 3 * q, INFINITY, hint, &h)) {
+                    missed = 1;
+                    continue;
+                }
+                hint = h.slot;
+                tri[q] = (int64_t)h.tri;
+                d2[q] = h.closest.dist2;
+                for (int a = 0; a < 3; a++) {
+                    bary[3 * q + a] = h.closest.bary[a];
+                    cl[3 * q + a] = h.closest.point[a];
+                }
+            }
+        }
+        sdc_bvh_free(&bvh);
+    }
+    Py_END_ALLOW_THREADS
+    free(tris);
+    if (st || missed) {
+        Py_DECREF(tri_a);
+        Py_DECREF(bary_a);
+        Py_DECREF(cl_a);
+        Py_DECREF(d2_a);
+        if (st) return raise_status(st, &d, "nearest triangles", NULL);
+        return raise_msg(NumericError, "nearest triangles: a query found no triangle");
+    }
+    PyObject *r = PyTuple_Pack(4, tri_a, bary_a, cl_a, d2_a);
+    Py_DECREF(tri_a);
+    Py_DECREF(bary_a);
+    Py_DECREF(cl_a);
+    Py_DECREF(d2_a);
+    return r;
+}
+
+/* ---- the SDC training losses (sdc/loss.h) ----------------------------------------------------
+ * sdc_loss_eval over the dual connectivity of the volume at level 0 (input = target = the
+ * volume: no noise), with per-cell vertices in world coordinates (sdc.sdc_vertices' order) and
+ * dL/dverts back in world coordinates: the library's own L_D, against which the tests check
+ * sdc.torch's distance loss. */
+
+PyDoc_STRVAR(loss_eval_doc,
+"_loss_eval(volume, verts, origin, spacing, band, alpha, threads) -> (terms, grad)\n\n"
+"volume: 3-D C-contiguous float32; verts: C-contiguous float32 (V, 3) world coordinates, one\n"
+"per active cell of the volume at level 0 (sdc.sdc_vertices' order). terms: the dict of\n"
+"sdc_loss_terms (cell units); grad: dL/dverts, float32 (V, 3), world coordinates.");
+
+static PyObject *py_loss_eval(PyObject *self, PyObject *args)
+{
+    PyObject *vol, *vo, *origin_o, *spacing_o;
+    double band, alpha;
+    int threads;
+    if (!PyArg_ParseTuple(args, "OOOOddi", &vol, &vo, &origin_o, &spacing_o, &band, &alpha,
+                          &threads))
+        return NULL;
+    PyArrayObject *arr;
+    sdc_grid g;
+    double origin[3], spacing[3];
+    if (grid_view(vol, &arr, &g, "volume") || parse_vec3(origin_o, origin, "origin") ||
+        parse_vec3(spacing_o, spacing, "spacing") || grid_geometry(&g, origin, spacing))
+        return NULL;
+    if (!PyArray_Check(vo) || PyArray_TYPE((PyArrayObject *)vo) != NPY_FLOAT32 ||
+        PyArray_NDIM((PyArrayObject *)vo) != 2 || PyArray_DIM((PyArrayObject *)vo, 1) != 3 ||
+        !PyArray_ISCARRAY_RO((PyArrayObject *)vo))
+        return raise_msg(PyExc_TypeError, "verts must be a C-contiguous float32 (V, 3) array");
+    size_t nv = (size_t)PyArray_DIM((PyArrayObject *)vo, 0);
+    threads = resolve_threads(threads);
+    sdc_dual dual;
+    memset(&dual, 0, sizeof dual);
+    sdc_status st;
+    Py_BEGIN_ALLOW_THREADS
+    st = sdc_dual_build(&g, 0.0f, threads, &dual);
+    Py_END_ALLOW_THREADS
+    if (st) {
+        if (st != SDC_ERR_NUMERIC || !check_finite(&g, "volume", threads))
+            raise_status(st, NULL, "dual connectivity", NULL);
+        return NULL;
+    }
+    if (dual.ncells != nv) {
+        PyErr_Format(PyExc_ValueError, "verts has %zu rows but the volume has %zu active cells",
+                     nv, dual.ncells);
+        sdc_dual_free(&dual);
+        return NULL;
+    }
+    npy_intp dims[2] = { (npy_intp)nv, 3 };
+    PyArrayObject *ga = (PyArrayObject *)PyArray_ZEROS(2, dims, NPY_FLOAT32, 0);
+    float *cell = malloc((nv ? nv : 1) * 3 * sizeof *cell);
+    if (!ga || !cell) {
+        Py_XDECREF(ga);
+        free(cell);
+        sdc_dual_free(&dual);
+        return PyErr_NoMemory();
+    }
+    float *grad = (float *)PyArray_DATA(ga);
+    sdc_loss_options opt;
+    sdc_loss_options_default(&opt);
+    opt.band = band;
+    opt.alpha_normal = alpha;
+    opt.threads = threads;
+    sdc_loss_terms t;
+    Py_BEGIN_ALLOW_THREADS
+    sdc_loss_world_to_cell(&g, (const float *)PyArray_DATA((PyArrayObject *)vo), nv, cell);
+    st = sdc_loss_eval(&g, &g, &dual, cell, &opt, &t, grad);
+    /* v_cell = (v - origin) / spacing: dL/dv = dL/dv_cell / spacing */
+    for (size_t i = 0; !st && i < 3 * nv; i++)
+        grad[i] = (float)((double)grad[i] / g.spacing[i % 3]);
+    Py_END_ALLOW_THREADS
+    free(cell);
+    sdc_dual_free(&dual);
+    if (st) {
+        Py_DECREF(ga);
+        return raise_status(st, NULL, "sdc losses", NULL);
+    }
+    PyObject *terms = PyDict_New();
+    if (!terms || SET_F(terms, "dist", t.dist) || SET_F(terms, "normal", t.normal) ||
+        SET_F(terms, "total", t.total) || SET_F(terms, "alpha", t.alpha) ||
+        SET_SIZE(terms, "band_nodes", t.band_nodes) ||
+        SET_SIZE(terms, "normal_edges", t.normal_edges) ||
+        SET_F(terms, "dist_max", t.dist_max) || SET_F(terms, "search_radius", t.search_radius)) {
+        Py_XDECREF(terms);
+        Py_DECREF(ga);
+        return NULL;
+    }
+    PyObject *r = PyTuple_Pack(2, terms, ga);
+    Py_DECREF(terms);
+    Py_DECREF(ga);
+    return r;
+}
+
 /* ---- module -------------------------------------------------------------------------------- */
 
 static PyMethodDef methods[] = {
@@ -1173,6 +1396,8 @@ static PyMethodDef methods[] = {
     { "_write_mesh", py_write_mesh, METH_VARARGS, write_mesh_doc },
     { "_builtin_models", py_builtin_models, METH_NOARGS, builtin_models_doc },
     { "_sdc_vertices", py_sdc_vertices, METH_VARARGS, sdc_vertices_doc },
+    { "_nearest", py_nearest, METH_VARARGS, nearest_doc },
+    { "_loss_eval", py_loss_eval, METH_VARARGS, loss_eval_doc },
     { NULL, NULL, 0, NULL }
 };
 

@@ -7,6 +7,7 @@ import io
 import json
 import os
 import subprocess
+import sys
 import threading
 import time
 import warnings
@@ -629,3 +630,19 @@ def test_sdc_vertices_errors():
     bad[1, 1, 1] = np.nan
     with pytest.raises(sdc.NumericError):
         sdc.sdc_vertices(bad)
+
+
+def test_import_without_torch():
+    """`import sdc` never imports torch; without torch, `import sdc.torch` fails with a message
+    that says what to install (torch is hidden here by a None entry in sys.modules)."""
+    code = ("import sys; sys.modules['torch'] = None\n"
+            "import sdc\n"
+            "assert 'torch' not in sys.modules or sys.modules['torch'] is None\n"
+            "try:\n"
+            "    import sdc.torch\n"
+            "except ImportError as e:\n"
+            "    print(e)\n")
+    env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    assert "sdc.torch needs PyTorch" in r.stdout and "python3-torch" in r.stdout

@@ -39,7 +39,8 @@ if ! (cd python && SDC_LIB="$root/$LIB" PYTHONDONTWRITEBYTECODE=1 "$PY" setup.py
     echo "0 passed, 1 failed"
     exit 1
 fi
-# pytest's own summary differs from ours: count the outcomes with a small plugin.
+# pytest's own summary differs from ours: count the outcomes with a small plugin. The PyTorch
+# tests (python/tests/test_torch.py) skip themselves, with the reason, where torch is missing.
 SDC_CLI="$root/$BUILD/sdc" PYTHONPATH="$root/$BUILD/python" PYTHONDONTWRITEBYTECODE=1 \
     "$PY" - <<'PYEOF'
 import sys
@@ -57,10 +58,17 @@ class Count:
             else:
                 self.failed += 1
 
+    def pytest_collectreport(self, report):
+        # a whole module skipped at import (test_torch.py without torch): say why
+        if report.outcome == "skipped":
+            reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else str(report.longrepr)
+            print("test_python: skipped %s: %s" % (report.nodeid, reason.replace("Skipped: ", "")))
+            self.skipped += 1
+
 c = Count()
 rc = pytest.main(["-q", "-p", "no:cacheprovider", "python/tests"], plugins=[c])
 if c.skipped:
-    print("test_python: %d pytest tests skipped" % c.skipped)
+    print("test_python: %d pytest tests or modules skipped" % c.skipped)
 if rc not in (0, 1) and c.failed == 0:  # usage error, collection error, internal error
     c.failed = 1
 print("%d passed, %d failed" % (c.passed, c.failed))
