@@ -646,3 +646,77 @@ def test_import_without_torch():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert r.returncode == 0, r.stderr
     assert "sdc.torch needs PyTorch" in r.stdout and "python3-torch" in r.stdout
+
+
+# ---- the extension's wrappers under sdc.torch ------------------------------------------------
+
+def _closest_brute(p, a, b, c):
+    """Closest point of triangle abc to p by projecting onto the plane and the three edges
+    (numpy, double): the reference for _nearest."""
+    best = None
+    n = np.cross(b - a, c - a)
+    nn = n @ n
+    if nn > 0:
+        q = p - ((p - a) @ n) / nn * n
+        w = np.array([np.cross(c - b, q - b) @ n, np.cross(a - c, q - c) @ n,
+                      np.cross(b - a, q - a) @ n]) / nn
+        if (w >= 0).all():
+            best = q
+    cands = [] if best is None else [best]
+    for u, v in ((a, b), (b, c), (c, a)):
+        t = np.clip((p - u) @ (v - u) / max((v - u) @ (v - u), 1e-300), 0, 1)
+        cands.append(u + t * (v - u))
+    d = [np.sum((p - q) ** 2) for q in cands]
+    return min(d)
+
+
+def test_nearest_wrapper_against_brute_force():
+    rng = np.random.default_rng(11)
+    verts = rng.uniform(-1, 1, (40, 3))
+    faces = rng.integers(0, 40, (25, 3)).astype(np.int64)
+    pts = rng.uniform(-1.5, 1.5, (300, 3))
+    for threads in (1, 3):
+        tri, bary, cl, d2 = sdc._sdc._nearest(verts, faces, pts, threads)
+        assert tri.dtype == np.int64 and bary.shape == cl.shape == (300, 3) and d2.shape == (300,)
+        if threads == 1:
+            ref = (tri, bary, cl, d2)
+        else:
+            assert all(np.array_equal(x, y) for x, y in zip(ref, (tri, bary, cl, d2)))
+    for q in range(len(pts)):
+        brute = min(_closest_brute(pts[q], *verts[f]) for f in faces)
+        assert d2[q] == pytest.approx(brute, rel=1e-9, abs=1e-14)
+        t = verts[faces[tri[q]]]
+        assert np.allclose(bary[q] @ t, cl[q], atol=1e-12) and abs(bary[q].sum() - 1) < 1e-12
+        assert np.sum((cl[q] - pts[q]) ** 2) == pytest.approx(d2[q], rel=1e-9, abs=1e-14)
+
+
+def test_nearest_and_loss_eval_wrappers_refuse_bad_arguments():
+    v = np.zeros((3, 3))
+    f = np.array([[0, 1, 2]], np.int64)
+    p = np.zeros((2, 3))
+    with pytest.raises(TypeError):
+        sdc._sdc._nearest(v.astype(np.float32), f, p, 1)
+    with pytest.raises(TypeError):
+        sdc._sdc._nearest(v, f.astype(np.int32), p, 1)
+    with pytest.raises(TypeError):
+        sdc._sdc._nearest(v, f, p[:, :2].copy(), 1)
+    with pytest.raises(ValueError, match="empty"):
+        sdc._sdc._nearest(v, f[:0], p, 1)
+    with pytest.raises(sdc.InvalidError):
+        sdc._sdc._nearest(v, f - 1, p, 1)
+    with pytest.raises(sdc.InvalidError):
+        sdc._sdc._nearest(v, f + 1, p, 1)
+    bad = p.copy()
+    bad[1, 2] = np.nan
+    with pytest.raises(sdc.NumericError, match=r"points\[1, 2\]"):
+        sdc._sdc._nearest(v, f, bad, 1)
+    tri, bary, cl, d2 = sdc._sdc._nearest(v, f, p[:0], 1)  # no query
+    assert tri.shape == (0,)
+    vv, ff = sdc.sdc_vertices(GOOD)
+    with pytest.raises(ValueError, match="active cells"):
+        sdc._sdc._loss_eval(GOOD, vv[:-1].copy(), (0, 0, 0), (1, 1, 1), 1.5, 0.0, 1)
+    with pytest.raises(TypeError):
+        sdc._sdc._loss_eval(GOOD, vv.astype(np.float64), (0, 0, 0), (1, 1, 1), 1.5, 0.0, 1)
+    terms, g = sdc._sdc._loss_eval(GOOD, vv, (0, 0, 0), (1, 1, 1), 1.5, 0.01, 1)
+    assert terms["band_nodes"] > 0 and terms["alpha"] == 0.01 and g.shape == vv.shape
+    assert terms["total"] == pytest.approx(terms["dist"] + 0.01 * terms["normal"])
