@@ -1,7 +1,7 @@
 """Cost of sdc.torch (docs/python.md): forward + backward of sdr_loss on a 64^3 grid, its
 parts, and what `import sdc.torch` adds. Medians of 7 runs after a warm-up.
 
-    make python && PYTHONPATH=build/release/python /usr/bin/python3 python/bench_torch.py [GRID.npy]
+    make python && PYTHONPATH=build/release/python /usr/bin/python3 bench/python_torch.py [GRID.npy]
 
 GRID defaults to examples/example001-64.npy (65^3 nodes, the frame `sdc mesh` uses)."""
 import os
