@@ -129,6 +129,21 @@ typedef struct sdc_mesh_weld_stats {
 
 sdc_status sdc_mesh_weld(sdc_mesh *m, sdc_mesh_weld_stats *stats);
 
+/* sdc_mesh_weld for a Marching Cubes mesh of a grid of dims nodes at origin + spacing * n
+ * (sdc_grid's geometry), as sdc_mc_extract makes it, free_vertices being its interior
+ * vertices (sdc_mc_stats.interior_vertices): the same result and stats, but only the vertices
+ * that can have a twin are hashed, those with all three coordinates on node coordinates (a
+ * node on the level, or a crossing rounded onto one) or exactly one (an interior vertex on a
+ * cell face), so a mesh without exact-level nodes costs a pass over its vertices (weld.c gives
+ * the proof). The function checks what the proof needs (node coordinates strictly increasing
+ * in float32 per axis, exactly nv - free_vertices vertices with >= 2 node coordinates) and
+ * otherwise welds as sdc_mesh_weld does; for a mesh that is not MC's output of that grid the
+ * result may differ from sdc_mesh_weld's. Errors as sdc_mesh_weld's (also SDC_ERR_INVALID for
+ * NULL dims, origin or spacing); in place. */
+sdc_status sdc_mesh_weld_grid(sdc_mesh *m, const size_t dims[3], const double origin[3],
+                              const double spacing[3], size_t free_vertices,
+                              sdc_mesh_weld_stats *stats);
+
 #ifdef __cplusplus
 }
 #endif

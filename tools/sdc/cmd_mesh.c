@@ -468,7 +468,9 @@ int cmd_mesh(int argc, char **argv)
         st = sdc_mc_extract(&g, &o, &m, &s);
         if (!st) active = s.cells_active;
         sdc_mesh_weld_stats ws = { 0, 0 };
-        if (!st && weld) st = sdc_mesh_weld(&m, &ws);
+        /* weld only what can coincide: the vertices on nodes (sdc_mesh_weld_grid) */
+        if (!st && weld)
+            st = sdc_mesh_weld_grid(&m, dims, g.origin, g.spacing, s.interior_vertices, &ws);
         if (!st)
             snprintf(stats, sizeof stats,
                      "mc: %zu active cells, %zu interior vertices, %zu welded, %zu dropped",
