@@ -726,8 +726,43 @@ static void file_vs_mem(const char *path, const sdc_membuf *m, const char *what)
                what, df.msg, df.offset, want, dm.offset);
         CHECK(zeroed(&gf));
     }
-    sdc_grid_free(&gm);
     sdc_grid_free(&gf);
+    /* sdc_grid_read_mapped: the same grid and diagnostics; mapped for '<f4' C order. */
+    sdc_grid gp;
+    sdc_diag dp = { { 0 }, 0, -1 };
+    sdc_status sp = sdc_grid_read_mapped(&gp, path, &dp);
+    CHECKF(sp == sf && strcmp(dp.msg, df.msg) == 0 && dp.offset == df.offset,
+           "%s: mapped %d (%s), read %d (%s)", what, (int)sp, dp.msg, (int)sf, df.msg);
+    if (sp == SDC_OK && sm == SDC_OK) {
+        size_t n = gm.nx * gm.ny * gm.nz;
+        /* the header's text (the preamble holds NUL bytes): a little-endian float32 C-order
+           file whose data start 4-byte aligned is mapped */
+        char hdr[512] = "";
+        size_t hl = m->size < sizeof hdr - 1 ? m->size : sizeof hdr - 1, o = 0;
+        for (size_t q = 0; q < hl; q++)
+            if (m->data[q]) hdr[o++] = (char)m->data[q];
+        hdr[o] = 0;
+        size_t off = 0;
+        for (size_t q = 0; q < m->size && q < 70000; q++)
+            if (m->data[q] == '\n') {
+                off = q + 1;
+                break;
+            }
+        int plain = strstr(hdr, "'<f4'") && !strstr(hdr, "True") && off % 4 == 0;
+        CHECKF(gp.nx == gm.nx && gp.ny == gm.ny && gp.nz == gm.nz &&
+                   memcmp(gp.values, gm.values, n * sizeof(float)) == 0 &&
+                   (gp.mapping != NULL) == (plain != 0),
+               "%s: mapped grid differs (mapping %p)", what, gp.mapping);
+        /* Copy-on-write: the process's values change, the file does not. */
+        gp.values[0] = 12345.0f;
+        sdc_grid again;
+        CHECK(sdc_grid_read(&again, path, &dp) == SDC_OK && again.values[0] == gm.values[0]);
+        sdc_grid_free(&again);
+    } else if (sp) {
+        CHECK(zeroed(&gp));
+    }
+    sdc_grid_free(&gp);
+    sdc_grid_free(&gm);
 }
 
 static void test_npy_file_vs_mem(void)
@@ -1021,6 +1056,30 @@ static void test_stats(void)
     }
     omp_set_num_threads(saved);
     sdc_grid_free(&g);
+
+    /* Rows across the 64-node words, exact-level values, infinities and NaN, levels that are
+     * not floats: the bit-sliced counts equal the naive ones. */
+    static const size_t nzs[] = { 2, 3, 63, 64, 65, 66, 127, 128, 129, 200 };
+    static const double levels[] = { 0.0, 0.1, -0.3, 1e-40, 0.5 };
+    uint32_t r = 12345;
+    for (size_t t = 0; t < sizeof nzs / sizeof *nzs; t++) {
+        CHECK(sdc_grid_init(&g, 3 + t % 3, 2 + t % 4, nzs[t]) == SDC_OK);
+        for (size_t x = 0; x < g.nx * g.ny * g.nz; x++) {
+            r = r * 1664525u + 1013904223u;
+            unsigned q = r >> 24;
+            g.values[x] = q < 8 ? INFINITY : q < 16 ? -INFINITY : q < 20 ? NAN
+                          : q < 60 ? 0.0f : q < 80 ? 0.1f : (float)((int)(q % 7) - 3) * 0.25f;
+        }
+        for (size_t l = 0; l < sizeof levels / sizeof *levels; l++) {
+            naive_stats(&g, levels[l], &ref);
+            CHECK(sdc_grid_stats(&g, levels[l], &s) == SDC_OK);
+            CHECKF(same_stats(&s, &ref), "nz %zu level %g: %zu/%zu sign cells, %zu/%zu inside, "
+                   "%zu/%zu nonfinite, min %g/%g max %g/%g", nzs[t], levels[l],
+                   s.sign_change_cells, ref.sign_change_cells, s.inside, ref.inside,
+                   s.nonfinite, ref.nonfinite, s.min, ref.min, s.max, ref.max);
+        }
+        sdc_grid_free(&g);
+    }
 }
 
 /* ---- tool mode for the numpy interop script ---------------------------------------------- */

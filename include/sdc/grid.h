@@ -41,6 +41,9 @@ typedef struct sdc_grid {
     double spacing[3];   /* world distance between neighbouring nodes, per axis, > 0 */
     int has_geometry;    /* 1 if origin/spacing came from the file, 0 if defaulted */
     float *values;       /* nx*ny*nz values, x slowest; owned by the grid */
+    void *mapping;       /* NULL; or the file mapping values point into (sdc_grid_read_mapped),
+                            mapping_bytes long, owned by the grid: sdc_grid_free unmaps it */
+    size_t mapping_bytes;
 } sdc_grid;
 
 /* Allocates a grid of nx*ny*nz zero values with the default geometry ([-0.5,0.5]^3).
@@ -84,6 +87,15 @@ sdc_status sdc_grid_read_sdf_mem(sdc_grid *g, const void *data, size_t size, sdc
  * is the grid's size; the grid and diagnostics are those of sdc_grid_read_npy_mem on the
  * file's bytes, prefixed with "'PATH': ". The .sdf formats are read whole, then parsed. */
 sdc_status sdc_grid_read(sdc_grid *g, const char *path, sdc_diag *diag);
+/* As sdc_grid_read (same grid, same checks, same diagnostics), except that a little-endian
+ * float32 C-order .npy whose data start 4-byte aligned (every file NumPy writes) is not copied:
+ * the file is mapped copy-on-write and g->values points into the mapping (g->mapping), which
+ * sdc_grid_free unmaps. Writing values changes the process's copy only, never the file. The
+ * file must not be truncated while the grid lives (reading a page past its end would raise
+ * SIGBUS); replacing it by rename, as the sdc writers do, is safe. Where mapping is not
+ * possible (another layout, a mapping failure, no mmap) it reads as sdc_grid_read does. Free
+ * the grid with sdc_grid_free only (never free(g->values)). */
+sdc_status sdc_grid_read_mapped(sdc_grid *g, const char *path, sdc_diag *diag);
 
 /* As sdc_grid_read, on a buffer: ".npy" magic (first byte 0x93) -> sdc_grid_read_npy_mem,
  * anything else -> sdc_grid_read_sdf_mem (which tells "#sdf" binary from SDFGen text). */

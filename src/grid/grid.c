@@ -5,6 +5,7 @@
 #include <string.h>
 #include "sdc/grid.h"
 #include "core/diag.h"
+#include "grid/grid_io.h"
 
 sdc_status sdc_grid_init(sdc_grid *g, size_t nx, size_t ny, size_t nz)
 {
@@ -33,7 +34,8 @@ sdc_status sdc_grid_init(sdc_grid *g, size_t nx, size_t ny, size_t nz)
 void sdc_grid_free(sdc_grid *g)
 {
     if (!g) return;
-    free(g->values);
+    if (g->mapping) sdc__grid_unmap(g->mapping, g->mapping_bytes);
+    else free(g->values);
     memset(g, 0, sizeof *g);
 }
 

@@ -71,6 +71,11 @@ sdc_status sdc__grid_read_begin(sdc_grid *g, const void *data, size_t size, sdc_
  * diagnostics sdc_grid_read_npy_mem gives on the file's bytes; a read error is SDC_ERR_IO. On
  * failure *g is zeroed. Does not close fd. */
 sdc_status sdc__grid_read_npy_fd(sdc_grid *g, int fd, size_t size, sdc_diag *diag);
+/* As sdc__grid_read_npy_fd, but the little-endian float32 C-order layout is mapped instead of
+ * read when map is set (sdc_grid_read_mapped). */
+/* Unmaps a mapping made by sdc__grid_read_npy_fd_map (sdc_grid_free). */
+void sdc__grid_unmap(void *mapping, size_t bytes);
+sdc_status sdc__grid_read_npy_fd_map(sdc_grid *g, int fd, size_t size, int map, sdc_diag *diag);
 
 /* Writes all values as float32 little-endian, x slowest, in fixed-size chunks. */
 sdc_status sdc__grid_write_f32le(const sdc_grid *g, sdc_sink *sink);

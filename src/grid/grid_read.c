@@ -140,7 +140,19 @@ sdc_status sdc_grid_read_mem(sdc_grid *g, const void *data, size_t size, sdc_dia
 
 /* .npy files are streamed into the grid (sdc__grid_read_npy_fd); the .sdf formats are parsed
  * from the whole file in memory. */
+static sdc_status grid_read(sdc_grid *g, const char *path, int map, sdc_diag *diag);
+
 sdc_status sdc_grid_read(sdc_grid *g, const char *path, sdc_diag *diag)
+{
+    return grid_read(g, path, 0, diag);
+}
+
+sdc_status sdc_grid_read_mapped(sdc_grid *g, const char *path, sdc_diag *diag)
+{
+    return grid_read(g, path, 1, diag);
+}
+
+static sdc_status grid_read(sdc_grid *g, const char *path, int map, sdc_diag *diag)
 {
     if (!g) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no grid given");
     memset(g, 0, sizeof *g);
@@ -153,7 +165,7 @@ sdc_status sdc_grid_read(sdc_grid *g, const char *path, sdc_diag *diag)
     if (size > 0 && sdc__read_full(fd, &first, 1, &err) == 1 && first == 0x93 &&
         lseek(fd, 0, SEEK_SET) == 0) {
         sdc_diag d = { { 0 }, 0, -1 };
-        st = sdc__grid_read_npy_fd(g, fd, size, &d);
+        st = sdc__grid_read_npy_fd_map(g, fd, size, map, &d);
         close(fd);
         if (st) sdc__fail(diag, st, d.line, d.offset, "'%s': %s", path, d.msg);
         return st;

@@ -3,12 +3,71 @@
  * Shape legend: nx, ny, nz node counts; a cell (i,j,k) has corners (i..i+1, j..j+1, k..k+1).
  * A node is inside when value < level (NaN is outside). A cell changes sign when its 8 corners
  * are not all inside and not all outside, the cells a mesher emits geometry in.
- * Parallel over x slabs with integer counts and min/max reductions, so the result is exactly
- * the same for any thread count. */
+ * One pass over the values makes per node row a word of inside bits per 64 nodes (and the node
+ * counts); the cells are then counted on the bits, 64 at a time. Parallel over rows with
+ * integer counts and min/max reductions, so the result is exactly the same for any thread
+ * count. */
 #include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
 #include "sdc/grid.h"
 #include "core/diag.h"
+
+/* The float level equivalent to a double one: for every float x, x < level == x < lf (the
+ * smallest float >= level; level itself when it is a float). */
+static float level_f32(double level)
+{
+    float f = (float)level;
+    if ((double)f < level) f = nextafterf(f, INFINITY);
+    return f;
+}
+
+/* Baseline x86-64 has no POPCNT and gcc's fallback is a library call: SWAR, inlined. */
+static inline size_t popc(uint64_t x)
+{
+    x = x - ((x >> 1) & 0x5555555555555555ull);
+    x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+    x = (x + (x >> 4)) & 0x0f0f0f0f0f0f0f0full;
+    return (size_t)((x * 0x0101010101010101ull) >> 56);
+}
+
+/* One node row of n values: bit k of bits (W words) set when v[k] < lf, and its min / max of
+ * the finite values, inside (finite and < lf) and non-finite counts added to *acc. */
+typedef struct row_acc {
+    float mn, mx;
+    size_t inside, nonfinite;
+} row_acc;
+
+static void row_scan(const float *v, size_t n, float lf, uint64_t *bits, row_acc *acc)
+{
+    float mn = acc->mn, mx = acc->mx;
+    size_t inside = 0, nonfinite = 0;
+    for (size_t w = 0, base = 0; base < n; w++, base += 64) {
+        size_t m = n - base < 64 ? n - base : 64;
+        uint64_t b = 0, fin = 0;
+        for (size_t t = 0; t < m; t++) {
+            float x = v[base + t];
+            uint32_t u;
+            memcpy(&u, &x, sizeof u);
+            uint64_t f = (u & 0x7f800000u) != 0x7f800000u;
+            /* fminf-free min/max: non-finite lanes compare against themselves */
+            float y = f ? x : mn;
+            mn = y < mn ? y : mn;
+            y = f ? x : mx;
+            mx = y > mx ? y : mx;
+            b |= (uint64_t)(x < lf) << t;
+            fin |= f << t;
+        }
+        bits[w] = b;
+        inside += popc(b & fin);
+        nonfinite += m - popc(fin);
+    }
+    acc->mn = mn;
+    acc->mx = mx;
+    acc->inside += inside;
+    acc->nonfinite += nonfinite;
+}
 
 sdc_status sdc_grid_stats(const sdc_grid *g, double level, sdc_grid_summary *out)
 {
@@ -16,53 +75,59 @@ sdc_status sdc_grid_stats(const sdc_grid *g, double level, sdc_grid_summary *out
     memset(out, 0, sizeof *out);
     if (!g || !g->values || g->nx < 2 || g->ny < 2 || g->nz < 2 || !isfinite(level))
         return SDC_ERR_INVALID;
-    size_t nx = g->nx, ny = g->ny, nz = g->nz, n;
+    size_t nx = g->nx, ny = g->ny, nz = g->nz, n, W = (nz + 63) / 64, nw;
     if (!sdc__mul_ok(nx, ny, &n) || !sdc__mul_ok(n, nz, &n)) return SDC_ERR_INVALID;
+    if (!sdc__mul_ok(nx * ny, W, &nw)) return SDC_ERR_INVALID;
+    /* bit k of row (i, j): node (i, j, k) inside; 1/32 of the values' size */
+    uint64_t *bits = malloc(nw * sizeof *bits);
+    if (!bits) return SDC_ERR_NOMEM;
     const float *v = g->values;
-    double mn = INFINITY, mx = -INFINITY;
+    const float lf = level_f32(level);
+    float mn = INFINITY, mx = -INFINITY;
     size_t inside = 0, nonfinite = 0, changing = 0;
 
-    /* Pass 1: nodes. */
+    /* Pass 1, the one pass over the values: per node row its bits and node counts. */
+    long long nr = (long long)(nx * ny);
 #pragma omp parallel for schedule(static) reduction(min : mn) reduction(max : mx) \
     reduction(+ : inside, nonfinite)
-    for (size_t i = 0; i < nx; i++) {
-        const float *slab = v + i * ny * nz;
-        for (size_t t = 0; t < ny * nz; t++) {
-            double x = slab[t];
-            if (!isfinite(x)) {
-                nonfinite++;
-                continue;
-            }
-            mn = x < mn ? x : mn;
-            mx = x > mx ? x : mx;
-            inside += x < level;
-        }
+    for (long long r = 0; r < nr; r++) {
+        row_acc a = { INFINITY, -INFINITY, 0, 0 };
+        row_scan(v + (size_t)r * nz, nz, lf, bits + (size_t)r * W, &a);
+        mn = a.mn < mn ? a.mn : mn;
+        mx = a.mx > mx ? a.mx : mx;
+        inside += a.inside;
+        nonfinite += a.nonfinite;
     }
 
-    /* Pass 2: cells. in(i,j,k) for the 4 corners of each (i,j)-(i+1,j+1) column pair,
-     * combined along k: the cell is mixed when some corner differs from corner 0. */
+    /* Pass 2, on the bits: cell (i, j, k) is all inside when the AND of its four corner rows
+     * has bits k and k + 1 set, all outside when their OR has neither; the rest change. */
+    long long nc = (long long)((nx - 1) * (ny - 1));
+    const uint64_t last = (nz - 1) % 64 ? ((uint64_t)1 << ((nz - 1) % 64)) - 1 : ~(uint64_t)0;
+    const size_t cw = (nz - 1 + 63) / 64; /* words of cells per row */
 #pragma omp parallel for schedule(static) reduction(+ : changing)
-    for (size_t i = 0; i < nx - 1; i++)
-        for (size_t j = 0; j + 1 < ny; j++) {
-            const float *r00 = v + (i * ny + j) * nz, *r01 = r00 + nz;
-            const float *r10 = r00 + ny * nz, *r11 = r10 + nz;
-            /* bits of corner column k: 4 flags, one per row */
-            unsigned prev = (unsigned)(r00[0] < level) | (unsigned)(r01[0] < level) << 1 |
-                            (unsigned)(r10[0] < level) << 2 | (unsigned)(r11[0] < level) << 3;
-            for (size_t k = 0; k + 1 < nz; k++) {
-                unsigned cur = (unsigned)(r00[k + 1] < level) | (unsigned)(r01[k + 1] < level) << 1 |
-                               (unsigned)(r10[k + 1] < level) << 2 |
-                               (unsigned)(r11[k + 1] < level) << 3;
-                unsigned all = prev | cur << 4;
-                changing += all != 0 && all != 0xffu;
-                prev = cur;
+    for (long long c = 0; c < nc; c++) {
+        size_t i = (size_t)c / (ny - 1), j = (size_t)c % (ny - 1);
+        const uint64_t *r00 = bits + (i * ny + j) * W, *r01 = r00 + W;
+        const uint64_t *r10 = r00 + ny * W, *r11 = r10 + W;
+        for (size_t w = 0; w < cw; w++) {
+            uint64_t a0 = r00[w] & r01[w] & r10[w] & r11[w];
+            uint64_t o0 = r00[w] | r01[w] | r10[w] | r11[w];
+            uint64_t a1 = a0 >> 1, o1 = o0 >> 1;
+            if (w + 1 < W) {
+                a1 |= (r00[w + 1] & r01[w + 1] & r10[w + 1] & r11[w + 1]) << 63;
+                o1 |= (r00[w + 1] | r01[w + 1] | r10[w + 1] | r11[w + 1]) << 63;
             }
+            uint64_t ch = (o0 | o1) & ~(a0 & a1);
+            if (w + 1 == cw) ch &= last;
+            changing += popc(ch);
         }
+    }
+    free(bits);
 
     out->nodes = n;
     out->cells = (nx - 1) * (ny - 1) * (nz - 1);
-    out->min = nonfinite == n ? 0 : mn;
-    out->max = nonfinite == n ? 0 : mx;
+    out->min = nonfinite == n ? 0 : (double)mn;
+    out->max = nonfinite == n ? 0 : (double)mx;
     out->nonfinite = nonfinite;
     out->inside = inside;
     out->sign_change_cells = changing;

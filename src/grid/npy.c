@@ -10,12 +10,19 @@
  *   then        the array data, prod(shape) items of dtype descr, C or Fortran order.
  * The dict is parsed as the small subset of Python literals NumPy writes (strings, True/False,
  * tuples of integers), with any key order, whitespace and trailing commas. */
+/* madvise and MADV_POPULATE_READ (Linux 5.14) are outside POSIX */
+#define _DEFAULT_SOURCE
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+#if defined(__unix__) || defined(__APPLE__)
+#include <sys/mman.h>
+#include <sys/stat.h>
+#define NPY_HAVE_MMAP 1
+#endif
 #include "sdc/grid.h"
 #include "core/diag.h"
 #include "core/file.h"
@@ -519,7 +526,65 @@ done:
     return st;
 }
 
+void sdc__grid_unmap(void *mapping, size_t bytes)
+{
+#ifdef NPY_HAVE_MMAP
+    if (mapping) munmap(mapping, bytes);
+#else
+    (void)mapping;
+    (void)bytes;
+#endif
+}
+
+/* The zero-copy path of sdc_grid_read_mapped: the file mapped copy-on-write, g->values
+ * pointing at its data, checked as npy_read_direct checks them. Returns 0 when it could not
+ * map (the caller reads instead), else 1 with *st the result (on failure the grid's own
+ * allocation is untouched, for the caller to free). */
+static int npy_map_direct(sdc_grid *g, int fd, const npy_layout *L, sdc_status *st,
+                          sdc_diag *diag)
+{
+#ifdef NPY_HAVE_MMAP
+    size_t len = L->off + L->need;
+    if (L->off % sizeof(float)) return 0;
+    void *p = mmap(NULL, len, PROT_READ | PROT_WRITE, MAP_PRIVATE, fd, 0);
+    if (p == MAP_FAILED) return 0;
+    /* A file that shrank since its size was taken would fault past its end: look again. */
+    struct stat sb;
+    if (fstat(fd, &sb) != 0 || sb.st_size < 0 || (size_t)sb.st_size < len) {
+        munmap(p, len);
+        return 0;
+    }
+#ifdef MADV_POPULATE_READ
+    /* One call maps every page (read-only until written) instead of a fault per few pages. */
+    (void)madvise(p, len, MADV_POPULATE_READ);
+#endif
+    float *v = (float *)((unsigned char *)p + L->off);
+    size_t n = L->need / 4, t = npy_first_nonfinite(v, n);
+    if (t < n) {
+        size_t i, j, k;
+        sdc__grid_node(g->ny, g->nz, t, &i, &j, &k);
+        *st = npy_value_fail(diag, L, (double)v[t], t, i, j, k);
+        munmap(p, len);
+        return 1;
+    }
+    free(g->values);
+    g->values = v;
+    g->mapping = p;
+    g->mapping_bytes = len;
+    *st = SDC_OK;
+    return 1;
+#else
+    (void)g, (void)fd, (void)L, (void)st, (void)diag;
+    return 0;
+#endif
+}
+
 sdc_status sdc__grid_read_npy_fd(sdc_grid *g, int fd, size_t size, sdc_diag *diag)
+{
+    return sdc__grid_read_npy_fd_map(g, fd, size, 0, diag);
+}
+
+sdc_status sdc__grid_read_npy_fd_map(sdc_grid *g, int fd, size_t size, int map, sdc_diag *diag)
 {
     memset(g, 0, sizeof *g);
     unsigned char pre[12];
@@ -557,9 +622,14 @@ sdc_status sdc__grid_read_npy_fd(sdc_grid *g, int fd, size_t size, sdc_diag *dia
     if (st) return st;
     if ((st = npy_grid_alloc(g, &L, diag))) return st;
     /* Put the spilled data bytes back: seek to the data. */
+    int direct = L.item == 4 && !L.big && !L.fortran && npy_host_le() && sizeof(float) == 4;
+    if (map && direct && npy_map_direct(g, fd, &L, &st, diag)) {
+        if (st) sdc_grid_free(g);
+        return st;
+    }
     if (spill && lseek(fd, (off_t)L.off, SEEK_SET) == (off_t)-1) {
         st = npy_read_fail(diag, errno);
-    } else if (L.item == 4 && !L.big && !L.fortran && npy_host_le() && sizeof(float) == 4) {
+    } else if (direct) {
         st = npy_read_direct(g, fd, &L, diag);
     } else {
         st = npy_read_chunked(g, fd, &L, diag);

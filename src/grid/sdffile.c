@@ -229,7 +229,7 @@ static sdc_status read_sdfgen(sdc_grid *g, sdf_cursor *c)
     /* The geometry must suit float32 mesh coordinates (an origin of 1e39 is finite in double
      * but every vertex made from it would be infinite). */
     sdc_grid probe = { dims[0], dims[1], dims[2], { hdr[0], hdr[1], hdr[2] },
-                       { hdr[3], hdr[3], hdr[3] }, 1, NULL };
+                       { hdr[3], hdr[3], hdr[3] }, 1, NULL, NULL, 0 };
     sdc_diag gd = { { 0 }, 0, -1 };
     if ((st = sdc_grid_check_geometry(&probe, &gd)))
         return sdc__fail(c->diag, st, c->line, cur_off(c), "SDFGen .sdf line %ld: %s", c->line,

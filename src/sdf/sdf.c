@@ -469,7 +469,7 @@ sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
     }
     /* The geometry must suit float32 mesh coordinates (sdc_grid_check_geometry), before any
      * work is done; sdc_grid_set_bounds below then cannot fail. */
-    sdc_grid probe = { dom->nodes[0], dom->nodes[1], dom->nodes[2], { 0 }, { 0 }, 0, NULL };
+    sdc_grid probe = { dom->nodes[0], dom->nodes[1], dom->nodes[2], { 0 }, { 0 }, 0, NULL, NULL, 0 };
     sdc_diag gd = { { 0 }, 0, -1 };
     st = sdc_grid_check_bounds(&probe, dom->lo, dom->hi, &gd);
     if (st) return sdc__fail(diag, st, 0, -1, "the grid domain: %s", gd.msg);

@@ -290,7 +290,8 @@ int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double 
 {
     sdc_diag d = { { 0 }, 0, -1 };
     if (from_sidecar) *from_sidecar = 0;
-    sdc_status st = sdc_grid_read(g, path, &d);
+    /* mapped, not copied: every caller frees the grid with sdc_grid_free */
+    sdc_status st = sdc_grid_read_mapped(g, path, &d);
     if (st) {
         cli_error_status(path, st, &d);
         return -1;
