@@ -1,22 +1,36 @@
 /* Edge-based topology statistics of a triangle mesh (see sdc_mesh_topology in sdc/mesh.h).
- * Every triangle contributes three directed half-edges; sorting them by their undirected key
- * groups the uses of each edge, so no hash table is needed and the result is deterministic. */
+ * Every triangle contributes three directed half-edges; grouping them by their undirected key
+ * (lo, hi) groups the uses of each edge, so no hash table is needed and the result is
+ * deterministic. The grouping is a counting sort by lo (one bucket per vertex), then each
+ * bucket, a vertex's few edges, sorted by hi: linear time, where a comparison sort of all
+ * half-edges was most of `sdc mesh`'s report on large meshes. */
 #include <stdlib.h>
 #include <string.h>
 #include "sdc/mesh.h"
 #include "core/diag.h"
 
-typedef struct half_edge {
-    uint32_t lo, hi;   /* undirected key */
-    uint32_t forward;  /* 1 if traversed lo -> hi */
-} half_edge;
-
-static int cmp_half_edge(const void *pa, const void *pb)
+/* A half-edge in its bucket lo: hi << 1 | forward (1 if traversed lo -> hi). */
+static int cmp_u64(const void *pa, const void *pb)
 {
-    const half_edge *a = pa, *b = pb;
-    if (a->lo != b->lo) return a->lo < b->lo ? -1 : 1;
-    if (a->hi != b->hi) return a->hi < b->hi ? -1 : 1;
-    return (int)a->forward - (int)b->forward;
+    uint64_t a = *(const uint64_t *)pa, b = *(const uint64_t *)pb;
+    return a < b ? -1 : a > b;
+}
+
+static void sort_bucket(uint64_t *k, size_t n)
+{
+    if (n > 32) {
+        qsort(k, n, sizeof *k, cmp_u64);
+        return;
+    }
+    for (size_t i = 1; i < n; i++) {
+        uint64_t x = k[i];
+        size_t j = i;
+        while (j > 0 && k[j - 1] > x) {
+            k[j] = k[j - 1];
+            j--;
+        }
+        k[j] = x;
+    }
 }
 
 static uint32_t uf_find(uint32_t *parent, uint32_t x)
@@ -46,17 +60,19 @@ sdc_status sdc_mesh_topology_compute(const sdc_mesh *m, sdc_mesh_topology *out)
         if (m->tris[t] >= m->nv) return SDC_ERR_INVALID;
     size_t nh;
     if (!sdc__mul_ok(m->nt, 3, &nh)) return SDC_ERR_RANGE;
-    half_edge *he = malloc((nh ? nh : 1) * sizeof *he);
+    uint64_t *he = malloc((nh ? nh : 1) * sizeof *he);
+    size_t *start = calloc(m->nv + 1, sizeof *start);
     uint32_t *parent = malloc((m->nv ? m->nv : 1) * sizeof *parent);
     unsigned char *used = calloc(m->nv ? m->nv : 1, 1);
-    if (!he || !parent || !used) {
+    if (!he || !start || !parent || !used) {
         free(he);
+        free(start);
         free(parent);
         free(used);
         return SDC_ERR_NOMEM;
     }
     for (size_t v = 0; v < m->nv; v++) parent[v] = (uint32_t)v;
-    size_t n = 0;
+    /* Pass 1: components, degenerate triangles, and the bucket sizes. */
     for (size_t t = 0; t < m->nt; t++) {
         const uint32_t *tri = m->tris + 3 * t;
         if (tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2]) out->degenerate_triangles++;
@@ -65,26 +81,40 @@ sdc_status sdc_mesh_topology_compute(const sdc_mesh *m, sdc_mesh_topology *out)
             used[a] = 1;
             uf_union(parent, a, b);
             if (a == b) continue; /* a collapsed edge is not an edge */
-            he[n].lo = a < b ? a : b;
-            he[n].hi = a < b ? b : a;
-            he[n].forward = a < b;
-            n++;
+            start[(a < b ? a : b) + 1]++;
         }
     }
-    qsort(he, n, sizeof *he, cmp_half_edge);
-    for (size_t i = 0; i < n;) {
-        size_t j = i, fwd = 0;
-        while (j < n && he[j].lo == he[i].lo && he[j].hi == he[i].hi) {
-            fwd += he[j].forward;
-            j++;
+    for (size_t v = 0; v < m->nv; v++) start[v + 1] += start[v];
+    size_t n = start[m->nv];
+    /* Pass 2: scatter into the buckets (start[lo] advances to the bucket's end). */
+    for (size_t t = 0; t < m->nt; t++) {
+        const uint32_t *tri = m->tris + 3 * t;
+        for (int e = 0; e < 3; e++) {
+            uint32_t a = tri[e], b = tri[(e + 1) % 3];
+            if (a == b) continue;
+            uint32_t lo = a < b ? a : b, hi = a < b ? b : a;
+            he[start[lo]++] = (uint64_t)hi << 1 | (uint64_t)(a < b);
         }
-        size_t uses = j - i;
-        out->edges++;
-        if (uses == 1) out->boundary_edges++;
-        else if (uses > 2) out->nonmanifold_edges++;
-        else if (fwd != 1) out->misoriented_edges++;
-        i = j;
     }
+    for (size_t v = 0, b0 = 0; v < m->nv; v++) {
+        size_t b1 = start[v];
+        sort_bucket(he + b0, b1 - b0);
+        for (size_t i = b0; i < b1;) {
+            size_t j = i, fwd = 0;
+            while (j < b1 && he[j] >> 1 == he[i] >> 1) {
+                fwd += (size_t)(he[j] & 1);
+                j++;
+            }
+            size_t uses = j - i;
+            out->edges++;
+            if (uses == 1) out->boundary_edges++;
+            else if (uses > 2) out->nonmanifold_edges++;
+            else if (fwd != 1) out->misoriented_edges++;
+            i = j;
+        }
+        b0 = b1;
+    }
+    (void)n;
     for (size_t v = 0; v < m->nv; v++) {
         if (!used[v]) continue;
         out->referenced_vertices++;
@@ -92,6 +122,7 @@ sdc_status sdc_mesh_topology_compute(const sdc_mesh *m, sdc_mesh_topology *out)
     }
     out->euler = (long long)out->referenced_vertices - (long long)out->edges + (long long)m->nt;
     free(he);
+    free(start);
     free(parent);
     free(used);
     return SDC_OK;
