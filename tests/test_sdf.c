@@ -285,6 +285,75 @@ static void test_threads_identical(void)
     sdc_mesh_free(&m);
 }
 
+/* --band K: every node holds sign * min(|full|, (float)(K h)) of the full grid, bit for bit,
+ * for both sign paths and no sign, any thread count; band_nodes counts the nodes within. */
+static void test_band(void)
+{
+    sdc_mesh m;
+    double c[3] = { 0.02, 0.01, -0.015 };
+    fixture_icosphere_mesh(&m, 3, 0.31, c);
+    sdc_mesh bx = { 0 };
+    double lo[3] = { -0.3, -0.2, -0.25 }, hi[3] = { 0.25, 0.3, 0.05 };
+    fixture_box_mesh(&bx, lo, hi);
+    static const double bands[] = { 0.5, 1, 3, 100 };
+    for (int mesh = 0; mesh < 3; mesh++) {
+        sdc_mesh *mm = mesh == 1 ? &bx : &m;
+        if (mesh == 2) m.nt -= 5; /* open: the winding number at every node */
+        for (int sg = 0; sg < 2; sg++) {
+            sdc_sdf_sign sign = sg ? SDC_SDF_SIGN_NONE : SDC_SDF_SIGN_AUTO;
+            sdc_grid full;
+            sdc_sdf_stats fs;
+            CHECK(make_sdf(mm, 23, sign, 1, &full, &fs) == SDC_OK);
+            CHECK(fs.band == 0 && fs.band_nodes == 0);
+            size_t n = full.nx * full.ny * full.nz;
+            for (size_t b = 0; b < sizeof bands / sizeof *bands; b++) {
+                float far = (float)(bands[b] * full.spacing[0]);
+                size_t within = 0;
+                for (size_t x = 0; x < n; x++) within += fabsf(full.values[x]) < far;
+                for (int th = 1; th <= (b == 2 ? 3 : 1); th += 2) {
+                    sdc_sdf_domain dom;
+                    sdc_sdf_domain_ndc(&dom, 23);
+                    sdc_sdf_options o;
+                    sdc_sdf_options_default(&o);
+                    o.sign = sign;
+                    o.threads = th;
+                    o.band = bands[b];
+                    sdc_grid g;
+                    sdc_sdf_stats st;
+                    CHECK(sdc_sdf_from_mesh(mm, NULL, &dom, &o, &g, &st, NULL) == SDC_OK);
+                    size_t bad = 0;
+                    for (size_t x = 0; x < n; x++) {
+                        float a = full.values[x], want = fabsf(a) < far ? a : a < 0 ? -far : far;
+                        uint32_t u, w;
+                        memcpy(&u, &g.values[x], 4);
+                        memcpy(&w, &want, 4);
+                        bad += u != w;
+                    }
+                    CHECKF(bad == 0, "mesh %d sign %d band %g threads %d: %zu nodes differ", mesh,
+                           sg, bands[b], th, bad);
+                    CHECK(st.band == bands[b] && st.band_nodes >= within &&
+                          st.inside == fs.inside && st.sign_used == fs.sign_used);
+                    if (bands[b] == 100) CHECK(st.band_nodes == n);
+                    sdc_grid_free(&g);
+                }
+            }
+            sdc_grid_free(&full);
+        }
+    }
+    /* A band must be finite and >= 0. */
+    sdc_sdf_domain dom;
+    sdc_sdf_domain_ndc(&dom, 8);
+    sdc_sdf_options o;
+    sdc_sdf_options_default(&o);
+    sdc_grid g;
+    o.band = -1;
+    CHECK(sdc_sdf_from_mesh(&bx, NULL, &dom, &o, &g, NULL, NULL) == SDC_ERR_INVALID);
+    o.band = NAN;
+    CHECK(sdc_sdf_from_mesh(&bx, NULL, &dom, &o, &g, NULL, NULL) == SDC_ERR_INVALID);
+    sdc_mesh_free(&bx);
+    sdc_mesh_free(&m);
+}
+
 static void test_normalize(void)
 {
     sdc_mesh m;
@@ -687,6 +756,7 @@ int main(void)
     RUN(test_box_on_grid);
     RUN(test_robust_signs);
     RUN(test_threads_identical);
+    RUN(test_band);
     RUN(test_normalize);
     RUN(test_meta_json);
     RUN(test_bad_input);

@@ -81,6 +81,13 @@ typedef struct sdc_sdf_options {
      * does not call it. */
     sdc_progress_fn progress;
     void *progress_user;
+    /* Narrow band (sdc_sdf_from_mesh only): 0 = the exact distance at every node [default];
+     * band > 0 (finite, in cells) = the exact distance only where it is at most band * h (h the
+     * grid's smallest spacing), so nodes farther away cost a search cut off at that distance.
+     * Every node then holds sign * min(d, (float)(band * h)), d its exact distance as float32:
+     * the bytes of the full grid with each magnitude clamped at (float)(band * h), the sign
+     * unchanged (far nodes keep their inside/outside sign; only the magnitude is clamped). */
+    double band;
 } sdc_sdf_options;
 
 typedef struct sdc_sdf_stats {
@@ -94,9 +101,11 @@ typedef struct sdc_sdf_stats {
     size_t checked;          /* propagation: check nodes where w was evaluated, else 0 */
     size_t check_failed;     /* of those, nodes whose propagated sign disagreed with w */
     int fell_back;           /* 1: check_failed > 0, so w was evaluated at every node */
+    double band;             /* the band used, in cells (0: none) */
+    size_t band_nodes;       /* band > 0: nodes within it (exact distance), else 0 */
 } sdc_sdf_stats;
 
-/* Defaults: threads 1, beta 2, SIGN_AUTO, no progress. */
+/* Defaults: threads 1, beta 2, SIGN_AUTO, no progress, no band (exact everywhere). */
 void sdc_sdf_options_default(sdc_sdf_options *opt);
 
 /* NDC domain: res cells per axis (res + 1 nodes), [-0.5, 0.5]^3. SDC_ERR_INVALID for res < 1,

@@ -212,16 +212,22 @@ typedef unsigned (*tri4_fn)(const sdc__tri4 *, const double *, double, double *)
  * Bounds equal to best are kept so the lowest index wins ties, as in sdc_bvh_nearest. */
 __attribute__((always_inline))
 static inline void nearest_impl(const sdc__bvh4 *t, const double p[3], uint32_t hint,
-                                uint32_t *slot, double *dist2, box4_fn box4, tri4_fn tri4)
+                                double bound2, uint32_t *slot, double *dist2, box4_fn box4,
+                                tri4_fn tri4)
 {
     const double *tv = t->tri_verts;
-    double best = INFINITY;
+    /* best starts at the bound with no triangle: a triangle at exactly the bound still wins
+       (d2 == best, index < UINT32_MAX), so the cut-off search misses nothing within it */
+    double best = bound2;
     uint32_t bslot = UINT32_MAX, bidx = UINT32_MAX;
     if (hint < t->n_tris) {
         const double *v = tv + 9 * (size_t)hint;
-        best = sdc_tri_closest_point(p, v, v + 3, v + 6, NULL);
-        bslot = hint;
-        bidx = t->tri_index[hint];
+        double d2 = sdc_tri_closest_point(p, v, v + 3, v + 6, NULL);
+        if (d2 <= bound2) {
+            best = d2;
+            bslot = hint;
+            bidx = t->tri_index[hint];
+        }
     }
     double sbest = sqrt(best);
     uint32_t stack[4 * SDC_BVH_MAX_DEPTH + 8];
@@ -279,29 +285,35 @@ static inline void nearest_impl(const sdc__bvh4 *t, const double p[3], uint32_t 
     *dist2 = best;
 }
 
-static void nearest_scalar(const sdc__bvh4 *t, const double p[3], uint32_t hint, uint32_t *slot,
-                           double *dist2)
+static void nearest_scalar(const sdc__bvh4 *t, const double p[3], uint32_t hint, double bound2,
+                           uint32_t *slot, double *dist2)
 {
-    nearest_impl(t, p, hint, slot, dist2, box4_scalar, tri4_scalar);
+    nearest_impl(t, p, hint, bound2, slot, dist2, box4_scalar, tri4_scalar);
 }
 
 #ifdef SDC__HAVE_X86
 __attribute__((target("avx2,fma")))
-static void nearest_avx2(const sdc__bvh4 *t, const double p[3], uint32_t hint, uint32_t *slot,
-                         double *dist2)
+static void nearest_avx2(const sdc__bvh4 *t, const double p[3], uint32_t hint, double bound2,
+                         uint32_t *slot, double *dist2)
 {
-    nearest_impl(t, p, hint, slot, dist2, box4_avx2, tri4_avx2);
+    nearest_impl(t, p, hint, bound2, slot, dist2, box4_avx2, tri4_avx2);
 }
 #endif
+
+void sdc__bvh4_nearest_within(const sdc__bvh4 *t, const double p[3], uint32_t hint,
+                              double bound2, uint32_t *slot, double *dist2)
+{
+#ifdef SDC__HAVE_X86
+    if (t->simd) {
+        nearest_avx2(t, p, hint, bound2, slot, dist2);
+        return;
+    }
+#endif
+    nearest_scalar(t, p, hint, bound2, slot, dist2);
+}
 
 void sdc__bvh4_nearest(const sdc__bvh4 *t, const double p[3], uint32_t hint, uint32_t *slot,
                        double *dist2)
 {
-#ifdef SDC__HAVE_X86
-    if (t->simd) {
-        nearest_avx2(t, p, hint, slot, dist2);
-        return;
-    }
-#endif
-    nearest_scalar(t, p, hint, slot, dist2);
+    sdc__bvh4_nearest_within(t, p, hint, INFINITY, slot, dist2);
 }

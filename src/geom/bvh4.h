@@ -52,5 +52,11 @@ void sdc__bvh4_free(sdc__bvh4 *t);
  * Read-only on t: any number of threads may query one structure at once. */
 void sdc__bvh4_nearest(const sdc__bvh4 *t, const double p[3], uint32_t hint, uint32_t *slot,
                        double *dist2);
+/* The same search cut off at squared distance bound2 (> 0; INFINITY: sdc__bvh4_nearest): if
+ * some triangle lies within it, the same slot and dist2 as sdc__bvh4_nearest (every triangle at
+ * the minimum is within the bound and no bound prunes it); else *slot = SDC_BVH_NO_HINT and
+ * *dist2 = bound2. Far queries then open only the boxes within the bound (sdf --band). */
+void sdc__bvh4_nearest_within(const sdc__bvh4 *t, const double p[3], uint32_t hint,
+                              double bound2, uint32_t *slot, double *dist2);
 
 #endif

@@ -5,6 +5,7 @@
  * in serpentine order and each query starts from the previous node's nearest triangle (a tight
  * upper bound, so the BVH search prunes almost everything). Blocks are fixed by the grid, not
  * by the thread count, so the hint chains and therefore the bytes are identical for any count. */
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -28,6 +29,7 @@ void sdc_sdf_options_default(sdc_sdf_options *opt)
     opt->sign = SDC_SDF_SIGN_AUTO;
     opt->progress = NULL;
     opt->progress_user = NULL;
+    opt->band = 0;
 }
 
 sdc_status sdc__sdf_resolve(const sdc_sdf_options *opt, const sdc_sdf_transform *xf,
@@ -39,6 +41,9 @@ sdc_status sdc__sdf_resolve(const sdc_sdf_options *opt, const sdc_sdf_transform 
     if (!(o->beta > 0)) o->beta = 2;
     if (o->sign != SDC_SDF_SIGN_AUTO && o->sign != SDC_SDF_SIGN_WINDING && o->sign != SDC_SDF_SIGN_NONE)
         return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "unknown sign mode %d", (int)o->sign);
+    if (!isfinite(o->band) || o->band < 0)
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the band (%g cells) must be finite and >= 0",
+                         o->band);
     sdc_sdf_transform id = { 1, { 0, 0, 0 } };
     *t = xf ? *xf : id;
     if (!isfinite(t->scale) || !(t->scale > 0) || !isfinite(t->translate[0]) ||
@@ -232,17 +237,21 @@ static size_t slab_planes(const sdf_progress *pr, size_t nx)
     return s ? s : 1;
 }
 
-/* Unsigned distances into g->values; progress "distance" from base by one per node. */
-static void distance_pass(const sdc__bvh4 *bvh, sdc_grid *g, int threads, const sdf_progress *pr,
-                          size_t base)
+/* Unsigned distances into g->values; progress "distance" from base by one per node. With
+ * far > 0 (the band's (float)(band * h)) a node's search is cut off at bound2, a little past
+ * far, and the value is min(exact, far): a node with nothing within the bound has an exact
+ * distance > far * (1 + 1e-6), whose float is >= far. Returns the nodes found within. */
+static size_t distance_pass(const sdc__bvh4 *bvh, sdc_grid *g, int threads, float far,
+                            const sdf_progress *pr, size_t base)
 {
-    size_t nx = g->nx, ny = g->ny, nz = g->nz;
+    size_t nx = g->nx, ny = g->ny, nz = g->nz, within = 0;
     size_t bpi = (ny + ROWS - 1) / ROWS; /* blocks per i */
     size_t step = slab_planes(pr, nx);
+    double bound = far > 0 ? (double)far * (1 + 1e-6) : INFINITY, bound2 = bound * bound;
     for (size_t i0 = 0; i0 < nx; i0 += step) {
         size_t i1 = i0 + step < nx ? i0 + step : nx;
         long long b0 = (long long)(i0 * bpi), b1 = (long long)(i1 * bpi);
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 1) reduction(+ : within)
         for (long long b = b0; b < b1; b++) {
             size_t i = (size_t)b / bpi, j0 = ((size_t)b % bpi) * ROWS;
             size_t j1 = j0 + ROWS < ny ? j0 + ROWS : ny;
@@ -254,13 +263,28 @@ static void distance_pass(const sdc__bvh4 *bvh, sdc_grid *g, int threads, const 
                     double p[3];
                     node_pos(g, i, j, k, p);
                     double d2;
-                    sdc__bvh4_nearest(bvh, p, hint, &hint, &d2);
-                    g->values[sdc_grid_index(g, i, j, k)] = (float)sqrt(d2);
+                    float *v = &g->values[sdc_grid_index(g, i, j, k)];
+                    if (far > 0) {
+                        uint32_t s;
+                        sdc__bvh4_nearest_within(bvh, p, hint, bound2, &s, &d2);
+                        if (s == SDC_BVH_NO_HINT) {
+                            *v = far; /* keep the hint: the next node may be back in range */
+                            continue;
+                        }
+                        hint = s;
+                        within++;
+                        float e = (float)sqrt(d2);
+                        *v = e < far ? e : far;
+                    } else {
+                        sdc__bvh4_nearest(bvh, p, hint, &hint, &d2);
+                        *v = (float)sqrt(d2);
+                    }
                 }
             }
         }
         report(pr, "distance", base + i1 * ny * nz);
     }
+    return within;
 }
 
 /* Signs by w at every node; progress "sign" from base by one per node (pr may be NULL). */
@@ -499,10 +523,20 @@ sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
     sdf_progress pr = { o.progress, o.progress_user,
                         o.sign == SDC_SDF_SIGN_NONE ? nodes : 2 * nodes };
     report(&pr, "distance", 0);
-    distance_pass(&b4, out, o.threads, &pr, 0);
+    float far = 0;
+    if (o.band > 0) {
+        double h = out->spacing[0];
+        if (out->spacing[1] < h) h = out->spacing[1];
+        if (out->spacing[2] < h) h = out->spacing[2];
+        far = (float)(o.band * h);
+        if (!(far > 0) || !isfinite(far)) far = o.band * h > 1 ? FLT_MAX : FLT_MIN;
+    }
+    size_t within = distance_pass(&b4, out, o.threads, far, &pr, 0);
     sdc__bvh4_free(&b4);
 
     s.sign_used = o.sign;
+    s.band = o.band;
+    s.band_nodes = o.band > 0 ? within : 0;
     if (o.sign != SDC_SDF_SIGN_NONE) {
         int closed = sdc__sdf_closed(m);
         s.closed = closed == 1;
@@ -588,6 +622,9 @@ sdc_status sdc_sdf_write_meta_sink(const sdc_sdf_meta *meta, sdc_sink *sink)
     jput(&j, "  \"margin\": %.17g,\n", meta->normalized ? meta->margin : 0.0);
     jput(&j, "  \"scale\": %.17g,\n  \"translate\": [%.17g, %.17g, %.17g],\n", x->scale,
          x->translate[0], x->translate[1], x->translate[2]);
+    if (meta->stats.band > 0)
+        jput(&j, "  \"band\": %.17g,\n  \"band_nodes\": %zu,\n", meta->stats.band,
+             meta->stats.band_nodes);
     jput(&j, "  \"sign\": \"%s\",\n  \"closed\": %s,\n  \"inside_nodes\": %zu\n}\n",
          sign_name(meta->stats.sign_used), meta->stats.closed ? "true" : "false",
          meta->stats.inside);

@@ -102,6 +102,11 @@ expect 0 "$SDC" info "$T/tet.npy"; grep -q "sidecar" "$T/out" && ok || bad "info
 expect 0 "$SDC" mesh "$T/tet.npy" -o "$T/tet-mc.obj" --method mc --quiet
 "$SDC" info "$T/tet-mc.obj" > "$T/tinfo" 2>&1
 if grep -q "bbox *\[10 10 10\]" "$T/tinfo"; then ok; else bad "sidecar bounds not applied"; cat "$T/tinfo" >&2; fi
+# --band K: the sidecar records it; a bad K is refused
+expect 0 "$SDC" sdf "$T/tet.obj" -o "$T/tetb.npy" --res 16 --bounds 9 9 9 13 13 13 --band 2
+grep -q '"band": 2,' "$T/tetb.npy.json" && ok || bad "the sidecar lacks the band"
+if grep -q '"band"' "$T/tet.npy.json"; then bad "a full grid's sidecar names a band"; else ok; fi
+expect 2 "$SDC" sdf "$T/tet.obj" -o "$T/tetb.npy" --res 16 --band 0; says "--band needs"
 echo '{"bounds": [[1, 2' > "$T/bad.npy.json"; cp "$T/sphere.npy" "$T/bad.npy"
 expect 0 "$SDC" info "$T/bad.npy"; grep -q "default" "$T/out" && ok || bad "a broken sidecar must be ignored"
 

@@ -11,7 +11,7 @@ static void sdf_usage(FILE *f)
     fprintf(f,
             "usage: sdc sdf MESH -o OUT --res N [--no-normalize] [--margin M]\n"
             "               [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX] [--sign auto|winding|none]\n"
-            "               [--threads T] [--quiet] [-v]\n"
+            "               [--band K] [--threads T] [--quiet] [-v]\n"
             "\n"
             "Samples the exact distance to the nearest triangle of MESH (.obj .ply .stl .off) at the\n"
             "(N+1)^3 nodes of a grid of N cells per axis, negative inside (generalised winding\n"
@@ -25,6 +25,9 @@ static void sdf_usage(FILE *f)
             "  --sign MODE      auto (propagate on closed meshes, checked against the winding\n"
             "                   number at sample nodes; any disagreement: every node, with a\n"
             "                   warning), winding (every node), none\n"
+            "  --band K         narrow band: the exact distance only within K cells of the\n"
+            "                   surface; every node holds sign * min(d, K h) (h the cell size),\n"
+            "                   so far nodes keep their sign with magnitude K h (docs/sdf.md)\n"
             "  --threads T      OpenMP threads (the output does not depend on it) [default: all]\n"
             "  --quiet          no progress line (shown only when stderr is a terminal)\n"
             "  -v               print a summary line\n");
@@ -36,6 +39,7 @@ int cmd_sdf(int argc, char **argv)
     long res = -1, threads = cli_default_threads();
     double margin = SDC_SDF_DEFAULT_MARGIN, lo[3], hi[3];
     int normalize = 1, have_bounds = 0, have_margin = 0, verbose = 0, quiet = 0;
+    double band = 0;
     sdc_sdf_sign sign = SDC_SDF_SIGN_AUTO;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -62,6 +66,11 @@ int cmd_sdf(int argc, char **argv)
             i += 6;
             have_bounds = 1;
             normalize = 0;
+        } else if (strcmp(a, "--band") == 0) {
+            if (++i >= argc || cli_parse_double(argv[i], &band) || !(band > 0 && band <= 1e6)) {
+                cli_error("sdf: --band needs a number of cells in (0, 1e6]");
+                return 2;
+            }
         } else if (strcmp(a, "--threads") == 0) {
             if (++i >= argc || cli_parse_long(argv[i], 1, 1024, &threads)) {
                 cli_error("sdf: --threads needs an integer in 1..1024");
@@ -147,6 +156,7 @@ int cmd_sdf(int argc, char **argv)
     sdc_sdf_options_default(&o);
     o.threads = (int)threads;
     o.sign = sign;
+    o.band = band;
     cli_progress bar;
     cli_progress_init(&bar, "sdf", quiet);
     o.progress = cli_progress_cb;
@@ -170,12 +180,13 @@ int cmd_sdf(int argc, char **argv)
                 "check nodes; the signs were recomputed with the winding number at every node\n",
                 in, meta.stats.check_failed, meta.stats.checked);
     if (verbose)
-        printf("%s: %zu triangles, %s mesh, sign %s, %zu^3 nodes, %zu inside, %.3f s -> %s (+ %s)\n", in,
+        printf("%s: %zu triangles, %s mesh, sign %s, %zu^3 nodes%s, %zu inside, %.3f s -> %s (+ %s)\n", in,
                m.nt, meta.stats.closed ? "closed" : "open",
                meta.stats.sign_used == SDC_SDF_SIGN_AUTO ? "propagated" :
                meta.stats.fell_back ? "winding at every node (propagation failed its check)" :
                meta.stats.sign_used == SDC_SDF_SIGN_WINDING ? "winding at every node" : "none",
-               (size_t)res + 1, meta.stats.inside, t1 - t0, out, json);
+               (size_t)res + 1, band > 0 ? " (narrow band)" : "", meta.stats.inside, t1 - t0, out,
+               json);
     rc = 0;
 done:
     sdc_grid_free(&g);
