@@ -237,17 +237,71 @@ static size_t slab_planes(const sdf_progress *pr, size_t nx)
     return s ? s : 1;
 }
 
+/* The band's distances of the nodes (i, j0..j1-1, k0..k1-1), a brick of one block: if nothing
+ * lies within bound + r of the brick's centre (r its half diagonal), every node is farther than
+ * bound (d(p) >= d(c) - |p - c|) and holds far without a search of its own; else each node is
+ * searched with the cut-off bound (serpentine, each from the previous node's triangle).
+ * Returns the nodes found within the bound. */
+static size_t band_brick(const sdc__bvh4 *bvh, sdc_grid *g, size_t i, size_t j0, size_t j1,
+                         size_t k0, size_t k1, float far, double bound, uint32_t *hint)
+{
+    double lo[3], hi[3], c[3], r2 = 0;
+    node_pos(g, i, j0, k0, lo);
+    node_pos(g, i, j1 - 1, k1 - 1, hi);
+    for (int a = 0; a < 3; a++) {
+        c[a] = 0.5 * (lo[a] + hi[a]);
+        double e = 0.5 * (hi[a] - lo[a]);
+        r2 += e * e;
+    }
+    /* r and the cut-off widened by 1e-6 of themselves: the rounding of c and of the node
+       positions is far below that */
+    double R = (bound + sqrt(r2)) * (1 + 1e-6);
+    uint32_t s;
+    double d2;
+    sdc__bvh4_nearest_within(bvh, c, *hint, R * R, &s, &d2);
+    size_t nz = g->nz;
+    if (s == SDC_BVH_NO_HINT) {
+        for (size_t j = j0; j < j1; j++)
+            for (size_t k = k0; k < k1; k++) g->values[(i * g->ny + j) * nz + k] = far;
+        return 0;
+    }
+    *hint = s;
+    size_t within = 0;
+    double bound2 = bound * bound;
+    for (size_t j = j0; j < j1; j++) {
+        int down = (int)((j - j0) & 1);
+        for (size_t kk = k0; kk < k1; kk++) {
+            size_t k = down ? k1 - 1 - (kk - k0) : kk;
+            double p[3];
+            node_pos(g, i, j, k, p);
+            float *v = &g->values[(i * g->ny + j) * nz + k];
+            sdc__bvh4_nearest_within(bvh, p, *hint, bound2, &s, &d2);
+            if (s == SDC_BVH_NO_HINT) {
+                *v = far; /* keep the hint: the next node may be back in range */
+                continue;
+            }
+            *hint = s;
+            within++;
+            float e = (float)sqrt(d2);
+            *v = e < far ? e : far;
+        }
+    }
+    return within;
+}
+
 /* Unsigned distances into g->values; progress "distance" from base by one per node. With
- * far > 0 (the band's (float)(band * h)) a node's search is cut off at bound2, a little past
+ * far > 0 (the band's (float)(band * h)) a node's search is cut off at bound, a little past
  * far, and the value is min(exact, far): a node with nothing within the bound has an exact
- * distance > far * (1 + 1e-6), whose float is >= far. Returns the nodes found within. */
+ * distance > far * (1 + 1e-6), whose float is >= far. The band goes by bricks of one block's
+ * rows and ROWS nodes along k (band_brick), so the far field costs a search per brick.
+ * Returns the nodes found within the bound. */
 static size_t distance_pass(const sdc__bvh4 *bvh, sdc_grid *g, int threads, float far,
                             const sdf_progress *pr, size_t base)
 {
     size_t nx = g->nx, ny = g->ny, nz = g->nz, within = 0;
     size_t bpi = (ny + ROWS - 1) / ROWS; /* blocks per i */
     size_t step = slab_planes(pr, nx);
-    double bound = far > 0 ? (double)far * (1 + 1e-6) : INFINITY, bound2 = bound * bound;
+    double bound = (double)far * (1 + 1e-6);
     for (size_t i0 = 0; i0 < nx; i0 += step) {
         size_t i1 = i0 + step < nx ? i0 + step : nx;
         long long b0 = (long long)(i0 * bpi), b1 = (long long)(i1 * bpi);
@@ -256,6 +310,12 @@ static size_t distance_pass(const sdc__bvh4 *bvh, sdc_grid *g, int threads, floa
             size_t i = (size_t)b / bpi, j0 = ((size_t)b % bpi) * ROWS;
             size_t j1 = j0 + ROWS < ny ? j0 + ROWS : ny;
             uint32_t hint = SDC_BVH_NO_HINT;
+            if (far > 0) {
+                for (size_t k0 = 0; k0 < nz; k0 += ROWS)
+                    within += band_brick(bvh, g, i, j0, j1, k0, k0 + ROWS < nz ? k0 + ROWS : nz,
+                                         far, bound, &hint);
+                continue;
+            }
             for (size_t j = j0; j < j1; j++) {
                 int down = (int)((j - j0) & 1);
                 for (size_t kk = 0; kk < nz; kk++) {
@@ -263,22 +323,8 @@ static size_t distance_pass(const sdc__bvh4 *bvh, sdc_grid *g, int threads, floa
                     double p[3];
                     node_pos(g, i, j, k, p);
                     double d2;
-                    float *v = &g->values[sdc_grid_index(g, i, j, k)];
-                    if (far > 0) {
-                        uint32_t s;
-                        sdc__bvh4_nearest_within(bvh, p, hint, bound2, &s, &d2);
-                        if (s == SDC_BVH_NO_HINT) {
-                            *v = far; /* keep the hint: the next node may be back in range */
-                            continue;
-                        }
-                        hint = s;
-                        within++;
-                        float e = (float)sqrt(d2);
-                        *v = e < far ? e : far;
-                    } else {
-                        sdc__bvh4_nearest(bvh, p, hint, &hint, &d2);
-                        *v = (float)sqrt(d2);
-                    }
+                    sdc__bvh4_nearest(bvh, p, hint, &hint, &d2);
+                    g->values[sdc_grid_index(g, i, j, k)] = (float)sqrt(d2);
                 }
             }
         }
