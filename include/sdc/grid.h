@@ -120,8 +120,10 @@ typedef struct sdc_grid_summary {
     size_t sign_change_cells; /* cells whose 8 corners are not all inside or all outside */
 } sdc_grid_summary;
 
-/* Computes *out for g at `level` (finite). OpenMP-parallel over x slabs; the result does not
- * depend on the thread count. SDC_ERR_INVALID for a NULL/empty grid or a non-finite level. */
+/* Computes *out for g at `level` (finite) in one pass over the values (and one over a bit per
+ * node, nodes/8 bytes allocated here). OpenMP-parallel over node rows; the result does not
+ * depend on the thread count. SDC_ERR_INVALID for a NULL/empty grid or a non-finite level,
+ * SDC_ERR_NOMEM. */
 sdc_status sdc_grid_stats(const sdc_grid *g, double level, sdc_grid_summary *out);
 
 /* Noise level of a signed distance grid. An SDF is linear along any line away from its kinks,

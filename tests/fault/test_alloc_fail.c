@@ -453,6 +453,31 @@ static sdc_status op_read_npy_file(af_out *o)
     return st;
 }
 
+/* sdc_grid_read_mapped on the same file (the mapped path): the same grid, or zeroed. */
+static sdc_status op_read_npy_mapped(af_out *o)
+{
+    char p[512];
+    snprintf(p, sizeof p, "%s/sphere.npy", g_dir);
+    sdc_grid g;
+    memset(&g, 0x5a, sizeof g);
+    sdc_status st = sdc_grid_read_mapped(&g, p, NULL);
+    if (st == SDC_OK) {
+        af_hash_grid(o, &g);
+        sdc_grid_free(&g);
+    } else {
+        af_want_zero_grid(o, &g);
+    }
+    return st;
+}
+
+static sdc_status op_grid_stats(af_out *o)
+{
+    sdc_grid_summary s;
+    sdc_status st = sdc_grid_stats(&g_torus, 0.0, &s);
+    if (st == SDC_OK) af_hash(o, &s, sizeof s);
+    return st;
+}
+
 static sdc_status read_mesh_with(af_out *o, sdc_mesh_format fmt, const void *data, size_t n)
 {
     sdc_mesh m = { 0 };
@@ -704,6 +729,39 @@ static sdc_status op_weld(af_out *o)
         if (a.hash != b.hash) af_broken(o, "mesh changed by a failed weld");
     }
     sdc_mesh_free(&m);
+    return st;
+}
+
+/* sdc_mesh_weld_grid on MC's mesh of the sphere grid shifted so nodes sit on the level:
+ * unchanged on failure. */
+static sdc_status op_weld_grid(af_out *o)
+{
+    sdc_mesh m = { 0 }, in = { 0 };
+    sdc_mc_stats ms;
+    af_paused++;
+    sdc_grid q;
+    CHECK(sdc_grid_init(&q, g_sphere.nx, g_sphere.ny, g_sphere.nz) == SDC_OK);
+    for (size_t x = 0; x < q.nx * q.ny * q.nz; x++)
+        q.values[x] = (float)((int)(g_sphere.values[x] * 8.0f)); /* many exact zeros */
+    sdc_mc_options mo = { 0.0f, 1 };
+    CHECK(sdc_mc_extract(&q, &mo, &m, &ms) == SDC_OK);
+    CHECK(sdc_mc_extract(&q, &mo, &in, NULL) == SDC_OK);
+    af_paused--;
+    size_t dims[3] = { q.nx, q.ny, q.nz };
+    sdc_mesh_weld_stats ws;
+    sdc_status st = sdc_mesh_weld_grid(&m, dims, q.origin, q.spacing, ms.interior_vertices, &ws);
+    af_hash_mesh(o, &m);
+    if (st != SDC_OK) {
+        af_out a = { 0 }, b = { 0 };
+        af_hash_mesh(&a, &m);
+        af_hash_mesh(&b, &in);
+        if (a.hash != b.hash) af_broken(o, "mesh changed by a failed weld");
+    }
+    af_paused++;
+    sdc_mesh_free(&m);
+    sdc_mesh_free(&in);
+    sdc_grid_free(&q);
+    af_paused--;
     return st;
 }
 
@@ -1127,6 +1185,8 @@ static const af_op g_ops[] = {
     { "read_sdf", op_read_sdf, 0, 0 },
     { "read_sdfgen", op_read_sdfgen, 0, 0 },
     { "read_npy_file", op_read_npy_file, 0, 0 },
+    { "read_npy_mapped", op_read_npy_mapped, 0, 0 },
+    { "grid_stats", op_grid_stats, 0, 0 },
     { "read_obj", op_read_obj, 0, 0 },
     { "read_obj_poly", op_read_obj_poly, 0, 0 },
     { "read_ply", op_read_ply, 0, 0 },
@@ -1160,6 +1220,7 @@ static const af_op g_ops[] = {
     { "sdf_points", op_sdf_points, 0, 0 },
     { "si_count", op_si_count, 0, 0 },
     { "topology", op_topology, 0, 0 },
+    { "weld_grid", op_weld_grid, 0, 0 },
     { "noise", op_noise, 0, 0 },
     { "augment", op_augment, 0, 0 },
     { "vertex_offsets", op_vertex_offsets, 0, 0 },
