@@ -22,28 +22,8 @@
 #include <string.h>
 #include "sdc/dual.h"
 #include "core/diag.h"
+#include "core/bits.h"
 
-/* Population count by SWAR (branch-free, no library call without -mpopcnt). */
-static unsigned POPC(uint64_t x)
-{
-    x = x - ((x >> 1) & 0x5555555555555555ull);
-    x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
-    x = (x + (x >> 4)) & 0x0F0F0F0F0F0F0F0Full;
-    return (unsigned)((x * 0x0101010101010101ull) >> 56);
-}
-#if defined(__GNUC__)
-#define CTZ(x) ((unsigned)__builtin_ctzll(x))
-#else
-static unsigned CTZ(uint64_t x)
-{
-    unsigned n = 0;
-    while (!(x & 1)) {
-        x >>= 1;
-        n++;
-    }
-    return n;
-}
-#endif
 
 typedef struct conn {
     size_t nx, ny, nz, cx, cy, cz, W, Wc;
@@ -93,7 +73,7 @@ static uint32_t cell_rank(const conn *c, size_t i, size_t j, size_t k)
     size_t wi = (i * c->cy + j) * c->Wc + k / 64;
     uint64_t below = (((uint64_t)1 << (k & 63)) - 1);
     assert((c->cbits[wi] >> (k & 63)) & 1);
-    return (uint32_t)(c->cbase[i] + c->cpre[wi] + POPC(c->cbits[wi] & below));
+    return (uint32_t)(c->cbase[i] + c->cpre[wi] + sdc__popcount64(c->cbits[wi] & below));
 }
 
 /* Packs 8 bytes of 0/1 into 8 bits (byte b -> bit b): the multiplier's bit 56-7b moves byte
@@ -166,14 +146,14 @@ static size_t pass_cells(conn *c, size_t i, size_t *nq)
             uint64_t act = o8 & ~a8 & range_mask(w, 0, c->cz);
             c->cbits[base + w] = act;
             c->cpre[base + w] = (uint32_t)count;
-            count += POPC(act);
+            count += sdc__popcount64(act);
         }
     }
     for (size_t j = 0; j < c->ny; j++)
         for (size_t w = 0; w < c->W; w++) {
             uint64_t m[3];
             edge_words(c, i, j, w, m);
-            quads += POPC(m[0]) + POPC(m[1]) + POPC(m[2]);
+            quads += sdc__popcount64(m[0]) + sdc__popcount64(m[1]) + sdc__popcount64(m[2]);
         }
     *nq = quads;
     return count;
@@ -188,7 +168,7 @@ static void pass_fill(const conn *c, size_t i, sdc_dual *d)
             for (uint64_t act = c->cbits[(i * c->cy + j) * c->Wc + w]; act; act &= act - 1) {
                 *cell++ = (uint32_t)i;
                 *cell++ = (uint32_t)j;
-                *cell++ = (uint32_t)(64 * w + CTZ(act));
+                *cell++ = (uint32_t)(64 * w + sdc__ctz64(act));
             }
     sdc_dual_quad *q = d->quads + c->qbase[i];
     for (size_t j = 0; j < c->ny; j++) {
@@ -197,7 +177,7 @@ static void pass_fill(const conn *c, size_t i, sdc_dual *d)
             uint64_t m[3];
             edge_words(c, i, j, w, m);
             for (uint64_t all = m[0] | m[1] | m[2]; all; all &= all - 1) {
-                unsigned b = CTZ(all);
+                unsigned b = sdc__ctz64(all);
                 size_t k = 64 * w + b;
                 uint8_t inside = (uint8_t)((r[w] >> b) & 1);
                 for (int axis = 0; axis < 3; axis++) {

@@ -28,6 +28,7 @@
 #endif
 #include "sdc/mc.h"
 #include "core/diag.h"
+#include "core/bits.h"
 #include "mc/mc_tables.h"
 #include "mc/mc_internal.h"
 
@@ -46,20 +47,6 @@ typedef struct mc_ctx {
     unsigned char edi[12], edj[12], edk[12], eax[12];
 } mc_ctx;
 
-/* Baseline x86-64 has no POPCNT instruction and gcc's fallback is a library call; the SWAR
- * count is inlined. Most words are zero, so callers test for that first. */
-static inline int popc(uint64_t x)
-{
-#if defined(__POPCNT__)
-    return __builtin_popcountll(x);
-#else
-    x = x - ((x >> 1) & 0x5555555555555555ull);
-    x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
-    x = (x + (x >> 4)) & 0x0f0f0f0f0f0f0f0full;
-    return (int)((x * 0x0101010101010101ull) >> 56);
-#endif
-}
-static inline int ctz(uint64_t x) { return __builtin_ctzll(x); }
 
 /* Sign bits of one row of n values: bit k of out[k / 64] is set when p[k] > level; bits past n
  * are zero. Returns 0 if no bit is set, 1 if all n are, 2 otherwise. The SSE2 path (baseline
@@ -86,7 +73,7 @@ int sdc__mc_sign_bits(const float *p, size_t n, float level, uint64_t *out, int 
 #endif
         for (; k < hi; k++) m |= (uint64_t)(p[k] > level) << (k - lo);
         out[w] = m;
-        ones += m ? (size_t)popc(m) : 0;
+        ones += m ? (size_t)sdc__popcount64(m) : 0;
     }
     return ones == 0 ? 0 : ones == n ? 1 : 2;
 }
@@ -248,7 +235,7 @@ static void edge_mask(const mc_ctx *c, size_t i, size_t j, int a, uint64_t *m)
 static size_t mask_count(const uint64_t *m, size_t W)
 {
     size_t n = 0;
-    for (size_t w = 0; w < W; w++) n += m[w] ? (size_t)popc(m[w]) : 0;
+    for (size_t w = 0; w < W; w++) n += m[w] ? (size_t)sdc__popcount64(m[w]) : 0;
     return n;
 }
 
@@ -277,7 +264,7 @@ static inline uint32_t vert_index(const mc_rows *R, int q, int a, size_t k)
 {
     size_t w = k >> 6;
     uint64_t below = R->mask[q][a][w] & (((uint64_t)1 << (k & 63)) - 1);
-    return (uint32_t)(R->base[q][a] + R->pre[q][a][w] + (size_t)popc(below));
+    return (uint32_t)(R->base[q][a] + R->pre[q][a][w] + (size_t)sdc__popcount64(below));
 }
 
 static void write_vertex(const sdc_grid *g, float *out, size_t i, size_t j, size_t k, int a,
@@ -393,7 +380,7 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
                     for (size_t w = 0; w < W; w++) {
                         uint64_t am = act[w];
                         while (am) {
-                            size_t k = w * 64 + (size_t)ctz(am);
+                            size_t k = w * 64 + (size_t)sdc__ctz64(am);
                             am &= am - 1;
                             unsigned idx = cube_index(&c, i, j, k);
                             const unsigned char(*tri)[3];
@@ -470,13 +457,13 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
                         uint32_t acc = 0;
                         for (size_t w = 0; w < W; w++) {
                             R.pre[q][a][w] = acc;
-                            acc += R.mask[q][a][w] ? (uint32_t)popc(R.mask[q][a][w]) : 0;
+                            acc += R.mask[q][a][w] ? (uint32_t)sdc__popcount64(R.mask[q][a][w]) : 0;
                         }
                         R.base[q][a] = (exists ? vbase[qi * ny + qj] : 0) + off;
                         off += acc;
                     }
                 }
-                size_t cbase = R.base[0][2] + R.pre[0][2][W - 1] + (size_t)popc(R.mask[0][2][W - 1]);
+                size_t cbase = R.base[0][2] + R.pre[0][2][W - 1] + (size_t)sdc__popcount64(R.mask[0][2][W - 1]);
                 /* vertices on the edges this node row owns */
                 float *vo = VV + 3 * vbase[r];
                 const float *p0 = g->values + (i * ny + j) * nz;
@@ -485,7 +472,7 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
                     for (size_t w = 0; w < W; w++) {
                         uint64_t mm = R.mask[0][a][w];
                         while (mm) {
-                            size_t k = w * 64 + (size_t)ctz(mm);
+                            size_t k = w * 64 + (size_t)sdc__ctz64(mm);
                             mm &= mm - 1;
                             double va = p0[k], vb = p0[k + step];
                             if (!isfinite(va) || !isfinite(vb)) numeric_bad = 1;
@@ -503,7 +490,7 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
                 for (size_t w = 0; w < W; w++) {
                     uint64_t am = R.act[w];
                     while (am) {
-                        size_t k = w * 64 + (size_t)ctz(am);
+                        size_t k = w * 64 + (size_t)sdc__ctz64(am);
                         am &= am - 1;
                         unsigned idx = cube_index(&c, i, j, k);
                         const unsigned char(*tri)[3];
