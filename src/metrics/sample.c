@@ -1,59 +1,19 @@
-/* Area-uniform surface sampling with a counter-based random stream, and the deterministic
- * chunked sum used by every metric. */
+/* Area-uniform surface sampling with a counter-based random stream. */
 #include <math.h>
 #include <stdlib.h>
 #include "sdc/metrics.h"
 #include "metrics/metrics_internal.h"
+#include "core/rng.h"
 
-#define GOLDEN 0x9E3779B97F4A7C15ull
-
-static uint64_t fmix(uint64_t z)
-{
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
 
 uint64_t sdc__stream_key(uint64_t seed, uint64_t stream)
 {
-    return fmix(seed + fmix(stream + GOLDEN));
+    return sdc__splitmix64_mix(seed + sdc__splitmix64_mix(stream + SDC__GOLDEN64));
 }
 
 double sdc__uniform(uint64_t key, uint64_t counter)
 {
-    return (double)(fmix(key + (counter + 1) * GOLDEN) >> 11) * 0x1.0p-53;
-}
-
-double sdc__sum(const double *x, size_t n, int threads)
-{
-    size_t nc = (n + SDC__SUM_CHUNK - 1) / SDC__SUM_CHUNK;
-    if (nc <= 1) {
-        double s = 0;
-        for (size_t i = 0; i < n; i++) s += x[i];
-        return s;
-    }
-    double stackbuf[64], *part = nc <= 64 ? stackbuf : malloc(nc * sizeof *part);
-    if (!part) { /* no memory for the partials: the same chunked order, sequentially */
-        double s = 0;
-        for (size_t c = 0; c < nc; c++) {
-            double p = 0;
-            for (size_t i = c * SDC__SUM_CHUNK; i < n && i < (c + 1) * SDC__SUM_CHUNK; i++) p += x[i];
-            s += p;
-        }
-        return s;
-    }
-#pragma omp parallel for num_threads(threads > 0 ? threads : 1) schedule(static)
-    for (long long c = 0; c < (long long)nc; c++) {
-        double p = 0;
-        size_t end = ((size_t)c + 1) * SDC__SUM_CHUNK;
-        if (end > n) end = n;
-        for (size_t i = (size_t)c * SDC__SUM_CHUNK; i < end; i++) p += x[i];
-        part[c] = p;
-    }
-    double s = 0;
-    for (size_t c = 0; c < nc; c++) s += part[c];
-    if (part != stackbuf) free(part);
-    return s;
+    return (double)(sdc__splitmix64_mix(key + (counter + 1) * SDC__GOLDEN64) >> 11) * 0x1.0p-53;
 }
 
 static void tri_points(const sdc_mesh *m, size_t t, double scale, const double tr[3],

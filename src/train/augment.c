@@ -4,6 +4,7 @@
 #include <string.h>
 #include "sdc/train.h"
 #include "train/train_internal.h"
+#include "core/rng.h"
 
 /* Output axis a reads input axis perm[p][a]. */
 static const int perm[6][3] = { { 0, 1, 2 }, { 0, 2, 1 }, { 1, 0, 2 },
@@ -88,14 +89,6 @@ void sdc_train_augment_offset(int code, const float in[3], float out[3])
     for (int a = 0; a < 3; a++) out[a] = flip[a] ? 1.0f - in[p[a]] : in[p[a]];
 }
 
-uint64_t sdc__train_mix64(uint64_t x)
-{
-    x += 0x9E3779B97F4A7C15ull;
-    x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-    x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-    return x ^ (x >> 31);
-}
-
 void sdc_train_add_noise(sdc_grid *g, double std, uint64_t key, int threads)
 {
     if (!g || !g->values || !(std > 0)) return;
@@ -103,11 +96,11 @@ void sdc_train_add_noise(sdc_grid *g, double std, uint64_t key, int threads)
     float *v = g->values;
     const double two_pi = 6.283185307179586476925286766559;
     int nt = threads > 0 ? threads : 1;
-    uint64_t k = sdc__train_mix64(key);
+    uint64_t k = sdc__splitmix64(key);
 #pragma omp parallel for num_threads(nt) schedule(static)
     for (long long t = 0; t < (long long)n; t++) {
-        uint64_t h1 = sdc__train_mix64(k ^ (2 * (uint64_t)t));
-        uint64_t h2 = sdc__train_mix64(k ^ (2 * (uint64_t)t + 1));
+        uint64_t h1 = sdc__splitmix64(k ^ (2 * (uint64_t)t));
+        uint64_t h2 = sdc__splitmix64(k ^ (2 * (uint64_t)t + 1));
         double u1 = ((double)(h1 >> 11) + 1.0) * (1.0 / 9007199254740992.0); /* (0, 1] */
         double u2 = (double)(h2 >> 11) * (1.0 / 9007199254740992.0);         /* [0, 1) */
         double z = sqrt(-2.0 * log(u1)) * cos(two_pi * u2);

@@ -236,8 +236,8 @@ static sdc_status file_hash(const char *path, uint64_t *size, uint64_t *hash)
     fclose(f);
     free(buf);
     if (err) return SDC_OK;
-    uint64_t r = sdc__train_mix64(total);
-    for (int l = 0; l < 4; l++) r = sdc__train_mix64(r ^ h[l]);
+    uint64_t r = sdc__splitmix64(total);
+    for (int l = 0; l < 4; l++) r = sdc__splitmix64(r ^ h[l]);
     *size = total;
     *hash = r;
     return SDC_OK;
@@ -424,7 +424,7 @@ static const sdc__train_gt *item_gt(session *S, item *it, int is_val, const sdc_
 static void epoch_order(session *S, long e)
 {
     sdc__pcg32 r;
-    sdc__pcg32_seed(&r, sdc__train_mix64(S->cfg.seed ^ 0x5dc0e90c4ull), (uint64_t)e);
+    sdc__pcg32_seed(&r, sdc__splitmix64(S->cfg.seed ^ 0x5dc0e90c4ull), (uint64_t)e);
     for (size_t i = 0; i < S->ntrain; i++) S->order[i] = i;
     for (size_t i = S->ntrain; i > 1; i--) {
         uint64_t x = ((uint64_t)sdc__pcg32_next(&r) << 32) | sdc__pcg32_next(&r);
@@ -1439,7 +1439,7 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
             size_t a = S->model.w_off[L - 1], b = S->model.b_off[L - 1] + (size_t)nc.channels[L];
             memset(S->model.params + a, 0, (b - a) * sizeof(float));
         }
-        sdc__pcg32_seed(&S->rng, sdc__train_mix64(cfg->seed ^ 0x57e9ull), 0x5dc7);
+        sdc__pcg32_seed(&S->rng, sdc__splitmix64(cfg->seed ^ 0x57e9ull), 0x5dc7);
         S->log = fopen(S->path_log, "w");
         S->valf = fopen(S->path_val, "w");
         if (!S->log || !S->valf || fputs(LOG_HEADER, S->log) < 0 ||
