@@ -8,22 +8,7 @@
 #include <stdint.h>
 #include <string.h>
 #include "sdc/grid.h"
-
-/* Explicit little/big-endian decoding from bytes (no alignment or host-order assumptions). */
-static inline uint32_t sdc__u32le(const unsigned char *p)
-{
-    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
-}
-static inline uint32_t sdc__u32be(const unsigned char *p)
-{
-    return (uint32_t)p[3] | (uint32_t)p[2] << 8 | (uint32_t)p[1] << 16 | (uint32_t)p[0] << 24;
-}
-static inline float sdc__f32_bits(uint32_t u)
-{
-    float f;
-    memcpy(&f, &u, sizeof f);
-    return f;
-}
+#include "core/endian.h"
 
 /* double -> float32 with round-to-nearest, done without an out-of-range cast: values above
  * FLT_MAX but below the midpoint 2^128 - 2^103 round to +-FLT_MAX (so FLT_MAX printed with 9

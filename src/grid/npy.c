@@ -231,9 +231,9 @@ static sdc_status npy_parse_dict(npy_parser *ps, npy_header *h)
 
 static double npy_item(const unsigned char *q, int size, int big)
 {
-    if (size == 4) return sdc__f32_bits(big ? sdc__u32be(q) : sdc__u32le(q));
-    uint64_t lo = big ? sdc__u32be(q + 4) : sdc__u32le(q);
-    uint64_t hi = big ? sdc__u32be(q) : sdc__u32le(q + 4);
+    if (size == 4) return sdc__f32_bits(big ? sdc__be32(q) : sdc__le32(q));
+    uint64_t lo = big ? sdc__be32(q + 4) : sdc__le32(q);
+    uint64_t hi = big ? sdc__be32(q) : sdc__le32(q + 4);
     uint64_t u = hi << 32 | lo;
     double d;
     memcpy(&d, &u, sizeof d);
@@ -272,7 +272,7 @@ static sdc_status npy_preamble(const unsigned char *b, size_t size, size_t *hsta
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)size,
                          "truncated .npy file: %zu bytes, shorter than the %zu-byte preamble",
                          size, hstart);
-    size_t hlen = major == 1 ? (size_t)(b[8] | b[9] << 8) : (size_t)sdc__u32le(b + 8);
+    size_t hlen = major == 1 ? (size_t)(b[8] | b[9] << 8) : (size_t)sdc__le32(b + 8);
     if (hlen > size - hstart)
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)size,
                          "truncated .npy file: header declares %zu bytes but only %zu follow",

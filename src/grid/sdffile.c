@@ -160,7 +160,7 @@ static sdc_status read_ndc(sdc_grid *g, sdf_cursor *c)
         return sdc__fail(c->diag, st, 0, -1, "cannot allocate a %zu x %zu x %zu grid: %s",
                          dims[0], dims[1], dims[2], sdc_status_str(st));
     for (size_t s = 0; s < nodes; s++) {
-        float v = sdc__f32_bits(sdc__u32le(c->p + 4 * s));
+        float v = sdc__f32_bits(sdc__le32(c->p + 4 * s));
         if (!isfinite(v)) {
             size_t i, j, k;
             sdc__grid_node(g->ny, g->nz, s, &i, &j, &k);

@@ -12,6 +12,7 @@
 #include <stdint.h>
 #include "sdc/mesh.h"
 #include "core/diag.h"
+#include "core/endian.h"
 
 typedef struct sdc__text {
     const char *begin, *p, *end;
@@ -87,24 +88,6 @@ void sdc__out_uint(sdc__out *o, unsigned long long v);
 void sdc__out_float3(sdc__out *o, const float *p);
 void sdc__out_uint3(sdc__out *o, unsigned long long a, unsigned long long b, unsigned long long c);
 sdc_status sdc__out_finish(sdc__out *o);
-
-/* Byte-order helpers for the binary readers. */
-static inline uint32_t sdc__le32(const unsigned char *p)
-{
-    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
-}
-static inline float sdc__f32_bits(uint32_t u)
-{
-    union { uint32_t u; float f; } c;
-    c.u = u;
-    return c.f;
-}
-static inline uint32_t sdc__bits_f32(float f)
-{
-    union { uint32_t u; float f; } c;
-    c.f = f;
-    return c.u;
-}
 
 /* Exact-position vertex welder (weld.c): an open-addressing table of (canonical position,
  * vertex id), kept at most half full (doubled by rehashing); positions are compared bitwise,

@@ -286,8 +286,8 @@ void sdc__out_u16le(sdc__out *o, unsigned v)
 
 void sdc__out_u32le(sdc__out *o, uint32_t v)
 {
-    unsigned char b[4] = { (unsigned char)v, (unsigned char)(v >> 8), (unsigned char)(v >> 16),
-                           (unsigned char)(v >> 24) };
+    unsigned char b[4];
+    sdc__put_le32(b, v);
     sdc__out_bytes(o, b, 4);
 }
 

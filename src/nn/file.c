@@ -6,6 +6,7 @@
 #include "sdc/nn.h"
 #include "nn/nn_internal.h"
 #include "core/diag.h"
+#include "core/endian.h"
 
 #define MAGIC "SDCNNMOD"
 #define VERSION 1u
@@ -26,8 +27,8 @@ static sdc_status crc_write(void *ctx, const void *data, size_t n)
 
 static sdc_status put_u32(sdc_sink *s, uint32_t v)
 {
-    unsigned char b[4] = { (unsigned char)v, (unsigned char)(v >> 8), (unsigned char)(v >> 16),
-                           (unsigned char)(v >> 24) };
+    unsigned char b[4];
+    sdc__put_le32(b, v);
     return s->write(s->ctx, b, 4);
 }
 static sdc_status put_u64(sdc_sink *s, uint64_t v)
@@ -35,24 +36,12 @@ static sdc_status put_u64(sdc_sink *s, uint64_t v)
     sdc_status st = put_u32(s, (uint32_t)v);
     return st ? st : put_u32(s, (uint32_t)(v >> 32));
 }
-static uint32_t f2u(float f)
-{
-    uint32_t u;
-    memcpy(&u, &f, 4);
-    return u;
-}
-static float u2f(uint32_t u)
-{
-    float f;
-    memcpy(&f, &u, 4);
-    return f;
-}
 static sdc_status put_floats(sdc_sink *s, const float *x, size_t n)
 {
     unsigned char buf[4096];
     size_t used = 0;
     for (size_t i = 0; i < n; i++) {
-        uint32_t u = f2u(x[i]);
+        uint32_t u = sdc__bits_f32(x[i]);
         buf[used++] = (unsigned char)u;
         buf[used++] = (unsigned char)(u >> 8);
         buf[used++] = (unsigned char)(u >> 16);
@@ -83,10 +72,10 @@ sdc_status sdc_nn_model_write_sink(const sdc_nn_model *m, int with_optimizer, sd
         if (!st) st = put_u32(&s, (uint32_t)c->channels[i + 1]);
     }
     if (!st) st = put_u32(&s, (uint32_t)c->head);
-    if (!st) st = put_u32(&s, f2u(c->head_scale));
-    if (!st) st = put_u32(&s, f2u(c->leaky_slope));
-    if (!st) st = put_u32(&s, f2u(c->input_clip));
-    if (!st) st = put_u32(&s, f2u(c->pad_value));
+    if (!st) st = put_u32(&s, sdc__bits_f32(c->head_scale));
+    if (!st) st = put_u32(&s, sdc__bits_f32(c->leaky_slope));
+    if (!st) st = put_u32(&s, sdc__bits_f32(c->input_clip));
+    if (!st) st = put_u32(&s, sdc__bits_f32(c->pad_value));
     if (!st) st = put_u64(&s, (uint64_t)m->nparams);
     if (!st) st = put_floats(&s, m->params, m->nparams);
     if (opt) {
@@ -112,19 +101,10 @@ sdc_status sdc_nn_model_write(const sdc_nn_model *m, int with_optimizer, const c
     return sdc_write_atomic(path, emit_model, ctx, diag);
 }
 
-static uint32_t get_u32(const unsigned char *p)
-{
-    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
-}
-static uint64_t get_u64(const unsigned char *p)
-{
-    return (uint64_t)get_u32(p) | (uint64_t)get_u32(p + 4) << 32;
-}
-
 static int get_floats(float *x, const unsigned char *p, size_t n)
 {
     for (size_t i = 0; i < n; i++) {
-        x[i] = u2f(get_u32(p + 4 * i));
+        x[i] = sdc__f32_bits(sdc__le32(p + 4 * i));
         if (!isfinite(x[i])) return 0;
     }
     return 1;
@@ -142,7 +122,7 @@ sdc_status sdc_nn_model_read_mem(sdc_nn_model *m, const void *data, size_t size,
                          "model file truncated: %zu bytes, the header needs at least 24", size);
     if (memcmp(p, MAGIC, 8) != 0)
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, 0, "not an sdc model file (bad magic)");
-    uint32_t version = get_u32(p + 8), flags = get_u32(p + 12), L = get_u32(p + 16);
+    uint32_t version = sdc__le32(p + 8), flags = sdc__le32(p + 12), L = sdc__le32(p + 16);
     if (version != VERSION)
         return sdc__fail(diag, SDC_ERR_UNSUPPORTED, 0, 8,
                          "model file version %u is not supported (this is version %u)",
@@ -159,13 +139,13 @@ sdc_status sdc_nn_model_read_mem(sdc_nn_model *m, const void *data, size_t size,
     sdc_nn_config cfg;
     memset(&cfg, 0, sizeof cfg);
     cfg.nlayers = (int)L;
-    uint32_t c0 = get_u32(p + 20);
+    uint32_t c0 = sdc__le32(p + 20);
     if (c0 != 1)
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, 20, "model input has %u channels (must be 1)", c0);
     cfg.channels[0] = 1;
     size_t off = 24;
     for (uint32_t i = 0; i < L; i++, off += 8) {
-        uint32_t k = get_u32(p + off), oc = get_u32(p + off + 4);
+        uint32_t k = sdc__le32(p + off), oc = sdc__le32(p + off + 4);
         if (k != 1 && k != 3)
             return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)off,
                              "layer %u has kernel size %u (must be 1 or 3)", i, k);
@@ -176,12 +156,12 @@ sdc_status sdc_nn_model_read_mem(sdc_nn_model *m, const void *data, size_t size,
         cfg.kernel[i] = (int)k;
         cfg.channels[i + 1] = (int)oc;
     }
-    uint32_t head = get_u32(p + off);
+    uint32_t head = sdc__le32(p + off);
     cfg.head = head == 2 ? SDC_NN_HEAD_RESIDUAL : head == 1 ? SDC_NN_HEAD_SIGMOID : SDC_NN_HEAD_LINEAR;
-    cfg.head_scale = u2f(get_u32(p + off + 4));
-    cfg.leaky_slope = u2f(get_u32(p + off + 8));
-    cfg.input_clip = u2f(get_u32(p + off + 12));
-    cfg.pad_value = u2f(get_u32(p + off + 16));
+    cfg.head_scale = sdc__f32_bits(sdc__le32(p + off + 4));
+    cfg.leaky_slope = sdc__f32_bits(sdc__le32(p + off + 8));
+    cfg.input_clip = sdc__f32_bits(sdc__le32(p + off + 12));
+    cfg.pad_value = sdc__f32_bits(sdc__le32(p + off + 16));
     if (head > 2)
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)off, "unknown head type %u", head);
     if (sdc_nn_config_check(&cfg))
@@ -189,7 +169,7 @@ sdc_status sdc_nn_model_read_mem(sdc_nn_model *m, const void *data, size_t size,
                          "invalid hyper-parameters (head scale, leaky slope, clip or padding)");
     off += 20;
     size_t want = sdc_nn_config_param_count(&cfg);
-    uint64_t np = get_u64(p + off);
+    uint64_t np = sdc__le64(p + off);
     if (np != (uint64_t)want)
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)off,
                          "model declares %llu parameters, its layers need %zu",
@@ -204,7 +184,7 @@ sdc_status sdc_nn_model_read_mem(sdc_nn_model *m, const void *data, size_t size,
     if (size > total)
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)total,
                          "model file has %zu trailing bytes after the checksum", size - total);
-    uint32_t crc = sdc__crc32(0, p, total - 4), stored = get_u32(p + total - 4);
+    uint32_t crc = sdc__crc32(0, p, total - 4), stored = sdc__le32(p + total - 4);
     if (crc != stored)
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)(total - 4),
                          "model file checksum mismatch (stored 0x%08x, computed 0x%08x): the "
@@ -217,7 +197,7 @@ sdc_status sdc_nn_model_read_mem(sdc_nn_model *m, const void *data, size_t size,
     }
     off += 4 * want;
     if (opt) {
-        uint64_t step = get_u64(p + off);
+        uint64_t step = sdc__le64(p + off);
         if (step > (uint64_t)1 << 62) {
             sdc_nn_model_free(m);
             return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)off, "bad optimiser step count");
