@@ -7,13 +7,7 @@
 #include "sdc/status.h"
 #include "sdc/mesh.h"
 #include "sdc/metrics.h"
-
-/* Sums are taken over fixed chunks of this many items, reduced in chunk order, so they do
- * not depend on the thread count. */
-#define SDC__SUM_CHUNK 4096
-
-/* Deterministic sum of x[0..n) (see above). */
-double sdc__sum(const double *x, size_t n, int threads);
+#include "core/sum.h"
 
 /* Uniform double in [0, 1) for (key, counter): splitmix64's finaliser of
  * key + (counter + 1) * 0x9E3779B97F4A7C15. */
