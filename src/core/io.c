@@ -284,3 +284,19 @@ sdc_status sdc_read_file(const char *path, size_t max_size, unsigned char **data
     *size = got;
     return SDC_OK;
 }
+
+sdc_status sdc__write_replace(const char *path, const void *data, size_t n)
+{
+    size_t len = strlen(path);
+    char *tmp = malloc(len + 8);
+    if (!tmp) return SDC_ERR_NOMEM;
+    memcpy(tmp, path, len);
+    memcpy(tmp + len, ".tmp", 5);
+    FILE *f = fopen(tmp, "wb");
+    int ok = f && fwrite(data, 1, n, f) == n;
+    if (f && fclose(f) != 0) ok = 0;
+    if (ok && rename(tmp, path) != 0) ok = 0;
+    if (!ok) remove(tmp);
+    free(tmp);
+    return ok ? SDC_OK : SDC_ERR_IO;
+}

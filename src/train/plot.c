@@ -7,6 +7,7 @@
 #include "sdc/train.h"
 #include "core/diag.h"
 #include "core/png.h"
+#include "core/file.h"
 
 /* ---- PNG --------------------------------------------------------------------------------- */
 
@@ -80,7 +81,8 @@ static int text(canvas *c, int x, int y, const char *s, const unsigned char col[
 }
 
 /* The plot is rewritten after every epoch and can always be regenerated, so it is renamed
- * into place (atomic: readers never see half a file) without the fsync of sdc_write_atomic. */
+ * into place (sdc__write_replace: readers never see half a file) without the fsync of
+ * sdc_write_atomic. */
 static sdc_status write_png_file(const char *path, const canvas *c, sdc_diag *diag)
 {
     sdc_membuf mb = { 0 };
@@ -90,25 +92,11 @@ static sdc_status write_png_file(const char *path, const canvas *c, sdc_diag *di
         sdc_membuf_free(&mb);
         return sdc__fail(diag, st, 0, -1, "cannot encode %s", path);
     }
-    size_t n = strlen(path);
-    char *tmp = malloc(n + 8);
-    if (!tmp) {
-        sdc_membuf_free(&mb);
-        return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
-    }
-    memcpy(tmp, path, n);
-    memcpy(tmp + n, ".tmp", 5);
-    FILE *f = fopen(tmp, "wb");
-    int ok = f && fwrite(mb.data, 1, mb.size, f) == mb.size;
-    if (f && fclose(f) != 0) ok = 0;
-    if (ok && rename(tmp, path) != 0) ok = 0;
-    if (!ok) {
-        remove(tmp);
-        st = sdc__fail(diag, SDC_ERR_IO, 0, -1, "cannot write %s", path);
-    }
-    free(tmp);
+    st = sdc__write_replace(path, mb.data, mb.size);
     sdc_membuf_free(&mb);
-    return st;
+    if (st == SDC_ERR_NOMEM) return sdc__fail(diag, st, 0, -1, "out of memory");
+    if (st) return sdc__fail(diag, st, 0, -1, "cannot write %s", path);
+    return SDC_OK;
 }
 
 /* A "nice" tick step near range / 6 (1, 2 or 5 times a power of ten). */
