@@ -10,7 +10,7 @@
  *      real nodes per side, so a crop does not change the network's outputs);
  *   4. dual connectivity from the noisy INPUT's signs (sdc_dual_build);
  *   5. network on the INPUT at the dual's active cells: vertex = cell + offset (cell units);
- *   6. loss (the hook; the sdc program uses sdc_loss_eval) against the clean TARGET, with
+ *   6. loss (the hook, by default the library's sdc_loss_eval) against the clean TARGET, with
  *      dL/dverts = dL/doffsets fed to sdc_nn_backward, then one Adam step.
  * An epoch visits every (training shape, resolution) pair once in a shuffled order; then the
  * validation pass (loss terms on the val split, clean input, no augmentation, with the same
@@ -233,7 +233,7 @@ enum {
 };
 
 typedef struct sdc_train_hooks {
-    sdc_train_loss_fn loss;  /* required */
+    sdc_train_loss_fn loss;  /* NULL: the library's own loss, sdc_loss_eval (as `sdc train`) */
     void *loss_ctx;
     void (*event)(void *ctx, const sdc_train_event *ev);  /* may be NULL */
     int (*stop)(void *ctx, long long step);  /* polled before each step; may be NULL */
