@@ -1,7 +1,7 @@
 /* sdc train --data MANIFEST --out DIR: self-supervised training of the SDC network, or with
  * --supervised the supervised NDC baseline (docs/ndc.md). The loop lives in the library
- * (sdc_train_run); this file parses options, supplies the real loss (sdc_loss_eval), prints
- * progress and handles the time limit and SIGINT/SIGTERM. */
+ * (sdc_train_run, with the library's own loss); this file parses options, prints progress and
+ * handles the time limit and SIGINT/SIGTERM. */
 #include <errno.h>
 #include <math.h>
 #include <signal.h>
@@ -11,7 +11,6 @@
 #include <sys/stat.h>
 #include "cli.h"
 #include "sdc/train.h"
-#include "sdc/loss.h"
 
 static void train_usage(FILE *f)
 {
@@ -60,14 +59,6 @@ typedef struct cli_ctx {
     size_t gt_count; /* ground-truth computations and their total time */
     double gt_seconds;
 } cli_ctx;
-
-static sdc_status real_loss(void *ctx, const sdc_grid *input, const sdc_grid *target,
-                            const sdc_dual *d, const float *verts, const sdc_loss_options *opt,
-                            sdc_loss_terms *out, float *grad)
-{
-    (void)ctx;
-    return sdc_loss_eval(input, target, d, verts, opt, out, grad);
-}
 
 static void fmt_duration(char *buf, size_t n, double s)
 {
@@ -352,7 +343,7 @@ int cmd_train(int argc, char **argv)
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
-    sdc_train_hooks hooks = { real_loss, NULL, on_event, should_stop, &c,
+    sdc_train_hooks hooks = { NULL, NULL, on_event, should_stop, &c,
                               init ? &init_model : NULL };
     sdc_train_result res;
     memset(&d, 0, sizeof d);
