@@ -2,12 +2,12 @@
  *
  * Legend: n samples, C in-channels, OC out-channels, E = 3 + 6L encoded values, L bands.
  * Features are [n][C] (channels-last), a weight [C][OC]. The linear ops run on the neural
- * core's gathered GEMM (src/nn/gemm.c, P = 1 segment per row), whose every output element is
+ * core's gathered GEMM (src/core/gemm.c, P = 1 segment per row), whose every output element is
  * summed in one fixed order by one call, so splitting rows among threads changes no bit. */
 #include <math.h>
 #include <string.h>
 #include "sdc/field.h"
-#include "nn/gemm.h"
+#include "core/gemm.h"
 
 #define PI 3.14159265358979323846
 /* Rows per parallel block (a multiple of the GEMM's 6-row register block). */

@@ -394,3 +394,13 @@ sdc_status sdc_nn_backward(sdc_nn_model *m, const sdc_nn_plan *plan, sdc_nn_ws *
         sdc_nn_input_backward(dvalues, ws->dx, g, plan, scale, cfg->input_clip, threads);
     return SDC_OK;
 }
+
+const char *sdc_nn_kernel_name(void)
+{
+#ifdef SDC_USE_OPENBLAS
+    return "openblas";
+#else
+    return sdc__gemm_have_avx512() ? "avx512f (64 columns) + avx2+fma"
+           : sdc__gemm_have_avx2() ? "avx2+fma" : "scalar";
+#endif
+}

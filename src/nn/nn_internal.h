@@ -8,16 +8,7 @@
 #include "sdc/nn.h"
 #include "core/checksum.h"
 #include "core/rng.h"
-#include "nn/gemm.h"
-
-/* sigmoid(z), evaluated so exp never overflows (the head's formula, shared by the op and the
- * fused epilogue). */
-static inline float sdc__sigmoidf(float z)
-{
-    if (z >= 0.0f) return 1.0f / (1.0f + expf(-z));
-    float e = expf(z);
-    return e / (1.0f + e);
-}
+#include "core/gemm.h"
 
 /* Fused forward of one layer: out = act(conv(in, w) + b) (3^3 from level l-1 to l, or 1^3
  * over n sites), the same bits as the separate conv, bias and activation ops. */

@@ -9,7 +9,7 @@
  * Forward calls may pass an epilogue (bias, LeakyReLU or sigmoid) applied to the finished
  * tile before it is stored, with the same float operations as the separate ops. */
 #include <string.h>
-#include "nn/nn_internal.h"
+#include "core/gemm.h"
 
 #if defined(__GNUC__) && defined(__x86_64__)
 #define SDC__HAVE_X86 1
@@ -200,16 +200,6 @@ int sdc__gemm_have_avx2(void)
     return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
 #else
     return 0;
-#endif
-}
-
-const char *sdc_nn_kernel_name(void)
-{
-#ifdef SDC_USE_OPENBLAS
-    return "openblas";
-#else
-    return sdc__gemm_have_avx512() ? "avx512f (64 columns) + avx2+fma"
-           : sdc__gemm_have_avx2() ? "avx2+fma" : "scalar";
 #endif
 }
 

@@ -1,9 +1,19 @@
-/* The gathered GEMM of the neural core, the kernel the sparse CNN (src/nn) and the neural
- * field (src/field) share: internal to the library. */
-#ifndef SDC__NN_GEMM_H
-#define SDC__NN_GEMM_H
+/* The gathered GEMM, the kernel the sparse CNN (src/nn) and the neural field (src/field)
+ * share: internal to the library, below every module (core/gemm.c). */
+#ifndef SDC__CORE_GEMM_H
+#define SDC__CORE_GEMM_H
 
 #include <stddef.h>
+#include <math.h>
+
+/* sigmoid(z), evaluated so exp never overflows (the head's formula, shared by the network's
+ * op and the fused epilogue below). */
+static inline float sdc__sigmoidf(float z)
+{
+    if (z >= 0.0f) return 1.0f / (1.0f + expf(-z));
+    float e = expf(z);
+    return e / (1.0f + e);
+}
 
 /* GEMM kernels. */
 enum { SDC__GEMM_AUTO = 0, SDC__GEMM_SCALAR = 1, SDC__GEMM_AVX2 = 2, SDC__GEMM_AVX512 = 3 };
