@@ -5,7 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "sdc/sdc.h"
-#include "dual/qef.h"
+#include "core/qef.h"
 #include "support/check.h"
 #include "support/fixtures.h"
 

@@ -9,7 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "sdc/dual.h"
-#include "dual/qef.h"
+#include "core/qef.h"
 #include "core/diag.h"
 
 /* The 12 cell edges as (lower corner, axis); the upper corner is lower + e_axis, i.e. corner

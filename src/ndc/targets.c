@@ -9,7 +9,7 @@
 #include <string.h>
 #include "sdc/ndc.h"
 #include "core/diag.h"
-#include "dual/qef.h"
+#include "core/qef.h"
 
 /* Raises of lambda by 10x before falling back (1e-6 * 10^20 = 1e14), bisections after. */
 #define NDC_RAISES 20

@@ -1,7 +1,7 @@
-/* QEF accumulation and solve for Dual Contouring (see qef.h). */
+/* QEF accumulation and solve (core/qef.h), shared by Dual Contouring and the NDC targets. */
 #include <math.h>
 #include <string.h>
-#include "dual/qef.h"
+#include "core/qef.h"
 
 void sdc__qef_add(sdc__qef *q, const double p[3], const double n[3])
 {

@@ -1,4 +1,5 @@
-/* Internal: the Dual Contouring quadratic error function (docs/dc.md "QEF solve").
+/* Internal, below every module: the Dual Contouring quadratic error function, shared by
+ * src/dual (the DC solve) and src/ndc (the ground-truth targets) (docs/dc.md "QEF solve").
  *
  * E(x) = sum_i (n_i . (x - p_i))^2 over a cell's Hermite samples (p_i, n_i), kept as additive
  * sufficient statistics, so samples can be added in any grouping:
