@@ -7,8 +7,8 @@
 #include "sdc/geom.h"
 #include "support/check.h"
 #include "support/fixtures.h"
-#include "geom/bvh4.h"
-#include "geom/tri_fast.h"
+#include "sdf/bvh4.h"
+#include "sdf/tri_fast.h"
 
 #define PI 3.14159265358979323846
 
@@ -309,7 +309,7 @@ static void test_bvh_nearest_brute(void)
     CHECKF(badcut == 0, "%d cutoff errors", badcut);
 }
 
-/* The fast four-lane filter (geom/tri_fast.h) against the reference: the lower bound never
+/* The fast four-lane filter (sdf/tri_fast.h) against the reference: the lower bound never
  * exceeds the reference distance (so nothing that could win is skipped), the scalar and AVX2
  * kernels agree bitwise, and for well-shaped triangles the fast value is tight. Triangles and
  * queries are also shifted far from the origin and scaled down, to exercise the rounding. */

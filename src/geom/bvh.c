@@ -8,7 +8,7 @@
 #include <string.h>
 #include "sdc/geom.h"
 #include "core/diag.h"
-#include "geom/big_alloc.h"
+#include "core/big_alloc.h"
 
 #define PI 3.14159265358979323846
 

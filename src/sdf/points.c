@@ -11,7 +11,7 @@
 #include "sdc/sdf.h"
 #include "sdc/geom.h"
 #include "core/diag.h"
-#include "geom/bvh4.h"
+#include "sdf/bvh4.h"
 #include "sdf/sdf_internal.h"
 
 #define BLOCK 64

@@ -14,9 +14,9 @@
 #include "sdc/sdf.h"
 #include "sdc/geom.h"
 #include "core/diag.h"
-#include "geom/bvh4.h"
+#include "sdf/bvh4.h"
 #include "sdf/sdf_internal.h"
-#include "geom/big_alloc.h"
+#include "core/big_alloc.h"
 
 #define ROWS 8
 

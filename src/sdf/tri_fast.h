@@ -1,4 +1,4 @@
-/* geom/tri_fast.h - private: precomputed point-triangle distances, four triangles at a time.
+/* sdf/tri_fast.h - private: precomputed point-triangle distances, four triangles at a time.
  *
  * A filter in front of the exact routine (sdc_tri_closest_point, the reference): each
  * well-shaped triangle is stored in its own orthonormal frame (origin A, x along the longest

@@ -1,10 +1,10 @@
-/* geom/bvh4.h - private: a 4-wide BVH for fast exact nearest-triangle queries (sdc_sdf).
+/* sdf/bvh4.h - private: a 4-wide BVH for fast exact nearest-triangle queries (sdc_sdf).
  *
  * Built from a binary sdc_bvh by collapsing it (every node takes up to four descendants: its
  * children, then the children of its largest internal child, ...). Each node stores the query
  * boxes of its (up to) four children lane by lane (the sdc_bvh_qnode frames and bounds,
  * oriented or axis-aligned), so one SIMD pass gives four lower bounds; each leaf is one or more
- * sdc__tri4 blocks (geom/tri_fast.h) of consecutive slots. The query returns exactly what
+ * sdc__tri4 blocks (sdf/tri_fast.h) of consecutive slots. The query returns exactly what
  * sdc_bvh_nearest returns (no cutoff): the minimum of sdc_tri_closest_point over all triangles,
  * the lowest original index among equal distances. The fast paths only prune: every pruning
  * bound is a proven lower bound, and every surviving candidate is measured with the reference.
@@ -16,7 +16,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include "sdc/geom.h"
-#include "geom/tri_fast.h"
+#include "sdf/tri_fast.h"
 
 /* A child reference: a node index, or (leaf bit) first block << 4 | (blocks - 1). */
 #define SDC__BVH4_LEAF 0x80000000u

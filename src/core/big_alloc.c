@@ -1,8 +1,8 @@
-/* Large allocations with a transparent-huge-page hint (see geom/big_alloc.h). */
+/* Large allocations with a transparent-huge-page hint (see core/big_alloc.h). */
 #define _DEFAULT_SOURCE 1 /* madvise, MADV_HUGEPAGE */
 #include <stdint.h>
 #include <stdlib.h>
-#include "geom/big_alloc.h"
+#include "core/big_alloc.h"
 #if defined(__linux__)
 #include <sys/mman.h>
 #endif

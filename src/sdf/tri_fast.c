@@ -1,4 +1,4 @@
-/* Precomputed point-triangle distance, four lanes (see geom/tri_fast.h for the bound).
+/* Precomputed point-triangle distance, four lanes (see sdf/tri_fast.h for the bound).
  *
  * Legend: lane l = one triangle of a block; (x, y, z) the query in the lane's frame; the
  * planar triangle A = (0,0), B = (a,0), C = (b,c) with c > 0 (counter-clockwise), so (x, y) is
@@ -6,7 +6,7 @@
  * distance is the smallest of the three clamped edge projections. */
 #include <math.h>
 #include <string.h>
-#include "geom/tri_fast.h"
+#include "sdf/tri_fast.h"
 
 #if defined(__GNUC__) && defined(__x86_64__)
 #define SDC__HAVE_X86 1

@@ -7,8 +7,8 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include "geom/bvh4.h"
-#include "geom/big_alloc.h"
+#include "sdf/bvh4.h"
+#include "core/big_alloc.h"
 
 #if defined(__GNUC__) && defined(__x86_64__)
 #define SDC__HAVE_X86 1

@@ -1,12 +1,13 @@
-/* geom/big_alloc.h - private: allocation of large arrays backed by huge pages where possible.
+/* core/big_alloc.h - private, below every module: allocation of large arrays backed by huge
+ * pages where possible (the BVHs of src/geom, the SDF passes of src/sdf).
  *
  * On the shared VM the first touch of fresh memory costs ~13 us per 4 KiB page (a 10 MiB
  * array: 33 ms, measured), which was a third of a 64^3 sdc_sdf_from_mesh call. Large arrays
  * are therefore aligned to 2 MiB and advised MADV_HUGEPAGE (transparent huge pages in
  * "madvise" mode: the same 10 MiB then costs 0.5-9 ms). Elsewhere, or for small sizes, this
  * is plain malloc. The memory is released with free(), like any malloc'd block. */
-#ifndef SDC_GEOM_BIG_ALLOC_H
-#define SDC_GEOM_BIG_ALLOC_H
+#ifndef SDC__CORE_BIG_ALLOC_H
+#define SDC__CORE_BIG_ALLOC_H
 
 #include <stddef.h>
 
