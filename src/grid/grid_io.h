@@ -1,5 +1,5 @@
 /* Internal: helpers shared by the grid readers and writers (npy.c, sdffile.c, grid_read.c).
- * Implemented in grid_read.c. */
+ * Implemented in grid_io.c, except sdc__grid_read_npy_fd (npy.c). */
 #ifndef SDC__GRID_IO_H
 #define SDC__GRID_IO_H
 
