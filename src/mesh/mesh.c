@@ -1,4 +1,4 @@
-/* sdc_mesh lifetime, growth and bounds. */
+/* sdc_mesh lifetime, growth, bounds and validation. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -90,4 +90,24 @@ sdc_mesh_format sdc_mesh_format_from_path(const char *path)
     if (strcasecmp(dot, ".stl") == 0) return SDC_MESH_FORMAT_STL;
     if (strcasecmp(dot, ".off") == 0) return SDC_MESH_FORMAT_OFF;
     return SDC_MESH_FORMAT_UNKNOWN;
+}
+
+sdc_status sdc_mesh_validate(const sdc_mesh *m, sdc_diag *diag)
+{
+    if (!m) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no mesh given");
+    if (m->nv > UINT32_MAX)
+        return sdc__fail(diag, SDC_ERR_RANGE, 0, -1, "mesh has %zu vertices, more than 2^32-1",
+                         m->nv);
+    if ((m->nv && !m->verts) || (m->nt && !m->tris))
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "mesh has counts but no storage");
+    for (size_t i = 0; i < 3 * m->nv; i++)
+        if (!isfinite(m->verts[i]))
+            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "vertex %zu has a non-finite coordinate",
+                             i / 3);
+    for (size_t i = 0; i < 3 * m->nt; i++)
+        if (m->tris[i] >= m->nv)
+            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
+                             "triangle %zu uses vertex %lu, but the mesh has %zu vertices", i / 3,
+                             (unsigned long)m->tris[i], m->nv);
+    return SDC_OK;
 }

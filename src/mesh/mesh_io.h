@@ -1,5 +1,6 @@
 /* Internal to src/mesh: a bounded text scanner shared by the text readers (OBJ, OFF, ascii PLY,
- * ascii STL) and a buffered byte writer shared by the writers. Defined in mesh_read.c.
+ * ascii STL) (text_scan.c), the readers' front-end checks and polygon fans and a buffered byte
+ * writer shared by the writers (mesh_io.c), the welder (weld.c).
  *
  * The scanner never reads outside [begin, end): the _mem readers accept buffers without a
  * trailing NUL, so numbers are copied into a small local buffer before strtof. (strtof is
