@@ -275,6 +275,243 @@ static void write_vertex(const sdc_grid *g, float *out, size_t i, size_t j, size
     for (int d = 0; d < 3; d++) out[d] = (float)(g->origin[d] + g->spacing[d] * p[d]);
 }
 
+/* The context of a grid: its dims, the level, the corner offsets and the per-edge owner
+ * tables (from the cube's corner numbering). */
+static void ctx_init(mc_ctx *c, const sdc_grid *g, float level, int compat)
+{
+    memset(c, 0, sizeof *c);
+    c->v = g->values;
+    c->nx = g->nx;
+    c->ny = g->ny;
+    c->nz = g->nz;
+    c->W = (g->nz + 63) / 64;
+    c->level = level;
+    c->dlevel = (double)level;
+    c->compat = compat != 0;
+    const size_t ny = c->ny, nz = c->nz;
+    for (int q = 0; q < 8; q++) {
+        /* corner q at cell-frame (x, y, z) = (k, j, i) offsets */
+        size_t x = (size_t)(((q & 1) ^ ((q >> 1) & 1))), y = (size_t)((q >> 1) & 1),
+               z = (size_t)(q >> 2);
+        c->coff[q] = (z * ny + y) * nz + x;
+    }
+    for (int e = 0; e < 12; e++) {
+        int a = sdc__mc_edge_corners[e][0], b = sdc__mc_edge_corners[e][1];
+        int ax = (a & 1) ^ ((a >> 1) & 1), ay = (a >> 1) & 1, az = a >> 2;
+        int bx = (b & 1) ^ ((b >> 1) & 1), by = (b >> 1) & 1, bz = b >> 2;
+        c->edi[e] = (unsigned char)(az < bz ? az : bz);
+        c->edj[e] = (unsigned char)(ay < by ? ay : by);
+        c->edk[e] = (unsigned char)(ax < bx ? ax : bx);
+        c->eax[e] = (unsigned char)(ax != bx ? 2 : ay != by ? 1 : 0);
+    }
+}
+
+/* Pass 1: sign bits, and per node row whether it is all below (0), all above (1) or mixed
+ * (2), so rows far from the surface are skipped in O(1) below. */
+static void pass_signs(const mc_ctx *c, int nth, uint64_t *bits, unsigned char *rstate)
+{
+    const float *v = c->v;
+    const float lv = c->level;
+    const size_t nz = c->nz, W = c->W;
+    long long nr = (long long)(c->nx * c->ny);
+#pragma omp parallel for schedule(static) num_threads(nth)
+    for (long long r = 0; r < nr; r++)
+        rstate[r] = (unsigned char)sdc__mc_sign_bits(v + (size_t)r * nz, nz, lv,
+                                                     bits + (size_t)r * W, 1);
+}
+
+/* Pass 2: the vertices and triangles of each node row r into vbase[r + 1], tbase[r + 1];
+ * the totals of active, ambiguous and centre-vertex cells into tot[0..2]. */
+static void pass_count(const mc_ctx *c, const unsigned char *rstate, int nth, uint64_t *scratch,
+                       size_t per_thread, size_t *vbase, size_t *tbase, size_t tot[3])
+{
+    const size_t nx = c->nx, ny = c->ny, nz = c->nz, W = c->W;
+    size_t active_total = 0, ambiguous_total = 0, center_total = 0;
+    long long nr = (long long)(nx * ny);
+#pragma omp parallel num_threads(nth) reduction(+ : active_total, ambiguous_total, center_total)
+    {
+#ifdef _OPENMP
+        uint64_t *act = scratch + (size_t)omp_get_thread_num() * per_thread;
+#else
+        uint64_t *act = scratch;
+#endif
+        uint64_t *m = act + W;
+#pragma omp for schedule(dynamic, 16)
+        for (long long r = 0; r < nr; r++) {
+            size_t i = (size_t)r / ny, j = (size_t)r % ny;
+            size_t nv = 0, nt = 0;
+            vbase[r + 1] = tbase[r + 1] = 0;
+            if (uniform_block(rstate, nx, ny, i, j)) continue;
+            for (int a = 0; a < 3; a++) {
+                edge_mask(c, i, j, a, m);
+                nv += mask_count(m, W);
+            }
+            if (i + 1 < nx && j + 1 < ny) {
+                active_cells(c, i, j, act);
+                size_t rowbase = (i * ny + j) * nz;
+                for (size_t w = 0; w < W; w++) {
+                    uint64_t am = act[w];
+                    while (am) {
+                        size_t k = w * 64 + (size_t)sdc__ctz64(am);
+                        am &= am - 1;
+                        unsigned idx = cube_index(c, i, j, k);
+                        const unsigned char(*tri)[3];
+                        int center, amb;
+                        nt += (size_t)cell_tiling(c, idx, rowbase + k, &amb, &tri, &center);
+                        nv += (size_t)center;
+                        center_total += (size_t)center;
+                        ambiguous_total += (size_t)amb;
+                        active_total++;
+                    }
+                }
+            }
+            vbase[r + 1] = nv;
+            tbase[r + 1] = nt;
+        }
+    }
+    tot[0] = active_total;
+    tot[1] = ambiguous_total;
+    tot[2] = center_total;
+}
+
+/* Pass 4, one node row r = (i, j): the masks of the (up to) four node rows around cell row
+ * (i, j) into R, the vertices on the edges row r owns, then the triangles and interior
+ * vertices of cell row (i, j). Returns 1 if a crossed edge has a non-finite end. */
+static int fill_row(const mc_ctx *c, const sdc_grid *g, mc_rows *R, size_t r,
+                    const size_t *vbase, const size_t *tbase, float *VV, uint32_t *TT)
+{
+    const size_t nx = c->nx, ny = c->ny, nz = c->nz, W = c->W;
+    int numeric_bad = 0;
+    size_t i = r / ny, j = r % ny;
+    /* masks of the (up to) four node rows around cell row (i, j) */
+    for (int q = 0; q < 4; q++) {
+        size_t qi = i + (size_t)(q >> 1), qj = j + (size_t)(q & 1);
+        int exists = qi < nx && qj < ny;
+        size_t off = 0;
+        for (int a = 0; a < 3; a++) {
+            if (exists) edge_mask(c, qi, qj, a, R->mask[q][a]);
+            else memset(R->mask[q][a], 0, W * sizeof(uint64_t));
+            uint32_t acc = 0;
+            for (size_t w = 0; w < W; w++) {
+                R->pre[q][a][w] = acc;
+                acc += R->mask[q][a][w] ? (uint32_t)sdc__popcount64(R->mask[q][a][w]) : 0;
+            }
+            R->base[q][a] = (exists ? vbase[qi * ny + qj] : 0) + off;
+            off += acc;
+        }
+    }
+    size_t cbase =
+        R->base[0][2] + R->pre[0][2][W - 1] + (size_t)sdc__popcount64(R->mask[0][2][W - 1]);
+    /* vertices on the edges this node row owns */
+    float *vo = VV + 3 * vbase[r];
+    const float *p0 = g->values + (i * ny + j) * nz;
+    for (int a = 0; a < 3; a++) {
+        size_t step = a == 0 ? ny * nz : a == 1 ? nz : 1;
+        for (size_t w = 0; w < W; w++) {
+            uint64_t mm = R->mask[0][a][w];
+            while (mm) {
+                size_t k = w * 64 + (size_t)sdc__ctz64(mm);
+                mm &= mm - 1;
+                double va = p0[k], vb = p0[k + step];
+                if (!isfinite(va) || !isfinite(vb)) numeric_bad = 1;
+                double t = (c->dlevel - va) / (vb - va);
+                write_vertex(g, vo, i, j, k, a, t);
+                vo += 3;
+            }
+        }
+    }
+    if (i + 1 >= nx || j + 1 >= ny) return numeric_bad;
+    /* triangles and interior vertices of cell row (i, j) */
+    active_cells(c, i, j, R->act);
+    uint32_t *to = TT + 3 * tbase[r];
+    size_t ncen = 0, rowbase = (i * ny + j) * nz;
+    for (size_t w = 0; w < W; w++) {
+        uint64_t am = R->act[w];
+        while (am) {
+            size_t k = w * 64 + (size_t)sdc__ctz64(am);
+            am &= am - 1;
+            unsigned idx = cube_index(c, i, j, k);
+            const unsigned char(*tri)[3];
+            int center, amb;
+            int n = cell_tiling(c, idx, rowbase + k, &amb, &tri, &center);
+            uint32_t local[13];
+            unsigned emask = sdc__mc_configs[idx].edges;
+            double cp[3] = { 0, 0, 0 };
+            int ncross = 0;
+            for (int e = 0; e < 12; e++) {
+                if (!(emask >> e & 1)) continue;
+                int q = c->edi[e] * 2 + c->edj[e], a = c->eax[e];
+                local[e] = vert_index(R, q, a, k + c->edk[e]);
+                if (center) {
+                    /* the crossing point, recomputed here: its owner may be another thread's
+                       row still being written */
+                    int ca = sdc__mc_edge_corners[e][0], cb = sdc__mc_edge_corners[e][1];
+                    double va = (double)c->v[rowbase + k + c->coff[ca]];
+                    double vb = (double)c->v[rowbase + k + c->coff[cb]];
+                    double t = (c->dlevel - va) / (vb - va);
+                    int axr = (ca & 1) ^ ((ca >> 1) & 1), ayr = (ca >> 1) & 1, azr = ca >> 2;
+                    int bxr = (cb & 1) ^ ((cb >> 1) & 1), byr = (cb >> 1) & 1, bzr = cb >> 2;
+                    cp[0] += azr + (bzr - azr) * t;
+                    cp[1] += ayr + (byr - ayr) * t;
+                    cp[2] += axr + (bxr - axr) * t;
+                    ncross++;
+                }
+            }
+            if (center) {
+                size_t vi = cbase + ncen++;
+                local[12] = (uint32_t)vi;
+                double p[3] = { (double)i + cp[0] / ncross, (double)j + cp[1] / ncross,
+                                (double)k + cp[2] / ncross };
+                float *dst = VV + 3 * vi;
+                for (int d = 0; d < 3; d++) dst[d] = (float)(g->origin[d] + g->spacing[d] * p[d]);
+            }
+            /* the cell frame (x, y, z) = (k, j, i) is a reflection of the grid frame: reverse
+               each triangle so it stays counter-clockwise seen from the positive side in world
+               coordinates */
+            for (int t = 0; t < n; t++) {
+                to[0] = local[tri[t][0]];
+                to[1] = local[tri[t][2]];
+                to[2] = local[tri[t][1]];
+                to += 3;
+            }
+        }
+    }
+    return numeric_bad;
+}
+
+/* Pass 4: fill out's vertices and triangles, each thread a node row at a time (fill_row) with
+ * its part of scratch. Returns 1 if a crossed edge has a non-finite end. */
+static int pass_fill(const mc_ctx *c, const sdc_grid *g, int nth, uint64_t *scratch,
+                     size_t per_thread, const size_t *vbase, const size_t *tbase, sdc_mesh *out)
+{
+    const size_t W = c->W;
+    int numeric_bad = 0;
+    long long nr = (long long)(c->nx * c->ny);
+    float *VV = out->verts;
+    uint32_t *TT = out->tris;
+#pragma omp parallel num_threads(nth) reduction(| : numeric_bad)
+    {
+#ifdef _OPENMP
+        uint64_t *sc = scratch + (size_t)omp_get_thread_num() * per_thread;
+#else
+        uint64_t *sc = scratch;
+#endif
+        mc_rows R;
+        for (int q = 0; q < 4; q++)
+            for (int a = 0; a < 3; a++) {
+                R.mask[q][a] = sc + (size_t)(q * 3 + a) * W;
+                R.pre[q][a] = (uint32_t *)(sc + (size_t)(12 + q * 3 + a) * W);
+            }
+        R.act = sc + 24 * W;
+#pragma omp for schedule(dynamic, 16)
+        for (long long r = 0; r < nr; r++) {
+            if (vbase[r + 1] == vbase[r] && tbase[r + 1] == tbase[r]) continue;
+            numeric_bad |= fill_row(c, g, &R, (size_t)r, vbase, tbase, VV, TT);
+        }
+    }
+    return numeric_bad;
+}
+
 sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int compat,
                            sdc_mesh *out, sdc_mc_stats *stats)
 {
@@ -295,33 +532,11 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
     int nth = o.threads > 0 ? o.threads : 1;
 
     mc_ctx c;
-    memset(&c, 0, sizeof c);
-    c.v = g->values;
-    c.nx = g->nx;
-    c.ny = g->ny;
-    c.nz = g->nz;
-    c.W = (g->nz + 63) / 64;
-    c.level = o.level;
-    c.dlevel = (double)o.level;
-    c.compat = compat != 0;
-    const size_t nx = c.nx, ny = c.ny, nz = c.nz, W = c.W;
-    for (int q = 0; q < 8; q++) {
-        /* corner q at cell-frame (x, y, z) = (k, j, i) offsets */
-        size_t x = (size_t)(((q & 1) ^ ((q >> 1) & 1))), y = (size_t)((q >> 1) & 1), z = (size_t)(q >> 2);
-        c.coff[q] = (z * ny + y) * nz + x;
-    }
-    for (int e = 0; e < 12; e++) {
-        int a = sdc__mc_edge_corners[e][0], b = sdc__mc_edge_corners[e][1];
-        int ax = (a & 1) ^ ((a >> 1) & 1), ay = (a >> 1) & 1, az = a >> 2;
-        int bx = (b & 1) ^ ((b >> 1) & 1), by = (b >> 1) & 1, bz = b >> 2;
-        c.edi[e] = (unsigned char)(az < bz ? az : bz);
-        c.edj[e] = (unsigned char)(ay < by ? ay : by);
-        c.edk[e] = (unsigned char)(ax < bx ? ax : bx);
-        c.eax[e] = (unsigned char)(ax != bx ? 2 : ay != by ? 1 : 0);
-    }
+    ctx_init(&c, g, o.level, compat);
+    const size_t W = c.W;
 
     sdc_status st = SDC_ERR_NOMEM;
-    size_t nrows = nx * ny, nwords;
+    size_t nrows = c.nx * c.ny, nwords;
     uint64_t *bits = NULL;
     unsigned char *rstate = NULL;
     size_t *vbase = NULL, *tbase = NULL;
@@ -340,64 +555,9 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
     if (!bits || !rstate || !vbase || !tbase || !scratch) goto fail;
     c.bits = bits;
 
-    /* Pass 1: sign bits, and per node row whether it is all below (0), all above (1) or
-       mixed (2), so rows far from the surface are skipped in O(1) below. */
-    {
-        const float *v = g->values;
-        const float lv = o.level;
-        long long nr = (long long)nrows;
-#pragma omp parallel for schedule(static) num_threads(nth)
-        for (long long r = 0; r < nr; r++)
-            rstate[r] = (unsigned char)sdc__mc_sign_bits(v + (size_t)r * nz, nz, lv,
-                                                         bits + (size_t)r * W, 1);
-    }
-
-    /* Pass 2: counts per row. */
-    size_t active_total = 0, ambiguous_total = 0, center_total = 0;
-    {
-        long long nr = (long long)nrows;
-#pragma omp parallel num_threads(nth) reduction(+ : active_total, ambiguous_total, center_total)
-        {
-#ifdef _OPENMP
-            uint64_t *act = scratch + (size_t)omp_get_thread_num() * per_thread;
-#else
-            uint64_t *act = scratch;
-#endif
-            uint64_t *m = act + W;
-#pragma omp for schedule(dynamic, 16)
-            for (long long r = 0; r < nr; r++) {
-                size_t i = (size_t)r / ny, j = (size_t)r % ny;
-                size_t nv = 0, nt = 0;
-                vbase[r + 1] = tbase[r + 1] = 0;
-                if (uniform_block(rstate, nx, ny, i, j)) continue;
-                for (int a = 0; a < 3; a++) {
-                    edge_mask(&c, i, j, a, m);
-                    nv += mask_count(m, W);
-                }
-                if (i + 1 < nx && j + 1 < ny) {
-                    active_cells(&c, i, j, act);
-                    size_t rowbase = (i * ny + j) * nz;
-                    for (size_t w = 0; w < W; w++) {
-                        uint64_t am = act[w];
-                        while (am) {
-                            size_t k = w * 64 + (size_t)sdc__ctz64(am);
-                            am &= am - 1;
-                            unsigned idx = cube_index(&c, i, j, k);
-                            const unsigned char(*tri)[3];
-                            int center, amb;
-                            nt += (size_t)cell_tiling(&c, idx, rowbase + k, &amb, &tri, &center);
-                            nv += (size_t)center;
-                            center_total += (size_t)center;
-                            ambiguous_total += (size_t)amb;
-                            active_total++;
-                        }
-                    }
-                }
-                vbase[r + 1] = nv;
-                tbase[r + 1] = nt;
-            }
-        }
-    }
+    pass_signs(&c, nth, bits, rstate);
+    size_t tot[3];
+    pass_count(&c, rstate, nth, scratch, per_thread, vbase, tbase, tot);
 
     /* Pass 3: exclusive scan. */
     vbase[0] = tbase[0] = 0;
@@ -422,136 +582,16 @@ sdc_status sdc__mc_extract(const sdc_grid *g, const sdc_mc_options *opt, int com
         if (sdc_mesh_reserve(out, NV, NT)) goto fail;
     }
 
-    /* Pass 4: fill. */
-    int numeric_bad = 0;
-    {
-        long long nr = (long long)nrows;
-        float *VV = out->verts;
-        uint32_t *TT = out->tris;
-#pragma omp parallel num_threads(nth) reduction(| : numeric_bad)
-        {
-#ifdef _OPENMP
-            uint64_t *sc = scratch + (size_t)omp_get_thread_num() * per_thread;
-#else
-            uint64_t *sc = scratch;
-#endif
-            mc_rows R;
-            for (int q = 0; q < 4; q++)
-                for (int a = 0; a < 3; a++) {
-                    R.mask[q][a] = sc + (size_t)(q * 3 + a) * W;
-                    R.pre[q][a] = (uint32_t *)(sc + (size_t)(12 + q * 3 + a) * W);
-                }
-            R.act = sc + 24 * W;
-#pragma omp for schedule(dynamic, 16)
-            for (long long r = 0; r < nr; r++) {
-                if (vbase[r + 1] == vbase[r] && tbase[r + 1] == tbase[r]) continue;
-                size_t i = (size_t)r / ny, j = (size_t)r % ny;
-                /* masks of the (up to) four node rows around cell row (i, j) */
-                for (int q = 0; q < 4; q++) {
-                    size_t qi = i + (size_t)(q >> 1), qj = j + (size_t)(q & 1);
-                    int exists = qi < nx && qj < ny;
-                    size_t off = 0;
-                    for (int a = 0; a < 3; a++) {
-                        if (exists) edge_mask(&c, qi, qj, a, R.mask[q][a]);
-                        else memset(R.mask[q][a], 0, W * sizeof(uint64_t));
-                        uint32_t acc = 0;
-                        for (size_t w = 0; w < W; w++) {
-                            R.pre[q][a][w] = acc;
-                            acc += R.mask[q][a][w] ? (uint32_t)sdc__popcount64(R.mask[q][a][w]) : 0;
-                        }
-                        R.base[q][a] = (exists ? vbase[qi * ny + qj] : 0) + off;
-                        off += acc;
-                    }
-                }
-                size_t cbase = R.base[0][2] + R.pre[0][2][W - 1] + (size_t)sdc__popcount64(R.mask[0][2][W - 1]);
-                /* vertices on the edges this node row owns */
-                float *vo = VV + 3 * vbase[r];
-                const float *p0 = g->values + (i * ny + j) * nz;
-                for (int a = 0; a < 3; a++) {
-                    size_t step = a == 0 ? ny * nz : a == 1 ? nz : 1;
-                    for (size_t w = 0; w < W; w++) {
-                        uint64_t mm = R.mask[0][a][w];
-                        while (mm) {
-                            size_t k = w * 64 + (size_t)sdc__ctz64(mm);
-                            mm &= mm - 1;
-                            double va = p0[k], vb = p0[k + step];
-                            if (!isfinite(va) || !isfinite(vb)) numeric_bad = 1;
-                            double t = (c.dlevel - va) / (vb - va);
-                            write_vertex(g, vo, i, j, k, a, t);
-                            vo += 3;
-                        }
-                    }
-                }
-                if (i + 1 >= nx || j + 1 >= ny) continue;
-                /* triangles and interior vertices of cell row (i, j) */
-                active_cells(&c, i, j, R.act);
-                uint32_t *to = TT + 3 * tbase[r];
-                size_t ncen = 0, rowbase = (i * ny + j) * nz;
-                for (size_t w = 0; w < W; w++) {
-                    uint64_t am = R.act[w];
-                    while (am) {
-                        size_t k = w * 64 + (size_t)sdc__ctz64(am);
-                        am &= am - 1;
-                        unsigned idx = cube_index(&c, i, j, k);
-                        const unsigned char(*tri)[3];
-                        int center, amb;
-                        int n = cell_tiling(&c, idx, rowbase + k, &amb, &tri, &center);
-                        uint32_t local[13];
-                        unsigned emask = sdc__mc_configs[idx].edges;
-                        double cp[3] = { 0, 0, 0 };
-                        int ncross = 0;
-                        for (int e = 0; e < 12; e++) {
-                            if (!(emask >> e & 1)) continue;
-                            int q = c.edi[e] * 2 + c.edj[e], a = c.eax[e];
-                            local[e] = vert_index(&R, q, a, k + c.edk[e]);
-                            if (center) {
-                                /* the crossing point, recomputed here: its owner may be
-                                   another thread's row still being written */
-                                int ca = sdc__mc_edge_corners[e][0], cb = sdc__mc_edge_corners[e][1];
-                                double va = (double)c.v[rowbase + k + c.coff[ca]];
-                                double vb = (double)c.v[rowbase + k + c.coff[cb]];
-                                double t = (c.dlevel - va) / (vb - va);
-                                int axr = (ca & 1) ^ ((ca >> 1) & 1), ayr = (ca >> 1) & 1, azr = ca >> 2;
-                                int bxr = (cb & 1) ^ ((cb >> 1) & 1), byr = (cb >> 1) & 1, bzr = cb >> 2;
-                                cp[0] += azr + (bzr - azr) * t;
-                                cp[1] += ayr + (byr - ayr) * t;
-                                cp[2] += axr + (bxr - axr) * t;
-                                ncross++;
-                            }
-                        }
-                        if (center) {
-                            size_t vi = cbase + ncen++;
-                            local[12] = (uint32_t)vi;
-                            double p[3] = { (double)i + cp[0] / ncross, (double)j + cp[1] / ncross,
-                                            (double)k + cp[2] / ncross };
-                            float *dst = VV + 3 * vi;
-                            for (int d = 0; d < 3; d++)
-                                dst[d] = (float)(g->origin[d] + g->spacing[d] * p[d]);
-                        }
-                        /* the cell frame (x, y, z) = (k, j, i) is a reflection of the grid
-                           frame: reverse each triangle so it stays counter-clockwise seen
-                           from the positive side in world coordinates */
-                        for (int t = 0; t < n; t++) {
-                            to[0] = local[tri[t][0]];
-                            to[1] = local[tri[t][2]];
-                            to[2] = local[tri[t][1]];
-                            to += 3;
-                        }
-                    }
-                }
-            }
-        }
-    }
-    if (numeric_bad) {
+    if (pass_fill(&c, g, nth, scratch, per_thread, vbase, tbase, out)) {
         st = SDC_ERR_NUMERIC;
         goto fail;
     }
     out->nv = NV;
     out->nt = NT;
     if (stats) {
-        stats->cells_active = active_total;
-        stats->interior_vertices = center_total;
-        stats->ambiguous_cells = ambiguous_total;
+        stats->cells_active = tot[0];
+        stats->interior_vertices = tot[2];
+        stats->ambiguous_cells = tot[1];
     }
     free(bits);
     free(rstate);
