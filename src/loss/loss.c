@@ -264,9 +264,10 @@ static int same_geometry(const sdc_grid *a, const sdc_dual *d)
     return a && a->values && a->nx == d->dims[0] && a->ny == d->dims[1] && a->nz == d->dims[2];
 }
 
-sdc_status sdc__loss_eval_d(const sdc_grid *input, const sdc_grid *target, const sdc_dual *d,
-                            const double *verts, const sdc_loss_options *opt,
-                            sdc_loss_terms *out, double *grad)
+/* The arguments' contract: grids of the dual's dims with the same positive spacing, a finite
+ * level, storage behind the counts. */
+static sdc_status check_args(const sdc_grid *input, const sdc_grid *target, const sdc_dual *d,
+                             const double *verts, const sdc_loss_terms *out)
 {
     if (!input || !target || !d || !out || (d->ncells && (!verts || !d->cells)) ||
         (d->nquads && !d->quads))
@@ -278,36 +279,36 @@ sdc_status sdc__loss_eval_d(const sdc_grid *input, const sdc_grid *target, const
             return SDC_ERR_INVALID;
     }
     if (!isfinite(d->level)) return SDC_ERR_INVALID;
-    sdc_loss_options o;
-    sdc_loss_options_default(&o);
-    if (opt) {
-        if (opt->band > 0.0 && isfinite(opt->band)) o.band = opt->band;
-        if (opt->alpha_normal >= 0.0 && isfinite(opt->alpha_normal)) o.alpha_normal = opt->alpha_normal;
-        o.threads = opt->threads > 0 ? opt->threads : 1;
-    }
-    int nt = o.threads;
-    memset(out, 0, sizeof *out);
-    out->alpha = o.alpha_normal;
+    return SDC_OK;
+}
 
-    loss_ctx c;
-    memset(&c, 0, sizeof c);
-    c.in = input;
-    c.tg = target;
-    c.d = d;
-    c.dim[0] = d->dims[0], c.dim[1] = d->dims[1], c.dim[2] = d->dims[2];
-    c.stride[0] = c.dim[1] * c.dim[2], c.stride[1] = c.dim[2], c.stride[2] = 1;
-    c.level = (double)d->level;
+/* The context's frame: dims, strides, level, h and the per-axis scale s (cell units). */
+static void ctx_init(loss_ctx *c, const sdc_grid *input, const sdc_grid *target,
+                     const sdc_dual *d)
+{
+    memset(c, 0, sizeof *c);
+    c->in = input;
+    c->tg = target;
+    c->d = d;
+    c->dim[0] = d->dims[0], c->dim[1] = d->dims[1], c->dim[2] = d->dims[2];
+    c->stride[0] = c->dim[1] * c->dim[2], c->stride[1] = c->dim[2], c->stride[2] = 1;
+    c->level = (double)d->level;
     /* h as sdc_nn_grid_scale: the spacing when it is the same on all axes, else the mean. */
     const double *sp = target->spacing;
     double hmean = (sp[0] + sp[1] + sp[2]) / 3.0, h = hmean;
     if (fabs(sp[1] - sp[0]) <= 1e-6 * sp[0] && fabs(sp[2] - sp[0]) <= 1e-6 * sp[0]) h = sp[0];
-    c.inv_h = 1.0 / h;
-    c.smin = INFINITY;
+    c->inv_h = 1.0 / h;
+    c->smin = INFINITY;
     for (int a = 0; a < 3; a++) {
-        c.s[a] = sp[a] == h ? 1.0 : sp[a] / h;
-        c.smin = c.s[a] < c.smin ? c.s[a] : c.smin;
+        c->s[a] = sp[a] == h ? 1.0 : sp[a] / h;
+        c->smin = c->s[a] < c->smin ? c->s[a] : c->smin;
     }
-    size_t nnodes = c.dim[0] * c.dim[1] * c.dim[2];
+}
+
+/* Sizes within the 32-bit indices (SDC_ERR_RANGE) and every quad well formed: an axis, cells
+ * of the dual, a lower node inside the grid (SDC_ERR_INVALID). */
+static sdc_status check_quads(const loss_ctx *c, const sdc_dual *d, size_t nnodes)
+{
     if (nnodes >= (size_t)UINT32_MAX || d->nquads >= (size_t)UINT32_MAX / 2)
         return SDC_ERR_RANGE;
     for (size_t q = 0; q < d->nquads; q++) {
@@ -316,12 +317,191 @@ sdc_status sdc__loss_eval_d(const sdc_grid *input, const sdc_grid *target, const
         for (int v = 0; v < 4; v++)
             if (qq->q[v] >= d->ncells) return SDC_ERR_INVALID;
         for (int a = 0; a < 3; a++) {
-            size_t lim = c.dim[a] - (a == qq->axis ? 1 : 0);
+            size_t lim = c->dim[a] - (a == qq->axis ? 1 : 0);
             if (qq->node[a] >= lim || (a != qq->axis && qq->node[a] == 0)) return SDC_ERR_INVALID;
         }
     }
+    return SDC_OK;
+}
 
-    sdc_status st = SDC_OK;
+/* Scaled positions P = s * verts and the largest excursion outside the cells (c->excess);
+ * SDC_ERR_INVALID for a non-finite vertex. */
+static sdc_status scaled_positions(loss_ctx *c, const double *verts, double *P)
+{
+    const sdc_dual *d = c->d;
+    double excess = 0.0;
+    for (size_t v = 0; v < d->ncells; v++) {
+        for (int a = 0; a < 3; a++) {
+            double x = verts[3 * v + a], lo = (double)d->cells[3 * v + a];
+            if (!isfinite(x)) return SDC_ERR_INVALID;
+            double e = x < lo ? lo - x : (x > lo + 1.0 ? x - lo - 1.0 : 0.0);
+            excess = e > excess ? e : excess;
+            P[3 * v + a] = c->s[a] * x;
+        }
+    }
+    c->excess = excess;
+    c->P = P;
+    return SDC_OK;
+}
+
+/* Quad buckets by lower node (the quads are sorted by it): qoff[n] = the first quad of node
+ * n, nnodes + 1 entries. SDC_ERR_INVALID if the quads are not sorted. */
+static sdc_status bucket_quads(loss_ctx *c, size_t nnodes, uint32_t *qoff)
+{
+    const sdc_dual *d = c->d;
+    memset(qoff, 0, (nnodes + 1) * sizeof *qoff);
+    size_t prev = 0;
+    for (size_t q = 0; q < d->nquads; q++) {
+        const uint32_t *nd = d->quads[q].node;
+        size_t lin = nd[0] * c->stride[0] + nd[1] * c->stride[1] + nd[2];
+        if (lin < prev) return SDC_ERR_INVALID;
+        prev = lin;
+        qoff[lin + 1]++;
+    }
+    for (size_t i = 0; i < nnodes; i++) qoff[i + 1] += qoff[i];
+    c->qoff = qoff;
+    return SDC_OK;
+}
+
+/* Band nodes, pass 1: per x slab i, the nodes within band_cells of the level into
+ * slab_count[i + 1], then the prefix sums. SDC_ERR_NUMERIC for a non-finite value. */
+static sdc_status band_count(const loss_ctx *c, double band_cells, int nt, size_t *slab_count)
+{
+    int bad = 0;
+#pragma omp parallel for num_threads(nt) schedule(static) reduction(| : bad)
+    for (size_t i = 0; i < c->dim[0]; i++) {
+        size_t cnt = 0;
+        const float *ft = c->tg->values + i * c->stride[0], *fi = c->in->values + i * c->stride[0];
+        for (size_t t = 0; t < c->stride[0]; t++) {
+            if (!isfinite(ft[t]) || !isfinite(fi[t])) bad = 1;
+            if (fabs(((double)ft[t] - c->level) * c->inv_h) < band_cells) cnt++;
+        }
+        slab_count[i + 1] = cnt;
+    }
+    if (bad) return SDC_ERR_NUMERIC;
+    for (size_t i = 0; i < c->dim[0]; i++) slab_count[i + 1] += slab_count[i];
+    return SDC_OK;
+}
+
+/* Band nodes, pass 2: their linear indices, in increasing order. */
+static void band_fill(const loss_ctx *c, double band_cells, int nt, const size_t *slab_count,
+                      uint32_t *band)
+{
+#pragma omp parallel for num_threads(nt) schedule(static)
+    for (size_t i = 0; i < c->dim[0]; i++) {
+        size_t w = slab_count[i];
+        const float *ft = c->tg->values + i * c->stride[0];
+        for (size_t t = 0; t < c->stride[0]; t++)
+            if (fabs(((double)ft[t] - c->level) * c->inv_h) < band_cells)
+                band[w++] = (uint32_t)(i * c->stride[0] + t);
+    }
+}
+
+/* L_D: one independent search per band node. */
+static void distance_terms(const loss_ctx *c, const uint32_t *band, size_t nb, int nt,
+                           node_res *nres)
+{
+#pragma omp parallel for num_threads(nt) schedule(dynamic, 64)
+    for (size_t b = 0; b < nb; b++) {
+        size_t lin = band[b];
+        size_t g[3] = { lin / c->stride[0], (lin / c->stride[1]) % c->dim[1], lin % c->dim[2] };
+        best_tri bt;
+        node_res *r = &nres[b];
+        nearest_tri(c, g, &bt, &r->radius);
+        double fa = fabs(((double)c->tg->values[lin] - c->level) * c->inv_h);
+        double dist = sqrt(bt.d2), res = fa - dist;
+        r->term = res * res;
+        r->tri = bt.tri;
+        r->coef = dist > 0.0 ? -2.0 * res / dist : 0.0;
+        for (int a = 0; a < 3; a++) {
+            r->dir[a] = bt.cl.point[a] - c->s[a] * (double)g[a];
+            r->bary[a] = bt.cl.bary[a];
+        }
+    }
+}
+
+/* The fixed-order reductions of the node and quad terms into *out; *ne = edges in L_N. */
+static void reduce_terms(const node_res *nres, size_t nb, const quad_res *qres, size_t nquads,
+                         double alpha, sdc_loss_terms *out, size_t *ne_out)
+{
+    double sum_d = 0.0, sum_n = 0.0, dmax = 0.0;
+    uint32_t rmax = 0;
+    for (size_t b = 0; b < nb; b++) {
+        sum_d += nres[b].term;
+        double e = sqrt(nres[b].term);
+        dmax = e > dmax ? e : dmax;
+        rmax = nres[b].radius > rmax ? nres[b].radius : rmax;
+    }
+    size_t ne = 0;
+    for (size_t q = 0; q < nquads; q++) {
+        if (!qres[q].used) continue;
+        sum_n += qres[q].term;
+        ne++;
+    }
+    out->band_nodes = nb;
+    out->normal_edges = ne;
+    out->dist = nb ? sum_d / (double)nb : 0.0;
+    out->normal = ne ? sum_n / (double)ne : 0.0;
+    out->total = out->dist + alpha * out->normal;
+    out->dist_max = dmax;
+    out->search_radius = (double)rmax;
+    *ne_out = ne;
+}
+
+/* dL/dverts into grad from the terms, accumulated in gacc (ncells*3, zeroed) in a fixed
+ * order: the band nodes', then the quads'. */
+static void gradient(const loss_ctx *c, const node_res *nres, size_t nb, const quad_res *qres,
+                     size_t ne, double alpha, double *gacc, double *grad)
+{
+    const sdc_dual *d = c->d;
+    double wd = nb ? 1.0 / (double)nb : 0.0, wn = ne ? alpha / (double)ne : 0.0;
+    /* dd/dP_v = bary_v (c - g) / d for the three vertices of the nearest triangle. */
+    for (size_t b = 0; b < nb; b++) {
+        const node_res *r = &nres[b];
+        if (r->tri == UINT32_MAX || r->coef == 0.0) continue;
+        const sdc_dual_quad *q = &d->quads[r->tri / 2];
+        uint32_t tv[3] = { q->q[0], q->q[(r->tri & 1) ? 2 : 1], q->q[(r->tri & 1) ? 3 : 2] };
+        for (int v = 0; v < 3; v++) {
+            double w = wd * r->coef * r->bary[v];
+            for (int a = 0; a < 3; a++) gacc[3 * (size_t)tv[v] + a] += w * r->dir[a];
+        }
+    }
+    if (wn != 0.0) {
+        for (size_t q = 0; q < d->nquads; q++) {
+            if (!qres[q].used) continue;
+            for (int v = 0; v < 4; v++)
+                for (int a = 0; a < 3; a++)
+                    gacc[3 * (size_t)d->quads[q].q[v] + a] += wn * qres[q].g[v][a];
+        }
+    }
+    /* verts = P / s: dL/dverts = s * dL/dP. */
+    for (size_t v = 0; v < d->ncells; v++)
+        for (int a = 0; a < 3; a++) grad[3 * v + a] = c->s[a] * gacc[3 * v + a];
+}
+
+sdc_status sdc__loss_eval_d(const sdc_grid *input, const sdc_grid *target, const sdc_dual *d,
+                            const double *verts, const sdc_loss_options *opt,
+                            sdc_loss_terms *out, double *grad)
+{
+    sdc_status st = check_args(input, target, d, verts, out);
+    if (st) return st;
+    sdc_loss_options o;
+    sdc_loss_options_default(&o);
+    if (opt) {
+        if (opt->band > 0.0 && isfinite(opt->band)) o.band = opt->band;
+        if (opt->alpha_normal >= 0.0 && isfinite(opt->alpha_normal))
+            o.alpha_normal = opt->alpha_normal;
+        o.threads = opt->threads > 0 ? opt->threads : 1;
+    }
+    int nt = o.threads;
+    memset(out, 0, sizeof *out);
+    out->alpha = o.alpha_normal;
+
+    loss_ctx c;
+    ctx_init(&c, input, target, d);
+    size_t nnodes = c.dim[0] * c.dim[1] * c.dim[2];
+    if ((st = check_quads(&c, d, nnodes))) return st;
+
     double *P = NULL, *gacc = NULL, *qbox = NULL;
     uint32_t *qoff = NULL, *band = NULL;
     size_t *slab_count = NULL;
@@ -332,39 +512,8 @@ sdc_status sdc__loss_eval_d(const sdc_grid *input, const sdc_grid *target, const
     qoff = malloc((nnodes + 1) * sizeof *qoff);
     slab_count = calloc(c.dim[0] + 1, sizeof *slab_count);
     if (!P || !qoff || !slab_count) goto nomem;
-
-    /* Scaled positions and the largest excursion outside the cells. */
-    double excess = 0.0;
-    for (size_t v = 0; v < nc; v++) {
-        for (int a = 0; a < 3; a++) {
-            double x = verts[3 * v + a], lo = (double)d->cells[3 * v + a];
-            if (!isfinite(x)) {
-                st = SDC_ERR_INVALID;
-                goto done;
-            }
-            double e = x < lo ? lo - x : (x > lo + 1.0 ? x - lo - 1.0 : 0.0);
-            excess = e > excess ? e : excess;
-            P[3 * v + a] = c.s[a] * x;
-        }
-    }
-    c.excess = excess;
-    c.P = P;
-
-    /* Quad buckets by lower node (the quads are sorted by it). */
-    memset(qoff, 0, (nnodes + 1) * sizeof *qoff);
-    size_t prev = 0;
-    for (size_t q = 0; q < d->nquads; q++) {
-        const uint32_t *nd = d->quads[q].node;
-        size_t lin = nd[0] * c.stride[0] + nd[1] * c.stride[1] + nd[2];
-        if (lin < prev) {
-            st = SDC_ERR_INVALID;
-            goto done;
-        }
-        prev = lin;
-        qoff[lin + 1]++;
-    }
-    for (size_t i = 0; i < nnodes; i++) qoff[i + 1] += qoff[i];
-    c.qoff = qoff;
+    if ((st = scaled_positions(&c, verts, P))) goto done;
+    if ((st = bucket_quads(&c, nnodes, qoff))) goto done;
     qbox = malloc((d->nquads ? d->nquads : 1) * 6 * sizeof *qbox);
     if (!qbox) goto nomem;
 #pragma omp parallel for num_threads(nt) schedule(static, 1024)
@@ -372,111 +521,25 @@ sdc_status sdc__loss_eval_d(const sdc_grid *input, const sdc_grid *target, const
     c.qbox = qbox;
 
     /* Band nodes: count per x slab, scan, fill (node linear indices in increasing order). */
-    double band_cells = o.band;
-    int bad = 0;
-#pragma omp parallel for num_threads(nt) schedule(static) reduction(| : bad)
-    for (size_t i = 0; i < c.dim[0]; i++) {
-        size_t cnt = 0;
-        const float *ft = target->values + i * c.stride[0], *fi = input->values + i * c.stride[0];
-        for (size_t t = 0; t < c.stride[0]; t++) {
-            if (!isfinite(ft[t]) || !isfinite(fi[t])) bad = 1;
-            if (fabs(((double)ft[t] - c.level) * c.inv_h) < band_cells) cnt++;
-        }
-        slab_count[i + 1] = cnt;
-    }
-    if (bad) {
-        st = SDC_ERR_NUMERIC;
-        goto done;
-    }
-    for (size_t i = 0; i < c.dim[0]; i++) slab_count[i + 1] += slab_count[i];
+    if ((st = band_count(&c, o.band, nt, slab_count))) goto done;
     size_t nb = d->nquads ? slab_count[c.dim[0]] : 0;
     band = malloc((nb ? nb : 1) * sizeof *band);
     nres = malloc((nb ? nb : 1) * sizeof *nres);
     qres = malloc((d->nquads ? d->nquads : 1) * sizeof *qres);
     if (!band || !nres || !qres) goto nomem;
-    if (nb) {
-#pragma omp parallel for num_threads(nt) schedule(static)
-        for (size_t i = 0; i < c.dim[0]; i++) {
-            size_t w = slab_count[i];
-            const float *ft = target->values + i * c.stride[0];
-            for (size_t t = 0; t < c.stride[0]; t++)
-                if (fabs(((double)ft[t] - c.level) * c.inv_h) < band_cells)
-                    band[w++] = (uint32_t)(i * c.stride[0] + t);
-        }
-    }
+    if (nb) band_fill(&c, o.band, nt, slab_count, band);
 
-    /* L_D: one independent search per band node. */
-#pragma omp parallel for num_threads(nt) schedule(dynamic, 64)
-    for (size_t b = 0; b < nb; b++) {
-        size_t lin = band[b];
-        size_t g[3] = { lin / c.stride[0], (lin / c.stride[1]) % c.dim[1], lin % c.dim[2] };
-        best_tri bt;
-        node_res *r = &nres[b];
-        nearest_tri(&c, g, &bt, &r->radius);
-        double fa = fabs(((double)target->values[lin] - c.level) * c.inv_h);
-        double dist = sqrt(bt.d2), res = fa - dist;
-        r->term = res * res;
-        r->tri = bt.tri;
-        r->coef = dist > 0.0 ? -2.0 * res / dist : 0.0;
-        for (int a = 0; a < 3; a++) {
-            r->dir[a] = bt.cl.point[a] - c.s[a] * (double)g[a];
-            r->bary[a] = bt.cl.bary[a];
-        }
-    }
-
+    distance_terms(&c, band, nb, nt, nres);
     /* L_N: one term per quad. */
 #pragma omp parallel for num_threads(nt) schedule(static, 256)
     for (size_t q = 0; q < d->nquads; q++) quad_normal_term(&c, &d->quads[q], &qres[q]);
 
-    /* Fixed-order reductions. */
-    double sum_d = 0.0, sum_n = 0.0, dmax = 0.0;
-    uint32_t rmax = 0;
-    for (size_t b = 0; b < nb; b++) {
-        sum_d += nres[b].term;
-        double e = sqrt(nres[b].term);
-        dmax = e > dmax ? e : dmax;
-        rmax = nres[b].radius > rmax ? nres[b].radius : rmax;
-    }
-    size_t ne = 0;
-    for (size_t q = 0; q < d->nquads; q++) {
-        if (!qres[q].used) continue;
-        sum_n += qres[q].term;
-        ne++;
-    }
-    out->band_nodes = nb;
-    out->normal_edges = ne;
-    out->dist = nb ? sum_d / (double)nb : 0.0;
-    out->normal = ne ? sum_n / (double)ne : 0.0;
-    out->total = out->dist + o.alpha_normal * out->normal;
-    out->dist_max = dmax;
-    out->search_radius = (double)rmax;
-
+    size_t ne;
+    reduce_terms(nres, nb, qres, d->nquads, o.alpha_normal, out, &ne);
     if (grad) {
         gacc = calloc((nc ? nc : 1) * 3, sizeof *gacc);
         if (!gacc) goto nomem;
-        double wd = nb ? 1.0 / (double)nb : 0.0, wn = ne ? o.alpha_normal / (double)ne : 0.0;
-        /* dd/dP_v = bary_v (c - g) / d for the three vertices of the nearest triangle. */
-        for (size_t b = 0; b < nb; b++) {
-            const node_res *r = &nres[b];
-            if (r->tri == UINT32_MAX || r->coef == 0.0) continue;
-            const sdc_dual_quad *q = &d->quads[r->tri / 2];
-            uint32_t tv[3] = { q->q[0], q->q[(r->tri & 1) ? 2 : 1], q->q[(r->tri & 1) ? 3 : 2] };
-            for (int v = 0; v < 3; v++) {
-                double w = wd * r->coef * r->bary[v];
-                for (int a = 0; a < 3; a++) gacc[3 * (size_t)tv[v] + a] += w * r->dir[a];
-            }
-        }
-        if (wn != 0.0) {
-            for (size_t q = 0; q < d->nquads; q++) {
-                if (!qres[q].used) continue;
-                for (int v = 0; v < 4; v++)
-                    for (int a = 0; a < 3; a++)
-                        gacc[3 * (size_t)d->quads[q].q[v] + a] += wn * qres[q].g[v][a];
-            }
-        }
-        /* verts = P / s: dL/dverts = s * dL/dP. */
-        for (size_t v = 0; v < nc; v++)
-            for (int a = 0; a < 3; a++) grad[3 * v + a] = c.s[a] * gacc[3 * v + a];
+        gradient(&c, nres, nb, qres, ne, o.alpha_normal, gacc, grad);
     }
     goto done;
 nomem:
