@@ -125,27 +125,37 @@ static const char *base_name(const char *p)
     return s ? s + 1 : p;
 }
 
-int cmd_render(int argc, char **argv)
-{
-    const char *out = NULL, *label = NULL, *labels = NULL;
-    long threads = cli_default_threads(), ss = 2, cols = 0, text_scale = 0;
-    int quiet = 0, si = 0, fit_each = 0;
+/* The command line. */
+typedef struct render_args {
+    const char *out, *label, *labels;
+    long threads, ss, cols, text_scale;
+    int quiet, si, fit_each;
     sdc_render_options o;
-    sdc_render_options_init(&o);
-    char **in = calloc((size_t)argc, sizeof *in);
-    int nin = 0;
-    if (!in) { cli_error("render: out of memory"); return 1; }
+    char **in; /* the input meshes, nin of them (argv's strings) */
+    int nin;
+} render_args;
+
+/* Parses the options into *A (A->in allocated, argc entries). Returns -1 to go on, else the
+ * exit status (0 after --help, 1 out of memory, 2 a usage error, already reported). */
+static int parse_args(int argc, char **argv, render_args *A)
+{
+    memset(A, 0, sizeof *A);
+    A->threads = cli_default_threads();
+    A->ss = 2;
+    sdc_render_options *o = &A->o;
+    sdc_render_options_init(o);
+    A->in = calloc((size_t)argc, sizeof *A->in);
+    if (!A->in) { cli_error("render: out of memory"); return 1; }
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         int usage_rc = -1;
         if (cli_is_help(a)) {
             render_usage(stdout);
-            free(in);
             return 0;
         } else if (strcmp(a, "-o") == 0) {
-            if (cli_output("render", argc, argv, &i, &out)) usage_rc = 2;
+            if (cli_output("render", argc, argv, &i, &A->out)) usage_rc = 2;
         } else if (strcmp(a, "--size") == 0) {
-            int r = ++i >= argc ? -1 : parse_size(argv[i], &o.width, &o.height);
+            int r = ++i >= argc ? -1 : parse_size(argv[i], &o->width, &o->height);
             if (r > 0) {
                 cli_error("render: --size %s: at most %d x %d pixels", argv[i],
                           SDC_RENDER_MAX_SIDE, SDC_RENDER_MAX_SIDE);
@@ -155,7 +165,7 @@ int cmd_render(int argc, char **argv)
                 usage_rc = 2;
             }
         } else if (strcmp(a, "--view") == 0) {
-            if (++i >= argc || parse_view(argv[i], &o.azimuth, &o.elevation)) {
+            if (++i >= argc || parse_view(argv[i], &o->azimuth, &o->elevation)) {
                 cli_error("render: --view needs AZ,EL in degrees (elevation in [-90, 90])");
                 usage_rc = 2;
             }
@@ -164,32 +174,33 @@ int cmd_render(int argc, char **argv)
                 cli_error("render: --up needs x, y or z");
                 usage_rc = 2;
             } else {
-                o.up = argv[i][0] - 'x';
+                o->up = argv[i][0] - 'x';
             }
         } else if (strcmp(a, "--persp") == 0 || strcmp(a, "--perspective") == 0) {
-            o.perspective = 1;
+            o->perspective = 1;
         } else if (strcmp(a, "--fov") == 0) {
-            if (++i >= argc || cli_parse_double(argv[i], &o.fov) || !(o.fov > 0 && o.fov <= 120)) {
+            if (++i >= argc || cli_parse_double(argv[i], &o->fov) ||
+                !(o->fov > 0 && o->fov <= 120)) {
                 cli_error("render: --fov needs degrees in (0, 120]");
                 usage_rc = 2;
             }
         } else if (strcmp(a, "--si") == 0) {
-            si = 1;
+            A->si = 1;
         } else if (strcmp(a, "--wire") == 0) {
-            o.wire = 1;
+            o->wire = 1;
         } else if (strcmp(a, "--ss") == 0) {
-            if (++i >= argc || cli_parse_long(argv[i], 1, SDC_RENDER_MAX_SS, &ss)) {
+            if (++i >= argc || cli_parse_long(argv[i], 1, SDC_RENDER_MAX_SS, &A->ss)) {
                 cli_error("render: --ss needs an integer in 1..%d", SDC_RENDER_MAX_SS);
                 usage_rc = 2;
             }
         } else if (strcmp(a, "--label") == 0) {
             if (++i >= argc) { cli_error("render: --label needs a text"); usage_rc = 2; }
-            else label = argv[i];
+            else A->label = argv[i];
         } else if (strcmp(a, "--labels") == 0) {
             if (++i >= argc) { cli_error("render: --labels needs A,B,..."); usage_rc = 2; }
-            else labels = argv[i];
+            else A->labels = argv[i];
         } else if (strcmp(a, "--cols") == 0) {
-            if (++i >= argc || cli_parse_long(argv[i], 1, 1024, &cols)) {
+            if (++i >= argc || cli_parse_long(argv[i], 1, 1024, &A->cols)) {
                 cli_error("render: --cols needs an integer in 1..1024");
                 usage_rc = 2;
             }
@@ -198,73 +209,55 @@ int cmd_render(int argc, char **argv)
                 cli_error("render: --fit needs union or each");
                 usage_rc = 2;
             } else {
-                fit_each = strcmp(argv[i], "each") == 0;
+                A->fit_each = strcmp(argv[i], "each") == 0;
             }
         } else if (strcmp(a, "--bg") == 0) {
-            if (++i >= argc || parse_hex(argv[i], o.background)) {
+            if (++i >= argc || parse_hex(argv[i], o->background)) {
                 cli_error("render: --bg needs a colour RRGGBB in hex");
                 usage_rc = 2;
             }
         } else if (strcmp(a, "--text-scale") == 0) {
-            if (++i >= argc || cli_parse_long(argv[i], 1, 8, &text_scale)) {
+            if (++i >= argc || cli_parse_long(argv[i], 1, 8, &A->text_scale)) {
                 cli_error("render: --text-scale needs an integer in 1..8");
                 usage_rc = 2;
             }
         } else if (strcmp(a, "--threads") == 0) {
-            if (++i >= argc || cli_parse_long(argv[i], 1, 1024, &threads)) {
+            if (++i >= argc || cli_parse_long(argv[i], 1, 1024, &A->threads)) {
                 cli_error("render: --threads needs an integer in 1..1024");
                 usage_rc = 2;
             }
         } else if (strcmp(a, "-q") == 0 || strcmp(a, "--quiet") == 0) {
-            quiet = 1;
+            A->quiet = 1;
         } else if (a[0] == '-' && a[1]) {
             cli_error("render: unknown option '%s' (see 'sdc render --help')", a);
             usage_rc = 2;
         } else {
-            in[nin++] = argv[i];
+            A->in[A->nin++] = argv[i];
         }
-        if (usage_rc >= 0) {
-            free(in);
-            return usage_rc;
-        }
+        if (usage_rc >= 0) return usage_rc;
     }
-    o.ss = (int)ss;
-    const char *why = !nin ? "no input mesh given" : !out ? "-o OUT.png is required"
-                      : label && labels              ? "--label and --labels exclude each other"
-                      : label && nin > 1             ? "--label is for one mesh; use --labels"
-                                                     : NULL;
+    o->ss = (int)A->ss;
+    const char *why = !A->nin ? "no input mesh given" : !A->out ? "-o OUT.png is required"
+                      : A->label && A->labels          ? "--label and --labels exclude each other"
+                      : A->label && A->nin > 1         ? "--label is for one mesh; use --labels"
+                                                       : NULL;
     if (why) {
         cli_error("render: %s", why);
-        free(in);
         return 2;
     }
+    return -1;
+}
 
-    int rc = 1, n = nin, ow = o.width, oh = o.height;
-    int scale = text_scale ? (int)text_scale : o.width >= 384 ? 2 : 1;
-    if (n > 1 || label || labels) {
-        /* the strip without its caption band: refused before anything is read or drawn */
-        if (sdc_render_grid_size(n, (int)cols, o.width, o.height, NULL, scale, &ow, &oh)) {
-            cli_error("render: a strip of %d images of %d x %d would exceed 16384 pixels a side "
-                      "(use --cols or a smaller --size)", n, o.width, o.height);
-            free(in);
-            return 2;
-        }
-    }
-    sdc_mesh *m = calloc((size_t)n, sizeof *m);
-    unsigned char **tiles = calloc((size_t)n, sizeof *tiles);
-    char **caps = calloc((size_t)n, sizeof *caps);
-    long long *sicount = calloc((size_t)n, sizeof *sicount);
-    uint8_t *flags = NULL;
-    unsigned char *img = NULL;
-    size_t tile_bytes = (size_t)o.width * (size_t)o.height * 3;
-    if (!m || !tiles || !caps || !sicount) { cli_error("render: out of memory"); goto done; }
-    /* read everything first: one bad file fails before any rendering */
+/* Reads every mesh first (one bad file fails before any rendering) and, with several and
+ * --fit union, fits the camera to the union of their boxes. 0, or 1 (reported). */
+static int read_meshes(render_args *A, sdc_mesh *m, long long *sicount)
+{
     double lo[3], hi[3];
-    for (int k = 0; k < n; k++) {
-        if (cli_read_mesh(in[k], &m[k])) goto done;
+    for (int k = 0; k < A->nin; k++) {
+        if (cli_read_mesh(A->in[k], &m[k])) return 1;
         if (m[k].nt == 0) {
-            cli_error("%s: empty mesh (no triangles)", in[k]);
-            goto done;
+            cli_error("%s: empty mesh (no triangles)", A->in[k]);
+            return 1;
         }
         double l[3], h[3];
         sdc_mesh_bounds(&m[k], l, h);
@@ -274,48 +267,69 @@ int cmd_render(int argc, char **argv)
         }
         sicount[k] = -1;
     }
-    if (n > 1 && !fit_each) {
-        o.fit_bounds = 1;
-        memcpy(o.lo, lo, sizeof lo);
-        memcpy(o.hi, hi, sizeof hi);
+    if (A->nin > 1 && !A->fit_each) {
+        A->o.fit_bounds = 1;
+        memcpy(A->o.lo, lo, sizeof lo);
+        memcpy(A->o.hi, hi, sizeof hi);
     }
-    for (int k = 0; k < n; k++) {
+    return 0;
+}
+
+/* One tile per mesh (with --si, its self-intersections counted, printed and painted). 0, or
+ * 1 (reported). */
+static int render_tiles(const render_args *A, const sdc_mesh *m, unsigned char **tiles,
+                        long long *sicount)
+{
+    const sdc_render_options *o = &A->o;
+    size_t tile_bytes = (size_t)o->width * (size_t)o->height * 3;
+    uint8_t *flags = NULL;
+    int rc = 1;
+    for (int k = 0; k < A->nin; k++) {
         tiles[k] = malloc(tile_bytes);
         if (!tiles[k]) {
-            cli_error("render: out of memory (%d x %d)", o.width, o.height);
+            cli_error("render: out of memory (%d x %d)", o->width, o->height);
             goto done;
         }
         free(flags);
         flags = NULL;
-        if (si) {
+        if (A->si) {
             sdc_si_result r;
             flags = malloc(m[k].nt);
             if (!flags) { cli_error("render: out of memory"); goto done; }
-            sdc_status st = sdc_si_count(&m[k], (int)threads, &r, flags, NULL);
+            sdc_status st = sdc_si_count(&m[k], (int)A->threads, &r, flags, NULL);
             if (st) {
-                cli_error("%s: self-intersections: %s", in[k], sdc_status_str(st));
+                cli_error("%s: self-intersections: %s", A->in[k], sdc_status_str(st));
                 goto done;
             }
             sicount[k] = (long long)r.si;
-            if (!quiet)
+            if (!A->quiet)
                 printf("%s: SI %zu (%zu intersecting triangles in %zu pairs, %zu degenerate)\n",
-                       in[k], r.si, r.triangles, r.pairs, r.degenerate);
+                       A->in[k], r.si, r.triangles, r.pairs, r.degenerate);
         }
-        sdc_status st = sdc_render_mesh(&m[k], flags, &o, (int)threads, tiles[k]);
+        sdc_status st = sdc_render_mesh(&m[k], flags, o, (int)A->threads, tiles[k]);
         if (st) {
-            cli_error("%s: render: %s", in[k], sdc_status_str(st));
+            cli_error("%s: render: %s", A->in[k], sdc_status_str(st));
             goto done;
         }
     }
-    /* captions: --label, one --labels field per mesh, or the file names for a strip */
-    const char *lp = labels;
+    rc = 0;
+done:
+    free(flags);
+    return rc;
+}
+
+/* Captions: --label, one --labels field per mesh, or the file names for a strip. Returns 1 if
+ * any mesh has one, 0 if none, -1 out of memory (reported). */
+static int make_captions(const render_args *A, const long long *sicount, char **caps)
+{
+    const char *lp = A->labels;
     int have_caps = 0;
-    for (int k = 0; k < n; k++) {
+    for (int k = 0; k < A->nin; k++) {
         const char *src = NULL;
         char field[1024];
-        if (label) {
-            src = label;
-        } else if (labels) {
+        if (A->label) {
+            src = A->label;
+        } else if (A->labels) {
             const char *e = lp ? strchr(lp, ',') : NULL;
             size_t len = lp ? (e ? (size_t)(e - lp) : strlen(lp)) : 0;
             if (len >= sizeof field) len = sizeof field - 1;
@@ -323,31 +337,40 @@ int cmd_render(int argc, char **argv)
             field[len] = 0;
             src = field;
             lp = lp && e ? e + 1 : NULL;
-        } else if (n > 1) {
-            src = base_name(in[k]);
+        } else if (A->nin > 1) {
+            src = base_name(A->in[k]);
         }
         if (!src) continue;
         caps[k] = make_label(src, sicount[k]);
-        if (!caps[k]) { cli_error("render: out of memory"); goto done; }
+        if (!caps[k]) { cli_error("render: out of memory"); return -1; }
         have_caps = 1;
     }
-    ow = o.width;
-    oh = o.height;
+    return have_caps;
+}
+
+/* Lays the tiles out (several, or captions) and writes the PNG. Returns the exit status. */
+static int compose_and_write(const render_args *A, unsigned char *const *tiles,
+                             const char *const *caps, int have_caps, int scale)
+{
+    const sdc_render_options *o = &A->o;
+    const int n = A->nin;
+    int ow = o->width, oh = o->height, rc = 1;
+    unsigned char *img = NULL;
     const unsigned char *pixels = tiles[0];
     if (n > 1 || have_caps) {
-        sdc_status st = sdc_render_grid_size(n, (int)cols, o.width, o.height,
-                                             (const char *const *)caps, scale, &ow, &oh);
+        sdc_status st = sdc_render_grid_size(n, (int)A->cols, o->width, o->height, caps, scale,
+                                             &ow, &oh);
         if (st) {
             cli_error("render: the strip of %d images of %d x %d with its captions would exceed "
-                      "16384 pixels a side (use --cols or a smaller --size)", n, o.width, o.height);
-            rc = 2;
-            goto done;
+                      "16384 pixels a side (use --cols or a smaller --size)", n, o->width,
+                      o->height);
+            return 2;
         }
         img = malloc((size_t)ow * (size_t)oh * 3);
-        if (!img) { cli_error("render: out of memory (%d x %d)", ow, oh); goto done; }
+        if (!img) { cli_error("render: out of memory (%d x %d)", ow, oh); return 1; }
         static const unsigned char black[3] = { 0, 0, 0 };
-        st = sdc_render_grid((const unsigned char *const *)tiles, (const char *const *)caps, n,
-                             (int)cols, o.width, o.height, scale, o.background, black, img);
+        st = sdc_render_grid((const unsigned char *const *)tiles, caps, n, (int)A->cols,
+                             o->width, o->height, scale, o->background, black, img);
         if (st) {
             cli_error("render: layout: %s", sdc_status_str(st));
             goto done;
@@ -355,13 +378,50 @@ int cmd_render(int argc, char **argv)
         pixels = img;
     }
     sdc_diag d = { { 0 }, 0, -1 };
-    sdc_status st = sdc_render_png_write(out, pixels, ow, oh, &d);
+    sdc_status st = sdc_render_png_write(A->out, pixels, ow, oh, &d);
     if (st) {
-        cli_error_status(out, st, &d);
+        cli_error_status(A->out, st, &d);
         goto done;
     }
-    if (!quiet) printf("wrote %s (%d x %d, %d mesh%s)\n", out, ow, oh, n, n > 1 ? "es" : "");
+    if (!A->quiet)
+        printf("wrote %s (%d x %d, %d mesh%s)\n", A->out, ow, oh, n, n > 1 ? "es" : "");
     rc = 0;
+done:
+    free(img);
+    return rc;
+}
+
+int cmd_render(int argc, char **argv)
+{
+    render_args A;
+    int rc = parse_args(argc, argv, &A);
+    if (rc >= 0) {
+        free(A.in);
+        return rc;
+    }
+    const sdc_render_options *o = &A.o;
+    const int n = A.nin;
+    int ow, oh;
+    int scale = A.text_scale ? (int)A.text_scale : o->width >= 384 ? 2 : 1;
+    if (n > 1 || A.label || A.labels) {
+        /* the strip without its caption band: refused before anything is read or drawn */
+        if (sdc_render_grid_size(n, (int)A.cols, o->width, o->height, NULL, scale, &ow, &oh)) {
+            cli_error("render: a strip of %d images of %d x %d would exceed 16384 pixels a side "
+                      "(use --cols or a smaller --size)", n, o->width, o->height);
+            free(A.in);
+            return 2;
+        }
+    }
+    rc = 1;
+    sdc_mesh *m = calloc((size_t)n, sizeof *m);
+    unsigned char **tiles = calloc((size_t)n, sizeof *tiles);
+    char **caps = calloc((size_t)n, sizeof *caps);
+    long long *sicount = calloc((size_t)n, sizeof *sicount);
+    if (!m || !tiles || !caps || !sicount) { cli_error("render: out of memory"); goto done; }
+    if (read_meshes(&A, m, sicount) || render_tiles(&A, m, tiles, sicount)) goto done;
+    int have_caps = make_captions(&A, sicount, caps);
+    if (have_caps < 0) goto done;
+    rc = compose_and_write(&A, tiles, (const char *const *)caps, have_caps, scale);
 done:
     for (int k = 0; m && k < n; k++) sdc_mesh_free(&m[k]);
     for (int k = 0; tiles && k < n; k++) free(tiles[k]);
@@ -370,8 +430,6 @@ done:
     free(tiles);
     free(caps);
     free(sicount);
-    free(flags);
-    free(img);
-    free(in);
+    free(A.in);
     return rc;
 }
