@@ -28,6 +28,68 @@ static double step_noise_std(const sdc_train_config *c, uint64_t key)
     return c->noise_std;
 }
 
+/* Step 3, the crop window: the bounding box of the input's surface cells sc (nc of them), cut
+ * to at most `crop` cells per axis at a position drawn from crop_u; lo..hi are its nodes, and
+ * olo..ohi the nodes the network sees (K more real nodes per side where the grid has them). */
+static void crop_window(const session *S, const sdc_grid *input, const uint32_t *sc, size_t nc,
+                        const uint32_t crop_u[3], size_t lo[3], size_t hi[3], size_t olo[3],
+                        size_t ohi[3])
+{
+    const size_t n[3] = { input->nx, input->ny, input->nz };
+    for (int a = 0; a < 3; a++) lo[a] = (size_t)-1, hi[a] = 0;
+    for (size_t c = 0; c < nc; c++)
+        for (int a = 0; a < 3; a++) {
+            if (sc[3 * c + a] < lo[a]) lo[a] = sc[3 * c + a];
+            if (sc[3 * c + a] > hi[a]) hi[a] = sc[3 * c + a];
+        }
+    for (int a = 0; a < 3; a++) {
+        size_t ext = hi[a] - lo[a] + 1, C = (size_t)S->cfg.crop;
+        if (ext > C) {
+            lo[a] += (size_t)(((uint64_t)crop_u[a] * (ext - C + 1)) >> 32);
+            hi[a] = lo[a] + C - 1;
+        }
+        hi[a] += 1; /* cells lo..hi span nodes lo..hi+1 */
+        olo[a] = lo[a] >= (size_t)S->K ? lo[a] - (size_t)S->K : 0;
+        ohi[a] = hi[a] + (size_t)S->K <= n[a] - 1 ? hi[a] + (size_t)S->K : n[a] - 1;
+    }
+}
+
+/* Step 6', supervised: NDC's masked MSE of the raw offsets against the targets (mask tmask);
+ * grad = its gradient. */
+static sdc_status loss_supervised(const session *S, const sdc_dual *d, const float *offsets,
+                                  const float *target, const uint8_t *tmask,
+                                  sdc_loss_terms *terms, float *grad)
+{
+    sdc_ndc_loss_terms lt;
+    sdc_status st = sdc_ndc_loss_forward(&lt, offsets, target, tmask, d->ncells, S->threads);
+    if (st) return st;
+    memset(grad, 0, d->ncells * 3 * sizeof(float));
+    sdc_ndc_loss_backward(grad, 1.0, offsets, target, tmask, d->ncells, lt.count, S->threads);
+    terms->total = lt.loss;
+    terms->dist = terms->normal = NAN;
+    terms->band_nodes = lt.count;
+    return SDC_OK;
+}
+
+/* Step 6, self-supervised: verts (offsets on entry) become cell + offset, then the loss of
+ * input ig against target tg; grad = dL/doffsets, weighted by the gate (gw, may be NULL) and
+ * through the residual head (toff: its offsets, NULL without one). */
+static sdc_status loss_self(session *S, const sdc_grid *ig, const sdc_grid *tg,
+                            const sdc_dual *d, const double *gw, const float *toff, float *verts,
+                            sdc_loss_terms *terms, float *grad)
+{
+    const size_t n3 = d->ncells * 3;
+    for (size_t t = 0; t < n3; t++) verts[t] += (float)d->cells[t];
+    sdc_loss_options lo;
+    sdc__train_loss_options(S, &lo);
+    sdc_status st = S->loss(S->loss_ctx, ig, tg, d, verts, &lo, terms, grad);
+    if (st) return st;
+    if (gw)
+        for (size_t t = 0; t < n3; t++) grad[t] = (float)((double)grad[t] * gw[t / 3]);
+    if (toff) sdc_sdc_residual_backward(toff, grad, S->model.cfg.head_scale, d->ncells, grad);
+    return SDC_OK;
+}
+
 /* One training step on item `it`. *cells_out = active cells (0: nothing to learn, skipped). */
 sdc_status sdc__train_step(session *S, item *it, double lr, sdc_loss_terms *terms,
                            size_t *cells_out)
@@ -72,22 +134,9 @@ sdc_status sdc__train_step(session *S, item *it, double lr, sdc_loss_terms *term
         st = sdc_nn_surface_cells(&input, &sc, &nc);
         if (st) goto done;
         if (nc == 0) goto done;
-        size_t lo[3], hi[3], n[3] = { input.nx, input.ny, input.nz }, olo[3], ohi[3];
-        for (int a = 0; a < 3; a++) lo[a] = (size_t)-1, hi[a] = 0;
-        for (size_t c = 0; c < nc; c++)
-            for (int a = 0; a < 3; a++) {
-                if (sc[3 * c + a] < lo[a]) lo[a] = sc[3 * c + a];
-                if (sc[3 * c + a] > hi[a]) hi[a] = sc[3 * c + a];
-            }
+        size_t lo[3], hi[3], olo[3], ohi[3];
+        crop_window(S, &input, sc, nc, crop_u, lo, hi, olo, ohi);
         for (int a = 0; a < 3; a++) {
-            size_t ext = hi[a] - lo[a] + 1, C = (size_t)S->cfg.crop;
-            if (ext > C) {
-                lo[a] += (size_t)(((uint64_t)crop_u[a] * (ext - C + 1)) >> 32);
-                hi[a] = lo[a] + C - 1;
-            }
-            hi[a] += 1; /* cells lo..hi span nodes lo..hi+1 */
-            olo[a] = lo[a] >= (size_t)S->K ? lo[a] - (size_t)S->K : 0;
-            ohi[a] = hi[a] + (size_t)S->K <= n[a] - 1 ? hi[a] + (size_t)S->K : n[a] - 1;
             off[a] = lo[a] - olo[a];
             clo[a] = lo[a];
         }
@@ -139,25 +188,11 @@ sdc_status sdc__train_step(session *S, item *it, double lr, sdc_loss_terms *term
          * symmetry and crop; cells of the noisy connectivity without a clean target are out */
         size_t nt = sdc__train_gt_gather(gt, (int)code, clean_n, &d, clo, toff, tmask);
         if (nt == 0) goto done; /* nothing to learn: no Adam step */
-        sdc_ndc_loss_terms lt;
-        st = sdc_ndc_loss_forward(&lt, verts, toff, tmask, d.ncells, S->threads);
-        if (st) goto done;
-        memset(grad, 0, n3 * sizeof(float));
-        sdc_ndc_loss_backward(grad, 1.0, verts, toff, tmask, d.ncells, lt.count, S->threads);
-        terms->total = lt.loss;
-        terms->dist = terms->normal = NAN;
-        terms->band_nodes = lt.count;
+        if ((st = loss_supervised(S, &d, verts, toff, tmask, terms, grad))) goto done;
     } else {
-        for (size_t t = 0; t < n3; t++) verts[t] += (float)d.cells[t];
-        /* 6. loss against the clean target, backward, Adam */
-        sdc_loss_options lo_;
-        sdc__train_loss_options(S, &lo_);
-        st = S->loss(S->loss_ctx, ig, tg, &d, verts, &lo_, terms, grad);
-        if (st) goto done;
-        if (gw)
-            for (size_t t = 0; t < n3; t++) grad[t] = (float)((double)grad[t] * gw[t / 3]);
-        if (residual)
-            sdc_sdc_residual_backward(toff, grad, S->model.cfg.head_scale, d.ncells, grad);
+        /* 6. loss against the clean target, then backward and Adam below */
+        if ((st = loss_self(S, ig, tg, &d, gw, residual ? toff : NULL, verts, terms, grad)))
+            goto done;
     }
     sdc_nn_model_zero_grad(&S->model);
     st = sdc_nn_backward(&S->model, &plan, &ws, og, sdc_nn_grid_scale(og), grad, NULL,

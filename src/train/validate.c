@@ -101,7 +101,9 @@ static sdc_status val_sup_loss(session *S, item *it, const sdc_grid *g, const sd
     return st;
 }
 
-sdc_status sdc__train_validate(session *S, sdc_train_event *ev)
+/* The loss pass: the network's loss on every val item (clean input), the same loss for DC's
+ * vertices (computed once per run: the bar to beat) and, supervised, the masked MSE. */
+static sdc_status val_losses(session *S, sdc_train_event *ev)
 {
     double sum[3] = { 0, 0, 0 }, sdc[3] = { 0, 0, 0 }, sup = 0;
     size_t n = 0, ndc = 0, nsup = 0;
@@ -173,7 +175,14 @@ sdc_status sdc__train_validate(session *S, sdc_train_event *ev)
     ev->val_loss_dc.total = ndc ? sdc[0] / (double)ndc : NAN;
     ev->val_loss_dc.dist = ndc ? sdc[1] / (double)ndc : NAN;
     ev->val_loss_dc.normal = ndc ? sdc[2] / (double)ndc : NAN;
-    /* CD / NC of a few shapes against their GT mesh (or DC's mesh when there is none) */
+    return SDC_OK;
+}
+
+/* The metric pass: CD / NC of a few shapes against their GT mesh (or DC's mesh when there is
+ * none), beside DC's (computed once per run). */
+static sdc_status val_metrics(session *S, sdc_train_event *ev)
+{
+    sdc_status st = SDC_OK;
     double cd = 0, nc = 0, cdd = 0, ncd = 0;
     size_t m = 0, md = 0;
     for (size_t k = 0; k < S->nmetric; k++) {
@@ -243,4 +252,10 @@ sdc_status sdc__train_validate(session *S, sdc_train_event *ev)
     ev->val_cd_dc = md ? cdd / (double)md : NAN;
     ev->val_nc_dc = md ? ncd / (double)md : NAN;
     return SDC_OK;
+}
+
+sdc_status sdc__train_validate(session *S, sdc_train_event *ev)
+{
+    sdc_status st = val_losses(S, ev);
+    return st ? st : val_metrics(S, ev);
 }
