@@ -101,6 +101,148 @@ static void session_free(session *S)
     free(S->path_gt);
 }
 
+/* The run folder's file names; 0 when out of memory. */
+static int session_paths(session *S, const char *dir)
+{
+    S->path_ckpt = join(dir, "checkpoint.sdct");
+    S->path_model = join(dir, "model.sdcnn");
+    S->path_log = join(dir, "log.csv");
+    S->path_val = join(dir, "val.csv");
+    S->path_png = join(dir, "loss.png");
+    S->path_cfg = join(dir, "config.txt");
+    S->path_gt = join(dir, "gt_times.csv");
+    return S->path_ckpt && S->path_model && S->path_log && S->path_val && S->path_png &&
+           S->path_cfg && S->path_gt;
+}
+
+/* A fresh run's model for nc: the seed's initialisation, or the init hook's weights
+ * (fine-tuning, same architecture); a residual head starts at the classical vertex. */
+static sdc_status model_fresh(session *S, const sdc_nn_config *ncp, sdc_nn_head head)
+{
+    const sdc_train_config *cfg = &S->cfg;
+    const sdc_train_hooks *hooks = S->hooks;
+    sdc_diag *diag = S->diag;
+    const sdc_nn_config nc = *ncp;
+    sdc_status st;
+    if ((st = sdc_nn_model_init(&S->model, &nc)) || (st = sdc_nn_model_alloc_train(&S->model)))
+        return sdc__fail(diag, st, 0, -1, "cannot allocate the model");
+    sdc_nn_model_init_params(&S->model, cfg->seed);
+    if (hooks->init) {
+        /* fine-tuning: the given weights, same architecture */
+        const sdc_nn_model *im = hooks->init;
+        int same = im->params && im->nparams == S->model.nparams &&
+                   im->cfg.nlayers == nc.nlayers && im->cfg.head == nc.head &&
+                   im->cfg.head_scale == nc.head_scale;
+        for (int i = 0; same && i <= nc.nlayers; i++)
+            same = im->cfg.channels[i] == nc.channels[i];
+        if (!same) {
+            st = sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
+                           "the initial model's network differs from the configuration's "
+                           "(width %d, %s head, head_scale %g)", cfg->width,
+                           head == SDC_NN_HEAD_RESIDUAL ? "residual" : "sigmoid",
+                           cfg->head_scale);
+            return st;
+        }
+        memcpy(S->model.params, im->params, S->model.nparams * sizeof(float));
+    } else if (cfg->residual) {
+        /* the residual head starts at the classical vertex: x = 0 gives the base */
+        int L = nc.nlayers;
+        size_t a = S->model.w_off[L - 1], b = S->model.b_off[L - 1] + (size_t)nc.channels[L];
+        memset(S->model.params + a, 0, (b - a) * sizeof(float));
+    }
+    return SDC_OK;
+}
+
+/* The end of an epoch: validation (every val_every epochs), then the next epoch, the plot and
+ * a checkpoint. */
+static sdc_status end_of_epoch(session *S)
+{
+    const sdc_train_config *cfg = &S->cfg;
+    sdc_diag *diag = S->diag;
+    sdc_status st;
+    sdc_train_event ev;
+    if (cfg->val_every && (S->epoch + 1) % cfg->val_every == 0 && S->nval) {
+        memset(&ev, 0, sizeof ev);
+        st = sdc__train_validate(S, &ev);
+        if (st) {
+            sdc__fail(diag, st, 0, -1, "validation failed: %s", sdc_status_str(st));
+            return st;
+        }
+        ev.kind = SDC_TRAIN_EVENT_VALIDATION;
+        ev.step = S->step;
+        ev.epoch = S->epoch;
+        ev.seconds = S->seconds_before + (sdc__train_now() - S->t0);
+        sdc__train_log_val(S, &ev);
+        /* the plot's val points: the loss being trained */
+        double vl = cfg->supervised ? ev.val_loss_sup : ev.loss.total;
+        if (sdc__train_series_push(&S->va, (double)S->step, vl, ev.loss.dist,
+                                   ev.loss.normal)) {
+            st = sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
+            return st;
+        }
+        sdc__train_emit(S, &ev);
+    }
+    S->epoch++;
+    S->pos = 0;
+    if ((st = sdc__train_plot_write(S))) return st;
+    if ((st = sdc__train_checkpoint_write(S))) return st;
+    return SDC_OK;
+}
+
+/* One step of the loop: the item at the epoch's position, its learning rate, the step, its log
+ * row, plot point and event, and a checkpoint when one is due. */
+static sdc_status one_step(session *S, long long total)
+{
+    const sdc_train_config *cfg = &S->cfg;
+    sdc_diag *diag = S->diag;
+    sdc_status st;
+    sdc_train_event ev;
+    if (S->order_epoch != S->epoch) {
+        sdc__train_epoch_order(S, S->epoch);
+        S->order_epoch = S->epoch;
+    }
+    item *it = &S->train[S->order[S->pos]];
+    double lr = cfg->lr_cosine
+                    ? sdc_nn_lr_cosine(cfg->lr, cfg->lr_min, S->step, cfg->max_steps)
+                    : sdc_nn_lr_step((float)cfg->lr, S->epoch, cfg->lr_every,
+                                     (float)cfg->lr_factor);
+    sdc_loss_terms terms;
+    size_t cells = 0;
+    st = sdc__train_step(S, it, lr, &terms, &cells);
+    if (st) {
+        sdc__fail(diag, st, 0, -1, "step %lld (%s at %d^3): %s", S->step,
+                  S->man.shapes[it->shape].id, it->res, sdc_status_str(st));
+        return st;
+    }
+    S->step++;
+    S->pos++;
+    S->steps_this_run++;
+    double secs = S->seconds_before + (sdc__train_now() - S->t0);
+    sdc__train_log_step(S, lr, &terms, cells, secs);
+    if (cells && sdc__train_series_push(&S->tr, (double)S->step, terms.total, terms.dist,
+                                        terms.normal)) {
+        st = sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
+        return st;
+    }
+    memset(&ev, 0, sizeof ev);
+    ev.kind = SDC_TRAIN_EVENT_STEP;
+    ev.step = S->step;
+    ev.steps_total = total;
+    ev.epoch = S->epoch;
+    ev.items = S->ntrain;
+    ev.lr = lr;
+    ev.loss = terms;
+    ev.cells = cells;
+    ev.seconds = secs;
+    ev.steps_per_s = (double)S->steps_this_run / fmax(sdc__train_now() - S->t0, 1e-9);
+    sdc__train_emit(S, &ev);
+    if ((cfg->checkpoint_steps && S->step % cfg->checkpoint_steps == 0) ||
+        (cfg->checkpoint_seconds > 0 &&
+         sdc__train_now() - S->t_ckpt >= cfg->checkpoint_seconds))
+        if ((st = sdc__train_checkpoint_write(S))) return st;
+    return SDC_OK;
+}
+
 sdc_status sdc_train_run(const char *manifest_path, const char *dir,
                          const sdc_train_config *cfg, int resume, int threads,
                          const sdc_train_hooks *hooks, sdc_train_result *result,
@@ -123,15 +265,7 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
     S->order_epoch = -1;
     S->run_hash = sdc__train_run_hash(cfg);
     if (result) memset(result, 0, sizeof *result);
-    S->path_ckpt = join(dir, "checkpoint.sdct");
-    S->path_model = join(dir, "model.sdcnn");
-    S->path_log = join(dir, "log.csv");
-    S->path_val = join(dir, "val.csv");
-    S->path_png = join(dir, "loss.png");
-    S->path_cfg = join(dir, "config.txt");
-    S->path_gt = join(dir, "gt_times.csv");
-    if (!S->path_ckpt || !S->path_model || !S->path_log || !S->path_val || !S->path_png ||
-        !S->path_cfg || !S->path_gt) {
+    if (!session_paths(S, dir)) {
         st = sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
         goto fail;
     }
@@ -160,34 +294,7 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
         }
         if ((st = sdc__train_logs_resume(S, log_bytes, val_bytes))) goto fail;
     } else {
-        if ((st = sdc_nn_model_init(&S->model, &nc)) || (st = sdc_nn_model_alloc_train(&S->model))) {
-            sdc__fail(diag, st, 0, -1, "cannot allocate the model");
-            goto fail;
-        }
-        sdc_nn_model_init_params(&S->model, cfg->seed);
-        if (hooks->init) {
-            /* fine-tuning: the given weights, same architecture */
-            const sdc_nn_model *im = hooks->init;
-            int same = im->params && im->nparams == S->model.nparams &&
-                       im->cfg.nlayers == nc.nlayers && im->cfg.head == nc.head &&
-                       im->cfg.head_scale == nc.head_scale;
-            for (int i = 0; same && i <= nc.nlayers; i++)
-                same = im->cfg.channels[i] == nc.channels[i];
-            if (!same) {
-                st = sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
-                               "the initial model's network differs from the configuration's "
-                               "(width %d, %s head, head_scale %g)", cfg->width,
-                               head == SDC_NN_HEAD_RESIDUAL ? "residual" : "sigmoid",
-                               cfg->head_scale);
-                goto fail;
-            }
-            memcpy(S->model.params, im->params, S->model.nparams * sizeof(float));
-        } else if (cfg->residual) {
-            /* the residual head starts at the classical vertex: x = 0 gives the base */
-            int L = nc.nlayers;
-            size_t a = S->model.w_off[L - 1], b = S->model.b_off[L - 1] + (size_t)nc.channels[L];
-            memset(S->model.params + a, 0, (b - a) * sizeof(float));
-        }
+        if ((st = model_fresh(S, &nc, head))) goto fail;
         sdc__pcg32_seed(&S->rng, sdc__splitmix64(cfg->seed ^ 0x57e9ull), 0x5dc7);
         if ((st = sdc__train_logs_create(S, dir))) goto fail;
     }
@@ -216,79 +323,13 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
             break;
         }
         if (S->pos == S->ntrain) {
-            /* end of the epoch: validation, plot, then the next epoch */
-            if (cfg->val_every && (S->epoch + 1) % cfg->val_every == 0 && S->nval) {
-                memset(&ev, 0, sizeof ev);
-                st = sdc__train_validate(S, &ev);
-                if (st) {
-                    sdc__fail(diag, st, 0, -1, "validation failed: %s", sdc_status_str(st));
-                    goto fail;
-                }
-                ev.kind = SDC_TRAIN_EVENT_VALIDATION;
-                ev.step = S->step;
-                ev.epoch = S->epoch;
-                ev.seconds = S->seconds_before + (sdc__train_now() - S->t0);
-                sdc__train_log_val(S, &ev);
-                /* the plot's val points: the loss being trained */
-                double vl = cfg->supervised ? ev.val_loss_sup : ev.loss.total;
-                if (sdc__train_series_push(&S->va, (double)S->step, vl, ev.loss.dist,
-                                           ev.loss.normal)) {
-                    st = sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
-                    goto fail;
-                }
-                sdc__train_emit(S, &ev);
-            }
-            S->epoch++;
-            S->pos = 0;
-            if ((st = sdc__train_plot_write(S))) goto fail;
-            if ((st = sdc__train_checkpoint_write(S))) goto fail;
+            if ((st = end_of_epoch(S))) goto fail;
             continue;
         }
         int stop = hooks->stop ? hooks->stop(hooks->ctx, S->step) : SDC_TRAIN_CONTINUE;
         if (stop == SDC_TRAIN_ABORT) goto aborted;
         if (stop == SDC_TRAIN_STOP) break;
-        if (S->order_epoch != S->epoch) {
-            sdc__train_epoch_order(S, S->epoch);
-            S->order_epoch = S->epoch;
-        }
-        item *it = &S->train[S->order[S->pos]];
-        double lr = cfg->lr_cosine
-                        ? sdc_nn_lr_cosine(cfg->lr, cfg->lr_min, S->step, cfg->max_steps)
-                        : sdc_nn_lr_step((float)cfg->lr, S->epoch, cfg->lr_every, (float)cfg->lr_factor);
-        sdc_loss_terms terms;
-        size_t cells = 0;
-        st = sdc__train_step(S, it, lr, &terms, &cells);
-        if (st) {
-            sdc__fail(diag, st, 0, -1, "step %lld (%s at %d^3): %s", S->step,
-                      S->man.shapes[it->shape].id, it->res, sdc_status_str(st));
-            goto fail;
-        }
-        S->step++;
-        S->pos++;
-        S->steps_this_run++;
-        double secs = S->seconds_before + (sdc__train_now() - S->t0);
-        sdc__train_log_step(S, lr, &terms, cells, secs);
-        if (cells && sdc__train_series_push(&S->tr, (double)S->step, terms.total, terms.dist,
-                                            terms.normal)) {
-            st = sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
-            goto fail;
-        }
-        memset(&ev, 0, sizeof ev);
-        ev.kind = SDC_TRAIN_EVENT_STEP;
-        ev.step = S->step;
-        ev.steps_total = total;
-        ev.epoch = S->epoch;
-        ev.items = S->ntrain;
-        ev.lr = lr;
-        ev.loss = terms;
-        ev.cells = cells;
-        ev.seconds = secs;
-        ev.steps_per_s = (double)S->steps_this_run / fmax(sdc__train_now() - S->t0, 1e-9);
-        sdc__train_emit(S, &ev);
-        if ((cfg->checkpoint_steps && S->step % cfg->checkpoint_steps == 0) ||
-            (cfg->checkpoint_seconds > 0 &&
-             sdc__train_now() - S->t_ckpt >= cfg->checkpoint_seconds))
-            if ((st = sdc__train_checkpoint_write(S))) goto fail;
+        if ((st = one_step(S, total))) goto fail;
     }
     if ((st = sdc__train_plot_write(S)) || (st = sdc__train_checkpoint_write(S))) goto fail;
     if (result) {
