@@ -43,6 +43,9 @@ typedef struct sdc_grid {
     float *values;       /* nx*ny*nz values, x slowest; owned by the grid */
 } sdc_grid;
 
+/* A zeroed sdc_grid is a valid empty grid; functions that fill one follow the output-struct
+ * rule of sdc/status.h. */
+
 /* Allocates a grid of nx*ny*nz zero values with the default geometry ([-0.5,0.5]^3).
  * On failure *g is zeroed. Free with sdc_grid_free. */
 sdc_status sdc_grid_init(sdc_grid *g, size_t nx, size_t ny, size_t nz);

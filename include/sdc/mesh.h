@@ -37,7 +37,8 @@ typedef struct sdc_mesh {
     size_t cap_v, cap_t; /* allocated capacity (vertices, triangles) */
 } sdc_mesh;
 
-/* Zero-initialising an sdc_mesh gives a valid empty mesh. */
+/* Zero-initialising an sdc_mesh gives a valid empty mesh. Functions that fill one follow the
+ * output-struct rule of sdc/status.h. */
 void sdc_mesh_free(sdc_mesh *m);
 /* Ensures capacity for at least nv vertices and nt triangles (keeps contents). */
 sdc_status sdc_mesh_reserve(sdc_mesh *m, size_t nv, size_t nt);

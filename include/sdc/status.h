@@ -2,7 +2,21 @@
  *
  * Every fallible sdc function returns an sdc_status. SDC_OK is 0, so `if (st) goto fail;` works.
  * The library never exits, never prints and never reads the environment: callers decide what to
- * tell the user, using sdc_status_str() and, for parsers, the sdc_diag filled on failure. */
+ * tell the user, using sdc_status_str() and, for parsers, the sdc_diag filled on failure.
+ *
+ * Output structs (the one rule for every struct that owns memory and is filled by a function:
+ * sdc_mesh, sdc_grid, sdc_dual, sdc_dual_manifold, sdc_bvh, sdc_kdtree, sdc_field,
+ * sdc_nn_model, sdc_nn_plan, sdc_nn_ws, sdc_sdc_frame, sdc_train_manifest):
+ *   - on entry it is valid (from an earlier call) or zeroed: a zeroed struct is a valid empty
+ *     one, and its _free function is safe on it;
+ *   - its storage is reused when large enough, or freed and replaced: nothing leaks;
+ *   - on failure it is left empty (zeroed, owning nothing), never half filled.
+ * One exception, kept for the callers written against it: the functions that create a struct
+ * from nothing (the _init, _build and _read functions: sdc_grid_init, sdc_grid_read*,
+ * sdc_mesh_read*, sdc_dual_build, sdc_bvh_build*, sdc_kdtree_build, sdc_nn_plan_build, ...)
+ * say "previous contents are not freed" or "initialised here": they also accept an
+ * uninitialised struct and zero it on entry, so pass them an empty one (anything it owned
+ * would leak). Each function's comment says which it does. */
 #ifndef SDC_STATUS_H
 #define SDC_STATUS_H
 
