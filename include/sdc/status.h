@@ -14,9 +14,9 @@
  * One exception, kept for the callers written against it: the functions that create a struct
  * from nothing (the _init, _build and _read functions: sdc_grid_init, sdc_grid_read*,
  * sdc_mesh_read*, sdc_dual_build, sdc_bvh_build*, sdc_kdtree_build, sdc_nn_plan_build, ...)
- * say "previous contents are not freed" or "initialised here": they also accept an
- * uninitialised struct and zero it on entry, so pass them an empty one (anything it owned
- * would leak). Each function's comment says which it does. */
+ * zero it on entry without freeing it, so they also accept an uninitialised struct: pass them
+ * an empty one (anything it owned would leak). The rest (the meshers, sdc_dual_to_mesh,
+ * sdc_train_augment, ...) follow the rule as it stands. */
 #ifndef SDC_STATUS_H
 #define SDC_STATUS_H
 
