@@ -107,16 +107,10 @@ static void shuffle(uint32_t *perm, size_t N, sdc__pcg32 *r)
     }
 }
 
-sdc_status sdc_field_fit(sdc_field *f, const sdc_mesh *m, const sdc_sdf_transform *xf,
-                         const sdc_sdf_domain *dom, const sdc_field_options *opt,
-                         sdc_field_stats *stats, sdc_diag *diag)
+/* The options' and domain's contract; *ns = the near-surface sigmas in use. */
+static sdc_status check_options(const sdc_field_options *o, const sdc_sdf_domain *dom,
+                                int *ns_out, sdc_diag *diag)
 {
-    if (!f) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no field");
-    memset(f, 0, sizeof *f);
-    if (!m || !dom || !opt) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no mesh, domain or options");
-    if (m->nt == 0 || !m->tris || !m->verts)
-        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the mesh has no triangles");
-    const sdc_field_options *o = opt;
     if (sdc_field_config_check(&o->cfg))
         return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
                          "bad field architecture (bands 0..%d, width 1..%d, depth 1..%d)",
@@ -134,9 +128,76 @@ sdc_status sdc_field_fit(sdc_field *f, const sdc_mesh *m, const sdc_sdf_transfor
     }
     if (ns == 0 && o->uniform < 1)
         return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no near-surface sigma, but uniform < 1");
+    *ns_out = ns;
     for (int a = 0; a < 3; a++)
         if (!isfinite(dom->lo[a]) || !isfinite(dom->hi[a]) || !(dom->hi[a] > dom->lo[a]))
             return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the box of axis %d is empty or not finite", a);
+    return SDC_OK;
+}
+
+/* One step's gradient: the batch (idx, B samples of the pool) in nch fixed chunks of CH, each
+ * on one thread with its workspace; part[c] = chunk c's parameter gradient of the batch mean,
+ * closs[c] = its loss terms (chunk mean * n). The caller adds them in chunk order, so the
+ * result does not depend on the thread count. bt and dpred are [B] scratch. */
+static void batch_gradient(sdc_field *f, sdc__field_ws *ws, const float *enc,
+                           const float *target, const uint32_t *idx, size_t B, size_t nch,
+                           float clamp, int threads, float *bt, float *dpred, float *part,
+                           double *closs)
+{
+    const int E = f->dims[0];
+    const size_t P = f->nparams;
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
+    for (long long c = 0; c < (long long)nch; c++) {
+        size_t s0 = (size_t)c * CH, n = B - s0 < CH ? B - s0 : CH;
+        sdc__field_ws *w = &ws[c];
+        float *ct = bt + s0, *cd = dpred + s0, *cg = part + (size_t)c * P;
+        for (size_t s = 0; s < n; s++) {
+            size_t q = idx[s0 + s];
+            memcpy(w->enc + s * (size_t)E, enc + q * (size_t)E, (size_t)E * sizeof(float));
+            ct[s] = target[q];
+        }
+        sdc__field_forward(f, w, n, 1);
+        const float *pred = w->act[f->nlayers - 1];
+        /* chunk mean * n / B: the chunks' terms of the batch mean */
+        closs[c] = sdc_field_loss_forward(pred, ct, n, clamp) * (double)n;
+        memset(cd, 0, n * sizeof *cd);
+        sdc_field_loss_backward(cd, pred, ct, n, clamp, (float)n / (float)B);
+        memset(cg, 0, P * sizeof *cg);
+        sdc__field_backward(f, w, cd, cg, n, 1);
+    }
+}
+
+/* The field's Adam step t (0-based) over its P parameters, the textbook arithmetic in float:
+ * bias corrections 1 - b^(t+1) by powf, p -= lr * (m / bc1) / (sqrt(v / bc2) + eps). It is not
+ * core/adam.h's step (torch's arithmetic, corrections in double): the two round differently,
+ * and the field's fits, tests and results are this one's. */
+static void field_adam(float *p, const float *grads, float *am, float *av, size_t P, int t,
+                       float lr)
+{
+    const float b1 = 0.9f, b2 = 0.999f, eps = 1e-8f;
+    float bc1 = 1.0f - powf(b1, (float)(t + 1)), bc2 = 1.0f - powf(b2, (float)(t + 1));
+    for (size_t k = 0; k < P; k++) {
+        float g = grads[k];
+        am[k] = b1 * am[k] + (1.0f - b1) * g;
+        av[k] = b2 * av[k] + (1.0f - b2) * g * g;
+        float mh = am[k] / bc1, vh = av[k] / bc2;
+        p[k] -= lr * mh / (sqrtf(vh) + eps);
+    }
+}
+
+sdc_status sdc_field_fit(sdc_field *f, const sdc_mesh *m, const sdc_sdf_transform *xf,
+                         const sdc_sdf_domain *dom, const sdc_field_options *opt,
+                         sdc_field_stats *stats, sdc_diag *diag)
+{
+    if (!f) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no field");
+    memset(f, 0, sizeof *f);
+    if (!m || !dom || !opt) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no mesh, domain or options");
+    if (m->nt == 0 || !m->tris || !m->verts)
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the mesh has no triangles");
+    const sdc_field_options *o = opt;
+    int ns = 0;
+    sdc_status st = check_options(o, dom, &ns, diag);
+    if (st) return st;
     sdc_sdf_transform id = { 1, { 0, 0, 0 } };
     if (!xf) xf = &id;
     if (!isfinite(xf->scale) || !(xf->scale > 0))
@@ -149,7 +210,6 @@ sdc_status sdc_field_fit(sdc_field *f, const sdc_mesh *m, const sdc_sdf_transfor
     const size_t B = (size_t)o->batch < N ? (size_t)o->batch : N;
     const int steps = (o->stop_at > 0 && o->stop_at < o->iters) ? o->stop_at : o->iters;
 
-    sdc_status st;
     float *pos = NULL, *enc = NULL, *target = NULL, *bt = NULL, *dpred = NULL;
     float *grads = NULL, *part = NULL, *am = NULL, *av = NULL;
     double *closs = NULL;
@@ -216,7 +276,6 @@ sdc_status sdc_field_fit(sdc_field *f, const sdc_mesh *m, const sdc_sdf_transfor
     sdc__pcg32_seed(&rs, o->seed, 3);
     shuffle(perm, N, &rs);
     size_t cursor = 0;
-    const float b1 = 0.9f, b2 = 0.999f, eps = 1e-8f;
     const int every = o->report_every > 0 ? o->report_every : 100;
     double rep_sum = 0, first_sum = 0, last_sum = 0;
     double *last = malloc(WINDOW * sizeof *last);
@@ -233,25 +292,8 @@ sdc_status sdc_field_fit(sdc_field *f, const sdc_mesh *m, const sdc_sdf_transfor
         }
         const uint32_t *idx = perm + cursor;
         cursor += B;
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
-        for (long long c = 0; c < (long long)nch; c++) {
-            size_t s0 = (size_t)c * CH, n = B - s0 < CH ? B - s0 : CH;
-            sdc__field_ws *w = &ws[c];
-            float *ct = bt + s0, *cd = dpred + s0, *cg = part + (size_t)c * P;
-            for (size_t s = 0; s < n; s++) {
-                size_t q = idx[s0 + s];
-                memcpy(w->enc + s * (size_t)E, enc + q * (size_t)E, (size_t)E * sizeof(float));
-                ct[s] = target[q];
-            }
-            sdc__field_forward(f, w, n, 1);
-            const float *pred = w->act[f->nlayers - 1];
-            /* chunk mean * n / B: the chunks' terms of the batch mean */
-            closs[c] = sdc_field_loss_forward(pred, ct, n, o->clamp) * (double)n;
-            memset(cd, 0, n * sizeof *cd);
-            sdc_field_loss_backward(cd, pred, ct, n, o->clamp, (float)n / (float)B);
-            memset(cg, 0, P * sizeof *cg);
-            sdc__field_backward(f, w, cd, cg, n, 1);
-        }
+        batch_gradient(f, ws, enc, target, idx, B, nch, o->clamp, threads, bt, dpred, part,
+                       closs);
         double loss = 0;
         for (size_t c = 0; c < nch; c++) loss += closs[c];
         loss /= (double)B;
@@ -268,15 +310,7 @@ sdc_status sdc_field_fit(sdc_field *f, const sdc_mesh *m, const sdc_sdf_transfor
         /* cosine schedule from lr to lr / 20 over iters (not over the early-stopped steps) */
         double c = 0.5 * (1.0 + cos(3.14159265358979323846 * (double)t / (double)o->iters));
         lr = (float)(o->lr * (0.05 + 0.95 * c));
-        float bc1 = 1.0f - powf(b1, (float)(t + 1)), bc2 = 1.0f - powf(b2, (float)(t + 1));
-        float *p = f->params;
-        for (size_t k = 0; k < P; k++) {
-            float g = grads[k];
-            am[k] = b1 * am[k] + (1.0f - b1) * g;
-            av[k] = b2 * av[k] + (1.0f - b2) * g * g;
-            float mh = am[k] / bc1, vh = av[k] / bc2;
-            p[k] -= lr * mh / (sqrtf(vh) + eps);
-        }
+        field_adam(f->params, grads, am, av, P, t, lr);
         if (t < WINDOW) first_sum += loss;
         last[t % WINDOW] = loss;
         rep_sum += loss;
