@@ -154,106 +154,118 @@ static void orientation_warning(const char *in, const sdc_grid *g, double level)
                 100.0 * (double)o.boundary_inside / (double)o.boundary, level);
 }
 
-int cmd_mesh(int argc, char **argv)
+/* The command line; is_* are the method's flags (sdc includes ndc, dc includes dmc). */
+typedef struct mesh_args {
+    const char *in, *out, *method, *model_path;
+    double level, lo[3], hi[3];
+    int clamp, have_bounds, quiet, weld, have_spacing, have_origin;
+    double spacing[3], origin[3];
+    long threads, refine;
+    double refine_lr, gate_lo, gate_hi;
+    int gate_set, no_si, inside_positive, to_source, density, refine_noisy, manifold;
+    int is_dmc, is_dc, is_ndc, is_sdc;
+} mesh_args;
+
+/* Parses and checks the options. Returns -1 to go on, else the exit status (0 after --help,
+ * 2 a usage error, already reported). */
+static int parse_mesh_args(int argc, char **argv, mesh_args *A)
 {
-    const char *in = NULL, *out = NULL, *method = "sdc", *model_path = NULL;
-    double level = 0.0, lo[3], hi[3];
-    int clamp = 0, have_bounds = 0, quiet = 0, weld = 1, have_spacing = 0, have_origin = 0;
-    double spacing[3] = { 1.0, 1.0, 1.0 }, origin[3] = { 0.0, 0.0, 0.0 };
-    long threads = cli_default_threads();
-    long refine = 0;
-    double refine_lr = 0.0;
-    double gate_lo = SDC_SDC_GATE_LO, gate_hi = SDC_SDC_GATE_HI;
-    int gate_set = 0, no_si = 0, inside_positive = 0, to_source = 0, density = 0;
-    int refine_noisy = 0, manifold = 0;
+    memset(A, 0, sizeof *A);
+    A->method = "sdc";
+    A->weld = 1;
+    for (int a = 0; a < 3; a++) A->spacing[a] = 1.0, A->origin[a] = 0.0;
+    A->threads = cli_default_threads();
+    A->gate_lo = SDC_SDC_GATE_LO;
+    A->gate_hi = SDC_SDC_GATE_HI;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (cli_is_help(a)) {
             mesh_usage(stdout);
             return 0;
         } else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) {
-            if (cli_output("mesh", argc, argv, &i, &out)) return 2;
+            if (cli_output("mesh", argc, argv, &i, &A->out)) return 2;
         } else if (strcmp(a, "--method") == 0) {
             if (++i >= argc) { cli_error("--method needs sdc, ndc, mc or dc"); return 2; }
-            method = argv[i];
+            A->method = argv[i];
         } else if (strcmp(a, "--model") == 0) {
             if (++i >= argc) { cli_error("--model needs a file name"); return 2; }
-            model_path = argv[i];
+            A->model_path = argv[i];
         } else if (strcmp(a, "--level") == 0) {
-            if (++i >= argc || cli_parse_double(argv[i], &level)) {
+            if (++i >= argc || cli_parse_double(argv[i], &A->level)) {
                 cli_error("--level needs a finite decimal number (such as 0.25 or -1e-3)");
                 return 2;
             }
         } else if (strcmp(a, "--inside") == 0) {
-            if (++i < argc && strcmp(argv[i], "positive") == 0) inside_positive = 1;
-            else if (i < argc && strcmp(argv[i], "negative") == 0) inside_positive = 0;
+            if (++i < argc && strcmp(argv[i], "positive") == 0) A->inside_positive = 1;
+            else if (i < argc && strcmp(argv[i], "negative") == 0) A->inside_positive = 0;
             else {
                 cli_error("--inside needs 'negative' (an SDF: value < level is inside) or "
                           "'positive' (a positive-inside SDF, an occupancy or density grid)");
                 return 2;
             }
         } else if (strcmp(a, "--field") == 0) {
-            if (++i < argc && strcmp(argv[i], "density") == 0) density = 1;
-            else if (i < argc && strcmp(argv[i], "sdf") == 0) density = 0;
+            if (++i < argc && strcmp(argv[i], "density") == 0) A->density = 1;
+            else if (i < argc && strcmp(argv[i], "sdf") == 0) A->density = 0;
             else {
                 cli_error("--field needs 'sdf' (a signed distance, the default) or 'density' "
                           "(any smooth monotone field: meshed from (v - level) / |grad v|)");
                 return 2;
             }
         } else if (strcmp(a, "--to-source") == 0) {
-            to_source = 1;
+            A->to_source = 1;
         } else if (strcmp(a, "--clamp") == 0) {
-            clamp = 1;
+            A->clamp = 1;
         } else if (strcmp(a, "--refine") == 0) {
-            refine = SDC_REFINE_DEFAULT_ITERS;
+            A->refine = SDC_REFINE_DEFAULT_ITERS;
             if (i + 1 < argc && argv[i + 1][0] >= '0' && argv[i + 1][0] <= '9') {
-                if (cli_parse_long(argv[++i], 0, 100000, &refine)) {
+                if (cli_parse_long(argv[++i], 0, 100000, &A->refine)) {
                     cli_error("--refine takes an optional step count in 0..100000");
                     return 2;
                 }
             }
         } else if (strcmp(a, "--refine-noisy") == 0) {
-            refine_noisy = 1;
+            A->refine_noisy = 1;
         } else if (strcmp(a, "--refine-lr") == 0) {
-            if (++i >= argc || cli_parse_double(argv[i], &refine_lr) || !(refine_lr > 0.0) ||
-                refine_lr > 1.0) {
+            if (++i >= argc || cli_parse_double(argv[i], &A->refine_lr) || !(A->refine_lr > 0.0) ||
+                A->refine_lr > 1.0) {
                 cli_error("--refine-lr needs a rate in (0, 1] cells per step");
                 return 2;
             }
         } else if (strcmp(a, "--gate") == 0) {
-            gate_set = 1;
+            A->gate_set = 1;
             char *colon = ++i < argc ? strchr(argv[i], ':') : NULL;
             if (i < argc && strcmp(argv[i], "off") == 0) {
-                gate_lo = gate_hi = 0.0;
+                A->gate_lo = A->gate_hi = 0.0;
             } else if (!colon) {
                 cli_error("--gate needs LO:HI in degrees (0 <= LO < HI <= 180) or 'off'");
                 return 2;
             } else {
                 *colon = '\0';
-                int bad = cli_parse_double(argv[i], &gate_lo) ||
-                          cli_parse_double(colon + 1, &gate_hi);
+                int bad = cli_parse_double(argv[i], &A->gate_lo) ||
+                          cli_parse_double(colon + 1, &A->gate_hi);
                 *colon = ':';
-                if (bad || !(gate_lo >= 0.0) || !(gate_hi > gate_lo) || gate_hi > 180.0) {
+                if (bad || !(A->gate_lo >= 0.0) || !(A->gate_hi > A->gate_lo) ||
+                    A->gate_hi > 180.0) {
                     cli_error("--gate needs LO:HI in degrees (0 <= LO < HI <= 180) or 'off'");
                     return 2;
                 }
             }
         } else if (strcmp(a, "--no-self-intersections") == 0 || strcmp(a, "--no-si") == 0) {
-            no_si = 1;
+            A->no_si = 1;
         } else if (strcmp(a, "--manifold") == 0) {
-            manifold = 1;
+            A->manifold = 1;
         } else if (strcmp(a, "--no-weld") == 0) {
-            weld = 0;
+            A->weld = 0;
         } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
-            quiet = 1;
+            A->quiet = 1;
         } else if (strcmp(a, "--threads") == 0) {
-            if (++i >= argc || cli_parse_long(argv[i], 1, 1024, &threads)) {
+            if (++i >= argc || cli_parse_long(argv[i], 1, 1024, &A->threads)) {
                 cli_error("--threads needs an integer in 1..1024");
                 return 2;
             }
         } else if (strcmp(a, "--spacing") == 0 || strcmp(a, "--origin") == 0) {
             int sp = a[2] == 's';
-            double *v = sp ? spacing : origin;
+            double *v = sp ? A->spacing : A->origin;
             if (i + 3 >= argc) {
                 cli_error("%s needs three numbers (x y z)", a);
                 return 2;
@@ -266,238 +278,289 @@ int cmd_mesh(int argc, char **argv)
                 }
             }
             i += 3;
-            if (sp) have_spacing = 1;
-            else have_origin = 1;
+            if (sp) A->have_spacing = 1;
+            else A->have_origin = 1;
         } else if (strcmp(a, "--bounds") == 0) {
-            if (cli_parse_bounds(argv, argc, i, lo, hi)) return 2;
-            have_bounds = 1;
+            if (cli_parse_bounds(argv, argc, i, A->lo, A->hi)) return 2;
+            A->have_bounds = 1;
             i += 6;
         } else if (a[0] == '-' && a[1]) {
             cli_error("mesh: unknown option '%s' (see 'sdc mesh --help')", a);
             return 2;
-        } else if (!in) {
-            in = a;
+        } else if (!A->in) {
+            A->in = a;
         } else {
-            cli_error("mesh: more than one input ('%s' and '%s')", in, a);
+            cli_error("mesh: more than one input ('%s' and '%s')", A->in, a);
             return 2;
         }
     }
-    if (!in || !out) {
-        cli_error("mesh: %s", !in ? "no input grid given" : "no output given (-o OUT)");
+    if (!A->in || !A->out) {
+        cli_error("mesh: %s", !A->in ? "no input grid given" : "no output given (-o OUT)");
         mesh_usage(stderr);
         return 2;
     }
-    int is_dmc = strcmp(method, "dmc") == 0;
-    int is_dc = strcmp(method, "dc") == 0 || is_dmc, is_ndc = strcmp(method, "ndc") == 0;
-    int is_sdc = strcmp(method, "sdc") == 0 || is_ndc;
-    if (!is_dc && !is_sdc && strcmp(method, "mc") != 0) {
-        cli_error("mesh: unknown method '%s' (use sdc, ndc, mc, dc or dmc)", method);
+    A->is_dmc = strcmp(A->method, "dmc") == 0;
+    A->is_dc = strcmp(A->method, "dc") == 0 || A->is_dmc;
+    A->is_ndc = strcmp(A->method, "ndc") == 0;
+    A->is_sdc = strcmp(A->method, "sdc") == 0 || A->is_ndc;
+    if (!A->is_dc && !A->is_sdc && strcmp(A->method, "mc") != 0) {
+        cli_error("mesh: unknown method '%s' (use sdc, ndc, mc, dc or dmc)", A->method);
         return 2;
     }
-    if (is_dmc && clamp) {
+    if (A->is_dmc && A->clamp) {
         cli_error("mesh: --clamp applies to --method dc only (dmc's mass points are inside)");
         return 2;
     }
-    if (is_dmc) manifold = 1; /* DMC is the manifold connectivity with mass points */
-    if (model_path && !is_sdc) {
+    if (A->is_dmc) A->manifold = 1; /* DMC is the manifold connectivity with mass points */
+    if (A->model_path && !A->is_sdc) {
         cli_error("mesh: --model applies to --method sdc or ndc only");
         return 2;
     }
-    if (!weld && (is_dc || is_sdc)) {
+    if (!A->weld && (A->is_dc || A->is_sdc)) {
         cli_error("mesh: --no-weld applies to --method mc only");
         return 2;
     }
-    if (refine && !is_sdc) {
+    if (A->refine && !A->is_sdc) {
         cli_error("mesh: --refine applies to --method sdc or ndc only");
         return 2;
     }
-    if (no_si && !is_dc && !is_sdc) {
+    if (A->no_si && !A->is_dc && !A->is_sdc) {
         cli_error("mesh: --no-self-intersections applies to the dual methods (sdc, ndc, dc) only");
         return 2;
     }
-    if (manifold && !is_dc && !is_sdc) {
+    if (A->manifold && !A->is_dc && !A->is_sdc) {
         cli_error("mesh: --manifold applies to the dual methods (sdc, ndc, dc) only");
         return 2;
     }
-    if (clamp && !is_dc) {
+    if (A->clamp && !A->is_dc) {
         cli_error("mesh: --clamp applies to --method dc only");
         return 2;
     }
-    if (sdc_mesh_format_from_path(out) == SDC_MESH_FORMAT_UNKNOWN) {
-        cli_error("mesh: cannot tell the output format of '%s' (use .obj, .ply, .stl or .off)", out);
+    if (sdc_mesh_format_from_path(A->out) == SDC_MESH_FORMAT_UNKNOWN) {
+        cli_error("mesh: cannot tell the output format of '%s' (use .obj, .ply, .stl or .off)",
+                  A->out);
         return 2;
     }
-    if (have_bounds && (have_spacing || have_origin)) {
+    if (A->have_bounds && (A->have_spacing || A->have_origin)) {
         cli_error("mesh: --bounds and --spacing/--origin both set the geometry: give one");
         return 2;
     }
-    sdc_grid g;
-    if (cli_read_grid(in, &g, have_bounds ? lo : NULL, have_bounds ? hi : NULL, NULL)) return 1;
-    if (have_spacing || have_origin) {
+    return -1;
+}
+
+/* Reads the grid and puts it in the meshers' terms: --spacing/--origin, --inside positive
+ * (negated), --field density (the distance estimate, level 0); the sidecar's transform for
+ * --to-source; the orientation warning. 0, or 1 (reported; *g freed). */
+static int load_grid(mesh_args *A, sdc_grid *g, sdc_sdf_transform *src_xf)
+{
+    const char *in = A->in;
+    if (cli_read_grid(in, g, A->have_bounds ? A->lo : NULL, A->have_bounds ? A->hi : NULL, NULL))
+        return 1;
+    if (A->have_spacing || A->have_origin) {
         /* scikit-image's convention: node (i,j,k) at origin + spacing * (i,j,k); a missing
          * one of the two defaults to (1,1,1) / (0,0,0), as skimage.measure.marching_cubes. */
         sdc_diag gd = { { 0 }, 0, -1 };
-        for (int a = 0; a < 3; a++) g.spacing[a] = spacing[a], g.origin[a] = origin[a];
-        g.has_geometry = 1;
-        if (sdc_grid_check_geometry(&g, &gd) != SDC_OK) {
+        for (int a = 0; a < 3; a++) g->spacing[a] = A->spacing[a], g->origin[a] = A->origin[a];
+        g->has_geometry = 1;
+        if (sdc_grid_check_geometry(g, &gd) != SDC_OK) {
             cli_error("%s: unusable --spacing/--origin for this %zu x %zu x %zu grid: %s", in,
-                      g.nx, g.ny, g.nz, gd.msg);
-            sdc_grid_free(&g);
+                      g->nx, g->ny, g->nz, gd.msg);
+            sdc_grid_free(g);
             return 1;
         }
     }
-    if (inside_positive) {
+    if (A->inside_positive) {
         /* value > level is inside: mesh -value at -level, the same surface with the meshers'
          * convention (and outward normals); the learned methods see the negated distances. */
-        size_t nn = g.nx * g.ny * g.nz;
-        for (size_t k = 0; k < nn; k++) g.values[k] = -g.values[k];
-        level = -level;
+        size_t nn = g->nx * g->ny * g->nz;
+        for (size_t k = 0; k < nn; k++) g->values[k] = -g->values[k];
+        A->level = -A->level;
     }
-    if (density) {
+    if (A->density) {
         /* (v - level) / |grad v|: a distance near the surface, meshed at level 0 */
         sdc_grid dg;
-        sdc_status ds = sdc_grid_distance_estimate(&g, level, (int)threads, &dg);
+        sdc_status ds = sdc_grid_distance_estimate(g, A->level, (int)A->threads, &dg);
         if (ds) {
             cli_error("%s: --field density: %s", in, sdc_status_str(ds));
-            sdc_grid_free(&g);
+            sdc_grid_free(g);
             return 1;
         }
-        sdc_grid_free(&g);
-        g = dg;
-        level = 0.0;
+        sdc_grid_free(g);
+        *g = dg;
+        A->level = 0.0;
     }
-    sdc_sdf_transform src_xf = { 1.0, { 0.0, 0.0, 0.0 } };
-    if (to_source && cli_read_sidecar_transform(in, &src_xf)) {
-        sdc_grid_free(&g);
+    if (A->to_source && cli_read_sidecar_transform(in, src_xf)) {
+        sdc_grid_free(g);
         return 1;
     }
-    if (!quiet && !inside_positive) orientation_warning(in, &g, level);
-    sdc_nn_model model = { 0 };
-    const char *builtin = is_ndc ? "ndc-default" : "sdc-default";
-    if (refine && is_sdc) {
-        /* Refinement takes the grid as the truth: on a noisy grid it fits the noise (on 1/3-cell
-         * noise it raised SDC's CD from 4.90 to 6.44, docs/refine.md), so it is skipped there
-         * unless asked for by --refine-noisy. */
-        sdc_grid_noise ne;
-        double sigma = -1.0;
-        if (!refine_noisy && sdc_grid_noise_estimate(&g, level, (int)threads, &ne) == SDC_OK &&
-            ne.samples)
-            sigma = ne.sigma;
-        if (sigma >= SDC_REFINE_NOISY_SIGMA) {
-            if (!quiet)
-                fprintf(stderr, "sdc: warning: %s: the grid looks noisy (noise estimate %.3f cell "
-                                ">= %.2f): refinement would fit the noise; not refining "
-                                "(--refine-noisy refines anyway)\n", in, sigma, SDC_REFINE_NOISY_SIGMA);
-            refine = 0;
-        }
+    if (!A->quiet && !A->inside_positive) orientation_warning(in, g, A->level);
+    return 0;
+}
+
+/* Refinement takes the grid as the truth: on a noisy grid it fits the noise (on 1/3-cell noise
+ * it raised SDC's CD from 4.90 to 6.44, docs/refine.md), so it is skipped there (A->refine = 0)
+ * unless asked for by --refine-noisy. */
+static void skip_noisy_refine(mesh_args *A, const sdc_grid *g)
+{
+    sdc_grid_noise ne;
+    double sigma = -1.0;
+    if (!A->refine_noisy && sdc_grid_noise_estimate(g, A->level, (int)A->threads, &ne) == SDC_OK &&
+        ne.samples)
+        sigma = ne.sigma;
+    if (sigma >= SDC_REFINE_NOISY_SIGMA) {
+        if (!A->quiet)
+            fprintf(stderr, "sdc: warning: %s: the grid looks noisy (noise estimate %.3f cell "
+                            ">= %.2f): refinement would fit the noise; not refining "
+                            "(--refine-noisy refines anyway)\n",
+                    A->in, sigma, SDC_REFINE_NOISY_SIGMA);
+        A->refine = 0;
     }
-    if (is_sdc) {
+}
+
+/* The learned methods' model (--model, or the built-in one of the method), and the gate's
+ * range for it. Returns -1 to go on, else the exit status (reported; the model freed). */
+static int load_model(mesh_args *A, sdc_nn_model *model)
+{
+    const char *builtin = A->is_ndc ? "ndc-default" : "sdc-default";
+    if (A->is_sdc) {
         sdc_diag md = { { 0 }, 0, -1 };
-        sdc_status ms = model_path ? sdc_nn_model_read(&model, model_path, &md)
-                                   : sdc_nn_model_builtin(&model, builtin, &md);
+        sdc_status ms = A->model_path ? sdc_nn_model_read(model, A->model_path, &md)
+                                      : sdc_nn_model_builtin(model, builtin, &md);
         if (ms) {
-            if (model_path) cli_error_status(model_path, ms, &md);
+            if (A->model_path) cli_error_status(A->model_path, ms, &md);
             else cli_error("mesh: %s (pass --model FILE)", md.msg);
-            sdc_grid_free(&g);
             return 1;
         }
-        int linear = model.cfg.head == SDC_NN_HEAD_LINEAR;
-        if (!model_path && linear != is_ndc) {
+        int linear = model->cfg.head == SDC_NN_HEAD_LINEAR;
+        if (!A->model_path && linear != A->is_ndc) {
             cli_error("mesh: the built-in model '%s' has the wrong head for --method %s", builtin,
-                      method);
-            sdc_nn_model_free(&model);
-            sdc_grid_free(&g);
+                      A->method);
+            sdc_nn_model_free(model);
             return 1;
         }
     }
-    if (gate_set && (!is_sdc || model.cfg.head == SDC_NN_HEAD_LINEAR)) {
+    if (A->gate_set && (!A->is_sdc || model->cfg.head == SDC_NN_HEAD_LINEAR)) {
         cli_error("mesh: --gate applies to SDC models (--method sdc) only");
-        sdc_nn_model_free(&model);
-        sdc_grid_free(&g);
+        sdc_nn_model_free(model);
         return 2;
     }
-    if (is_sdc && model.cfg.head == SDC_NN_HEAD_LINEAR) gate_lo = gate_hi = 0.0; /* NDC: none */
-    sdc_mesh m = { 0 };
+    if (A->is_sdc && model->cfg.head == SDC_NN_HEAD_LINEAR)
+        A->gate_lo = A->gate_hi = 0.0; /* NDC: none */
+    return -1;
+}
+
+/* Runs the method into *m; stats (n bytes) gets its summary, *active the cells the level set
+ * crosses (for the warning on an empty mesh), *ms the manifold connectivity's counts. */
+static sdc_status run_mesher(const mesh_args *A, const sdc_grid *g, const sdc_nn_model *model,
+                             sdc_mesh *m, char *stats, size_t n, size_t *active,
+                             sdc_dual_manifold_stats *ms)
+{
+    const int manifold = A->manifold;
     sdc_status st;
-    char stats[256] = "";
-    size_t active = 0; /* cells the level set crosses, for the warning on an empty mesh */
-    size_t dims[3] = { g.nx, g.ny, g.nz };
-    sdc_dual_manifold_stats ms = { 0, 0, 0, 0 };
-    double t0 = cli_now();
-    if (is_sdc) {
+    if (A->is_sdc) {
         sdc_sdc_options o;
         sdc_sdc_options_default(&o);
-        o.level = (float)level;
-        o.threads = (int)threads;
-        o.refine = (int)refine;
-        o.refine_lr = refine_lr;
-        o.gate_lo = gate_lo;
-        o.gate_hi = gate_hi;
+        o.level = (float)A->level;
+        o.threads = (int)A->threads;
+        o.refine = (int)A->refine;
+        o.refine_lr = A->refine_lr;
+        o.gate_lo = A->gate_lo;
+        o.gate_hi = A->gate_hi;
         sdc_sdc_stats s;
-        st = manifold ? sdc_sdc_extract_manifold(&g, &model, &o, &m, &s, &ms)
-                      : sdc_sdc_extract(&g, &model, &o, &m, &s);
-        if (!st) active = s.cells;
+        st = manifold ? sdc_sdc_extract_manifold(g, model, &o, m, &s, ms)
+                      : sdc_sdc_extract(g, model, &o, m, &s);
+        if (!st) *active = s.cells;
         if (!st) {
-            int k = snprintf(stats, sizeof stats, "%s: %zu cells, %zu clipped",
-                             model.cfg.head != SDC_NN_HEAD_LINEAR ? "sdc" : "ndc", s.cells,
+            int k = snprintf(stats, n, "%s: %zu cells, %zu clipped",
+                             model->cfg.head != SDC_NN_HEAD_LINEAR ? "sdc" : "ndc", s.cells,
                              s.clipped);
-            if (gate_hi > 0.0 && k > 0 && (size_t)k < sizeof stats)
-                k += snprintf(stats + k, sizeof stats - (size_t)k, ", %zu gated", s.gated);
-            if (refine && k > 0 && (size_t)k < sizeof stats)
-                snprintf(stats + k, sizeof stats - (size_t)k,
-                         "; refined %ld steps, L %.6g -> %.6g", refine, s.loss_start,
-                         s.loss_end);
+            if (A->gate_hi > 0.0 && k > 0 && (size_t)k < n)
+                k += snprintf(stats + k, n - (size_t)k, ", %zu gated", s.gated);
+            if (A->refine && k > 0 && (size_t)k < n)
+                snprintf(stats + k, n - (size_t)k, "; refined %ld steps, L %.6g -> %.6g",
+                         A->refine, s.loss_start, s.loss_end);
         }
-    } else if (is_dc) {
-        sdc_dc_options o = { (float)level, clamp, 0.0, (int)threads };
+    } else if (A->is_dc) {
+        sdc_dc_options o = { (float)A->level, A->clamp, 0.0, (int)A->threads };
         sdc_dc_stats s;
-        st = is_dmc     ? sdc_dmc_extract(&g, &o, &m, &s, &ms)
-             : manifold ? sdc_dc_extract_manifold(&g, &o, &m, &s, &ms)
-                        : sdc_dc_extract(&g, &o, &m, &s);
-        if (!st && manifold) s.cells = ms.cells;
-        if (!st) active = s.cells;
-        if (!st && is_dmc)
-            snprintf(stats, sizeof stats, "dmc: %zu cells, %zu patch vertices", ms.cells,
-                     ms.patches);
+        st = A->is_dmc  ? sdc_dmc_extract(g, &o, m, &s, ms)
+             : manifold ? sdc_dc_extract_manifold(g, &o, m, &s, ms)
+                        : sdc_dc_extract(g, &o, m, &s);
+        if (!st && manifold) s.cells = ms->cells;
+        if (!st) *active = s.cells;
+        if (!st && A->is_dmc)
+            snprintf(stats, n, "dmc: %zu cells, %zu patch vertices", ms->cells, ms->patches);
         else if (!st)
-            snprintf(stats, sizeof stats, "dc: %zu cells, %zu QEF fallbacks, %zu %s", s.cells,
-                     s.fallbacks, s.clamped, clamp ? "clamped" : "outside their cell");
+            snprintf(stats, n, "dc: %zu cells, %zu QEF fallbacks, %zu %s", s.cells, s.fallbacks,
+                     s.clamped, A->clamp ? "clamped" : "outside their cell");
     } else {
-        sdc_mc_options o = { (float)level, (int)threads };
+        sdc_mc_options o = { (float)A->level, (int)A->threads };
         sdc_mc_stats s;
-        st = sdc_mc_extract(&g, &o, &m, &s);
-        if (!st) active = s.cells_active;
+        st = sdc_mc_extract(g, &o, m, &s);
+        if (!st) *active = s.cells_active;
         sdc_mesh_weld_stats ws = { 0, 0 };
-        if (!st && weld) st = sdc_mesh_weld(&m, &ws);
+        if (!st && A->weld) st = sdc_mesh_weld(m, &ws);
         if (!st)
-            snprintf(stats, sizeof stats,
+            snprintf(stats, n,
                      "mc: %zu active cells, %zu interior vertices, %zu welded, %zu dropped",
                      s.cells_active, s.interior_vertices, ws.merged_vertices,
                      ws.dropped_triangles);
     }
     if (!st && manifold) {
         size_t k = strlen(stats);
-        snprintf(stats + k, sizeof stats - k, "; manifold: %zu patches, %zu cells with several, "
-                 "%zu face vertices", ms.patches, ms.multi_cells, ms.face_vertices);
+        snprintf(stats + k, n - k, "; manifold: %zu patches, %zu cells with several, "
+                 "%zu face vertices", ms->patches, ms->multi_cells, ms->face_vertices);
     }
+    return st;
+}
+
+/* --no-self-intersections: the untangle pass on *m; untangled (n bytes) gets its summary. */
+static sdc_status untangle(const mesh_args *A, const sdc_grid *g, sdc_mesh *m,
+                           sdc_untangle_stats *us, char *untangled, size_t n)
+{
+    const int manifold = A->manifold;
+    sdc_status st = sdc_dual_untangle_mesh(g, (float)A->level, manifold, (int)A->threads, m, us);
+    if (st) return st;
+    snprintf(untangled, n,
+             "; untangled %zu -> %zu self-intersecting triangles, %zu vertices moved (%zu "
+             "onto their %s) in %d rounds",
+             us->si_before, us->si_after, us->moved, us->centred,
+             manifold ? "patch's mass point" : "cell centre", us->rounds);
+    if (us->si_after && !A->quiet)
+        fprintf(stderr, "sdc: warning: %s: %zu self-intersecting triangles remain%s\n", A->in,
+                us->si_after,
+                manifold ? ": with --manifold the vertices head for their patches' mass "
+                           "points, which guarantee nothing (docs/untangle.md)"
+                         : " (cells narrower than a float step)");
+    return SDC_OK;
+}
+
+int cmd_mesh(int argc, char **argv)
+{
+    mesh_args A;
+    int rc = parse_mesh_args(argc, argv, &A);
+    if (rc >= 0) return rc;
+    const char *in = A.in, *out = A.out;
+    sdc_grid g;
+    sdc_sdf_transform src_xf = { 1.0, { 0.0, 0.0, 0.0 } };
+    if (load_grid(&A, &g, &src_xf)) return 1;
+    sdc_nn_model model = { 0 };
+    if (A.refine && A.is_sdc) skip_noisy_refine(&A, &g);
+    if ((rc = load_model(&A, &model)) >= 0) {
+        sdc_grid_free(&g);
+        return rc;
+    }
+    sdc_mesh m = { 0 };
+    char stats[256] = "";
+    size_t active = 0; /* cells the level set crosses, for the warning on an empty mesh */
+    size_t dims[3] = { g.nx, g.ny, g.nz };
+    sdc_dual_manifold_stats ms = { 0, 0, 0, 0 };
+    double t0 = cli_now();
+    sdc_status st = run_mesher(&A, &g, &model, &m, stats, sizeof stats, &active, &ms);
     char untangled[160] = "";
     sdc_untangle_stats us;
     memset(&us, 0, sizeof us);
-    if (!st && no_si)
-        st = sdc_dual_untangle_mesh(&g, (float)level, manifold, (int)threads, &m, &us);
-    if (!st && no_si) {
-        snprintf(untangled, sizeof untangled,
-                 "; untangled %zu -> %zu self-intersecting triangles, %zu vertices moved (%zu "
-                 "onto their %s) in %d rounds",
-                 us.si_before, us.si_after, us.moved, us.centred,
-                 manifold ? "patch's mass point" : "cell centre", us.rounds);
-        if (us.si_after && !quiet)
-            fprintf(stderr, "sdc: warning: %s: %zu self-intersecting triangles remain%s\n", in,
-                    us.si_after,
-                    manifold ? ": with --manifold the vertices head for their patches' mass "
-                               "points, which guarantee nothing (docs/untangle.md)"
-                             : " (cells narrower than a float step)");
-    }
+    if (!st && A.no_si) st = untangle(&A, &g, &m, &us, untangled, sizeof untangled);
     double t1 = cli_now();
     sdc_grid_free(&g);
     sdc_nn_model_free(&model);
@@ -506,8 +569,8 @@ int cmd_mesh(int argc, char **argv)
         sdc_mesh_free(&m);
         return 1;
     }
-    if (m.nt == 0 && !quiet) empty_mesh_warning(in, level, is_dc || is_sdc, active, dims);
-    if (to_source) {
+    if (m.nt == 0 && !A.quiet) empty_mesh_warning(in, A.level, A.is_dc || A.is_sdc, active, dims);
+    if (A.to_source) {
         /* The grid's frame is x' = scale x + translate (the sidecar): back to x, in double. */
         for (size_t k = 0; k < 3 * m.nv; k++) {
             int a = (int)(k % 3);
@@ -521,10 +584,10 @@ int cmd_mesh(int argc, char **argv)
         sdc_mesh_free(&m);
         return 1;
     }
-    if (!quiet) {
+    if (!A.quiet) {
         fprintf(stderr, "sdc: %s -> %s: %zu vertices, %zu triangles in %.1f ms (%s%s)\n", in,
                 out, m.nv, m.nt, 1e3 * (t1 - t0), stats, untangled);
-        mesh_check(&m, (int)threads, no_si ? &us : NULL);
+        mesh_check(&m, (int)A.threads, A.no_si ? &us : NULL);
     }
     sdc_mesh_free(&m);
     return 0;
