@@ -90,33 +90,10 @@ static int cell_of(float x, double lo, double inv, int dim)
     return (int)t;
 }
 
-sdc_status sdc_si_count(const sdc_mesh *m, int threads, sdc_si_result *out, uint8_t *flags,
-                        uint32_t **pairs)
+/* The triangles' boxes [nt][6] (lo, hi) and degeneracy flags; returns the degenerate count. */
+static size_t tri_boxes(const float *V, const uint32_t *T, size_t nt, int threads, float *box,
+                        uint8_t *deg)
 {
-    if (!m || !out || (m->nt && (!m->tris || !m->verts))) return SDC_ERR_INVALID;
-    if (pairs) *pairs = NULL;
-    memset(out, 0, sizeof *out);
-    if (threads <= 0) threads = 1;
-    const size_t nt = m->nt;
-    if (nt == 0) return SDC_OK;
-    if (nt >= UINT32_MAX) return SDC_ERR_RANGE;
-    for (size_t i = 0; i < 3 * nt; i++)
-        if (m->tris[i] >= m->nv) return SDC_ERR_INVALID;
-    for (size_t i = 0; i < 3 * m->nv; i++)
-        if (!isfinite(m->verts[i])) return SDC_ERR_NUMERIC;
-
-    sdc_status st = SDC_ERR_NOMEM;
-    const float *V = m->verts;
-    const uint32_t *T = m->tris;
-    float *box = malloc(nt * 6 * sizeof *box);
-    uint8_t *deg = malloc(nt);
-    int *range = malloc(nt * 6 * sizeof *range);
-    size_t *start = NULL;
-    uint32_t *list = NULL;
-    pair_list *lists = calloc((size_t)threads, sizeof *lists);
-    uint32_t *all = NULL;
-    if (!box || !deg || !range || !lists) goto fail;
-
     long long ndeg = 0;
 #pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : ndeg)
     for (long long t = 0; t < (long long)nt; t++) {
@@ -129,25 +106,20 @@ sdc_status sdc_si_count(const sdc_mesh *m, int threads, sdc_si_result *out, uint
             box[6 * t + 3 + a] = fmaxf(p[a], fmaxf(q[a], r[a]));
         }
     }
-    out->degenerate = (size_t)ndeg;
+    return (size_t)ndeg;
+}
 
-    /* Grid over the boxes of the non-degenerate triangles. */
-    double lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
-    size_t nlive = 0;
-    for (size_t t = 0; t < nt; t++) {
-        if (deg[t]) continue;
-        nlive++;
-        for (int a = 0; a < 3; a++) {
-            lo[a] = fmin(lo[a], box[6 * t + a]);
-            hi[a] = fmax(hi[a], box[6 * t + 3 + a]);
-        }
-    }
-    if (nlive < 2) goto count;
+/* The uniform grid over the boxes of the nlive non-degenerate triangles (bounds lo..hi): cell
+ * size ext / cbrt(nlive), grown by 1.5 until the cell entries are at most 8 per triangle;
+ * range[6t..] = each triangle's cell range. Sets dims, *ncell and *entries. */
+static void size_grid(const float *box, const uint8_t *deg, size_t nt, size_t nlive,
+                      const double lo[3], const double hi[3], int *range, int dims[3],
+                      size_t *ncell_out, size_t *entries_out)
+{
     double ext = 0;
     for (int a = 0; a < 3; a++) ext = fmax(ext, hi[a] - lo[a]);
     double h = ext / cbrt((double)nlive);
     if (!(h > 0)) h = 1;
-    int dims[3];
     size_t ncell = 0, entries = 0;
     for (;;) {
         double inv = 1.0 / h;
@@ -173,10 +145,18 @@ sdc_status sdc_si_count(const sdc_mesh *m, int threads, sdc_si_result *out, uint
         if (entries <= 8 * nlive || ncell == 1) break;
         h *= 1.5;
     }
-    start = calloc(ncell + 1, sizeof *start);
-    list = malloc((entries ? entries : 1) * sizeof *list);
-    if (!start || !list) goto fail;
+    *ncell_out = ncell;
+    *entries_out = entries;
+}
+
 #define CELL(i, j, k) (((size_t)(i) * (size_t)dims[1] + (size_t)(j)) * (size_t)dims[2] + (size_t)(k))
+
+/* Bins the non-degenerate triangles into the grid's cells: cell c's triangles are
+ * list[start[c] .. start[c + 1]), ascending (start: ncell + 1 zeroed entries). SDC_ERR_NOMEM
+ * without the fill cursors. */
+static sdc_status bin_triangles(const uint8_t *deg, const int *range, size_t nt,
+                                const int dims[3], size_t ncell, size_t *start, uint32_t *list)
+{
     for (size_t t = 0; t < nt; t++) {
         if (deg[t]) continue;
         const int *r = range + 6 * t;
@@ -185,20 +165,28 @@ sdc_status sdc_si_count(const sdc_mesh *m, int threads, sdc_si_result *out, uint
                 for (int k = r[2]; k <= r[5]; k++) start[CELL(i, j, k) + 1]++;
     }
     for (size_t c = 0; c < ncell; c++) start[c + 1] += start[c];
-    {
-        size_t *fill = malloc(ncell * sizeof *fill);
-        if (!fill) goto fail;
-        memcpy(fill, start, ncell * sizeof *fill);
-        for (size_t t = 0; t < nt; t++) { /* ascending t: each cell's list is sorted */
-            if (deg[t]) continue;
-            const int *r = range + 6 * t;
-            for (int i = r[0]; i <= r[3]; i++)
-                for (int j = r[1]; j <= r[4]; j++)
-                    for (int k = r[2]; k <= r[5]; k++) list[fill[CELL(i, j, k)]++] = (uint32_t)t;
-        }
-        free(fill);
+    size_t *fill = malloc(ncell * sizeof *fill);
+    if (!fill) return SDC_ERR_NOMEM;
+    memcpy(fill, start, ncell * sizeof *fill);
+    for (size_t t = 0; t < nt; t++) { /* ascending t: each cell's list is sorted */
+        if (deg[t]) continue;
+        const int *r = range + 6 * t;
+        for (int i = r[0]; i <= r[3]; i++)
+            for (int j = r[1]; j <= r[4]; j++)
+                for (int k = r[2]; k <= r[5]; k++) list[fill[CELL(i, j, k)]++] = (uint32_t)t;
     }
+    free(fill);
+    return SDC_OK;
+}
 
+/* The exact tests: each pair of non-degenerate triangles whose boxes overlap, once (in the
+ * first cell they share), the intersecting ones into the threads' lists. *tested = the pairs
+ * tested; returns 1 when a list could not grow. */
+static int test_pairs(const float *V, const uint32_t *T, size_t nt, int threads,
+                      const float *box, const uint8_t *deg, const int *range, const int dims[3],
+                      const size_t *start, const uint32_t *list, pair_list *lists,
+                      size_t *tested_out)
+{
     long long tested = 0;
     int oom = 0;
 #pragma omp parallel num_threads(threads) reduction(+ : tested)
@@ -240,40 +228,105 @@ sdc_status sdc_si_count(const sdc_mesh *m, int threads, sdc_si_result *out, uint
                     }
         }
     }
+    *tested_out = (size_t)tested;
+    return oom;
+}
 #undef CELL
-    if (oom) goto fail;
-    out->tested = (size_t)tested;
+
+/* The threads' pairs, gathered and sorted into *all (np pairs; NULL when none). */
+static sdc_status gather_pairs(const pair_list *lists, int threads, uint32_t **all_out,
+                               size_t *np_out)
+{
     size_t np = 0;
     for (int t = 0; t < threads; t++) np += lists[t].n;
-    if (np) {
-        all = malloc(np * 2 * sizeof *all);
-        if (!all) goto fail;
-        size_t o = 0;
-        for (int t = 0; t < threads; t++) {
-            if (!lists[t].n) continue;
-            memcpy(all + 2 * o, lists[t].p, lists[t].n * 2 * sizeof *all);
-            o += lists[t].n;
-        }
-        qsort(all, np, 2 * sizeof *all, cmp_pair);
+    *np_out = np;
+    if (!np) return SDC_OK;
+    uint32_t *all = malloc(np * 2 * sizeof *all);
+    if (!all) return SDC_ERR_NOMEM;
+    size_t o = 0;
+    for (int t = 0; t < threads; t++) {
+        if (!lists[t].n) continue;
+        memcpy(all + 2 * o, lists[t].p, lists[t].n * 2 * sizeof *all);
+        o += lists[t].n;
     }
-    out->pairs = np;
+    qsort(all, np, 2 * sizeof *all, cmp_pair);
+    *all_out = all;
+    return SDC_OK;
+}
 
-count:
-    /* Distinct triangles in pairs: mark, then count. Reuse `range` as scratch? No: a byte map. */
-    {
-        uint8_t *mark = flags ? flags : calloc(nt, 1);
-        if (!mark) goto fail;
-        if (flags) memset(flags, 0, nt);
-        for (size_t i = 0; i < 2 * out->pairs; i++) mark[all[i]] = 1;
-        size_t ntri = 0;
-        for (size_t t = 0; t < nt; t++) {
-            ntri += mark[t] == 1;
-            if (deg[t]) mark[t] = 2;
-        }
-        out->triangles = ntri;
-        out->si = ntri + out->degenerate;
-        if (!flags) free(mark);
+/* Distinct triangles in pairs: mark, then count (flags: 1 in a pair, 2 degenerate, else 0;
+ * a byte map of our own when flags is NULL). Sets out->triangles and out->si. */
+static sdc_status count_triangles(const uint32_t *all, const uint8_t *deg, size_t nt,
+                                  uint8_t *flags, sdc_si_result *out)
+{
+    uint8_t *mark = flags ? flags : calloc(nt, 1);
+    if (!mark) return SDC_ERR_NOMEM;
+    if (flags) memset(flags, 0, nt);
+    for (size_t i = 0; i < 2 * out->pairs; i++) mark[all[i]] = 1;
+    size_t ntri = 0;
+    for (size_t t = 0; t < nt; t++) {
+        ntri += mark[t] == 1;
+        if (deg[t]) mark[t] = 2;
     }
+    out->triangles = ntri;
+    out->si = ntri + out->degenerate;
+    if (!flags) free(mark);
+    return SDC_OK;
+}
+
+sdc_status sdc_si_count(const sdc_mesh *m, int threads, sdc_si_result *out, uint8_t *flags,
+                        uint32_t **pairs)
+{
+    if (!m || !out || (m->nt && (!m->tris || !m->verts))) return SDC_ERR_INVALID;
+    if (pairs) *pairs = NULL;
+    memset(out, 0, sizeof *out);
+    if (threads <= 0) threads = 1;
+    const size_t nt = m->nt;
+    if (nt == 0) return SDC_OK;
+    if (nt >= UINT32_MAX) return SDC_ERR_RANGE;
+    for (size_t i = 0; i < 3 * nt; i++)
+        if (m->tris[i] >= m->nv) return SDC_ERR_INVALID;
+    for (size_t i = 0; i < 3 * m->nv; i++)
+        if (!isfinite(m->verts[i])) return SDC_ERR_NUMERIC;
+
+    sdc_status st = SDC_ERR_NOMEM;
+    const float *V = m->verts;
+    const uint32_t *T = m->tris;
+    float *box = malloc(nt * 6 * sizeof *box);
+    uint8_t *deg = malloc(nt);
+    int *range = malloc(nt * 6 * sizeof *range);
+    size_t *start = NULL;
+    uint32_t *list = NULL;
+    pair_list *lists = calloc((size_t)threads, sizeof *lists);
+    uint32_t *all = NULL;
+    if (!box || !deg || !range || !lists) goto fail;
+    out->degenerate = tri_boxes(V, T, nt, threads, box, deg);
+
+    /* Grid over the boxes of the non-degenerate triangles. */
+    double lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
+    size_t nlive = 0;
+    for (size_t t = 0; t < nt; t++) {
+        if (deg[t]) continue;
+        nlive++;
+        for (int a = 0; a < 3; a++) {
+            lo[a] = fmin(lo[a], box[6 * t + a]);
+            hi[a] = fmax(hi[a], box[6 * t + 3 + a]);
+        }
+    }
+    if (nlive >= 2) {
+        int dims[3];
+        size_t ncell, entries;
+        size_grid(box, deg, nt, nlive, lo, hi, range, dims, &ncell, &entries);
+        start = calloc(ncell + 1, sizeof *start);
+        list = malloc((entries ? entries : 1) * sizeof *list);
+        if (!start || !list) goto fail;
+        if (bin_triangles(deg, range, nt, dims, ncell, start, list)) goto fail;
+        if (test_pairs(V, T, nt, threads, box, deg, range, dims, start, list, lists,
+                       &out->tested))
+            goto fail;
+        if (gather_pairs(lists, threads, &all, &out->pairs)) goto fail;
+    }
+    if (count_triangles(all, deg, nt, flags, out)) goto fail;
     if (pairs) {
         *pairs = all;
         all = NULL;
