@@ -166,6 +166,111 @@ static sdc_offset_stats stats_of(const double *x, size_t n, double *tmp, int thr
     return s;
 }
 
+/* What measure_vertex needs: the prediction and its map, the GT's BVH (winding prepared), its
+ * unit normals and sharp-edge flags per slot, the radius and the curvature threshold. */
+typedef struct vo_ctx {
+    const sdc_mesh *pred;
+    const sdc__xform *xp;
+    const sdc_bvh *bg;
+    const double *nrm;
+    const uint8_t *flags;
+    double rad, r2, cos_curved, beta;
+} vo_ctx;
+
+/* Vertex i: its signed offset off[i] (negative inside the GT, by the winding number) from its
+ * nearest GT point c, and its region cls[i]: sharp (a sharp GT edge within r of c), curved (a
+ * normal within r turns more than the threshold from c's) or flat. *hint chains the BVH
+ * queries; slots/cd2 (capacity *cap) are the caller's scratch, grown here. Returns 1 when
+ * they cannot grow. */
+static int measure_vertex(const vo_ctx *M, size_t i, uint32_t *hint, uint32_t **slots,
+                          double **cd2, size_t *cap, double *off, uint8_t *cls)
+{
+    const sdc_bvh *bg = M->bg;
+    const double rad = M->rad, r2 = M->r2;
+    double p[3];
+    for (int a = 0; a < 3; a++) p[a] = M->xp->s * (double)M->pred->verts[3 * i + a] + M->xp->t[a];
+    sdc_bvh_hit hit;
+    sdc_bvh_nearest(bg, p, INFINITY, *hint, &hit); /* always found: nt > 0 */
+    *hint = hit.slot;
+    double d = sqrt(hit.closest.dist2);
+    if (sdc_bvh_winding(bg, p, M->beta) >= 0.5) d = -d;
+    off[i] = d;
+    const double *c = hit.closest.point;
+    double lo[3], hi[3];
+    for (int a = 0; a < 3; a++) {
+        lo[a] = c[a] - rad;
+        hi[a] = c[a] + rad;
+    }
+    size_t k = sdc_bvh_box_triangles(bg, lo, hi, *slots, *cap);
+    if (k > *cap) {
+        size_t nc = k + k / 2;
+        uint32_t *ns = realloc(*slots, nc * sizeof *ns);
+        if (ns) *slots = ns;
+        double *nd = realloc(*cd2, nc * sizeof *nd);
+        if (nd) *cd2 = nd;
+        if (!ns || !nd) return 1;
+        *cap = nc;
+        k = sdc_bvh_box_triangles(bg, lo, hi, *slots, *cap);
+    }
+    const uint32_t *sl = *slots;
+    double *cd = *cd2;
+    /* Pass 1: distances to c, sharp edges within r, the reference normal. */
+    int sharp = 0;
+    const double *n0 = M->nrm + 3 * (size_t)hit.slot;
+    int have_ref = !(n0[0] == 0 && n0[1] == 0 && n0[2] == 0);
+    double ref_d2 = INFINITY;
+    size_t ref_tri = SIZE_MAX;
+    for (size_t q = 0; q < k; q++) {
+        uint32_t s = sl[q];
+        const double *v = bg->tri_verts + 9 * (size_t)s;
+        double e2 = sdc_tri_closest_point(c, v, v + 3, v + 6, NULL);
+        cd[q] = e2;
+        if (e2 > r2) continue;
+        for (int e = 0; e < 3 && !sharp; e++)
+            if ((M->flags[s] >> e & 1) && seg_dist2(c, v + 3 * e, v + 3 * ((e + 1) % 3)) <= r2)
+                sharp = 1;
+        const double *ns = M->nrm + 3 * (size_t)s;
+        if (!have_ref && !(ns[0] == 0 && ns[1] == 0 && ns[2] == 0) &&
+            (e2 < ref_d2 || (e2 == ref_d2 && bg->tri_index[s] < ref_tri))) {
+            ref_d2 = e2;
+            ref_tri = bg->tri_index[s];
+            n0 = ns;
+        }
+    }
+    if (sharp) {
+        cls[i] = SDC_REGION_SHARP;
+        return 0;
+    }
+    /* Pass 2: the largest normal turn (|cos|) within r. */
+    int curved = 0;
+    if (have_ref || ref_tri != SIZE_MAX)
+        for (size_t q = 0; q < k && !curved; q++) {
+            if (cd[q] > r2) continue;
+            const double *ns = M->nrm + 3 * (size_t)sl[q];
+            if (ns[0] == 0 && ns[1] == 0 && ns[2] == 0) continue;
+            curved = fabs(dot3(ns, n0)) < M->cos_curved;
+        }
+    cls[i] = curved ? SDC_REGION_CURVED : SDC_REGION_FLAT;
+    return 0;
+}
+
+/* Unit normals per BVH slot, zero for a degenerate face; returns the non-degenerate count. */
+static size_t slot_normals(const sdc_bvh *bg, double *nrm)
+{
+    size_t good = 0;
+    for (size_t s = 0; s < bg->n_tris; s++) {
+        const double *v = bg->tri_verts + 9 * s;
+        double u[3] = { v[3] - v[0], v[4] - v[1], v[5] - v[2] };
+        double w[3] = { v[6] - v[0], v[7] - v[1], v[8] - v[2] };
+        double c[3] = { u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2],
+                        u[0] * w[1] - u[1] * w[0] };
+        double l = sqrt(dot3(c, c));
+        for (int a = 0; a < 3; a++) nrm[3 * s + a] = l > 0 ? c[a] / l : 0;
+        good += l > 0;
+    }
+    return good;
+}
+
 /* ---- the measure -------------------------------------------------------------------------- */
 
 sdc_status sdc_vertex_offsets(const sdc_mesh *pred, const sdc_mesh *gt,
@@ -218,18 +323,7 @@ sdc_status sdc_vertex_offsets(const sdc_mesh *pred, const sdc_mesh *gt,
     if (!nrm || !flags || !off || !cls) goto lib_fail;
 
     /* Unit normals per slot, zero for a degenerate face. */
-    size_t good = 0;
-    for (size_t s = 0; s < nt; s++) {
-        const double *v = bg.tri_verts + 9 * s;
-        double u[3] = { v[3] - v[0], v[4] - v[1], v[5] - v[2] };
-        double w[3] = { v[6] - v[0], v[7] - v[1], v[8] - v[2] };
-        double c[3] = { u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2],
-                        u[0] * w[1] - u[1] * w[0] };
-        double l = sqrt(dot3(c, c));
-        for (int a = 0; a < 3; a++) nrm[3 * s + a] = l > 0 ? c[a] / l : 0;
-        good += l > 0;
-    }
-    if (!good) {
+    if (!slot_normals(&bg, nrm)) {
         st = sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
                        "the ground-truth mesh has no triangle of non-zero area");
         goto fail;
@@ -241,8 +335,8 @@ sdc_status sdc_vertex_offsets(const sdc_mesh *pred, const sdc_mesh *gt,
     memset(cls, SDC_REGION_NONE, nv);
     for (size_t i = 0; i < 3 * pred->nt; i++) cls[pred->tris[i]] = 0;
 
-    const double rad = o.radius, r2 = rad * rad;
-    const double cos_curved = cos(o.curved_deg * (3.14159265358979323846 / 180.0));
+    const vo_ctx M = { pred, &xp, &bg, nrm, flags, o.radius, o.radius * o.radius,
+                       cos(o.curved_deg * (3.14159265358979323846 / 180.0)), o.winding_beta };
     const long long nblocks = (long long)((nv + BLOCK - 1) / BLOCK);
     int oom = 0;
 #pragma omp parallel num_threads(th) reduction(| : oom)
@@ -261,71 +355,10 @@ sdc_status sdc_vertex_offsets(const sdc_mesh *pred, const sdc_mesh *gt,
                     off[i] = NAN;
                     continue;
                 }
-                double p[3];
-                for (int a = 0; a < 3; a++) p[a] = xp.s * (double)pred->verts[3 * i + a] + xp.t[a];
-                sdc_bvh_hit hit;
-                sdc_bvh_nearest(&bg, p, INFINITY, hint, &hit); /* always found: nt > 0 */
-                hint = hit.slot;
-                double d = sqrt(hit.closest.dist2);
-                if (sdc_bvh_winding(&bg, p, o.winding_beta) >= 0.5) d = -d;
-                off[i] = d;
-                const double *c = hit.closest.point;
-                double lo[3], hi[3];
-                for (int a = 0; a < 3; a++) {
-                    lo[a] = c[a] - rad;
-                    hi[a] = c[a] + rad;
+                if (measure_vertex(&M, i, &hint, &slots, &cd2, &cap, off, cls)) {
+                    oom = 1;
+                    break;
                 }
-                size_t k = sdc_bvh_box_triangles(&bg, lo, hi, slots, cap);
-                if (k > cap) {
-                    size_t nc = k + k / 2;
-                    uint32_t *ns = realloc(slots, nc * sizeof *ns);
-                    if (ns) slots = ns;
-                    double *nd = realloc(cd2, nc * sizeof *nd);
-                    if (nd) cd2 = nd;
-                    if (!ns || !nd) {
-                        oom = 1;
-                        break;
-                    }
-                    cap = nc;
-                    k = sdc_bvh_box_triangles(&bg, lo, hi, slots, cap);
-                }
-                /* Pass 1: distances to c, sharp edges within r, the reference normal. */
-                int sharp = 0;
-                const double *n0 = nrm + 3 * (size_t)hit.slot;
-                int have_ref = !(n0[0] == 0 && n0[1] == 0 && n0[2] == 0);
-                double ref_d2 = INFINITY;
-                size_t ref_tri = SIZE_MAX;
-                for (size_t q = 0; q < k; q++) {
-                    uint32_t s = slots[q];
-                    const double *v = bg.tri_verts + 9 * (size_t)s;
-                    double e2 = sdc_tri_closest_point(c, v, v + 3, v + 6, NULL);
-                    cd2[q] = e2;
-                    if (e2 > r2) continue;
-                    for (int e = 0; e < 3 && !sharp; e++)
-                        if ((flags[s] >> e & 1) && seg_dist2(c, v + 3 * e, v + 3 * ((e + 1) % 3)) <= r2)
-                            sharp = 1;
-                    const double *ns = nrm + 3 * (size_t)s;
-                    if (!have_ref && !(ns[0] == 0 && ns[1] == 0 && ns[2] == 0) &&
-                        (e2 < ref_d2 || (e2 == ref_d2 && bg.tri_index[s] < ref_tri))) {
-                        ref_d2 = e2;
-                        ref_tri = bg.tri_index[s];
-                        n0 = ns;
-                    }
-                }
-                if (sharp) {
-                    cls[i] = SDC_REGION_SHARP;
-                    continue;
-                }
-                /* Pass 2: the largest normal turn (|cos|) within r. */
-                int curved = 0;
-                if (have_ref || ref_tri != SIZE_MAX)
-                    for (size_t q = 0; q < k && !curved; q++) {
-                        if (cd2[q] > r2) continue;
-                        const double *ns = nrm + 3 * (size_t)slots[q];
-                        if (ns[0] == 0 && ns[1] == 0 && ns[2] == 0) continue;
-                        curved = fabs(dot3(ns, n0)) < cos_curved;
-                    }
-                cls[i] = curved ? SDC_REGION_CURVED : SDC_REGION_FLAT;
             }
         }
         free(slots);
