@@ -201,32 +201,12 @@ static uint32_t find_face_vertex(const sdc_dual_manifold *m, uint32_t cell, int 
     return UINT32_MAX;
 }
 
-sdc_status sdc_dual_manifold_build(const sdc_grid *g, float level, int threads,
-                                   sdc_dual_manifold *out)
+/* Pass 1: the loops of each cell (up to 4, as edge masks) and its faces holding both
+ * segments (both[c]); the loop counts go to cell_first[c + 1]. */
+static void loops_pass(const sdc_grid *g, float level, const sdc_dual *d, int nt,
+                       uint16_t *loops, uint8_t *both, uint32_t *cell_first)
 {
-    if (!out) return SDC_ERR_INVALID;
-    memset(out, 0, sizeof *out);
-    sdc_status st = sdc_dual_build(g, level, threads, &out->dual);
-    if (st) return st;
-    const sdc_dual *d = &out->dual;
-    int nt = threads > 0 ? threads : 1;
-    size_t n = d->ncells;
-    if (n > UINT32_MAX / 4) {
-        st = SDC_ERR_RANGE;
-        goto fail;
-    }
-    uint16_t *loops = alloc_array(n, 4 * sizeof(uint16_t));
-    uint8_t *both = alloc_array(n, 1);
-    out->cell_first = alloc_array(n + 1, sizeof(uint32_t));
-    out->polys = alloc_array(d->nquads, sizeof(sdc_dual_mpoly));
-    if (!loops || !both || !out->cell_first || !out->polys) {
-        free(loops);
-        free(both);
-        st = SDC_ERR_NOMEM;
-        goto fail;
-    }
-    long long sn = (long long)n;
-    /* Pass 1: loops per cell; counts go to cell_first[c+1]. */
+    long long sn = (long long)d->ncells;
 #pragma omp parallel for num_threads(nt) schedule(static, 1024)
     for (long long c = 0; c < sn; c++) {
         double val[8];
@@ -236,8 +216,14 @@ sdc_status sdc_dual_manifold_build(const sdc_grid *g, float level, int threads,
         cell_loops(val, in, &cc);
         for (int l = 0; l < 4; l++) loops[4 * c + l] = l < cc.nloops ? cc.loop[l] : 0;
         both[c] = cc.both;
-        out->cell_first[c + 1] = (uint32_t)cc.nloops;
+        cell_first[c + 1] = (uint32_t)cc.nloops;
     }
+}
+
+/* The patches: cell_first's prefix sums, each patch's cell and edge mask. */
+static sdc_status patches(sdc_dual_manifold *out, const uint16_t *loops)
+{
+    size_t n = out->dual.ncells;
     out->cell_first[0] = 0;
     size_t multi = 0;
     for (size_t c = 0; c < n; c++) {
@@ -248,29 +234,27 @@ sdc_status sdc_dual_manifold_build(const sdc_grid *g, float level, int threads,
     out->npatches = out->cell_first[n];
     out->patch_cell = alloc_array(out->npatches, sizeof(uint32_t));
     out->patch_edges = alloc_array(out->npatches, sizeof(uint16_t));
-    if (!out->patch_cell || !out->patch_edges) {
-        free(loops);
-        free(both);
-        st = SDC_ERR_NOMEM;
-        goto fail;
-    }
+    if (!out->patch_cell || !out->patch_edges) return SDC_ERR_NOMEM;
     for (size_t c = 0; c < n; c++)
         for (uint32_t p = out->cell_first[c], l = 0; p < out->cell_first[c + 1]; p++, l++) {
             out->patch_cell[p] = (uint32_t)c;
             out->patch_edges[p] = loops[4 * c + l];
         }
-    /* Pass 2: face (c, a) -- the high face along a of cell c -- gets 2 face vertices when both
-     * c's loops and its neighbour's hold both segments (rare: a counting pass, then a fill). */
-    size_t nface = 0;
+    return SDC_OK;
+}
+
+/* Pass 2: face (c, a) -- the high face along a of cell c -- gets 2 face vertices when both
+ * c's loops and its neighbour's hold both segments (rare: a counting pass, then a fill); each
+ * face's pair ordered by lowest edge. */
+static sdc_status face_vertices(sdc_dual_manifold *out, const sdc_grid *g, float level,
+                                const uint8_t *both)
+{
+    const sdc_dual *d = &out->dual;
+    size_t n = d->ncells, nface = 0;
     for (int fill = 0; fill < 2; fill++) {
         if (fill) {
             out->face = alloc_array(nface, sizeof(sdc_dual_face_vertex));
-            if (!out->face) {
-                free(loops);
-                free(both);
-                st = SDC_ERR_NOMEM;
-                goto fail;
-            }
+            if (!out->face) return SDC_ERR_NOMEM;
             nface = 0;
         }
         for (size_t c = 0; c < n; c++) {
@@ -309,9 +293,14 @@ sdc_status sdc_dual_manifold_build(const sdc_grid *g, float level, int threads,
             out->face[k] = out->face[k + 1];
             out->face[k + 1] = t;
         }
-    free(loops);
-    free(both);
-    /* Pass 3: polygons. */
+    return SDC_OK;
+}
+
+/* Pass 3: the polygon of each quad (its four patches, and the face vertices on its sides);
+ * returns the extra triangles the face vertices make. */
+static size_t polygons(sdc_dual_manifold *out, int nt)
+{
+    const sdc_dual *d = &out->dual;
     long long nq = (long long)d->nquads;
     size_t extra = 0;
 #pragma omp parallel for num_threads(nt) schedule(static, 4096) reduction(+ : extra)
@@ -339,7 +328,37 @@ sdc_status sdc_dual_manifold_build(const sdc_grid *g, float level, int threads,
             extra += mp->side[i] != UINT32_MAX;
         }
     }
-    out->ntris = 2 * d->nquads + extra;
+    return extra;
+}
+
+sdc_status sdc_dual_manifold_build(const sdc_grid *g, float level, int threads,
+                                   sdc_dual_manifold *out)
+{
+    if (!out) return SDC_ERR_INVALID;
+    memset(out, 0, sizeof *out);
+    sdc_status st = sdc_dual_build(g, level, threads, &out->dual);
+    if (st) return st;
+    const sdc_dual *d = &out->dual;
+    int nt = threads > 0 ? threads : 1;
+    size_t n = d->ncells;
+    if (n > UINT32_MAX / 4) {
+        st = SDC_ERR_RANGE;
+        goto fail;
+    }
+    uint16_t *loops = alloc_array(n, 4 * sizeof(uint16_t));
+    uint8_t *both = alloc_array(n, 1);
+    out->cell_first = alloc_array(n + 1, sizeof(uint32_t));
+    out->polys = alloc_array(d->nquads, sizeof(sdc_dual_mpoly));
+    st = SDC_ERR_NOMEM;
+    if (loops && both && out->cell_first && out->polys) {
+        loops_pass(g, level, d, nt, loops, both, out->cell_first);
+        st = patches(out, loops);
+        if (!st) st = face_vertices(out, g, level, both);
+    }
+    free(loops);
+    free(both);
+    if (st) goto fail;
+    out->ntris = 2 * d->nquads + polygons(out, nt);
     return SDC_OK;
 fail:
     sdc_dual_manifold_free(out);
