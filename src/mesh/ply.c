@@ -83,6 +83,144 @@ static void copy_name(char *dst, const char *tok, size_t len)
 }
 
 /* Parses the header; on success t->p is at the first byte of the body. */
+/* The rest of a "format" line: ascii or binary of either order, version 1.0. */
+static sdc_status header_format(sdc__text *t, header *h, sdc_diag *diag)
+{
+    const char *tok;
+    size_t len;
+    len = sdc__text_token(t, &tok);
+    if (tok_eq(tok, len, "ascii")) h->format = FMT_ASCII;
+    else if (tok_eq(tok, len, "binary_little_endian")) h->format = FMT_LE;
+    else if (tok_eq(tok, len, "binary_big_endian")) h->format = FMT_BE;
+    else
+        return sdc__text_fail(t, diag, SDC_ERR_FORMAT,
+                              "unknown PLY format (ascii, binary_little_endian or "
+                              "binary_big_endian expected)");
+    len = sdc__text_token(t, &tok);
+    if (!tok_eq(tok, len, "1.0") && !tok_eq(tok, len, "1"))
+        return sdc__text_fail(t, diag, SDC_ERR_UNSUPPORTED,
+                              "PLY version other than 1.0");
+    return SDC_OK;
+}
+
+/* The rest of an "element NAME COUNT" line (vertex and face are the ones meshes need). */
+static sdc_status header_element(sdc__text *t, header *h, sdc_diag *diag)
+{
+    const char *tok;
+    size_t len;
+    if (h->nelem == MAX_ELEMENTS)
+        return sdc__text_fail(t, diag, SDC_ERR_UNSUPPORTED, "more than %d elements",
+                              MAX_ELEMENTS);
+    element *e = &h->elem[h->nelem];
+    len = sdc__text_token(t, &tok);
+    if (len == 0) return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "element without a name");
+    copy_name(e->name, tok, len);
+    long long count;
+    sdc_status st = sdc__text_int(t, "element count", &count, diag);
+    if (st) return st;
+    if (count < 0)
+        return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "negative element count");
+    e->count = (size_t)count;
+    e->nprops = 0;
+    e->first_prop = h->nprops;
+    if (strcmp(e->name, "vertex") == 0) {
+        if (h->vertex_elem >= 0)
+            return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "second vertex element");
+        if (e->count > UINT32_MAX)
+            return sdc__text_fail(t, diag, SDC_ERR_RANGE, "more than 2^32-1 vertices");
+        h->vertex_elem = h->nelem;
+    } else if (strcmp(e->name, "face") == 0) {
+        if (h->face_elem >= 0)
+            return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "second face element");
+        h->face_elem = h->nelem;
+    }
+    h->nelem++;
+    return SDC_OK;
+}
+
+/* The rest of a "property [list COUNT_TYPE] TYPE NAME" line, with the roles meshes need: the
+ * vertex coordinates x, y, z and the face index list. */
+static sdc_status header_property(sdc__text *t, header *h, sdc_diag *diag)
+{
+    const char *tok;
+    size_t len;
+    if (h->nelem == 0)
+        return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "property before any element");
+    if (h->nprops == MAX_PROPS)
+        return sdc__text_fail(t, diag, SDC_ERR_UNSUPPORTED, "more than %d properties",
+                              MAX_PROPS);
+    int ei = h->nelem - 1;
+    prop *p = &h->props[h->nprops];
+    memset(p, 0, sizeof *p);
+    len = sdc__text_token(t, &tok);
+    if (tok_eq(tok, len, "list")) {
+        len = sdc__text_token(t, &tok);
+        p->count_type = parse_type(tok, len);
+        if (!is_int_type(p->count_type))
+            return sdc__text_fail(t, diag, SDC_ERR_FORMAT,
+                                  "list count type must be an integer type");
+        len = sdc__text_token(t, &tok);
+    }
+    p->type = parse_type(tok, len);
+    if (p->type == T_NONE)
+        return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "unknown property type");
+    len = sdc__text_token(t, &tok);
+    if (len == 0) return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "property without a name");
+    copy_name(p->name, tok, len);
+    int is_list = p->count_type != T_NONE;
+    if (ei == h->vertex_elem) {
+        int role = strcmp(p->name, "x") == 0   ? ROLE_X
+                   : strcmp(p->name, "y") == 0 ? ROLE_Y
+                   : strcmp(p->name, "z") == 0 ? ROLE_Z
+                                               : ROLE_NONE;
+        if (role && is_list)
+            return sdc__text_fail(t, diag, SDC_ERR_FORMAT,
+                                  "vertex coordinate %s is a list", p->name);
+        for (int k = 0; role && k < h->elem[ei].nprops; k++)
+            if (h->props[h->elem[ei].first_prop + k].role == role)
+                return sdc__text_fail(t, diag, SDC_ERR_FORMAT,
+                                      "vertex property %s declared twice", p->name);
+        p->role = role;
+    } else if (ei == h->face_elem && is_list &&
+               (strcmp(p->name, "vertex_indices") == 0 ||
+                strcmp(p->name, "vertex_index") == 0)) {
+        int have = 0;
+        for (int k = 0; k < h->elem[ei].nprops; k++)
+            have |= h->props[h->elem[ei].first_prop + k].role == ROLE_INDICES;
+        if (!have) { /* a second one is skipped */
+            if (!is_int_type(p->type))
+                return sdc__text_fail(t, diag, SDC_ERR_FORMAT,
+                                      "face indices must have an integer type");
+            p->role = ROLE_INDICES;
+        }
+    }
+    h->nprops++;
+    h->elem[ei].nprops++;
+    return SDC_OK;
+}
+
+/* After end_header: a vertex element with vertices has x, y and z; a face element with faces
+ * has an index list. */
+static sdc_status header_roles(sdc__text *t, const header *h, sdc_diag *diag)
+{
+    if (h->vertex_elem >= 0 && h->elem[h->vertex_elem].count > 0) {
+        int have[4] = { 0 };
+        const element *e = &h->elem[h->vertex_elem];
+        for (int k = 0; k < e->nprops; k++) have[h->props[e->first_prop + k].role & 3] = 1;
+        if (!have[ROLE_X] || !have[ROLE_Y] || !have[ROLE_Z])
+            return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "vertex element lacks x, y or z");
+    }
+    if (h->face_elem >= 0 && h->elem[h->face_elem].count > 0) {
+        const element *e = &h->elem[h->face_elem];
+        int have = 0;
+        for (int k = 0; k < e->nprops; k++) have |= h->props[e->first_prop + k].role == ROLE_INDICES;
+        if (!have)
+            return sdc__text_fail(t, diag, SDC_ERR_FORMAT,
+                                  "face element has no vertex_indices list");
+    }
+    return SDC_OK;
+}
+
 static sdc_status parse_header(sdc__text *t, header *h, sdc_diag *diag)
 {
     const char *tok;
@@ -102,105 +240,18 @@ static sdc_status parse_header(sdc__text *t, header *h, sdc_diag *diag)
             sdc__text_next_line(t);
             continue;
         }
+        sdc_status st = SDC_OK;
         if (tok_eq(tok, len, "format")) {
             if (have_format)
                 return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "second format line in header");
-            len = sdc__text_token(t, &tok);
-            if (tok_eq(tok, len, "ascii")) h->format = FMT_ASCII;
-            else if (tok_eq(tok, len, "binary_little_endian")) h->format = FMT_LE;
-            else if (tok_eq(tok, len, "binary_big_endian")) h->format = FMT_BE;
-            else
-                return sdc__text_fail(t, diag, SDC_ERR_FORMAT,
-                                      "unknown PLY format (ascii, binary_little_endian or "
-                                      "binary_big_endian expected)");
-            len = sdc__text_token(t, &tok);
-            if (!tok_eq(tok, len, "1.0") && !tok_eq(tok, len, "1"))
-                return sdc__text_fail(t, diag, SDC_ERR_UNSUPPORTED,
-                                      "PLY version other than 1.0");
+            st = header_format(t, h, diag);
             have_format = 1;
         } else if (!have_format) {
             return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "format line missing after \"ply\"");
         } else if (tok_eq(tok, len, "element")) {
-            if (h->nelem == MAX_ELEMENTS)
-                return sdc__text_fail(t, diag, SDC_ERR_UNSUPPORTED, "more than %d elements",
-                                      MAX_ELEMENTS);
-            element *e = &h->elem[h->nelem];
-            len = sdc__text_token(t, &tok);
-            if (len == 0) return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "element without a name");
-            copy_name(e->name, tok, len);
-            long long count;
-            sdc_status st = sdc__text_int(t, "element count", &count, diag);
-            if (st) return st;
-            if (count < 0)
-                return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "negative element count");
-            e->count = (size_t)count;
-            e->nprops = 0;
-            e->first_prop = h->nprops;
-            if (strcmp(e->name, "vertex") == 0) {
-                if (h->vertex_elem >= 0)
-                    return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "second vertex element");
-                if (e->count > UINT32_MAX)
-                    return sdc__text_fail(t, diag, SDC_ERR_RANGE, "more than 2^32-1 vertices");
-                h->vertex_elem = h->nelem;
-            } else if (strcmp(e->name, "face") == 0) {
-                if (h->face_elem >= 0)
-                    return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "second face element");
-                h->face_elem = h->nelem;
-            }
-            h->nelem++;
+            st = header_element(t, h, diag);
         } else if (tok_eq(tok, len, "property")) {
-            if (h->nelem == 0)
-                return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "property before any element");
-            if (h->nprops == MAX_PROPS)
-                return sdc__text_fail(t, diag, SDC_ERR_UNSUPPORTED, "more than %d properties",
-                                      MAX_PROPS);
-            int ei = h->nelem - 1;
-            prop *p = &h->props[h->nprops];
-            memset(p, 0, sizeof *p);
-            len = sdc__text_token(t, &tok);
-            if (tok_eq(tok, len, "list")) {
-                len = sdc__text_token(t, &tok);
-                p->count_type = parse_type(tok, len);
-                if (!is_int_type(p->count_type))
-                    return sdc__text_fail(t, diag, SDC_ERR_FORMAT,
-                                          "list count type must be an integer type");
-                len = sdc__text_token(t, &tok);
-            }
-            p->type = parse_type(tok, len);
-            if (p->type == T_NONE)
-                return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "unknown property type");
-            len = sdc__text_token(t, &tok);
-            if (len == 0) return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "property without a name");
-            copy_name(p->name, tok, len);
-            int is_list = p->count_type != T_NONE;
-            if (ei == h->vertex_elem) {
-                int role = strcmp(p->name, "x") == 0   ? ROLE_X
-                           : strcmp(p->name, "y") == 0 ? ROLE_Y
-                           : strcmp(p->name, "z") == 0 ? ROLE_Z
-                                                       : ROLE_NONE;
-                if (role && is_list)
-                    return sdc__text_fail(t, diag, SDC_ERR_FORMAT,
-                                          "vertex coordinate %s is a list", p->name);
-                for (int k = 0; role && k < h->elem[ei].nprops; k++)
-                    if (h->props[h->elem[ei].first_prop + k].role == role)
-                        return sdc__text_fail(t, diag, SDC_ERR_FORMAT,
-                                              "vertex property %s declared twice", p->name);
-                p->role = role;
-            } else if (ei == h->face_elem && is_list &&
-                       (strcmp(p->name, "vertex_indices") == 0 ||
-                        strcmp(p->name, "vertex_index") == 0)) {
-                int have = 0;
-                for (int k = 0; k < h->elem[ei].nprops; k++)
-                    have |= h->props[h->elem[ei].first_prop + k].role == ROLE_INDICES;
-                if (!have) { /* a second one is skipped */
-                    if (!is_int_type(p->type))
-                        return sdc__text_fail(t, diag, SDC_ERR_FORMAT,
-                                              "face indices must have an integer type");
-                    p->role = ROLE_INDICES;
-                }
-            }
-            h->nprops++;
-            h->elem[ei].nprops++;
+            st = header_property(t, h, diag);
         } else if (tok_eq(tok, len, "end_header")) {
             if (sdc__text_token(t, &tok) != 0)
                 return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "text after end_header");
@@ -212,26 +263,12 @@ static sdc_status parse_header(sdc__text *t, header *h, sdc_diag *diag)
         } else {
             return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "unknown header keyword");
         }
+        if (st) return st;
         if (sdc__text_token(t, &tok) != 0)
             return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "unexpected text at end of line");
         sdc__text_next_line(t);
     }
-    if (h->vertex_elem >= 0 && h->elem[h->vertex_elem].count > 0) {
-        int have[4] = { 0 };
-        const element *e = &h->elem[h->vertex_elem];
-        for (int k = 0; k < e->nprops; k++) have[h->props[e->first_prop + k].role & 3] = 1;
-        if (!have[ROLE_X] || !have[ROLE_Y] || !have[ROLE_Z])
-            return sdc__text_fail(t, diag, SDC_ERR_FORMAT, "vertex element lacks x, y or z");
-    }
-    if (h->face_elem >= 0 && h->elem[h->face_elem].count > 0) {
-        const element *e = &h->elem[h->face_elem];
-        int have = 0;
-        for (int k = 0; k < e->nprops; k++) have |= h->props[e->first_prop + k].role == ROLE_INDICES;
-        if (!have)
-            return sdc__text_fail(t, diag, SDC_ERR_FORMAT,
-                                  "face element has no vertex_indices list");
-    }
-    return SDC_OK;
+    return header_roles(t, h, diag);
 }
 
 /* Minimum size of one row: in bytes for binary, in tokens for ascii. */
