@@ -733,16 +733,21 @@ static int run_batch(pair *v, size_t n, const eval_cfg *cfg, const char *csv, in
 
 /* ---- arguments ------------------------------------------------------------------------ */
 
-int cmd_eval(int argc, char **argv)
-{
-    const char *pos[2] = { NULL, NULL }, *pred_dir = NULL, *gt_dir = NULL, *manifest = NULL,
-               *csv = NULL;
-    int npos = 0, json = 0, quiet = 0;
+/* The command line. */
+typedef struct eval_args {
+    const char *pos[2], *pred_dir, *gt_dir, *manifest, *csv;
+    int npos, json, quiet;
     sdc_eval_options o;
-    memset(&o, 0, sizeof o);
     eval_cfg cfg;
-    memset(&cfg, 0, sizeof cfg);
-    long threads = cli_default_threads();
+    long threads;
+} eval_args;
+
+/* Parses the options into *A. Returns -1 to go on, else the exit status (0 after --help, 2 a
+ * usage error, already reported). */
+static int parse_eval_args(int argc, char **argv, eval_args *A)
+{
+    memset(A, 0, sizeof *A);
+    A->threads = cli_default_threads();
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         long lv;
@@ -758,26 +763,26 @@ int cmd_eval(int argc, char **argv)
             eval_usage(stdout);
             return 0;
         } else if (strcmp(a, "--json") == 0) {
-            json = 1;
+            A->json = 1;
         } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
-            quiet = 1;
+            A->quiet = 1;
         } else if (strcmp(a, "--no-si") == 0) {
-            o.skip |= SDC_EVAL_SKIP_SI;
+            A->o.skip |= SDC_EVAL_SKIP_SI;
         } else if (strcmp(a, "--no-gt-si") == 0) {
-            o.skip |= SDC_EVAL_SKIP_GT_SI;
+            A->o.skip |= SDC_EVAL_SKIP_GT_SI;
         } else if (strcmp(a, "--no-iou") == 0) {
-            o.skip |= SDC_EVAL_SKIP_IOU;
+            A->o.skip |= SDC_EVAL_SKIP_IOU;
         } else if (strcmp(a, "--no-lsdp") == 0) {
-            o.skip |= SDC_EVAL_SKIP_LSDP;
+            A->o.skip |= SDC_EVAL_SKIP_LSDP;
         } else if (strcmp(a, "--vertex-offsets") == 0) {
-            cfg.voff = 1;
+            A->cfg.voff = 1;
         } else if (strcmp(a, "--voff-res") == 0) {
             NEED_ARG();
             if (cli_parse_long(argv[i], 1, 1 << 20, &lv)) {
                 cli_error("--voff-res needs an integer in 1..1048576");
                 return 2;
             }
-            cfg.cell = 1.0 / (double)lv;
+            A->cfg.cell = 1.0 / (double)lv;
         } else if (strcmp(a, "--voff-cell") == 0 || strcmp(a, "--voff-radius") == 0 ||
                    strcmp(a, "--voff-curved") == 0) {
             NEED_ARG();
@@ -787,28 +792,28 @@ int cmd_eval(int argc, char **argv)
                 cli_error("%s needs a positive number%s", a, curved ? " below 90" : "");
                 return 2;
             }
-            if (curved) cfg.vo.curved_deg = dv;
-            else if (strcmp(a, "--voff-cell") == 0) cfg.cell = dv;
-            else cfg.vo.radius = dv;
+            if (curved) A->cfg.vo.curved_deg = dv;
+            else if (strcmp(a, "--voff-cell") == 0) A->cfg.cell = dv;
+            else A->cfg.vo.radius = dv;
         } else if (strcmp(a, "--pred-dir") == 0) {
             NEED_ARG();
-            pred_dir = argv[i];
+            A->pred_dir = argv[i];
         } else if (strcmp(a, "--gt-dir") == 0) {
             NEED_ARG();
-            gt_dir = argv[i];
+            A->gt_dir = argv[i];
         } else if (strcmp(a, "--manifest") == 0) {
             NEED_ARG();
-            manifest = argv[i];
+            A->manifest = argv[i];
         } else if (strcmp(a, "--csv") == 0) {
             NEED_ARG();
-            csv = argv[i];
+            A->csv = argv[i];
         } else if (strcmp(a, "--samples") == 0) {
             NEED_ARG();
             if (cli_parse_long(argv[i], 1, 100000000, &lv)) {
                 cli_error("--samples needs an integer in 1..100000000");
                 return 2;
             }
-            o.samples = (size_t)lv;
+            A->o.samples = (size_t)lv;
         } else if (strcmp(a, "--seed") == 0) {
             NEED_ARG();
             char *end;
@@ -817,18 +822,18 @@ int cmd_eval(int argc, char **argv)
                 cli_error("--seed needs a non-negative integer");
                 return 2;
             }
-            o.seed = s;
+            A->o.seed = s;
         } else if (strcmp(a, "--threads") == 0) {
             NEED_ARG();
-            if (cli_parse_long(argv[i], 1, 1024, &threads)) {
+            if (cli_parse_long(argv[i], 1, 1024, &A->threads)) {
                 cli_error("--threads needs an integer in 1..1024");
                 return 2;
             }
         } else if (strcmp(a, "--normalize") == 0) {
             NEED_ARG();
-            if (strcmp(argv[i], "none") == 0) o.normalize = SDC_EVAL_NORMALIZE_NONE;
-            else if (strcmp(argv[i], "diag") == 0) o.normalize = SDC_EVAL_NORMALIZE_GT_DIAG;
-            else if (strcmp(argv[i], "sdf") == 0) o.normalize = SDC_EVAL_NORMALIZE_GT_SDF;
+            if (strcmp(argv[i], "none") == 0) A->o.normalize = SDC_EVAL_NORMALIZE_NONE;
+            else if (strcmp(argv[i], "diag") == 0) A->o.normalize = SDC_EVAL_NORMALIZE_GT_DIAG;
+            else if (strcmp(argv[i], "sdf") == 0) A->o.normalize = SDC_EVAL_NORMALIZE_GT_SDF;
             else {
                 cli_error("--normalize needs none, diag or sdf");
                 return 2;
@@ -839,8 +844,8 @@ int cmd_eval(int argc, char **argv)
                 cli_error("%s needs an integer in 2..1024", a);
                 return 2;
             }
-            if (a[2] == 'l') o.lsdp_res = (int)lv;
-            else o.iou_res = (int)lv;
+            if (a[2] == 'l') A->o.lsdp_res = (int)lv;
+            else A->o.iou_res = (int)lv;
         } else if (strcmp(a, "--margin") == 0 || strcmp(a, "--tau") == 0 ||
                    strcmp(a, "--edge-radius") == 0 || strcmp(a, "--edge-cos") == 0 ||
                    strcmp(a, "--lsdp-band") == 0) {
@@ -854,63 +859,107 @@ int cmd_eval(int argc, char **argv)
                     cli_error("--margin needs a number in (0, 0.5)");
                     return 2;
                 }
-                o.margin = dv;
-            } else if (strcmp(a, "--tau") == 0) o.f1_tau = dv;
-            else if (strcmp(a, "--edge-radius") == 0) o.edge_radius = dv;
-            else if (strcmp(a, "--edge-cos") == 0) o.edge_cos = dv;
-            else o.lsdp_band = dv;
+                A->o.margin = dv;
+            } else if (strcmp(a, "--tau") == 0) A->o.f1_tau = dv;
+            else if (strcmp(a, "--edge-radius") == 0) A->o.edge_radius = dv;
+            else if (strcmp(a, "--edge-cos") == 0) A->o.edge_cos = dv;
+            else A->o.lsdp_band = dv;
         } else if (a[0] == '-' && a[1]) {
             cli_error("eval: unknown option '%s' (see 'sdc eval --help')", a);
             return 2;
-        } else if (npos < 2) {
-            pos[npos++] = a;
+        } else if (A->npos < 2) {
+            A->pos[A->npos++] = a;
         } else {
             cli_error("eval: more than two meshes given ('%s')", a);
             return 2;
         }
 #undef NEED_ARG
     }
-    o.threads = (int)threads;
-    cfg.o = o;
-    cfg.ncol = cfg.voff ? NCOL + NVOFF : NCOL;
-    if (!cfg.voff && (cfg.cell > 0 || cfg.vo.radius > 0 || cfg.vo.curved_deg > 0)) {
+    A->o.threads = (int)A->threads;
+    A->cfg.o = A->o;
+    A->cfg.ncol = A->cfg.voff ? NCOL + NVOFF : NCOL;
+    if (!A->cfg.voff && (A->cfg.cell > 0 || A->cfg.vo.radius > 0 || A->cfg.vo.curved_deg > 0)) {
         cli_error("eval: the --voff-* options need --vertex-offsets");
         return 2;
     }
-    int batch = pred_dir || gt_dir || manifest;
-    if (batch) {
-        if (npos) {
-            cli_error("eval: give either PRED GT or a batch (--pred-dir/--gt-dir or --manifest)");
-            return 2;
-        }
-        if (manifest && (pred_dir || gt_dir)) {
-            cli_error("eval: --manifest and --pred-dir/--gt-dir exclude each other");
-            return 2;
-        }
-        if (!manifest && (!pred_dir || !gt_dir)) {
-            cli_error("eval: batch mode needs both --pred-dir and --gt-dir");
-            return 2;
-        }
-        pair *v = NULL;
-        long n = manifest ? pairs_from_manifest(manifest, &v) : pairs_from_dirs(pred_dir, gt_dir, &v);
-        if (n < 0) return 1;
-        if (n == 0) {
-            cli_error("eval: no pairs to evaluate (%s)",
-                      manifest ? "the manifest lists none" : "no mesh files in the prediction folder");
-            free(v);
-            return 1;
-        }
-        int rc = run_batch(v, (size_t)n, &cfg, csv, json, quiet);
-        for (long i = 0; i < n; i++) {
-            free(v[i].name);
-            free(v[i].pred);
-            free(v[i].gt);
-        }
-        free(v);
-        return rc;
+    return -1;
+}
+
+/* Batch mode: the pairs of --pred-dir/--gt-dir or --manifest, one CSV row each. Returns the
+ * exit status. */
+static int eval_batch(eval_args *A)
+{
+    if (A->npos) {
+        cli_error("eval: give either PRED GT or a batch (--pred-dir/--gt-dir or --manifest)");
+        return 2;
     }
-    if (npos != 2) {
-        cli_error("eval: %s", npos ? "no ground-truth mesh given" : "no meshes given");
+    if (A->manifest && (A->pred_dir || A->gt_dir)) {
+        cli_error("eval: --manifest and --pred-dir/--gt-dir exclude each other");
+        return 2;
+    }
+    if (!A->manifest && (!A->pred_dir || !A->gt_dir)) {
+        cli_error("eval: batch mode needs both --pred-dir and --gt-dir");
+        return 2;
+    }
+    pair *v = NULL;
+    long n = A->manifest ? pairs_from_manifest(A->manifest, &v)
+                         : pairs_from_dirs(A->pred_dir, A->gt_dir, &v);
+    if (n < 0) return 1;
+    if (n == 0) {
+        cli_error("eval: no pairs to evaluate (%s)",
+                  A->manifest ? "the manifest lists none"
+                              : "no mesh files in the prediction folder");
+        free(v);
+        return 1;
+    }
+    int rc = run_batch(v, (size_t)n, &A->cfg, A->csv, A->json, A->quiet);
+    for (long i = 0; i < n; i++) {
+        free(v[i].name);
+        free(v[i].pred);
+        free(v[i].gt);
+    }
+    free(v);
+    return rc;
+}
+
+/* --csv for a single pair: the header and its one row, written atomically. */
+static int write_single_csv(const eval_args *A, const double *val)
+{
+    pair p = { (char *)"", (char *)A->pos[0], (char *)A->pos[1], NULL };
+    char *stem = stem_of(A->pos[0]);
+    p.name = stem ? stem : (char *)"";
+    sdc_membuf buf = { 0 };
+    sdc_sink s = sdc_membuf_sink(&buf);
+    csv_header(&s, A->cfg.ncol);
+    csv_field(&s, p.name);
+    csv_put(&s, ",");
+    csv_field(&s, p.pred);
+    csv_put(&s, ",");
+    csv_field(&s, p.gt);
+    csv_put(&s, ",ok,");
+    for (size_t c = 0; c < A->cfg.ncol; c++) {
+        char b[64];
+        fmt_value(b, sizeof b, col_at(c), val[c]);
+        csv_put(&s, ",");
+        csv_put(&s, b);
+    }
+    csv_put(&s, "\n");
+    sdc_diag d = { { 0 }, 0, -1 };
+    sdc_status st = sdc_write_atomic(A->csv, emit_buf, &buf, &d);
+    sdc_membuf_free(&buf);
+    free(stem);
+    if (st) {
+        cli_error_status(A->csv, st, &d);
+        return 1;
+    }
+    return 0;
+}
+
+/* One pair, PRED GT: printed as text or JSON (and --csv). Returns the exit status. */
+static int eval_single(eval_args *A)
+{
+    if (A->npos != 2) {
+        cli_error("eval: %s", A->npos ? "no ground-truth mesh given" : "no meshes given");
         eval_usage(stderr);
         return 2;
     }
@@ -919,46 +968,27 @@ int cmd_eval(int argc, char **argv)
     double val[NCOL + NVOFF];
     char why[512];
     cli_progress bar;
-    cli_progress_init(&bar, "eval", quiet);
-    cfg.o.progress = cli_progress_cb;
-    cfg.o.progress_user = &bar;
-    cfg.warn_frame = 1;
-    int failed = eval_pair(pos[0], pos[1], &cfg, &r, &vr, val, why, sizeof why);
+    cli_progress_init(&bar, "eval", A->quiet);
+    A->cfg.o.progress = cli_progress_cb;
+    A->cfg.o.progress_user = &bar;
+    A->cfg.warn_frame = 1;
+    int failed = eval_pair(A->pos[0], A->pos[1], &A->cfg, &r, &vr, val, why, sizeof why);
     cli_progress_end(&bar);
     if (failed) {
         cli_error("%s", why);
         return 1;
     }
-    if (json) print_json(pos[0], pos[1], &cfg, &r, val);
-    else print_text(pos[0], pos[1], &cfg, &r, &vr, val);
-    if (csv) {
-        pair p = { (char *)"", (char *)pos[0], (char *)pos[1], NULL };
-        char *stem = stem_of(pos[0]);
-        p.name = stem ? stem : (char *)"";
-        sdc_membuf buf = { 0 };
-        sdc_sink s = sdc_membuf_sink(&buf);
-        csv_header(&s, cfg.ncol);
-        csv_field(&s, p.name);
-        csv_put(&s, ",");
-        csv_field(&s, p.pred);
-        csv_put(&s, ",");
-        csv_field(&s, p.gt);
-        csv_put(&s, ",ok,");
-        for (size_t c = 0; c < cfg.ncol; c++) {
-            char b[64];
-            fmt_value(b, sizeof b, col_at(c), val[c]);
-            csv_put(&s, ",");
-            csv_put(&s, b);
-        }
-        csv_put(&s, "\n");
-        sdc_diag d = { { 0 }, 0, -1 };
-        sdc_status st = sdc_write_atomic(csv, emit_buf, &buf, &d);
-        sdc_membuf_free(&buf);
-        free(stem);
-        if (st) {
-            cli_error_status(csv, st, &d);
-            return 1;
-        }
-    }
+    if (A->json) print_json(A->pos[0], A->pos[1], &A->cfg, &r, val);
+    else print_text(A->pos[0], A->pos[1], &A->cfg, &r, &vr, val);
+    if (A->csv) return write_single_csv(A, val);
     return 0;
+}
+
+int cmd_eval(int argc, char **argv)
+{
+    eval_args A;
+    int rc = parse_eval_args(argc, argv, &A);
+    if (rc >= 0) return rc;
+    int batch = A.pred_dir || A.gt_dir || A.manifest;
+    return batch ? eval_batch(&A) : eval_single(&A);
 }
