@@ -176,14 +176,22 @@ static int load_config(const char *path, sdc_train_config *cfg)
 
 #define MAX_SETS 64
 
-int cmd_train(int argc, char **argv)
-{
-    const char *data = NULL, *out = NULL, *config = NULL;
+/* The command line. */
+typedef struct train_args {
+    const char *data, *out, *config, *seed, *init;
     const char *sets[MAX_SETS];
-    int nsets = 0, resume = 0, quiet = 0, supervised = 0;
-    long threads = cli_default_threads(), epochs = -1, width = -1, max_shapes = -1;
-    double time_limit = 0;
-    const char *seed = NULL, *init = NULL;
+    int nsets, resume, quiet, supervised;
+    long threads, epochs, width, max_shapes;
+    double time_limit;
+} train_args;
+
+/* Parses and checks the options. Returns -1 to go on, else the exit status (0 after --help,
+ * 2 a usage error, already reported). */
+static int parse_train_args(int argc, char **argv, train_args *A)
+{
+    memset(A, 0, sizeof *A);
+    A->threads = cli_default_threads();
+    A->epochs = A->width = A->max_shapes = -1;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         int more = i + 1 < argc;
@@ -191,52 +199,52 @@ int cmd_train(int argc, char **argv)
             train_usage(stdout);
             return 0;
         } else if (strcmp(a, "--data") == 0 && more) {
-            data = argv[++i];
+            A->data = argv[++i];
         } else if ((strcmp(a, "--out") == 0 || strcmp(a, "-o") == 0) && more) {
-            if (cli_output("train", argc, argv, &i, &out)) return 2;
+            if (cli_output("train", argc, argv, &i, &A->out)) return 2;
         } else if (strcmp(a, "--config") == 0 && more) {
-            config = argv[++i];
+            A->config = argv[++i];
         } else if (strcmp(a, "--supervised") == 0) {
-            supervised = 1;
+            A->supervised = 1;
         } else if (strcmp(a, "--init") == 0 && more) {
-            init = argv[++i];
+            A->init = argv[++i];
         } else if (strcmp(a, "--resume") == 0) {
-            resume = 1;
+            A->resume = 1;
         } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
-            quiet = 1;
+            A->quiet = 1;
         } else if (strcmp(a, "--epochs") == 0) {
-            if (!more || cli_parse_long(argv[++i], 0, 1000000000L, &epochs)) {
+            if (!more || cli_parse_long(argv[++i], 0, 1000000000L, &A->epochs)) {
                 cli_error("--epochs needs an integer >= 0");
                 return 2;
             }
         } else if (strcmp(a, "--threads") == 0) {
-            if (!more || cli_parse_long(argv[++i], 1, 1024, &threads)) {
+            if (!more || cli_parse_long(argv[++i], 1, 1024, &A->threads)) {
                 cli_error("--threads needs an integer in 1..1024");
                 return 2;
             }
         } else if (strcmp(a, "--width") == 0) {
-            if (!more || cli_parse_long(argv[++i], 1, 1024, &width)) {
+            if (!more || cli_parse_long(argv[++i], 1, 1024, &A->width)) {
                 cli_error("--width needs an integer in 1..1024");
                 return 2;
             }
         } else if (strcmp(a, "--max-shapes") == 0) {
-            if (!more || cli_parse_long(argv[++i], 1, 1000000000L, &max_shapes)) {
+            if (!more || cli_parse_long(argv[++i], 1, 1000000000L, &A->max_shapes)) {
                 cli_error("--max-shapes needs an integer >= 1");
                 return 2;
             }
         } else if (strcmp(a, "--seed") == 0 && more) {
-            seed = argv[++i];
+            A->seed = argv[++i];
         } else if (strcmp(a, "--time-limit") == 0) {
-            if (!more || cli_parse_double(argv[++i], &time_limit) || time_limit <= 0) {
+            if (!more || cli_parse_double(argv[++i], &A->time_limit) || A->time_limit <= 0) {
                 cli_error("--time-limit needs a positive number of seconds");
                 return 2;
             }
         } else if (strcmp(a, "--set") == 0 && more) {
-            if (nsets == MAX_SETS) {
+            if (A->nsets == MAX_SETS) {
                 cli_error("too many --set options");
                 return 2;
             }
-            sets[nsets++] = argv[++i];
+            A->sets[A->nsets++] = argv[++i];
         } else if (a[0] == '-' && a[1]) {
             if (!more && (strcmp(a, "--data") == 0 || strcmp(a, "--out") == 0 ||
                           strcmp(a, "-o") == 0 || strcmp(a, "--config") == 0 ||
@@ -251,90 +259,117 @@ int cmd_train(int argc, char **argv)
             return 2;
         }
     }
-    if (!data) {
+    if (!A->data) {
         cli_error("no manifest given (--data MANIFEST)");
         return 2;
     }
-    if (!out) {
+    if (!A->out) {
         cli_error("no run folder given (--out DIR)");
         return 2;
     }
-    if (resume && (config || width >= 0 || max_shapes >= 0 || seed || supervised || init)) {
+    if (A->resume && (A->config || A->width >= 0 || A->max_shapes >= 0 || A->seed ||
+                      A->supervised || A->init)) {
         cli_error("--resume continues the run in %s with its config.txt: --config, --width, "
-                  "--seed, --max-shapes, --supervised and --init cannot change it", out);
+                  "--seed, --max-shapes, --supervised and --init cannot change it", A->out);
         return 2;
     }
+    return -1;
+}
+
+/* The run folder: a checkpoint to resume from, or none to start afresh. Returns -1 to go on,
+ * else the exit status (reported). */
+static int check_run_folder(const train_args *A)
+{
     char path[4096];
-    snprintf(path, sizeof path, "%s/checkpoint.sdct", out);
+    snprintf(path, sizeof path, "%s/checkpoint.sdct", A->out);
     struct stat sb;
     int have_ckpt = stat(path, &sb) == 0;
-    if (resume && !have_ckpt) {
+    if (A->resume && !have_ckpt) {
         cli_error("%s: no checkpoint to resume from", path);
         return 1;
     }
-    if (!resume && have_ckpt) {
+    if (!A->resume && have_ckpt) {
         cli_error("%s already holds a run (checkpoint.sdct): pass --resume to continue it, or "
-                  "choose a new --out", out);
+                  "choose a new --out", A->out);
         return 2;
     }
-    sdc_train_config cfg;
-    sdc_train_config_default(&cfg);
-    if (resume) {
-        snprintf(path, sizeof path, "%s/config.txt", out);
-        if (load_config(path, &cfg)) return 1;
-    } else if (config && load_config(config, &cfg)) {
+    return -1;
+}
+
+/* The configuration: the defaults, the run's config.txt on resume or --config, then the
+ * options and --set. Returns -1 to go on, else the exit status (reported). */
+static int build_config(const train_args *A, sdc_train_config *cfg)
+{
+    char path[4096];
+    sdc_train_config_default(cfg);
+    if (A->resume) {
+        snprintf(path, sizeof path, "%s/config.txt", A->out);
+        if (load_config(path, cfg)) return 1;
+    } else if (A->config && load_config(A->config, cfg)) {
         return 2;
     }
     sdc_diag d;
     memset(&d, 0, sizeof d);
     char num[32];
-    if (epochs >= 0) cfg.epochs = epochs;
-    if (width >= 0) cfg.width = (int)width;
-    if (max_shapes >= 0) cfg.max_shapes = max_shapes;
-    if (supervised) cfg.supervised = 1;
-    if (seed && sdc_train_config_set(&cfg, "seed", seed, &d)) {
+    if (A->epochs >= 0) cfg->epochs = A->epochs;
+    if (A->width >= 0) cfg->width = (int)A->width;
+    if (A->max_shapes >= 0) cfg->max_shapes = A->max_shapes;
+    if (A->supervised) cfg->supervised = 1;
+    if (A->seed && sdc_train_config_set(cfg, "seed", A->seed, &d)) {
         cli_error("--seed: %s", d.msg);
         return 2;
     }
-    for (int s = 0; s < nsets; s++) {
-        const char *eq = strchr(sets[s], '=');
-        if (!eq || eq == sets[s] || (size_t)(eq - sets[s]) >= sizeof num) {
-            cli_error("--set needs KEY=VALUE, not '%s'", sets[s]);
+    for (int s = 0; s < A->nsets; s++) {
+        const char *eq = strchr(A->sets[s], '=');
+        if (!eq || eq == A->sets[s] || (size_t)(eq - A->sets[s]) >= sizeof num) {
+            cli_error("--set needs KEY=VALUE, not '%s'", A->sets[s]);
             return 2;
         }
-        memcpy(num, sets[s], (size_t)(eq - sets[s]));
-        num[eq - sets[s]] = 0;
-        if (sdc_train_config_set(&cfg, num, eq + 1, &d)) {
+        memcpy(num, A->sets[s], (size_t)(eq - A->sets[s]));
+        num[eq - A->sets[s]] = 0;
+        if (sdc_train_config_set(cfg, num, eq + 1, &d)) {
             cli_error("--set %s", d.msg);
             return 2;
         }
     }
-    if (sdc_train_config_check(&cfg, &d)) {
+    if (sdc_train_config_check(cfg, &d)) {
         cli_error("configuration: %s", d.msg);
         return 2;
     }
+    return -1;
+}
+
+int cmd_train(int argc, char **argv)
+{
+    train_args Av, *A = &Av;
+    int rc = parse_train_args(argc, argv, A);
+    if (rc >= 0) return rc;
+    if ((rc = check_run_folder(A)) >= 0) return rc;
+    sdc_train_config cfg;
+    if ((rc = build_config(A, &cfg)) >= 0) return rc;
+    sdc_diag d;
     sdc_nn_model init_model = { 0 };
-    if (init) {
+    if (A->init) {
         sdc_diag md = { { 0 }, 0, -1 };
-        sdc_status ms = strncmp(init, "builtin:", 8) == 0
-                            ? sdc_nn_model_builtin(&init_model, init + 8, &md)
-                            : sdc_nn_model_read(&init_model, init, &md);
+        sdc_status ms = strncmp(A->init, "builtin:", 8) == 0
+                            ? sdc_nn_model_builtin(&init_model, A->init + 8, &md)
+                            : sdc_nn_model_read(&init_model, A->init, &md);
         if (ms) {
-            cli_error_status(init, ms, &md);
+            cli_error_status(A->init, ms, &md);
             return 1;
         }
     }
-    if (mkdir(out, 0777) != 0 && errno != EEXIST) {
+    if (mkdir(A->out, 0777) != 0 && errno != EEXIST) {
         sdc_nn_model_free(&init_model);
-        cli_error("cannot create %s: %s", out, strerror(errno));
+        cli_error("cannot create %s: %s", A->out, strerror(errno));
         return 1;
     }
     cli_ctx c;
     memset(&c, 0, sizeof c);
     c.t_start = cli_now();
     c.last_print = c.t_start;
-    c.time_limit = time_limit;
-    c.quiet = quiet;
+    c.time_limit = A->time_limit;
+    c.quiet = A->quiet;
     c.epochs = cfg.epochs;
     c.supervised = cfg.supervised;
     struct sigaction sa;
@@ -344,28 +379,29 @@ int cmd_train(int argc, char **argv)
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
     sdc_train_hooks hooks = { NULL, NULL, on_event, should_stop, &c,
-                              init ? &init_model : NULL };
+                              A->init ? &init_model : NULL };
     sdc_train_result res;
     memset(&d, 0, sizeof d);
-    sdc_status st = sdc_train_run(data, out, &cfg, resume, (int)threads, &hooks, &res, &d);
+    sdc_status st =
+        sdc_train_run(A->data, A->out, &cfg, A->resume, (int)A->threads, &hooks, &res, &d);
     sdc_nn_model_free(&init_model);
     if (st) {
         cli_error_status("train", st, &d);
         return 1;
     }
     double el = cli_now() - c.t_start;
-    if (c.gt_count && !quiet)
+    if (c.gt_count && !A->quiet)
         fprintf(stderr, "train: ground truth computed %zu times, %.3f s per (shape, resolution) "
                         "on average (%s/gt_times.csv)\n",
-                c.gt_count, c.gt_seconds / (double)c.gt_count, out);
+                c.gt_count, c.gt_seconds / (double)c.gt_count, A->out);
     if (res.finished) {
-        if (!quiet)
+        if (!A->quiet)
             fprintf(stderr, "train: done, %lld steps in all (%.1f s in this run); model: %s/model.sdcnn\n",
-                    res.steps, el, out);
+                    res.steps, el, A->out);
     } else {
         fprintf(stderr, "train: stopped at step %lld (%s) after %.1f s; checkpoint written: "
                         "continue with 'sdc train --data %s --out %s --resume'\n",
-                res.steps, c.stopped_by == 2 ? "signal" : "time limit", el, data, out);
+                res.steps, c.stopped_by == 2 ? "signal" : "time limit", el, A->data, A->out);
     }
     return 0;
 }
