@@ -67,124 +67,183 @@ static int opt_long(char **argv, int argc, int *i, long lo, long hi, long *out)
     return 0;
 }
 
-int cmd_field(int argc, char **argv)
-{
-    const char *in = NULL, *out = NULL;
-    long res = -1, threads = cli_default_threads(), v;
-    int quiet = 0, verbose = 0;
+/* The command line. */
+typedef struct field_args {
+    const char *in, *out;
+    long res, threads;
+    int quiet, verbose;
     sdc_field_options fo;
-    sdc_field_options_default(&fo);
+} field_args;
+
+/* Parses and checks the options. Returns -1 to go on, else the exit status (0 after --help,
+ * 2 a usage error, already reported). */
+static int parse_field_args(int argc, char **argv, field_args *A)
+{
+    memset(A, 0, sizeof *A);
+    A->res = -1;
+    A->threads = cli_default_threads();
+    sdc_field_options_default(&A->fo);
+    long v;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (cli_is_help(a)) {
             field_usage(stdout);
             return 0;
         } else if (strcmp(a, "-o") == 0) {
-            if (cli_output("field", argc, argv, &i, &out)) return 2;
+            if (cli_output("field", argc, argv, &i, &A->out)) return 2;
         } else if (strcmp(a, "--res") == 0) {
-            if (opt_long(argv, argc, &i, 1, 1289, &res)) return 2;
+            if (opt_long(argv, argc, &i, 1, 1289, &A->res)) return 2;
         } else if (strcmp(a, "--iters") == 0) {
             if (opt_long(argv, argc, &i, 1, 10000000L, &v)) return 2;
-            fo.iters = (int)v;
+            A->fo.iters = (int)v;
         } else if (strcmp(a, "--stop-at") == 0) {
             if (opt_long(argv, argc, &i, 1, 10000000L, &v)) return 2;
-            fo.stop_at = (int)v;
+            A->fo.stop_at = (int)v;
         } else if (strcmp(a, "--width") == 0) {
             if (opt_long(argv, argc, &i, 1, SDC_FIELD_MAX_WIDTH, &v)) return 2;
-            fo.cfg.width = (int)v;
+            A->fo.cfg.width = (int)v;
         } else if (strcmp(a, "--depth") == 0) {
             if (opt_long(argv, argc, &i, 1, SDC_FIELD_MAX_DEPTH, &v)) return 2;
-            fo.cfg.depth = (int)v;
+            A->fo.cfg.depth = (int)v;
         } else if (strcmp(a, "--bands") == 0) {
             if (opt_long(argv, argc, &i, 0, SDC_FIELD_MAX_BANDS, &v)) return 2;
-            fo.cfg.bands = (int)v;
+            A->fo.cfg.bands = (int)v;
         } else if (strcmp(a, "--batch") == 0) {
             if (opt_long(argv, argc, &i, 1, 1L << 20, &v)) return 2;
-            fo.batch = (int)v;
+            A->fo.batch = (int)v;
         } else if (strcmp(a, "--samples") == 0) {
             if (opt_long(argv, argc, &i, 1, 1L << 26, &v)) return 2;
-            fo.samples = (size_t)v;
+            A->fo.samples = (size_t)v;
         } else if (strcmp(a, "--seed") == 0) {
             if (opt_long(argv, argc, &i, 0, 0x7fffffffL, &v)) return 2;
-            fo.seed = (uint64_t)v;
+            A->fo.seed = (uint64_t)v;
         } else if (strcmp(a, "--threads") == 0) {
-            if (opt_long(argv, argc, &i, 1, 1024, &threads)) return 2;
+            if (opt_long(argv, argc, &i, 1, 1024, &A->threads)) return 2;
         } else if (strcmp(a, "--lr") == 0) {
             double d;
             if (++i >= argc || cli_parse_double(argv[i], &d) || !(d > 0 && d <= 1)) {
                 cli_error("field: --lr needs a number in (0, 1]");
                 return 2;
             }
-            fo.lr = (float)d;
+            A->fo.lr = (float)d;
         } else if (strcmp(a, "--clamp") == 0) {
             double d;
             if (++i >= argc || cli_parse_double(argv[i], &d) || !(d >= 0 && d <= 10)) {
                 cli_error("field: --clamp needs a number in [0, 10]");
                 return 2;
             }
-            fo.clamp = (float)d;
+            A->fo.clamp = (float)d;
         } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
-            quiet = 1;
+            A->quiet = 1;
         } else if (strcmp(a, "-v") == 0 || strcmp(a, "--verbose") == 0) {
-            verbose = 1;
-        } else if (cli_argument("field", a, &in)) {
+            A->verbose = 1;
+        } else if (cli_argument("field", a, &A->in)) {
             return 2;
         }
     }
-    if (!in || !out || res < 0) {
-        cli_error("field: %s", !in ? "no input mesh given" : !out ? "-o OUT is required" : "--res N is required");
+    if (!A->in || !A->out || A->res < 0) {
+        cli_error("field: %s", !A->in ? "no input mesh given" : !A->out ? "-o OUT is required" : "--res N is required");
         return 2;
     }
+    return -1;
+}
+
+/* The fit's report: the field against the exact SDF of the mesh on the same nodes (mean,
+ * rms and max within 2 cells of the surface, mean within 1, sign flips). 0, or 1 (reported). */
+static int compare_exact(const field_args *A, const sdc_mesh *m, const sdc_sdf_meta *meta,
+                         const sdc_grid *g, const sdc_field *f, const sdc_field_stats *fs,
+                         double t_fit, double t_sample, const char *json)
+{
+    int rc = 1;
+    sdc_grid ex = { 0 };
+    sdc_diag d = { { 0 }, 0, -1 };
+    sdc_status st;
+    sdc_sdf_options so;
+    sdc_sdf_options_default(&so);
+    so.threads = (int)A->threads;
+    cli_progress bar;
+    cli_progress_init(&bar, "field: exact SDF", A->verbose);
+    so.progress = cli_progress_cb;
+    so.progress_user = &bar;
+    st = sdc_sdf_from_mesh(m, &meta->transform, &meta->domain, &so, &ex, NULL, &d);
+    cli_progress_end(&bar);
+    sdc_field_error e2, e1;
+    if (!st) st = sdc_field_compare(g, &ex, 2.0, &e2);
+    if (!st) st = sdc_field_compare(g, &ex, 1.0, &e1);
+    if (st) {
+        cli_error_status("comparing with the exact SDF", st, &d);
+        goto done;
+    }
+    printf("%s: %zu triangles, field %d x %d (%d bands, %zu params), %d steps of %d, "
+           "%zu samples, loss %.5f -> %.5f; fit %.2f s, sample %.2f s -> %s (+ %s)\n",
+           A->in, m->nt, A->fo.cfg.depth, A->fo.cfg.width, A->fo.cfg.bands, f->nparams, fs->steps,
+           A->fo.iters, fs->samples, fs->loss_first, fs->loss_last, t_fit, t_sample, A->out, json);
+    printf("vs exact SDF: mean |field - exact| %.4f cells within 2 cells of the surface "
+           "(%zu nodes; rms %.4f, max %.3f), %.4f within 1 cell; %zu of %zu nodes "
+           "change sign\n",
+           e2.mean_abs, e2.nodes, e2.rms, e2.max_abs, e1.mean_abs, e2.sign_flips,
+           g->nx * g->ny * g->nz);
+    rc = 0;
+done:
+    sdc_grid_free(&ex);
+    return rc;
+}
+
+int cmd_field(int argc, char **argv)
+{
+    field_args A;
+    int prc = parse_field_args(argc, argv, &A);
+    if (prc >= 0) return prc;
     int as_sdf;
-    if (cli_grid_output("field", out, &as_sdf)) return 2;
-    char *json = cli_sidecar_path(out);
+    if (cli_grid_output("field", A.out, &as_sdf)) return 2;
+    char *json = cli_sidecar_path(A.out);
     if (!json) { cli_error("field: out of memory"); return 1; }
-    fo.threads = (int)threads;
+    A.fo.threads = (int)A.threads;
     fit_progress fp;
-    cli_progress_init(&fp.bar, "field", quiet || verbose);
-    fp.steps = fo.stop_at > 0 && fo.stop_at < fo.iters ? fo.stop_at : fo.iters;
-    if (verbose && !quiet) {
-        fo.report = report;
-        fo.report_every = 100;
+    cli_progress_init(&fp.bar, "field", A.quiet || A.verbose);
+    fp.steps = A.fo.stop_at > 0 && A.fo.stop_at < A.fo.iters ? A.fo.stop_at : A.fo.iters;
+    if (A.verbose && !A.quiet) {
+        A.fo.report = report;
+        A.fo.report_every = 100;
     } else if (fp.bar.on) {
-        fo.report = fit_report;
-        fo.report_ctx = &fp;
-        fo.report_every = 10;
+        A.fo.report = fit_report;
+        A.fo.report_ctx = &fp;
+        A.fo.report_every = 10;
     }
 
     int rc = 1;
     sdc_mesh m = { 0 };
-    sdc_grid g = { 0 }, ex = { 0 };
+    sdc_grid g = { 0 };
     sdc_field f = { 0 };
     sdc_diag d = { { 0 }, 0, -1 };
-    if (cli_read_mesh(in, &m)) goto done;
+    if (cli_read_mesh(A.in, &m)) goto done;
     /* exactly the frame of 'sdc sdf': default normalisation and the NDC domain */
     sdc_sdf_meta meta;
     memset(&meta, 0, sizeof meta);
     sdc_status st = sdc_sdf_normalize(&m, SDC_SDF_DEFAULT_MARGIN, &meta.transform, &d);
     if (st) {
-        cli_error_status(in, st, &d);
+        cli_error_status(A.in, st, &d);
         goto done;
     }
-    st = sdc_sdf_domain_ndc(&meta.domain, (size_t)res);
+    st = sdc_sdf_domain_ndc(&meta.domain, (size_t)A.res);
     if (st) {
-        cli_error("field: --res %ld: %s", res, sdc_status_str(st));
+        cli_error("field: --res %ld: %s", A.res, sdc_status_str(st));
         rc = 2;
         goto done;
     }
     sdc_field_stats fs;
     double t0 = cli_now();
-    st = sdc_field_fit(&f, &m, &meta.transform, &meta.domain, &fo, &fs, &d);
+    st = sdc_field_fit(&f, &m, &meta.transform, &meta.domain, &A.fo, &fs, &d);
     double t1 = cli_now();
     cli_progress_end(&fp.bar);
     if (st) {
-        cli_error_status(in, st, &d);
+        cli_error_status(A.in, st, &d);
         goto done;
     }
-    st = sdc_field_sample(&f, &meta.domain, (int)threads, &g);
+    st = sdc_field_sample(&f, &meta.domain, (int)A.threads, &g);
     double t2 = cli_now();
     if (st) {
-        cli_error("field: %s: sampling the field: %s", in, sdc_status_str(st));
+        cli_error("field: %s: sampling the field: %s", A.in, sdc_status_str(st));
         goto done;
     }
     /* the sidecar of 'sdc sdf': the sign is that of the targets, the inside count the field's */
@@ -195,38 +254,11 @@ int cmd_field(int argc, char **argv)
     for (size_t x = 0; x < g.nx * g.ny * g.nz; x++) meta.stats.inside += g.values[x] < 0;
     meta.normalized = 1;
     meta.margin = SDC_SDF_DEFAULT_MARGIN;
-    if (cli_write_sdf_outputs(&g, out, as_sdf, &meta, json, in, &m, (size_t)res)) goto done;
-    if (!quiet) {
-        sdc_sdf_options so;
-        sdc_sdf_options_default(&so);
-        so.threads = (int)threads;
-        cli_progress bar;
-        cli_progress_init(&bar, "field: exact SDF", verbose);
-        so.progress = cli_progress_cb;
-        so.progress_user = &bar;
-        st = sdc_sdf_from_mesh(&m, &meta.transform, &meta.domain, &so, &ex, NULL, &d);
-        cli_progress_end(&bar);
-        sdc_field_error e2, e1;
-        if (!st) st = sdc_field_compare(&g, &ex, 2.0, &e2);
-        if (!st) st = sdc_field_compare(&g, &ex, 1.0, &e1);
-        if (st) {
-            cli_error_status("comparing with the exact SDF", st, &d);
-            goto done;
-        }
-        printf("%s: %zu triangles, field %d x %d (%d bands, %zu params), %d steps of %d, "
-               "%zu samples, loss %.5f -> %.5f; fit %.2f s, sample %.2f s -> %s (+ %s)\n",
-               in, m.nt, fo.cfg.depth, fo.cfg.width, fo.cfg.bands, f.nparams, fs.steps, fo.iters,
-               fs.samples, fs.loss_first, fs.loss_last, t1 - t0, t2 - t1, out, json);
-        printf("vs exact SDF: mean |field - exact| %.4f cells within 2 cells of the surface "
-               "(%zu nodes; rms %.4f, max %.3f), %.4f within 1 cell; %zu of %zu nodes "
-               "change sign\n",
-               e2.mean_abs, e2.nodes, e2.rms, e2.max_abs, e1.mean_abs, e2.sign_flips,
-               g.nx * g.ny * g.nz);
-    }
+    if (cli_write_sdf_outputs(&g, A.out, as_sdf, &meta, json, A.in, &m, (size_t)A.res)) goto done;
+    if (!A.quiet && compare_exact(&A, &m, &meta, &g, &f, &fs, t1 - t0, t2 - t1, json)) goto done;
     rc = 0;
 done:
     sdc_grid_free(&g);
-    sdc_grid_free(&ex);
     sdc_field_free(&f);
     sdc_mesh_free(&m);
     free(json);
