@@ -166,6 +166,64 @@ typedef struct mesh_args {
     int is_dmc, is_dc, is_ndc, is_sdc;
 } mesh_args;
 
+/* The options against each other and the method (sets the is_* flags; dmc implies
+ * --manifold). Returns -1 to go on, else 2 (reported). */
+static int check_mesh_args(mesh_args *A)
+{
+    if (!A->in || !A->out) {
+        cli_error("mesh: %s", !A->in ? "no input grid given" : "no output given (-o OUT)");
+        mesh_usage(stderr);
+        return 2;
+    }
+    A->is_dmc = strcmp(A->method, "dmc") == 0;
+    A->is_dc = strcmp(A->method, "dc") == 0 || A->is_dmc;
+    A->is_ndc = strcmp(A->method, "ndc") == 0;
+    A->is_sdc = strcmp(A->method, "sdc") == 0 || A->is_ndc;
+    if (!A->is_dc && !A->is_sdc && strcmp(A->method, "mc") != 0) {
+        cli_error("mesh: unknown method '%s' (use sdc, ndc, mc, dc or dmc)", A->method);
+        return 2;
+    }
+    if (A->is_dmc && A->clamp) {
+        cli_error("mesh: --clamp applies to --method dc only (dmc's mass points are inside)");
+        return 2;
+    }
+    if (A->is_dmc) A->manifold = 1; /* DMC is the manifold connectivity with mass points */
+    if (A->model_path && !A->is_sdc) {
+        cli_error("mesh: --model applies to --method sdc or ndc only");
+        return 2;
+    }
+    if (!A->weld && (A->is_dc || A->is_sdc)) {
+        cli_error("mesh: --no-weld applies to --method mc only");
+        return 2;
+    }
+    if (A->refine && !A->is_sdc) {
+        cli_error("mesh: --refine applies to --method sdc or ndc only");
+        return 2;
+    }
+    if (A->no_si && !A->is_dc && !A->is_sdc) {
+        cli_error("mesh: --no-self-intersections applies to the dual methods (sdc, ndc, dc) only");
+        return 2;
+    }
+    if (A->manifold && !A->is_dc && !A->is_sdc) {
+        cli_error("mesh: --manifold applies to the dual methods (sdc, ndc, dc) only");
+        return 2;
+    }
+    if (A->clamp && !A->is_dc) {
+        cli_error("mesh: --clamp applies to --method dc only");
+        return 2;
+    }
+    if (sdc_mesh_format_from_path(A->out) == SDC_MESH_FORMAT_UNKNOWN) {
+        cli_error("mesh: cannot tell the output format of '%s' (use .obj, .ply, .stl or .off)",
+                  A->out);
+        return 2;
+    }
+    if (A->have_bounds && (A->have_spacing || A->have_origin)) {
+        cli_error("mesh: --bounds and --spacing/--origin both set the geometry: give one");
+        return 2;
+    }
+    return -1;
+}
+
 /* Parses and checks the options. Returns -1 to go on, else the exit status (0 after --help,
  * 2 a usage error, already reported). */
 static int parse_mesh_args(int argc, char **argv, mesh_args *A)
@@ -294,58 +352,7 @@ static int parse_mesh_args(int argc, char **argv, mesh_args *A)
             return 2;
         }
     }
-    if (!A->in || !A->out) {
-        cli_error("mesh: %s", !A->in ? "no input grid given" : "no output given (-o OUT)");
-        mesh_usage(stderr);
-        return 2;
-    }
-    A->is_dmc = strcmp(A->method, "dmc") == 0;
-    A->is_dc = strcmp(A->method, "dc") == 0 || A->is_dmc;
-    A->is_ndc = strcmp(A->method, "ndc") == 0;
-    A->is_sdc = strcmp(A->method, "sdc") == 0 || A->is_ndc;
-    if (!A->is_dc && !A->is_sdc && strcmp(A->method, "mc") != 0) {
-        cli_error("mesh: unknown method '%s' (use sdc, ndc, mc, dc or dmc)", A->method);
-        return 2;
-    }
-    if (A->is_dmc && A->clamp) {
-        cli_error("mesh: --clamp applies to --method dc only (dmc's mass points are inside)");
-        return 2;
-    }
-    if (A->is_dmc) A->manifold = 1; /* DMC is the manifold connectivity with mass points */
-    if (A->model_path && !A->is_sdc) {
-        cli_error("mesh: --model applies to --method sdc or ndc only");
-        return 2;
-    }
-    if (!A->weld && (A->is_dc || A->is_sdc)) {
-        cli_error("mesh: --no-weld applies to --method mc only");
-        return 2;
-    }
-    if (A->refine && !A->is_sdc) {
-        cli_error("mesh: --refine applies to --method sdc or ndc only");
-        return 2;
-    }
-    if (A->no_si && !A->is_dc && !A->is_sdc) {
-        cli_error("mesh: --no-self-intersections applies to the dual methods (sdc, ndc, dc) only");
-        return 2;
-    }
-    if (A->manifold && !A->is_dc && !A->is_sdc) {
-        cli_error("mesh: --manifold applies to the dual methods (sdc, ndc, dc) only");
-        return 2;
-    }
-    if (A->clamp && !A->is_dc) {
-        cli_error("mesh: --clamp applies to --method dc only");
-        return 2;
-    }
-    if (sdc_mesh_format_from_path(A->out) == SDC_MESH_FORMAT_UNKNOWN) {
-        cli_error("mesh: cannot tell the output format of '%s' (use .obj, .ply, .stl or .off)",
-                  A->out);
-        return 2;
-    }
-    if (A->have_bounds && (A->have_spacing || A->have_origin)) {
-        cli_error("mesh: --bounds and --spacing/--origin both set the geometry: give one");
-        return 2;
-    }
-    return -1;
+    return check_mesh_args(A);
 }
 
 /* Reads the grid and puts it in the meshers' terms: --spacing/--origin, --inside positive
