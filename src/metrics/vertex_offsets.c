@@ -271,6 +271,28 @@ static size_t slot_normals(const sdc_bvh *bg, double *nrm)
     return good;
 }
 
+/* The statistics of the offsets of each region in vertex order, then of all of them, and
+ * the unreferenced count; sorted and tmp are [nv] scratch. */
+static void region_stats(const double *off, const uint8_t *cls, size_t nv, int th,
+                         double *sorted, double *tmp, sdc_vertex_offset_result *r)
+{
+    size_t n_all = 0;
+    for (int g = 0; g < SDC_REGION_COUNT; g++) {
+        size_t k = 0;
+        for (size_t i = 0; i < nv; i++)
+            if (cls[i] == g) sorted[k++] = off[i];
+        r->region[g] = stats_of(sorted, k, tmp, th);
+        n_all += k;
+    }
+    {
+        size_t k = 0;
+        for (size_t i = 0; i < nv; i++)
+            if (cls[i] != SDC_REGION_NONE) sorted[k++] = off[i];
+        r->all = stats_of(sorted, k, tmp, th);
+    }
+    r->unreferenced = nv - n_all;
+}
+
 /* ---- the measure -------------------------------------------------------------------------- */
 
 sdc_status sdc_vertex_offsets(const sdc_mesh *pred, const sdc_mesh *gt,
@@ -374,21 +396,7 @@ sdc_status sdc_vertex_offsets(const sdc_mesh *pred, const sdc_mesh *gt,
     sorted = malloc((nv ? nv : 1) * sizeof *sorted);
     tmp = malloc((nv ? nv : 1) * sizeof *tmp);
     if (!sorted || !tmp) goto lib_fail;
-    size_t n_all = 0;
-    for (int g = 0; g < SDC_REGION_COUNT; g++) {
-        size_t k = 0;
-        for (size_t i = 0; i < nv; i++)
-            if (cls[i] == g) sorted[k++] = off[i];
-        r.region[g] = stats_of(sorted, k, tmp, th);
-        n_all += k;
-    }
-    {
-        size_t k = 0;
-        for (size_t i = 0; i < nv; i++)
-            if (cls[i] != SDC_REGION_NONE) sorted[k++] = off[i];
-        r.all = stats_of(sorted, k, tmp, th);
-    }
-    r.unreferenced = nv - n_all;
+    region_stats(off, cls, nv, th, sorted, tmp, &r);
     if (offset) memcpy(offset, off, nv * sizeof *off);
     if (region) memcpy(region, cls, nv);
     *out = r;
