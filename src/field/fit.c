@@ -135,6 +135,27 @@ static sdc_status check_options(const sdc_field_options *o, const sdc_sdf_domain
     return SDC_OK;
 }
 
+/* Stage 1 of a fit: the pool of N samples (nuni uniform in the box, the rest near the
+ * surface) into pos, and their exact signed distances (sdc_sdf_points, in double in pd/td)
+ * into target. */
+static sdc_status pool_targets(const sdc_mesh *m, const sdc_sdf_transform *xf,
+                               const sdc_sdf_domain *dom, const sdc_field_options *o, size_t N,
+                               size_t nuni, int threads, float *pos, double *pd, double *td,
+                               float *target, sdc_sdf_stats *stats, sdc_diag *diag)
+{
+    sdc_status st = draw_pool(m, xf, dom, o, N, nuni, pos, diag);
+    if (st) return st;
+    for (size_t k = 0; k < 3 * N; k++) pd[k] = pos[k];
+    sdc_sdf_options so;
+    sdc_sdf_options_default(&so);
+    so.threads = threads;
+    so.sign = o->sign;
+    st = sdc_sdf_points(m, xf, pd, N, &so, td, stats, diag);
+    if (st) return st;
+    for (size_t q = 0; q < N; q++) target[q] = (float)td[q];
+    return SDC_OK;
+}
+
 /* One step's gradient: the batch (idx, B samples of the pool) in nch fixed chunks of CH, each
  * on one thread with its workspace; part[c] = chunk c's parameter gradient of the batch mean,
  * closs[c] = its loss terms (chunk mean * n). The caller adds them in chunk order, so the
@@ -252,16 +273,8 @@ sdc_status sdc_field_fit(sdc_field *f, const sdc_mesh *m, const sdc_sdf_transfor
     }
 
     /* 1. the pool and its exact targets */
-    st = draw_pool(m, xf, dom, o, N, nuni, pos, diag);
+    st = pool_targets(m, xf, dom, o, N, nuni, threads, pos, pd, td, target, &S.targets, diag);
     if (st) goto fail;
-    for (size_t k = 0; k < 3 * N; k++) pd[k] = pos[k];
-    sdc_sdf_options so;
-    sdc_sdf_options_default(&so);
-    so.threads = threads;
-    so.sign = o->sign;
-    st = sdc_sdf_points(m, xf, pd, N, &so, td, &S.targets, diag);
-    if (st) goto fail;
-    for (size_t q = 0; q < N; q++) target[q] = (float)td[q];
     free(pd);
     free(td);
     pd = NULL;
