@@ -54,6 +54,22 @@ static void crop_window(const session *S, const sdc_grid *input, const uint32_t 
     }
 }
 
+/* Step 5', the gate: *gw (malloc'ed, ncells) = the network's weight per cell on the noisy
+ * input ig, as `sdc mesh` computes it, and verts blended with the classical vertices by it;
+ * base is [ncells*3] scratch. */
+static sdc_status step_gate(const session *S, const sdc_grid *ig, const sdc_dual *d,
+                            float *verts, float *base, double **gw)
+{
+    *gw = malloc(d->ncells * sizeof(double));
+    if (!*gw) return SDC_ERR_NOMEM;
+    sdc_status st = sdc_sdc_gate_weights(ig, d, SDC_SDC_GATE_LO, SDC_SDC_GATE_HI,
+                                         SDC_SDC_GATE_DEFECT_LO, SDC_SDC_GATE_DEFECT_HI,
+                                         S->threads, *gw, base);
+    if (st) return st;
+    sdc_sdc_gate_apply(*gw, base, d->ncells, verts);
+    return SDC_OK;
+}
+
 /* Step 6', supervised: NDC's masked MSE of the raw offsets against the targets (mask tmask);
  * grad = its gradient. */
 static sdc_status loss_supervised(const session *S, const sdc_dual *d, const float *offsets,
@@ -170,19 +186,8 @@ sdc_status sdc__train_step(session *S, item *it, double lr, sdc_loss_terms *term
         if ((st = sdc__train_residual_head(S, ig, &d, verts, rbase))) goto done;
         memcpy(toff, verts, n3 * sizeof(float));
     }
-    if (S->cfg.gate) {
-        /* 5'. the gate on the noisy input, as `sdc mesh` applies it; rbase is scratch */
-        gw = malloc(d.ncells * sizeof(double));
-        if (!gw) {
-            st = SDC_ERR_NOMEM;
-            goto done;
-        }
-        st = sdc_sdc_gate_weights(ig, &d, SDC_SDC_GATE_LO, SDC_SDC_GATE_HI,
-                                  SDC_SDC_GATE_DEFECT_LO, SDC_SDC_GATE_DEFECT_HI, S->threads,
-                                  gw, rbase);
-        if (st) goto done;
-        sdc_sdc_gate_apply(gw, rbase, d.ncells, verts);
-    }
+    /* 5'. the gate on the noisy input, as `sdc mesh` applies it; rbase is scratch */
+    if (S->cfg.gate && (st = step_gate(S, ig, &d, verts, rbase, &gw))) goto done;
     if (S->cfg.supervised) {
         /* 6'. NDC: masked MSE of the raw offsets against the ground truth under the same
          * symmetry and crop; cells of the noisy connectivity without a clean target are out */
