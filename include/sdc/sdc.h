@@ -12,6 +12,7 @@
 #include "sdc/geom.h"
 #include "sdc/sdf.h"
 #include "sdc/field.h"
+#include "sdc/din.h"
 #include "sdc/metrics.h"
 #include "sdc/loss.h"
 #include "sdc/sdcmesh.h"

@@ -1,0 +1,96 @@
+/* Internal to the deep implicit network (sdc/din.h): the decoder workspace, shared sampling and
+ * byte helpers, and the naive double-precision references of every op (src/din/ref.c). */
+#ifndef SDC__DIN_INTERNAL_H
+#define SDC__DIN_INTERNAL_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "sdc/din.h"
+#include "core/rng.h"
+
+struct sdc_din_ws {
+    size_t cap;
+    int train;
+    sdc_din_config cfg;                 /* the model's, checked by forward/backward */
+    size_t nparams;
+    float *x0;                          /* [cap][L + 3] the input [z, p] */
+    float *cat;                         /* [cap][W + L + 3] the skip layer's input, or NULL */
+    float *act[SDC_DIN_MAX_DEPTH + 1];  /* [cap][OC_i] layer outputs after their activation */
+    float *weff;                        /* [nparams] effective weights (weight_norm), else NULL */
+    /* the last forward */
+    const uint32_t *shape;
+    size_t n;
+    int have_fwd;
+    /* training only */
+    float *g[2];                        /* [cap][max dim] gradient ping-pong */
+    float *dx0;                         /* [cap][L + 3] */
+    float *dw;                          /* [max C * OC] dL/dW_eff of one layer (weight_norm) */
+    float *scratch;                     /* sdc_field_linear_scratch of the largest layer */
+};
+
+/* [0, 1) with 53 bits, and one standard normal (Box-Muller, one draw pair per call). */
+double sdc__din_unit(sdc__pcg32 *r);
+double sdc__din_normal(sdc__pcg32 *r);
+
+/* Adam's arithmetic as sdc__adam_update, the learning rate given per step. */
+
+/* Little-endian field serialisation shared by the three formats (file.c). */
+typedef struct sdc__din_crc_sink {
+    sdc_sink *inner;
+    uint32_t crc;
+} sdc__din_crc_sink;
+sdc_status sdc__din_crc_write(void *ctx, const void *data, size_t n);
+sdc_status sdc__din_put_u32(sdc_sink *s, uint32_t v);
+sdc_status sdc__din_put_u64(sdc_sink *s, uint64_t v);
+sdc_status sdc__din_put_f64(sdc_sink *s, double v);
+sdc_status sdc__din_put_floats(sdc_sink *s, const float *x, size_t n);
+uint32_t sdc__din_get_u32(const unsigned char *p);
+uint64_t sdc__din_get_u64(const unsigned char *p);
+double sdc__din_get_f64(const unsigned char *p);
+/* 1 if all n floats at p are finite (stored into x, which may be NULL to only check). */
+int sdc__din_get_floats(float *x, const unsigned char *p, size_t n);
+/* The config's serialised form (6 u32) and its reader (SDC_ERR_FORMAT if out of range). */
+sdc_status sdc__din_put_config(sdc_sink *s, const sdc_din_config *c);
+sdc_status sdc__din_get_config(sdc_din_config *c, const unsigned char *p);
+#define SDC__DIN_CONFIG_BYTES 24
+
+/* ---- References (double; same layouts and semantics as the float ops) ------------------ */
+void sdc__din_ref_wnorm_forward(double *w, const double *v, const double *g, int C, int OC);
+void sdc__din_ref_wnorm_backward(double *dv, double *dg, const double *dw, const double *v,
+                                 const double *g, int C, int OC);
+double sdc__din_ref_sdf_loss_forward(const double *pred, const double *target, size_t n,
+                                     double delta, double eps);
+void sdc__din_ref_sdf_loss_backward(double *dpred, const double *pred, const double *target,
+                                    size_t n, double delta, double eps, double scale);
+double sdc__din_ref_prior_forward(const double *codes, size_t k, int L, double lambda);
+void sdc__din_ref_prior_backward(double *dcodes, const double *codes, size_t k, int L,
+                                 double lambda, double scale);
+/* The whole decoder, point by point, with m's layout and config and the given (double)
+ * parameters and codes: out [n]. Backward accumulates dparams, dcodes, dpts (each may be
+ * NULL) for dout [n]. Return SDC_ERR_NOMEM or SDC_OK. */
+sdc_status sdc__din_ref_forward(double *out, const sdc_din_model *m, const double *params,
+                                const double *codes, const uint32_t *shape, const double *pts,
+                                size_t n);
+sdc_status sdc__din_ref_backward(const sdc_din_model *m, const double *params,
+                                 const double *codes, const uint32_t *shape, const double *pts,
+                                 size_t n, const double *dout, double *dparams, double *dcodes,
+                                 double *dpts);
+
+#endif
+
+/* ---- The training run (train.c; its checkpoint in checkpoint.c) -------------------------- */
+struct sdc_din_trainer {
+    sdc_din_train_options o;
+    const sdc_din_samples *shapes;   /* [S], borrowed */
+    size_t S;
+    sdc_din_model m;
+    float *gp, *mp, *vp;             /* [P] gradient and Adam moments of the decoder */
+    float *gc, *mc, *vc;             /* [S][L] the same for the codes */
+    int epoch;                       /* epochs done */
+    long long step;                  /* Adam steps done */
+    sdc_din_ws *ws;                  /* micro_batch points */
+    size_t B;                        /* points per step: shapes_per_batch * points_per_shape */
+    float *pts, *tgt, *pred, *dpred; /* [B] the step's batch */
+    uint32_t *shp;                   /* [B] */
+    uint32_t *order;                 /* [S] this epoch's shape order */
+};
