@@ -97,8 +97,10 @@ typedef struct sdc_din_model {
 sdc_status sdc_din_init(sdc_din_model *m, const sdc_din_config *cfg, size_t nshapes);
 void sdc_din_free(sdc_din_model *m);
 /* Seeded, deterministic initialisation (PCG32, sdc core): per layer, v (or W) and b uniform in
- * +-1/sqrt(C) (PyTorch's nn.Linear default) but the output bias 0 (an output starting beyond
- * the clamp would get no gradient) and, with weight normalisation, g = ||v[:, o]|| so the
+ * +-1/sqrt(C) (PyTorch's nn.Linear default), but the output layer's weights in +-0.01/sqrt(C)
+ * and its bias 0, so f starts near 0 inside the clamp (an output beyond +-delta gets no
+ * gradient at all: the clamp is flat there; measured: a 4 x 64 decoder with PyTorch's scale
+ * started at f = 0.075..0.10 everywhere and never moved), and, with weight normalisation, g = ||v[:, o]|| so the
  * effective weights start as the plain ones; codes N(0, code_std^2) (DeepSDF: 1/sqrt(L);
  * code_std <= 0 means that). */
 void sdc_din_init_params(sdc_din_model *m, uint64_t seed, double code_std);

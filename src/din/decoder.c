@@ -109,7 +109,9 @@ void sdc_din_init_params(sdc_din_model *m, uint64_t seed, double code_std)
     sdc__pcg32_seed(&r, seed, 0x64696e6e6574ull); /* "dinnet" */
     for (int i = 0; i < m->nlayers; i++) {
         int C = m->in_dim[i], OC = m->out_dim[i];
-        float bound = 1.0f / sqrtf((float)C);
+        /* the output layer at 1/100 of the scale: f starts near 0, inside the clamp (an
+         * output beyond +-delta gets no gradient at all: the clamp is flat there) */
+        float bound = (i == m->nlayers - 1 ? 0.01f : 1.0f) / sqrtf((float)C);
         float *w = m->params + m->w_off[i], *b = m->params + m->b_off[i];
         for (size_t k = 0; k < (size_t)C * (size_t)OC; k++) {
             float u = (float)(sdc__pcg32_next(&r) >> 8) * (1.0f / 16777216.0f);
@@ -117,8 +119,6 @@ void sdc_din_init_params(sdc_din_model *m, uint64_t seed, double code_std)
         }
         for (int o = 0; o < OC; o++) {
             float u = (float)(sdc__pcg32_next(&r) >> 8) * (1.0f / 16777216.0f);
-            /* the output starts unbiased: a start beyond the clamp delta would have no
-             * gradient at all (the clamp is flat there) */
             b[o] = i == m->nlayers - 1 ? 0.0f : (2.0f * u - 1.0f) * bound;
         }
         if (m->cfg.weight_norm) {

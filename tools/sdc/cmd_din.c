@@ -1,0 +1,387 @@
+/* sdc din sample|train|infer|grid: the deep implicit network of sdc/din.h from the command
+ * line (docs/din.md): DeepSDF samples of a mesh, auto-decoder training over sample files with
+ * checkpoints, code recovery for an unseen shape and the grid of f(z, .) for the meshers. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "cli.h"
+#include "sdc/din.h"
+
+static void din_usage(FILE *f)
+{
+    fprintf(f,
+            "usage: sdc din sample MESH -o OUT.sdcs [--count N] [--seed S] [--threads T]\n"
+            "       sdc din train SAMPLES... -o MODEL.sdcdin [--epochs E] [--latent L] [--width W]\n"
+            "                 [--depth D] [--skip K] [--no-weight-norm] [--shapes-per-batch k]\n"
+            "                 [--points K] [--lr-net LR] [--lr-code LR] [--halve-every E]\n"
+            "                 [--clamp D] [--code-reg X] [--csdf] [--checkpoint CK]\n"
+            "                 [--resume CK] [--seed S] [--threads T] [--quiet]\n"
+            "       sdc din infer MODEL SAMPLES -o OUT.npy --res N [--iters N] [--seed S] [--threads T]\n"
+            "       sdc din grid MODEL --shape J -o OUT.npy --res N [--threads T]\n"
+            "\n"
+            "sample: DeepSDF's training points of MESH in the frame of 'sdc sdf' (normalised,\n"
+            "  margin 1/32): surface points with Gaussian offsets (std 0.025 and 0.0079) and 6%%\n"
+            "  uniform in the box, exact signed distances [--count default: 100000].\n"
+            "train: the auto-decoder over the sample files, one code per file in the given order\n"
+            "  [defaults: 200 epochs, latent 64, width 256, depth 5, skip 3, weight norm, 8 shapes x\n"
+            "  2048 points a step, lr 5e-4 / 1e-3, clamp 0.05, code-reg 1e-4]; --csdf uses Curriculum\n"
+            "  DeepSDF's 5 stages of clamp and hard-sample weight; --checkpoint CK saves the run\n"
+            "  after every epoch (atomically), --resume CK continues it (same options and files).\n"
+            "infer: recovers the code of SAMPLES with the decoder frozen (800 Adam steps), then\n"
+            "  writes f(z, .) on the (N+1)^3 nodes of [-0.5, 0.5]^3, ready for 'sdc mesh'.\n"
+            "grid: the same for training shape J's learnt code.\n");
+}
+
+static int opt_long(const char *cmd, char **argv, int argc, int *i, long lo, long hi, long *out)
+{
+    const char *name = argv[*i];
+    if (++*i >= argc || cli_parse_long(argv[*i], lo, hi, out)) {
+        cli_error("din %s: %s needs an integer in %ld..%ld", cmd, name, lo, hi);
+        return -1;
+    }
+    return 0;
+}
+
+static int opt_double(const char *cmd, char **argv, int argc, int *i, double lo, double hi,
+                      double *out)
+{
+    const char *name = argv[*i];
+    if (++*i >= argc || cli_parse_double(argv[*i], out) || !(*out >= lo && *out <= hi)) {
+        cli_error("din %s: %s needs a number in [%g, %g]", cmd, name, lo, hi);
+        return -1;
+    }
+    return 0;
+}
+
+static int din_sample(int argc, char **argv)
+{
+    const char *in = NULL, *out = NULL;
+    long v, threads = cli_default_threads();
+    sdc_din_sample_options so;
+    sdc_din_sample_options_default(&so);
+    for (int i = 2; i < argc; i++) {
+        const char *a = argv[i];
+        if (strcmp(a, "-o") == 0) {
+            if (cli_output("din sample", argc, argv, &i, &out)) return 2;
+        } else if (strcmp(a, "--count") == 0) {
+            if (opt_long("sample", argv, argc, &i, 1, 1L << 28, &v)) return 2;
+            so.count = (size_t)v;
+        } else if (strcmp(a, "--seed") == 0) {
+            if (opt_long("sample", argv, argc, &i, 0, 0x7fffffffL, &v)) return 2;
+            so.seed = (uint64_t)v;
+        } else if (strcmp(a, "--threads") == 0) {
+            if (opt_long("sample", argv, argc, &i, 1, 1024, &threads)) return 2;
+        } else if (cli_argument("din sample", a, &in)) {
+            return 2;
+        }
+    }
+    if (!in || !out) {
+        cli_error("din sample: %s", !in ? "no input mesh given" : "-o OUT is required");
+        return 2;
+    }
+    so.threads = (int)threads;
+    sdc_mesh m = { 0 };
+    sdc_din_samples s = { 0 };
+    sdc_diag d = { { 0 }, 0, -1 };
+    int rc = 1;
+    if (cli_read_mesh(in, &m)) goto done;
+    double t0 = cli_now();
+    sdc_status st = sdc_din_sample_mesh(&m, NULL, &so, &s, &d);
+    if (st) {
+        cli_error_status(in, st, &d);
+        goto done;
+    }
+    st = sdc_din_samples_write(&s, out, &d);
+    if (st) {
+        cli_error_status(out, st, &d);
+        goto done;
+    }
+    printf("%s: %zu samples (%zu inside) in %.2f s\n", out, s.n, s.nneg, cli_now() - t0);
+    rc = 0;
+done:
+    sdc_mesh_free(&m);
+    sdc_din_samples_free(&s);
+    return rc;
+}
+
+static int din_train(int argc, char **argv)
+{
+    const char *out = NULL, *ck = NULL, *resume = NULL;
+    const char **files = calloc((size_t)argc, sizeof *files);
+    size_t nf = 0;
+    long v, threads = cli_default_threads();
+    int quiet = 0, csdf = 0;
+    double dv, clamp = -1;
+    sdc_din_train_options o;
+    sdc_din_train_options_default(&o);
+    if (!files) {
+        cli_error("din train: out of memory");
+        return 1;
+    }
+    int rc = 2;
+    for (int i = 2; i < argc; i++) {
+        const char *a = argv[i];
+        if (strcmp(a, "-o") == 0) {
+            if (cli_output("din train", argc, argv, &i, &out)) goto usage;
+        } else if (strcmp(a, "--epochs") == 0) {
+            if (opt_long("train", argv, argc, &i, 1, 1000000, &v)) goto usage;
+            o.epochs = (int)v;
+        } else if (strcmp(a, "--latent") == 0) {
+            if (opt_long("train", argv, argc, &i, 1, SDC_DIN_MAX_LATENT, &v)) goto usage;
+            o.cfg.latent = (int)v;
+        } else if (strcmp(a, "--width") == 0) {
+            if (opt_long("train", argv, argc, &i, 1, SDC_DIN_MAX_WIDTH, &v)) goto usage;
+            o.cfg.width = (int)v;
+        } else if (strcmp(a, "--depth") == 0) {
+            if (opt_long("train", argv, argc, &i, 2, SDC_DIN_MAX_DEPTH, &v)) goto usage;
+            o.cfg.depth = (int)v;
+        } else if (strcmp(a, "--skip") == 0) {
+            if (opt_long("train", argv, argc, &i, 0, SDC_DIN_MAX_DEPTH, &v)) goto usage;
+            o.cfg.skip = (int)v;
+        } else if (strcmp(a, "--no-weight-norm") == 0) {
+            o.cfg.weight_norm = 0;
+        } else if (strcmp(a, "--shapes-per-batch") == 0) {
+            if (opt_long("train", argv, argc, &i, 1, 1 << 16, &v)) goto usage;
+            o.shapes_per_batch = (int)v;
+        } else if (strcmp(a, "--points") == 0) {
+            if (opt_long("train", argv, argc, &i, 1, 1 << 20, &v)) goto usage;
+            o.points_per_shape = (int)v;
+        } else if (strcmp(a, "--halve-every") == 0) {
+            if (opt_long("train", argv, argc, &i, 0, 1000000, &v)) goto usage;
+            o.lr_halve_every = (int)v;
+        } else if (strcmp(a, "--lr-net") == 0) {
+            if (opt_double("train", argv, argc, &i, 1e-9, 1, &dv)) goto usage;
+            o.lr_net = (float)dv;
+        } else if (strcmp(a, "--lr-code") == 0) {
+            if (opt_double("train", argv, argc, &i, 0, 1, &dv)) goto usage;
+            o.lr_code = (float)dv;
+        } else if (strcmp(a, "--clamp") == 0) {
+            if (opt_double("train", argv, argc, &i, 0, 10, &clamp)) goto usage;
+        } else if (strcmp(a, "--code-reg") == 0) {
+            if (opt_double("train", argv, argc, &i, 0, 1e6, &dv)) goto usage;
+            o.code_reg = (float)dv;
+        } else if (strcmp(a, "--csdf") == 0) {
+            csdf = 1;
+        } else if (strcmp(a, "--checkpoint") == 0) {
+            if (++i >= argc) goto usage;
+            ck = argv[i];
+        } else if (strcmp(a, "--resume") == 0) {
+            if (++i >= argc) goto usage;
+            resume = argv[i];
+        } else if (strcmp(a, "--seed") == 0) {
+            if (opt_long("train", argv, argc, &i, 0, 0x7fffffffL, &v)) goto usage;
+            o.seed = (uint64_t)v;
+        } else if (strcmp(a, "--threads") == 0) {
+            if (opt_long("train", argv, argc, &i, 1, 1024, &threads)) goto usage;
+        } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
+            quiet = 1;
+        } else if (a[0] == '-' && a[1]) {
+            cli_error("din train: unknown option '%s'", a);
+            goto usage;
+        } else {
+            files[nf++] = a;
+        }
+    }
+    if (nf == 0 || !out) {
+        cli_error("din train: %s", nf == 0 ? "no sample files given" : "-o MODEL is required");
+        goto usage;
+    }
+    if (o.cfg.skip > o.cfg.depth) o.cfg.skip = o.cfg.depth / 2 + 1;
+    if (csdf) sdc_din_curriculum_csdf(&o);
+    if (clamp >= 0)
+        for (int k = 0; k < o.nstages; k++) o.stage[k].delta = (float)clamp;
+    o.threads = (int)threads;
+
+    rc = 1;
+    sdc_din_samples *sh = calloc(nf, sizeof *sh);
+    sdc_din_trainer *t = NULL;
+    sdc_diag d = { { 0 }, 0, -1 };
+    if (!sh) {
+        cli_error("din train: out of memory");
+        goto done;
+    }
+    for (size_t k = 0; k < nf; k++) {
+        sdc_status st = sdc_din_samples_read(&sh[k], files[k], &d);
+        if (st) {
+            cli_error_status(files[k], st, &d);
+            goto done;
+        }
+    }
+    sdc_status st = sdc_din_trainer_create(&t, &o, sh, nf, &d);
+    if (st) {
+        cli_error_status("din train", st, &d);
+        rc = st == SDC_ERR_INVALID ? 2 : 1;
+        goto done;
+    }
+    if (resume) {
+        st = sdc_din_trainer_resume(t, resume, &d);
+        if (st) {
+            cli_error_status(resume, st, &d);
+            goto done;
+        }
+    }
+    if (!quiet)
+        printf("din: %zu shapes, %zu parameters, epochs %d..%d\n", nf,
+               sdc_din_trainer_model(t)->nparams, sdc_din_trainer_epochs_done(t) + 1, o.epochs);
+    double t0 = cli_now();
+    while (sdc_din_trainer_epochs_done(t) < o.epochs) {
+        sdc_din_epoch_stats es;
+        st = sdc_din_trainer_epoch(t, &es);
+        if (st) {
+            cli_error("din train: epoch %d: %s", sdc_din_trainer_epochs_done(t) + 1, sdc_status_str(st));
+            goto done;
+        }
+        if (!quiet && (es.epoch % 10 == 0 || es.epoch + 1 == o.epochs))
+            printf("  epoch %5d  loss %.6f  sdf %.6f  lr %.2e/%.2e  delta %.4f eps %.2f  %.1f s\n",
+                   es.epoch + 1, es.loss, es.sdf_loss, es.lr_net, es.lr_code, es.delta, es.eps,
+                   cli_now() - t0);
+        if (ck) {
+            st = sdc_din_trainer_save(t, ck, &d);
+            if (st) {
+                cli_error_status(ck, st, &d);
+                goto done;
+            }
+        }
+    }
+    st = sdc_din_model_write(sdc_din_trainer_model(t), out, &d);
+    if (st) {
+        cli_error_status(out, st, &d);
+        goto done;
+    }
+    if (!quiet) printf("%s: written\n", out);
+    rc = 0;
+done:
+    sdc_din_trainer_free(t);
+    if (sh)
+        for (size_t k = 0; k < nf; k++) sdc_din_samples_free(&sh[k]);
+    free(sh);
+    free(files);
+    return rc;
+usage:
+    free(files);
+    return 2;
+}
+
+/* infer (samples given) or grid (--shape J): the code, then the grid */
+static int din_grid(int argc, char **argv, int infer)
+{
+    const char *cmd = infer ? "infer" : "grid";
+    const char *model = NULL, *samples = NULL, *out = NULL;
+    long v, res = -1, shape = -1, threads = cli_default_threads();
+    sdc_din_infer_options io;
+    sdc_din_infer_options_default(&io);
+    for (int i = 2; i < argc; i++) {
+        const char *a = argv[i];
+        if (strcmp(a, "-o") == 0) {
+            if (cli_output(infer ? "din infer" : "din grid", argc, argv, &i, &out)) return 2;
+        } else if (strcmp(a, "--res") == 0) {
+            if (opt_long(cmd, argv, argc, &i, 1, 1289, &res)) return 2;
+        } else if (!infer && strcmp(a, "--shape") == 0) {
+            if (opt_long(cmd, argv, argc, &i, 0, SDC_DIN_MAX_SHAPES, &shape)) return 2;
+        } else if (infer && strcmp(a, "--iters") == 0) {
+            if (opt_long(cmd, argv, argc, &i, 1, 1000000, &v)) return 2;
+            io.iters = (int)v;
+        } else if (infer && strcmp(a, "--seed") == 0) {
+            if (opt_long(cmd, argv, argc, &i, 0, 0x7fffffffL, &v)) return 2;
+            io.seed = (uint64_t)v;
+        } else if (strcmp(a, "--threads") == 0) {
+            if (opt_long(cmd, argv, argc, &i, 1, 1024, &threads)) return 2;
+        } else if (a[0] == '-' && a[1]) {
+            cli_error("din %s: unknown option '%s'", cmd, a);
+            return 2;
+        } else if (!model) {
+            model = a;
+        } else if (infer && !samples) {
+            samples = a;
+        } else {
+            cli_error("din %s: unexpected argument '%s'", cmd, a);
+            return 2;
+        }
+    }
+    if (!model || !out || res < 0 || (infer && !samples) || (!infer && shape < 0)) {
+        cli_error("din %s: MODEL%s, -o OUT and --res N are required", cmd,
+                  infer ? ", SAMPLES" : ", --shape J");
+        return 2;
+    }
+    int as_sdf;
+    if (cli_grid_output(infer ? "din infer" : "din grid", out, &as_sdf)) return 2;
+    io.threads = (int)threads;
+    sdc_din_model m = { 0 };
+    sdc_din_samples s = { 0 };
+    sdc_grid g = { 0 };
+    sdc_diag d = { { 0 }, 0, -1 };
+    float *code = NULL;
+    int rc = 1;
+    sdc_status st = sdc_din_model_read(&m, model, &d);
+    if (st) {
+        cli_error_status(model, st, &d);
+        goto done;
+    }
+    const int L = m.cfg.latent;
+    code = calloc((size_t)(L > 0 ? L : 1), sizeof *code);
+    if (!code) {
+        cli_error("din %s: out of memory", cmd);
+        goto done;
+    }
+    if (infer) {
+        st = sdc_din_samples_read(&s, samples, &d);
+        if (st) {
+            cli_error_status(samples, st, &d);
+            goto done;
+        }
+        double loss = 0, t0 = cli_now();
+        st = sdc_din_infer_code(&m, &s, &io, code, &loss);
+        if (st) {
+            cli_error("din infer: recovering the code of %s: %s", samples, sdc_status_str(st));
+            goto done;
+        }
+        printf("%s: code recovered in %d steps (%.2f s), L_SDF %.6f\n", samples, io.iters,
+               cli_now() - t0, loss);
+    } else {
+        if ((size_t)shape >= m.nshapes) {
+            cli_error("din grid: --shape %ld: the model has %zu shapes", shape, m.nshapes);
+            rc = 2;
+            goto done;
+        }
+        if (L > 0) memcpy(code, m.codes + (size_t)shape * (size_t)L, (size_t)L * sizeof *code);
+    }
+    sdc_sdf_domain dom;
+    st = sdc_sdf_domain_ndc(&dom, (size_t)res);
+    if (!st) st = sdc_din_predict_grid(&m, code, &dom, (int)threads, &g);
+    if (st) {
+        cli_error("din %s: predicting the grid: %s", cmd, sdc_status_str(st));
+        goto done;
+    }
+    st = cli_write_grid(&g, out, as_sdf, &d);
+    if (st) {
+        cli_error_status(out, st, &d);
+        goto done;
+    }
+    printf("%s: %zu^3 nodes\n", out, g.nx);
+    rc = 0;
+done:
+    sdc_din_free(&m);
+    sdc_din_samples_free(&s);
+    sdc_grid_free(&g);
+    free(code);
+    return rc;
+}
+
+int cmd_din(int argc, char **argv)
+{
+    if (argc < 2 || cli_is_help(argv[1])) {
+        din_usage(argc < 2 ? stderr : stdout);
+        return argc < 2 ? 2 : 0;
+    }
+    for (int i = 2; i < argc; i++)
+        if (cli_is_help(argv[i])) {
+            din_usage(stdout);
+            return 0;
+        }
+    if (strcmp(argv[1], "sample") == 0) return din_sample(argc, argv);
+    if (strcmp(argv[1], "train") == 0) return din_train(argc, argv);
+    if (strcmp(argv[1], "infer") == 0) return din_grid(argc, argv, 1);
+    if (strcmp(argv[1], "grid") == 0) return din_grid(argc, argv, 0);
+    cli_error("din: unknown step '%s' (sample, train, infer or grid)", argv[1]);
+    return 2;
+}
