@@ -518,8 +518,13 @@ static void test_train_resume(void)
     const sdc_din_model *ma = sdc_din_trainer_model(a), *mc = sdc_din_trainer_model(c);
     CHECK(memcmp(ma->params, mc->params, ma->nparams * 4) == 0);
     CHECK(memcmp(ma->codes, mc->codes, 3 * 8 * 4) == 0);
-    /* a checkpoint of another seed is refused */
-    sdc_din_trainer *d = NULL;
+    /* a checkpoint of other options or another seed is refused */
+    sdc_din_trainer *d = NULL, *e2 = NULL;
+    o.lr_code = 2e-3f;
+    CHECK(sdc_din_trainer_create(&e2, &o, sh, 3, NULL) == SDC_OK);
+    CHECK(sdc_din_trainer_resume_mem(e2, mb.data, mb.size, NULL) == SDC_ERR_INVALID);
+    sdc_din_trainer_free(e2);
+    o.lr_code = 1e-3f;
     o.seed = 2;
     CHECK(sdc_din_trainer_create(&d, &o, sh, 3, NULL) == SDC_OK);
     CHECK(sdc_din_trainer_resume_mem(d, mb.data, mb.size, NULL) == SDC_ERR_INVALID);

@@ -286,8 +286,9 @@ int sdc_din_trainer_epochs_done(const sdc_din_trainer *t);
 const sdc_din_model *sdc_din_trainer_model(const sdc_din_trainer *t);
 
 /* Checkpoint ("SDCDINCK" version 1): the model, both Adam moment blocks, the epoch and step
- * counters and the seed, CRC-32. Resuming needs a trainer created with the same options
- * (config, seed, shape count; the reader checks those it stores) and the same samples. The
+ * counters, the seed and a CRC-32 of the training options, CRC-32. Resuming needs a trainer
+ * created with the same options (all but the thread count: the reader checks the config, the
+ * seed, the shape count and the options' CRC) and the same samples (not checked). The
  * writer is atomic; the reader safe for untrusted input and, on failure, leaves t unchanged. */
 sdc_status sdc_din_trainer_save_sink(const sdc_din_trainer *t, sdc_sink *sink);
 sdc_status sdc_din_trainer_save(const sdc_din_trainer *t, const char *path, sdc_diag *diag);

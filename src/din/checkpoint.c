@@ -1,5 +1,6 @@
 /* Training checkpoints of the DIN ("SDCDINCK" version 1, docs/din.md): the model, the Adam
- * moments of the decoder and of the codes, the epoch and step counters and the seed, CRC-32.
+ * moments of the decoder and of the codes, the epoch and step counters, the seed and a CRC of
+ * the training options, CRC-32.
  * Resuming restores exactly the state an epoch starts from (train.c draws everything from
  * streams named by the seed, the epoch and the batch), so a resumed run is bitwise the
  * uninterrupted one. The reader checks everything before it changes the trainer. */
@@ -13,8 +14,33 @@
 
 #define MAGIC "SDCDINCK"
 #define VERSION 1u
-/* magic 8, version 4, flags 4, config 24, seed 8, epoch 4, step 8, nparams 8, nshapes 8 */
-#define HEAD 76
+/* magic 8, version 4, flags 4, config 24, seed 8, options 4, epoch 4, step 8, nparams 8,
+ * nshapes 8 */
+#define HEAD 80
+
+/* A CRC-32 of every training option the run's numbers depend on (all but the thread count),
+ * serialised field by field: a checkpoint resumes only the run it was saved from. */
+static uint32_t options_crc(const sdc_din_train_options *o)
+{
+    sdc_membuf mb = { 0 };
+    sdc_sink s = sdc_membuf_sink(&mb);
+    sdc_status st = sdc__din_put_config(&s, &o->cfg);
+    const int32_t iv[6] = { o->epochs, o->shapes_per_batch, o->points_per_shape, o->micro_batch,
+                            o->lr_halve_every, o->nstages };
+    for (int k = 0; k < 6 && !st; k++) st = sdc__din_put_u32(&s, (uint32_t)iv[k]);
+    const float fv[3] = { o->lr_net, o->lr_code, o->code_reg };
+    if (!st) st = sdc__din_put_floats(&s, fv, 3);
+    if (!st) st = sdc__din_put_f64(&s, o->code_std);
+    for (int k = 0; k < o->nstages && k < SDC_DIN_MAX_STAGES && !st; k++) {
+        const float sv[2] = { o->stage[k].delta, o->stage[k].eps };
+        st = sdc__din_put_u32(&s, (uint32_t)o->stage[k].epoch);
+        if (!st) st = sdc__din_put_floats(&s, sv, 2);
+    }
+    if (!st) st = sdc__din_put_u64(&s, o->seed);
+    uint32_t crc = st ? 0 : sdc__crc32(0, mb.data, mb.size);
+    sdc_membuf_free(&mb);
+    return crc;
+}
 
 sdc_status sdc_din_trainer_save_sink(const sdc_din_trainer *t, sdc_sink *sink)
 {
@@ -28,6 +54,7 @@ sdc_status sdc_din_trainer_save_sink(const sdc_din_trainer *t, sdc_sink *sink)
     if (!st) st = sdc__din_put_u32(&s, 0);
     if (!st) st = sdc__din_put_config(&s, &m->cfg);
     if (!st) st = sdc__din_put_u64(&s, t->o.seed);
+    if (!st) st = sdc__din_put_u32(&s, options_crc(&t->o));
     if (!st) st = sdc__din_put_u32(&s, (uint32_t)t->epoch);
     if (!st) st = sdc__din_put_u64(&s, (uint64_t)t->step);
     if (!st) st = sdc__din_put_u64(&s, (uint64_t)m->nparams);
@@ -74,13 +101,13 @@ sdc_status sdc_din_trainer_resume_mem(sdc_din_trainer *t, const void *data, size
     if (sdc__din_get_config(&cfg, p + 16))
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, 16, "the checkpoint's architecture is out of range");
     uint64_t seed = sdc__din_get_u64(p + 40);
-    uint32_t epoch = sdc__din_get_u32(p + 48);
-    uint64_t step = sdc__din_get_u64(p + 52), np = sdc__din_get_u64(p + 60),
-             ns = sdc__din_get_u64(p + 68);
+    uint32_t ocrc = sdc__din_get_u32(p + 48), epoch = sdc__din_get_u32(p + 52);
+    uint64_t step = sdc__din_get_u64(p + 56), np = sdc__din_get_u64(p + 64),
+             ns = sdc__din_get_u64(p + 72);
     const sdc_din_model *m = &t->m;
     size_t NC = m->nshapes * (size_t)m->cfg.latent, P = m->nparams, bytes = 0;
     if (np != P || ns != m->nshapes || np != sdc_din_param_count(&cfg))
-        return sdc__fail(diag, SDC_ERR_FORMAT, 0, 60, "the checkpoint's sizes do not match the run "
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, 64, "the checkpoint's sizes do not match the run "
                          "(%llu parameters, %llu shapes; the run has %zu, %zu)",
                          (unsigned long long)np, (unsigned long long)ns, P, m->nshapes);
     if (!sdc__mul_ok(P + NC, 12, &bytes) || !sdc__add_ok(bytes, HEAD + 4, &bytes) || bytes != size)
@@ -91,8 +118,12 @@ sdc_status sdc_din_trainer_resume_mem(sdc_din_trainer *t, const void *data, size
     if (!same_cfg(&cfg, &m->cfg) || seed != t->o.seed)
         return sdc__fail(diag, SDC_ERR_INVALID, 0, 16,
                          "the checkpoint was made with another architecture or seed");
+    if (ocrc != options_crc(&t->o))
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, 48,
+                         "the checkpoint was made with other training options (epochs, batch, "
+                         "rates, curriculum)");
     if (epoch > (uint32_t)t->o.epochs || step > ((uint64_t)1 << 62))
-        return sdc__fail(diag, SDC_ERR_INVALID, 0, 48, "the checkpoint is at epoch %u, past the run's %d",
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, 52, "the checkpoint is at epoch %u, past the run's %d",
                          (unsigned)epoch, t->o.epochs);
     const unsigned char *q = p + HEAD;
     if (!sdc__din_get_floats(NULL, q, 3 * (P + NC)))

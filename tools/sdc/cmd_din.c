@@ -15,7 +15,7 @@ static void din_usage(FILE *f)
             "                 [--depth D] [--skip K] [--no-weight-norm] [--shapes-per-batch k]\n"
             "                 [--points K] [--lr-net LR] [--lr-code LR] [--halve-every E]\n"
             "                 [--clamp D] [--code-reg X] [--csdf] [--checkpoint CK]\n"
-            "                 [--resume CK] [--seed S] [--threads T] [--quiet]\n"
+            "                 [--resume CK] [--stop-at E] [--seed S] [--threads T] [--quiet]\n"
             "       sdc din infer MODEL SAMPLES -o OUT.npy --res N [--iters N] [--seed S] [--threads T]\n"
             "       sdc din grid MODEL --shape J -o OUT.npy --res N [--threads T]\n"
             "\n"
@@ -26,7 +26,8 @@ static void din_usage(FILE *f)
             "  [defaults: 200 epochs, latent 64, width 256, depth 5, skip 3, weight norm, 8 shapes x\n"
             "  2048 points a step, lr 5e-4 / 1e-3, clamp 0.05, code-reg 1e-4]; --csdf uses Curriculum\n"
             "  DeepSDF's 5 stages of clamp and hard-sample weight; --checkpoint CK saves the run\n"
-            "  after every epoch (atomically), --resume CK continues it (same options and files).\n"
+            "  after every epoch (atomically), --resume CK continues it (same options and files);\n"
+            "  --stop-at E ends the run after epoch E (the schedule is still that of --epochs).\n"
             "infer: recovers the code of SAMPLES with the decoder frozen (800 Adam steps), then\n"
             "  writes f(z, .) on the (N+1)^3 nodes of [-0.5, 0.5]^3, ready for 'sdc mesh'.\n"
             "grid: the same for training shape J's learnt code.\n");
@@ -110,7 +111,7 @@ static int din_train(int argc, char **argv)
     const char **files = calloc((size_t)argc, sizeof *files);
     size_t nf = 0;
     long v, threads = cli_default_threads();
-    int quiet = 0, csdf = 0;
+    int quiet = 0, csdf = 0, stop_at = 0;
     double dv, clamp = -1;
     sdc_din_train_options o;
     sdc_din_train_options_default(&o);
@@ -160,6 +161,9 @@ static int din_train(int argc, char **argv)
         } else if (strcmp(a, "--code-reg") == 0) {
             if (opt_double("train", argv, argc, &i, 0, 1e6, &dv)) goto usage;
             o.code_reg = (float)dv;
+        } else if (strcmp(a, "--stop-at") == 0) {
+            if (opt_long("train", argv, argc, &i, 1, 1000000, &v)) goto usage;
+            stop_at = (int)v;
         } else if (strcmp(a, "--csdf") == 0) {
             csdf = 1;
         } else if (strcmp(a, "--checkpoint") == 0) {
@@ -224,14 +228,15 @@ static int din_train(int argc, char **argv)
         printf("din: %zu shapes, %zu parameters, epochs %d..%d\n", nf,
                sdc_din_trainer_model(t)->nparams, sdc_din_trainer_epochs_done(t) + 1, o.epochs);
     double t0 = cli_now();
-    while (sdc_din_trainer_epochs_done(t) < o.epochs) {
+    const int last = stop_at > 0 && stop_at < o.epochs ? stop_at : o.epochs;
+    while (sdc_din_trainer_epochs_done(t) < last) {
         sdc_din_epoch_stats es;
         st = sdc_din_trainer_epoch(t, &es);
         if (st) {
             cli_error("din train: epoch %d: %s", sdc_din_trainer_epochs_done(t) + 1, sdc_status_str(st));
             goto done;
         }
-        if (!quiet && (es.epoch % 10 == 0 || es.epoch + 1 == o.epochs))
+        if (!quiet && (es.epoch % 10 == 0 || es.epoch + 1 == last))
             printf("  epoch %5d  loss %.6f  sdf %.6f  lr %.2e/%.2e  delta %.4f eps %.2f  %.1f s\n",
                    es.epoch + 1, es.loss, es.sdf_loss, es.lr_net, es.lr_code, es.delta, es.eps,
                    cli_now() - t0);

@@ -1,0 +1,53 @@
+#!/bin/sh
+# End-to-end tests of 'sdc din' (the latent-conditioned SDF network, sdc/din.h): usage errors,
+# bad inputs, sample files identical across thread counts, a short training run whose
+# checkpoint resumes to the uninterrupted model's bytes, inference and grids ready for
+# 'sdc mesh'. Prints "N passed, N failed".
+set -u
+. "$(dirname "$0")/lib/harness.sh"
+
+box 0.3 "$T/box.off"
+box 0.2 "$T/small.off"
+printf 'OFF\n0 0 0\n' >"$T/empty.off"
+NET="--latent 4 --width 16 --depth 3 --skip 2 --shapes-per-batch 2 --points 200"
+
+# ---- usage ------------------------------------------------------------------------------------
+expect 0 "$SDC" din --help; prints "usage: sdc din sample"
+expect 2 "$SDC" din; says "usage"
+expect 2 "$SDC" din frob; says "unknown step"
+expect 2 "$SDC" din sample "$T/box.off"; says "-o OUT"
+expect 2 "$SDC" din sample "$T/box.off" -o "$T/a.sdcs" --count 0; says "--count"
+expect 2 "$SDC" din train -o "$T/m.sdcdin"; says "no sample files"
+expect 2 "$SDC" din train "$T/a.sdcs" -o "$T/m.sdcdin" --depth 1; says "--depth"
+expect 2 "$SDC" din train "$T/a.sdcs" -o "$T/m.sdcdin" --frob; says "unknown option"
+expect 2 "$SDC" din infer "$T/m.sdcdin" -o "$T/g.npy" --res 8; says "required"
+expect 2 "$SDC" din grid "$T/m.sdcdin" -o "$T/g.npy" --res 8; says "required"
+# ---- bad inputs (nothing written) ----------------------------------------------------------------
+expect 1 "$SDC" din sample "$T/missing.off" -o "$T/a.sdcs"; says "missing.off"
+expect 1 "$SDC" din sample "$T/empty.off" -o "$T/a.sdcs"; says "empty.off"
+printf 'garbage' >"$T/bad.sdcs"
+expect 1 "$SDC" din train "$T/bad.sdcs" -o "$T/m.sdcdin" $NET --epochs 1; says "bad.sdcs"
+if [ ! -e "$T/a.sdcs" ] && [ ! -e "$T/m.sdcdin" ]; then ok; else bad "a failed step wrote output"; fi
+
+# ---- samples, training, resume, inference -------------------------------------------------------
+expect 0 "$SDC" din sample "$T/box.off" -o "$T/a.sdcs" --count 3000 --threads 1; prints "3000 samples"
+expect 0 "$SDC" din sample "$T/box.off" -o "$T/a2.sdcs" --count 3000 --threads 2
+same "$T/a.sdcs" "$T/a2.sdcs"
+expect 0 "$SDC" din sample "$T/small.off" -o "$T/b.sdcs" --count 3000 --seed 2
+expect 0 "$SDC" din train "$T/a.sdcs" "$T/b.sdcs" -o "$T/m.sdcdin" $NET --epochs 6 --csdf --threads 1 --quiet
+expect 0 "$SDC" din train "$T/a.sdcs" "$T/b.sdcs" -o "$T/m3.sdcdin" $NET --epochs 6 --stop-at 3 --csdf --checkpoint "$T/ck" --threads 2 --quiet
+expect 0 "$SDC" din train "$T/a.sdcs" "$T/b.sdcs" -o "$T/m6.sdcdin" $NET --epochs 6 --csdf --resume "$T/ck" --threads 2
+prints "epochs 4..6"
+same "$T/m.sdcdin" "$T/m6.sdcdin"
+expect 1 "$SDC" din train "$T/a.sdcs" "$T/b.sdcs" -o "$T/mx.sdcdin" $NET --epochs 6 --seed 5 --resume "$T/ck"; says "seed"
+expect 1 "$SDC" din train "$T/a.sdcs" "$T/b.sdcs" -o "$T/mx.sdcdin" $NET --epochs 7 --csdf --resume "$T/ck"; says "other training options"
+expect 0 "$SDC" din grid "$T/m.sdcdin" --shape 1 -o "$T/g1.npy" --res 12
+expect 2 "$SDC" din grid "$T/m.sdcdin" --shape 2 -o "$T/g2.npy" --res 12; says "2 shapes"
+expect 0 "$SDC" din infer "$T/m.sdcdin" "$T/b.sdcs" -o "$T/gi.npy" --res 12 --iters 20 --threads 1
+expect 0 "$SDC" din infer "$T/m.sdcdin" "$T/b.sdcs" -o "$T/gi2.npy" --res 12 --iters 20 --threads 2
+same "$T/gi.npy" "$T/gi2.npy"
+expect 0 "$SDC" info "$T/gi.npy"; prints "13"
+expect 1 "$SDC" din grid "$T/bad.sdcs" --shape 0 -o "$T/g3.npy" --res 12; says "bad.sdcs"
+
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]
