@@ -18,28 +18,37 @@
  * nshapes 8 */
 #define HEAD 80
 
+static sdc_status null_write(void *ctx, const void *data, size_t n)
+{
+    (void)ctx;
+    (void)data;
+    (void)n;
+    return SDC_OK;
+}
+
 /* A CRC-32 of every training option the run's numbers depend on (all but the thread count),
  * serialised field by field: a checkpoint resumes only the run it was saved from. */
 static uint32_t options_crc(const sdc_din_train_options *o)
 {
-    sdc_membuf mb = { 0 };
-    sdc_sink s = sdc_membuf_sink(&mb);
-    sdc_status st = sdc__din_put_config(&s, &o->cfg);
+    /* the CRC of the bytes, kept by the CRC sink in front of a sink that stores nothing (so
+     * no allocation can fail here) */
+    sdc_sink null = { null_write, NULL };
+    sdc__din_crc_sink cs = { &null, 0 };
+    sdc_sink s = { sdc__din_crc_write, &cs };
+    sdc__din_put_config(&s, &o->cfg);
     const int32_t iv[6] = { o->epochs, o->shapes_per_batch, o->points_per_shape, o->micro_batch,
                             o->lr_halve_every, o->nstages };
-    for (int k = 0; k < 6 && !st; k++) st = sdc__din_put_u32(&s, (uint32_t)iv[k]);
+    for (int k = 0; k < 6; k++) sdc__din_put_u32(&s, (uint32_t)iv[k]);
     const float fv[3] = { o->lr_net, o->lr_code, o->code_reg };
-    if (!st) st = sdc__din_put_floats(&s, fv, 3);
-    if (!st) st = sdc__din_put_f64(&s, o->code_std);
-    for (int k = 0; k < o->nstages && k < SDC_DIN_MAX_STAGES && !st; k++) {
+    sdc__din_put_floats(&s, fv, 3);
+    sdc__din_put_f64(&s, o->code_std);
+    for (int k = 0; k < o->nstages && k < SDC_DIN_MAX_STAGES; k++) {
         const float sv[2] = { o->stage[k].delta, o->stage[k].eps };
-        st = sdc__din_put_u32(&s, (uint32_t)o->stage[k].epoch);
-        if (!st) st = sdc__din_put_floats(&s, sv, 2);
+        sdc__din_put_u32(&s, (uint32_t)o->stage[k].epoch);
+        sdc__din_put_floats(&s, sv, 2);
     }
-    if (!st) st = sdc__din_put_u64(&s, o->seed);
-    uint32_t crc = st ? 0 : sdc__crc32(0, mb.data, mb.size);
-    sdc_membuf_free(&mb);
-    return crc;
+    sdc__din_put_u64(&s, o->seed);
+    return cs.crc;
 }
 
 sdc_status sdc_din_trainer_save_sink(const sdc_din_trainer *t, sdc_sink *sink)
