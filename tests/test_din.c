@@ -594,6 +594,19 @@ static void test_end_to_end(void)
     CHECK(sdc_din_predict_grid(m, code, &dom, 2, &g) == SDC_OK);
     CHECK(sdc_din_predict_grid(m, code, &dom, 1, &g1) == SDC_OK);
     CHECK(g.nx == 33 && memcmp(g.values, g1.values, 33 * 33 * 33 * 4) == 0);
+    /* sdc_din_eval at some nodes: the grid's bytes */
+    float node[3 * 5], ev[5];
+    for (int q = 0; q < 5; q++) {
+        size_t i = (size_t)(3 + 7 * q), j = (size_t)(31 - 5 * q), k = (size_t)(4 * q);
+        node[3 * q] = (float)(g.origin[0] + g.spacing[0] * (double)i);
+        node[3 * q + 1] = (float)(g.origin[1] + g.spacing[1] * (double)j);
+        node[3 * q + 2] = (float)(g.origin[2] + g.spacing[2] * (double)k);
+    }
+    CHECK(sdc_din_eval(m, code, node, 5, ev, 1) == SDC_OK);
+    for (int q = 0; q < 5; q++) {
+        size_t i = (size_t)(3 + 7 * q), j = (size_t)(31 - 5 * q), k = (size_t)(4 * q);
+        CHECK(memcmp(&ev[q], &g.values[sdc_grid_index(&g, i, j, k)], 4) == 0);
+    }
     /* mesh it with SDC and compare with the sphere */
     sdc_nn_model net;
     sdc_mesh pred, gt;

@@ -319,6 +319,12 @@ void sdc_din_infer_options_default(sdc_din_infer_options *o);
 sdc_status sdc_din_infer_code(const sdc_din_model *m, const sdc_din_samples *s,
                               const sdc_din_infer_options *o, float *code, double *loss_out);
 
+/* out [n] = f(code, pts[s]) for n points (pts [n][3], grid frame; code [L], NULL when L == 0),
+ * in passes of 4096 points: a workspace of its own, the bytes of sdc_din_predict_grid at the
+ * same points, identical for any thread count. SDC_ERR_INVALID, SDC_ERR_NOMEM. */
+sdc_status sdc_din_eval(const sdc_din_model *m, const float *code, const float *pts, size_t n,
+                        float *out, int threads);
+
 /* Evaluates f(code, p) at every node of dom (node i at lo + (hi - lo) i / (nodes - 1), as
  * sdc_sdf_from_mesh) into *out (initialised here, has_geometry = 1; free with sdc_grid_free),
  * ready for sdc_sdc_extract / sdc_mc_extract. code [L] (NULL when L == 0). Errors:

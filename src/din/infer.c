@@ -107,6 +107,25 @@ done:
     return st;
 }
 
+sdc_status sdc_din_eval(const sdc_din_model *m, const float *code, const float *pts, size_t n,
+                        float *out, int threads)
+{
+    if (!m || !m->params || (m->cfg.latent > 0 && !code) || (n > 0 && (!pts || !out)))
+        return SDC_ERR_INVALID;
+    if (n == 0) return SDC_OK;
+    size_t cap = n < PASS ? n : PASS;
+    sdc_din_ws *ws = NULL;
+    uint32_t *zero = calloc(cap, sizeof *zero);
+    sdc_status st = zero ? sdc_din_ws_create(&ws, m, cap, 0) : SDC_ERR_NOMEM;
+    for (size_t s0 = 0; s0 < n && !st; s0 += cap) {
+        size_t k = n - s0 < cap ? n - s0 : cap;
+        st = sdc_din_forward(m, ws, code, zero, pts + 3 * s0, k, out + s0, threads);
+    }
+    sdc_din_ws_free(ws);
+    free(zero);
+    return st;
+}
+
 sdc_status sdc_din_predict_grid(const sdc_din_model *m, const float *code,
                                 const sdc_sdf_domain *dom, int threads, sdc_grid *out)
 {
