@@ -225,7 +225,7 @@ sdc_status sdc_din_model_read(sdc_din_model *m, const char *path, sdc_diag *diag
 typedef struct sdc_din_stage {
     int epoch;
     float delta; /* clamp, grid-frame units; <= 0: no clamp */
-    float eps;   /* hard-sample weight, >= 0 */
+    float eps;   /* hard-sample weight, in [0, 1] (so every weight 1 +- eps stays >= 0) */
 } sdc_din_stage;
 
 typedef struct sdc_din_train_options {
