@@ -20,6 +20,8 @@ expect 2 "$SDC" din sample "$T/box.off" -o "$T/a.sdcs" --count 0; says "--count"
 expect 2 "$SDC" din train -o "$T/m.sdcdin"; says "no sample files"
 expect 2 "$SDC" din train "$T/a.sdcs" -o "$T/m.sdcdin" --depth 1; says "--depth"
 expect 2 "$SDC" din train "$T/a.sdcs" -o "$T/m.sdcdin" --frob; says "unknown option"
+printf 'x' >"$T/one.sdcs"
+expect 2 "$SDC" din train "$T/one.sdcs" -o "$T/m.sdcdin" --depth 2 --skip 3; says "architecture"
 expect 2 "$SDC" din infer "$T/m.sdcdin" -o "$T/g.npy" --res 8; says "required"
 expect 2 "$SDC" din grid "$T/m.sdcdin" -o "$T/g.npy" --res 8; says "required"
 # ---- bad inputs (nothing written) ----------------------------------------------------------------

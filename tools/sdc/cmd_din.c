@@ -111,7 +111,7 @@ static int din_train(int argc, char **argv)
     const char **files = calloc((size_t)argc, sizeof *files);
     size_t nf = 0;
     long v, threads = cli_default_threads();
-    int quiet = 0, csdf = 0, stop_at = 0;
+    int quiet = 0, csdf = 0, stop_at = 0, skip_given = 0;
     double dv, clamp = -1;
     sdc_din_train_options o;
     sdc_din_train_options_default(&o);
@@ -139,6 +139,7 @@ static int din_train(int argc, char **argv)
         } else if (strcmp(a, "--skip") == 0) {
             if (opt_long("train", argv, argc, &i, 0, SDC_DIN_MAX_DEPTH, &v)) goto usage;
             o.cfg.skip = (int)v;
+            skip_given = 1;
         } else if (strcmp(a, "--no-weight-norm") == 0) {
             o.cfg.weight_norm = 0;
         } else if (strcmp(a, "--shapes-per-batch") == 0) {
@@ -190,11 +191,19 @@ static int din_train(int argc, char **argv)
         cli_error("din train: %s", nf == 0 ? "no sample files given" : "-o MODEL is required");
         goto usage;
     }
-    if (o.cfg.skip > o.cfg.depth) o.cfg.skip = o.cfg.depth / 2 + 1;
+    /* the default skip layer (3) follows a shallower --depth; a given --skip is checked */
+    if (!skip_given && o.cfg.skip > o.cfg.depth) o.cfg.skip = o.cfg.depth / 2 + 1;
     if (csdf) sdc_din_curriculum_csdf(&o);
     if (clamp >= 0)
         for (int k = 0; k < o.nstages; k++) o.stage[k].delta = (float)clamp;
     o.threads = (int)threads;
+    {
+        sdc_diag od = { { 0 }, 0, -1 };
+        if (sdc_din_train_options_check(&o, &od)) {
+            cli_error("din train: %s", od.msg);
+            goto usage;
+        }
+    }
 
     rc = 1;
     sdc_din_samples *sh = calloc(nf, sizeof *sh);
