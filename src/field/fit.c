@@ -15,6 +15,7 @@
 #include "sdc/metrics.h"
 #include "core/diag.h"
 #include "field/field_internal.h"
+#include "core/adam.h"
 #include "core/rng.h"
 
 #define TWO_PI 6.283185307179586476925286766559
@@ -188,24 +189,6 @@ static void batch_gradient(sdc_field *f, sdc__field_ws *ws, const float *enc,
     }
 }
 
-/* The field's Adam step t (0-based) over its P parameters, the textbook arithmetic in float:
- * bias corrections 1 - b^(t+1) by powf, p -= lr * (m / bc1) / (sqrt(v / bc2) + eps). It is not
- * core/adam.h's step (torch's arithmetic, corrections in double): the two round differently,
- * and the field's fits, tests and results are this one's. */
-static void field_adam(float *p, const float *grads, float *am, float *av, size_t P, int t,
-                       float lr)
-{
-    const float b1 = 0.9f, b2 = 0.999f, eps = 1e-8f;
-    float bc1 = 1.0f - powf(b1, (float)(t + 1)), bc2 = 1.0f - powf(b2, (float)(t + 1));
-    for (size_t k = 0; k < P; k++) {
-        float g = grads[k];
-        am[k] = b1 * am[k] + (1.0f - b1) * g;
-        av[k] = b2 * av[k] + (1.0f - b2) * g * g;
-        float mh = am[k] / bc1, vh = av[k] / bc2;
-        p[k] -= lr * mh / (sqrtf(vh) + eps);
-    }
-}
-
 sdc_status sdc_field_fit(sdc_field *f, const sdc_mesh *m, const sdc_sdf_transform *xf,
                          const sdc_sdf_domain *dom, const sdc_field_options *opt,
                          sdc_field_stats *stats, sdc_diag *diag)
@@ -323,7 +306,9 @@ sdc_status sdc_field_fit(sdc_field *f, const sdc_mesh *m, const sdc_sdf_transfor
         /* cosine schedule from lr to lr / 20 over iters (not over the early-stopped steps) */
         double c = 0.5 * (1.0 + cos(3.14159265358979323846 * (double)t / (double)o->iters));
         lr = (float)(o->lr * (0.05 + 0.95 * c));
-        field_adam(f->params, grads, am, av, P, t, lr);
+        /* Adam (core/adam.h, the network's and refinement's step), t 0-based here */
+        sdc__adam_update(f->params, grads, am, av, P, (long long)t + 1, lr, 0.9f, 0.999f, 1e-8f,
+                         0.0f);
         if (t < WINDOW) first_sum += loss;
         last[t % WINDOW] = loss;
         rep_sum += loss;
