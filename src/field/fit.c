@@ -189,6 +189,81 @@ static void batch_gradient(sdc_field *f, sdc__field_ws *ws, const float *enc,
     }
 }
 
+/* The fit's buffers (sdc_field_fit allocates and frees them). */
+typedef struct fit_buffers {
+    sdc__field_ws *ws;
+    const float *enc, *target;
+    uint32_t *perm;
+    float *bt, *dpred, *part;
+    double *closs;
+    float *grads, *am, *av;
+} fit_buffers;
+
+/* Stage 2 of the fit: `steps` Adam steps on minibatches of B of the N pool samples (reshuffled
+ * each pass), the cosine schedule, the loss reports and the first/last-window means in *S. */
+static sdc_status adam_loop(sdc_field *f, const sdc_field_options *o, const fit_buffers *B_,
+                            size_t N, size_t B, size_t nch, int steps, int threads,
+                            sdc_field_stats *S, sdc_diag *diag)
+{
+    const size_t P = f->nparams;
+    sdc_field_init_params(f, o->seed);
+    sdc__pcg32 rs;
+    sdc__pcg32_seed(&rs, o->seed, 3);
+    shuffle(B_->perm, N, &rs);
+    size_t cursor = 0;
+    const int every = o->report_every > 0 ? o->report_every : 100;
+    double rep_sum = 0, first_sum = 0, last_sum = 0;
+    double *last = malloc(WINDOW * sizeof *last);
+    if (!last) return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
+    int rep_n = 0;
+    float lr = o->lr;
+    for (int t = 0; t < steps; t++) {
+        if (cursor + B > N) {
+            shuffle(B_->perm, N, &rs);
+            cursor = 0;
+        }
+        const uint32_t *idx = B_->perm + cursor;
+        cursor += B;
+        batch_gradient(f, B_->ws, B_->enc, B_->target, idx, B, nch, o->clamp, threads, B_->bt,
+                       B_->dpred, B_->part, B_->closs);
+        double loss = 0;
+        for (size_t c = 0; c < nch; c++) loss += B_->closs[c];
+        loss /= (double)B;
+        if (!isfinite(loss)) {
+            free(last);
+            return sdc__fail(diag, SDC_ERR_NUMERIC, 0, -1, "the loss is not finite at step %d", t);
+        }
+        memcpy(B_->grads, B_->part, P * sizeof *B_->grads);
+        for (size_t c = 1; c < nch; c++) {
+            const float *cg = B_->part + c * P;
+            for (size_t k = 0; k < P; k++) B_->grads[k] += cg[k];
+        }
+        /* cosine schedule from lr to lr / 20 over iters (not over the early-stopped steps) */
+        double c = 0.5 * (1.0 + cos(3.14159265358979323846 * (double)t / (double)o->iters));
+        lr = (float)(o->lr * (0.05 + 0.95 * c));
+        /* Adam (core/adam.h, the network's and refinement's step), t 0-based here */
+        sdc__adam_update(f->params, B_->grads, B_->am, B_->av, P, (long long)t + 1, lr, 0.9f, 0.999f, 1e-8f,
+                         0.0f);
+        if (t < WINDOW) first_sum += loss;
+        last[t % WINDOW] = loss;
+        rep_sum += loss;
+        rep_n++;
+        if (o->report && (rep_n == every || t == steps - 1)) {
+            o->report(o->report_ctx, t + 1, rep_sum / rep_n);
+            rep_sum = 0;
+            rep_n = 0;
+        }
+    }
+    int nw = steps < WINDOW ? steps : WINDOW;
+    for (int k = 0; k < nw; k++) last_sum += last[k];
+    free(last);
+    S->steps = steps;
+    S->loss_first = first_sum / nw;
+    S->loss_last = last_sum / nw;
+    S->lr_last = lr;
+    return SDC_OK;
+}
+
 sdc_status sdc_field_fit(sdc_field *f, const sdc_mesh *m, const sdc_sdf_transform *xf,
                          const sdc_sdf_domain *dom, const sdc_field_options *opt,
                          sdc_field_stats *stats, sdc_diag *diag)
@@ -267,65 +342,9 @@ sdc_status sdc_field_fit(sdc_field *f, const sdc_mesh *m, const sdc_sdf_transfor
     S.uniform = nuni;
 
     /* 2. Adam on minibatches */
-    sdc_field_init_params(f, o->seed);
-    sdc__pcg32 rs;
-    sdc__pcg32_seed(&rs, o->seed, 3);
-    shuffle(perm, N, &rs);
-    size_t cursor = 0;
-    const int every = o->report_every > 0 ? o->report_every : 100;
-    double rep_sum = 0, first_sum = 0, last_sum = 0;
-    double *last = malloc(WINDOW * sizeof *last);
-    if (!last) {
-        st = sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
-        goto fail;
-    }
-    int rep_n = 0;
-    float lr = o->lr;
-    for (int t = 0; t < steps; t++) {
-        if (cursor + B > N) {
-            shuffle(perm, N, &rs);
-            cursor = 0;
-        }
-        const uint32_t *idx = perm + cursor;
-        cursor += B;
-        batch_gradient(f, ws, enc, target, idx, B, nch, o->clamp, threads, bt, dpred, part,
-                       closs);
-        double loss = 0;
-        for (size_t c = 0; c < nch; c++) loss += closs[c];
-        loss /= (double)B;
-        if (!isfinite(loss)) {
-            free(last);
-            st = sdc__fail(diag, SDC_ERR_NUMERIC, 0, -1, "the loss is not finite at step %d", t);
-            goto fail;
-        }
-        memcpy(grads, part, P * sizeof *grads);
-        for (size_t c = 1; c < nch; c++) {
-            const float *cg = part + c * P;
-            for (size_t k = 0; k < P; k++) grads[k] += cg[k];
-        }
-        /* cosine schedule from lr to lr / 20 over iters (not over the early-stopped steps) */
-        double c = 0.5 * (1.0 + cos(3.14159265358979323846 * (double)t / (double)o->iters));
-        lr = (float)(o->lr * (0.05 + 0.95 * c));
-        /* Adam (core/adam.h, the network's and refinement's step), t 0-based here */
-        sdc__adam_update(f->params, grads, am, av, P, (long long)t + 1, lr, 0.9f, 0.999f, 1e-8f,
-                         0.0f);
-        if (t < WINDOW) first_sum += loss;
-        last[t % WINDOW] = loss;
-        rep_sum += loss;
-        rep_n++;
-        if (o->report && (rep_n == every || t == steps - 1)) {
-            o->report(o->report_ctx, t + 1, rep_sum / rep_n);
-            rep_sum = 0;
-            rep_n = 0;
-        }
-    }
-    int nw = steps < WINDOW ? steps : WINDOW;
-    for (int k = 0; k < nw; k++) last_sum += last[k];
-    free(last);
-    S.steps = steps;
-    S.loss_first = first_sum / nw;
-    S.loss_last = last_sum / nw;
-    S.lr_last = lr;
+    fit_buffers fb = { ws, enc, target, perm, bt, dpred, part, closs, grads, am, av };
+    st = adam_loop(f, o, &fb, N, B, nch, steps, threads, &S, diag);
+    if (st) goto fail;
     if (stats) *stats = S;
     st = SDC_OK;
     goto done;
