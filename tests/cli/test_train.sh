@@ -61,10 +61,16 @@ same "$T/t1/model.sdcnn" "$T/t2/model.sdcnn"
 expect 0 $TR --out "$T/t3" --threads 1 --set max_steps=4 --seed 2 --quiet
 cmp -s "$T/t1/model.sdcnn" "$T/t3/model.sdcnn" && bad "another seed gave the same model" || ok
 
-# kill -9 at a random moment, then resume (first with a time limit that stops it cleanly)
-delay=$(awk 'BEGIN { srand(); printf "%.2f", 0.05 + rand() * 0.35 }')
+# kill -9 at a random moment after the first checkpoint (on a loaded machine the run may not
+# have written one within a fixed delay, and there is nothing to resume before it), then resume
+# (first with a time limit that stops it cleanly)
+delay=$(awk 'BEGIN { srand(); printf "%.2f", rand() * 0.35 }')
 $TR --out "$T/k" --threads 1 --quiet 2>"$T/k.err" &
 pid=$!
+n=0
+while [ ! -f "$T/k/checkpoint.sdct" ] && [ "$n" -lt 600 ] && kill -0 "$pid" 2>/dev/null; do
+    sleep 0.02; n=$((n + 1))
+done
 sleep "$delay"
 kill -9 "$pid" 2>/dev/null
 wait "$pid" 2>/dev/null
