@@ -304,6 +304,15 @@ def order_by_groups(cands):
         i += 1
 
 
+def round_robin(ordered, keys):
+    """One item of each list ordered[k] in turn (k in keys order) until all are used."""
+    sel, i = [], 0
+    while any(i < len(ordered[k]) for k in keys):
+        sel.extend(ordered[k][i] for k in keys if i < len(ordered[k]))
+        i += 1
+    return sel
+
+
 def kicad_group(lib, stem):
     """Model family: library and first '_' token of the name, digits masked, so that e.g.
     PinHeader_1x03_P2.54mm_Vertical and PinHeader_2x20_P2.00mm_Horizontal share a group."""
@@ -658,6 +667,63 @@ def near_signature(a, b, tol=1e-3):
         abs(a[3] - b[3]) <= tol * max(a[3], 1e-9)
 
 
+def write_rejected(path, recs, col="source"):
+    """rejected.tsv: id, the record's `col` field, path, reason, detail of every rejected record."""
+    rej = ["id\t%s\tpath\treason\tdetail" % col]
+    for r in sorted(recs, key=lambda r: r["id"]):
+        if r["status"] != "ok":
+            rej.append("\t".join([r["id"], r[col], r["path"], r["reason"],
+                                  str(r.get("error", "")).replace("\t", " ").replace("\n", " ")]))
+    meshutil.atomic_write(path, ("\n".join(rej) + "\n").encode())
+
+
+def global_filters(recs, sel, ex_sha, eval_groups, group_of=lambda r: r["group"]):
+    """Reject (in place) the kept records that copy evaluation data or each other: source bytes
+    identical to an excluded file (ex_sha: sha1 -> path), a mesh identical or near-identical to
+    an evaluation mesh, a member of an evaluation model's group (group_of(rec) in eval_groups),
+    a geometric duplicate of an earlier record. Sorts recs into the order of sel (the first of
+    duplicates is kept)."""
+    fps, sigs = eval_fingerprints()
+    seen = {}
+    pos = {c["id"]: i for i, c in enumerate(sel)}
+    recs.sort(key=lambda r: pos[r["id"]])
+    for r in recs:
+        if r["status"] != "ok":
+            continue
+        if r.get("source_sha1") in ex_sha:
+            r.update(status="rejected", reason="identical-to-excluded-source")
+        elif r["fingerprint"] in fps:
+            r.update(status="rejected", reason="identical-to-eval-mesh",
+                     error=fps[r["fingerprint"]])
+        elif any(near_signature(r["signature"], s) for _, s in sigs):
+            r.update(status="rejected", reason="near-identical-to-eval-mesh")
+        elif group_of(r) in eval_groups:
+            r.update(status="rejected", reason="variant-of-eval-model")
+        elif r["fingerprint"] in seen:
+            r.update(status="rejected", reason="duplicate", error=seen[r["fingerprint"]])
+        else:
+            seen[r["fingerprint"]] = r["id"]
+
+
+def prepare_out(out, prog="build"):
+    """Make OUT's cache folders, lock OUT against a second build (exits if locked) and remove
+    the temporaries a killed build left. Returns (cache dir, lock file: keep it open)."""
+    cache = os.path.join(out, "cache")
+    for d in ("items", "meshes", "tmp", "lists", "src", "debs"):
+        os.makedirs(os.path.join(cache, d), exist_ok=True)
+    lockf = open(os.path.join(out, ".lock"), "w")
+    try:
+        fcntl.flock(lockf, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        sys.exit("%s: another build is running on %s" % (prog, out))
+    shutil.rmtree(os.path.join(cache, "tmp"), ignore_errors=True)
+    os.makedirs(os.path.join(cache, "tmp"))
+    for p in glob.glob(os.path.join(out, "grids", "*", ".tmp-*")) + \
+            glob.glob(os.path.join(cache, "src", ".tmp-*")):
+        shutil.rmtree(p, ignore_errors=True)
+    return cache, lockf
+
+
 # ---------------------------------------------------------------------------------------------
 
 def main():
@@ -686,19 +752,7 @@ def main():
     a = ap.parse_args()
 
     out = os.path.abspath(a.out)
-    cache = os.path.join(out, "cache")
-    for d in ("items", "meshes", "tmp", "lists", "src", "debs"):
-        os.makedirs(os.path.join(cache, d), exist_ok=True)
-    lockf = open(os.path.join(out, ".lock"), "w")
-    try:
-        fcntl.flock(lockf, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        sys.exit("build: another build is running on %s" % out)
-    shutil.rmtree(os.path.join(cache, "tmp"), ignore_errors=True)
-    os.makedirs(os.path.join(cache, "tmp"))
-    for p in glob.glob(os.path.join(out, "grids", "*", ".tmp-*")) + \
-            glob.glob(os.path.join(cache, "src", ".tmp-*")):
-        shutil.rmtree(p, ignore_errors=True)
+    cache, lockf = prepare_out(out)
 
     res = [int(x) for x in a.res.split(",") if x]
     test_res = [int(x) for x in a.test_res.split(",") if x]
@@ -750,12 +804,7 @@ def main():
         if quota.get(s):
             o = o[:quota[s]]
         ordered[s] = o
-    sel, i = [], 0
-    while any(i < len(o) for o in ordered.values()):
-        for s in sources:
-            if i < len(ordered[s]):
-                sel.append(ordered[s][i])
-        i += 1
+    sel = round_robin(ordered, sources)
     if a.limit:
         sel = sel[:a.limit]
     log("list: %s candidates (%s); selected %d; EXCLUDE.tsv entries skipped: %s" % (
@@ -804,26 +853,7 @@ def main():
     timing["mesh"] = time.time() - t
 
     # ---- global filters: evaluation copies, eval-model groups, geometric duplicates
-    fps, sigs = eval_fingerprints()
-    seen = {}
-    pos = {c["id"]: i for i, c in enumerate(sel)}
-    recs.sort(key=lambda r: pos[r["id"]])
-    for r in recs:
-        if r["status"] != "ok":
-            continue
-        if r.get("source_sha1") in ex_sha:
-            r.update(status="rejected", reason="identical-to-excluded-source")
-        elif r["fingerprint"] in fps:
-            r.update(status="rejected", reason="identical-to-eval-mesh",
-                     error=fps[r["fingerprint"]])
-        elif any(near_signature(r["signature"], s) for _, s in sigs):
-            r.update(status="rejected", reason="near-identical-to-eval-mesh")
-        elif r["group"] in eval_groups and not a.keep_eval_variants:
-            r.update(status="rejected", reason="variant-of-eval-model")
-        elif r["fingerprint"] in seen:
-            r.update(status="rejected", reason="duplicate", error=seen[r["fingerprint"]])
-        else:
-            seen[r["fingerprint"]] = r["id"]
+    global_filters(recs, sel, ex_sha, eval_groups if not a.keep_eval_variants else set())
     kept = [r for r in recs if r["status"] == "ok"]
     for r in kept:
         r["split"] = split_of(r["group"])
@@ -883,12 +913,7 @@ def main():
                 missing += want
         lines.append("\t".join(row))
     meshutil.atomic_write(os.path.join(out, "manifest.tsv"), ("\n".join(lines) + "\n").encode())
-    rej = ["id\tsource\tpath\treason\tdetail"]
-    for r in sorted(recs, key=lambda r: r["id"]):
-        if r["status"] != "ok":
-            rej.append("\t".join([r["id"], r["source"], r["path"], r["reason"],
-                                  str(r.get("error", "")).replace("\t", " ").replace("\n", " ")]))
-    meshutil.atomic_write(os.path.join(out, "rejected.tsv"), ("\n".join(rej) + "\n").encode())
+    write_rejected(os.path.join(out, "rejected.tsv"), recs)
 
     stats = {"selected": len(sel), "kept": len(kept), "grids_missing": missing,
              "excluded_by_EXCLUDE_tsv": nexcl, "candidates": {s: len(per[s]) for s in per},
