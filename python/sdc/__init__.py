@@ -108,7 +108,8 @@ def _path(path):
 
 def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), method="sdc",
          threads=0, model=None, refine=0, *, bounds=None, refine_lr=0.0, refine_noisy=False,
-         clamp=False, weld=True, gate=None, inside="negative", return_stats=False, warn=True,
+         clamp=False, weld=True, gate=None, gate_noise=None, inside="negative",
+         return_stats=False, warn=True,
          manifold=False, no_self_intersections=None, field="sdf"):
     """Meshes the level set of a signed distance grid (negative inside).
 
@@ -143,6 +144,8 @@ def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), met
         step size in cells (0: 0.02).
     gate: sdc only: the smooth-region gate (docs/gate.md): None = the library's default (as
         `sdc mesh`), False = off, (lo, hi) in degrees = `--gate LO:HI`.
+    gate_noise: sdc only: the gate's fade with the grid's noise estimate (docs/gate.md): None =
+        the default (0.1, 0.2) cells, False = no fade, (lo, hi) in cells = `--gate-noise LO:HI`.
     clamp: dc only: keep every vertex inside its cell. weld: mc only: merge the coincident
         vertices MC makes at nodes exactly on the level (default True, as the CLI).
     return_stats: also return the library's statistics as a dict (time_s is the library
@@ -186,13 +189,24 @@ def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), met
         gate_lo, gate_hi = float(gate[0]), float(gate[1])
         if not gate_lo >= 0.0:
             raise ValueError("gate must be (lo, hi) with 0 <= lo < hi <= 180")
+    if gate_noise is None:
+        gnoise_lo = gnoise_hi = -1.0
+    elif gate_noise is False or gate_noise == "off":
+        gnoise_lo = gnoise_hi = 0.0
+    else:
+        if len(gate_noise) != 2:
+            raise ValueError("gate_noise must be (lo, hi) in cells, False (off) or None (default)")
+        gnoise_lo, gnoise_hi = float(gate_noise[0]), float(gate_noise[1])
+        if not gnoise_lo >= 0.0:
+            raise ValueError("gate_noise must be (lo, hi) with 0 <= lo < hi")
     verts, faces, stats = _sdc._mesh(vol, float(level), _vec3(origin, "origin"),
                                      _vec3(spacing, "spacing"), method, int(threads), model,
                                      int(refine), float(refine_lr), bool(refine_noisy),
                                      bool(clamp), bool(weld), bounds, gate_lo, gate_hi,
                                      bool(warn) and inside == "negative", bool(manifold),
                                      -1 if no_self_intersections is None
-                                     else int(bool(no_self_intersections)), field == "density")
+                                     else int(bool(no_self_intersections)), field == "density",
+                                     gnoise_lo, gnoise_hi)
     if warn:
         _mesh_warnings(stats, level, vol.shape, method)
     if return_stats:

@@ -406,26 +406,32 @@ static PyObject *vec3(const double v[3])
 PyDoc_STRVAR(mesh_doc,
 "_mesh(volume, level, origin, spacing, method, threads, model, refine, refine_lr,\n"
 "      refine_noisy, clamp, weld, bounds, gate_lo, gate_hi, orient, manifold, no_si,\n"
-"      density) -> (verts, faces, stats)\n\n"
+"      density, gnoise_lo, gnoise_hi) -> (verts, faces, stats)\n\n"
 "volume: 3-D C-contiguous float32; bounds: None or ((lo), (hi)), which then replaces\n"
 "origin/spacing exactly as sdc_grid_set_bounds (the CLI's --bounds); gate_lo < 0: the\n"
 "library's default gate, else the gate in degrees (0, 0: off); orient: run the orientation\n"
 "check (stats inside_out, occupancy); no_si: 1, 0, or -1 for the method's default (1 for\n"
-"an SDC model, else 0). Use sdc.mesh.");
+"an SDC model, else 0); gnoise_lo < 0: the gate's default noise fade, else the fade in cells\n"
+"(0, 0: off). Use sdc.mesh.");
 
 static PyObject *py_mesh(PyObject *self, PyObject *args)
 {
     PyObject *vol, *origin_o, *spacing_o, *bounds_o, *model_o;
-    double level, refine_lr, gate_lo, gate_hi;
+    double level, refine_lr, gate_lo, gate_hi, gnoise_lo, gnoise_hi;
     const char *method;
     int threads, refine, refine_noisy, clamp, weld, orient, manifold, no_si, density;
-    if (!PyArg_ParseTuple(args, "OdOOsiOidpppOddppip", &vol, &level, &origin_o, &spacing_o,
+    if (!PyArg_ParseTuple(args, "OdOOsiOidpppOddppipdd", &vol, &level, &origin_o, &spacing_o,
                           &method, &threads, &model_o, &refine, &refine_lr, &refine_noisy, &clamp,
                           &weld, &bounds_o, &gate_lo, &gate_hi, &orient, &manifold, &no_si,
-                          &density))
+                          &density, &gnoise_lo, &gnoise_hi))
         return NULL;
-    int gate_set = gate_lo >= 0.0;
-    if (gate_set && !(gate_lo == 0.0 && gate_hi == 0.0) &&
+    int gnoise_set = gnoise_lo >= 0.0;
+    if (gnoise_set && !(gnoise_lo == 0.0 && gnoise_hi == 0.0) &&
+        !(gnoise_hi > gnoise_lo && isfinite(gnoise_hi)))
+        return raise_msg(PyExc_ValueError, "gate_noise must be (lo, hi) in cells with 0 <= lo < "
+                         "hi, or False (off)");
+    int gate_set = gate_lo >= 0.0 || gnoise_set; /* either: an SDC model only */
+    if (gate_lo >= 0.0 && !(gate_lo == 0.0 && gate_hi == 0.0) &&
         !(gate_hi > gate_lo && gate_hi <= 180.0 && isfinite(gate_lo)))
         return raise_msg(PyExc_ValueError, "gate must be (lo, hi) in degrees with 0 <= lo < hi "
                          "<= 180, or False (off)");
@@ -559,9 +565,13 @@ static PyObject *py_mesh(PyObject *self, PyObject *args)
         so.threads = threads;
         so.refine = refine;
         so.refine_lr = refine_lr;
-        if (gate_set) {
+        if (gate_lo >= 0.0) {
             so.gate_lo = gate_lo;
             so.gate_hi = gate_hi;
+        }
+        if (gnoise_set) {
+            so.gate_noise_lo = gnoise_lo;
+            so.gate_noise_hi = gnoise_hi;
         }
         if (model.cfg.head == SDC_NN_HEAD_LINEAR) so.gate_lo = so.gate_hi = 0.0; /* NDC: none */
         sdc_sdc_stats s;

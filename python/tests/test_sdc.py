@@ -164,6 +164,29 @@ def test_manifold_and_untangle_equal_cli(tmp_path, args, kw):
 
 
 @needs_cli
+def test_gate_noise_equals_cli(tmp_path):
+    """The gate's noise fade: default, off and explicit, byte for byte as `--gate-noise`."""
+    rng = np.random.default_rng(3)
+    t = torus((33, 33, 33), (1, 1, 1), (0, 0, 0)) / 32.0
+    vol = (t + rng.normal(0.0, 0.15 / 32.0, t.shape)).astype(np.float32)
+    np.save(tmp_path / "n.npy", vol)
+    arr, geo = sdc.read_grid(tmp_path / "n.npy", with_geometry=True)
+    kw = dict(spacing=geo["spacing"], origin=geo["origin"])
+    meshes = []
+    for args, gn in (([], None), (["--gate-noise", "off"], False),
+                     (["--gate-noise", "0.3:0.5"], (0.3, 0.5))):
+        cli("mesh", tmp_path / "n.npy", "-o", tmp_path / "c.ply", "--quiet", *args)
+        got = sdc.mesh(arr, gate_noise=gn, **kw)
+        assert_same_mesh(got, sdc.read_mesh(tmp_path / "c.ply"))
+        meshes.append(got[0])
+    assert not np.array_equal(meshes[0], meshes[1])  # the estimate (~0.15) fades the gate
+    with pytest.raises(ValueError):
+        sdc.mesh(arr, gate_noise=(0.2, 0.1), **kw)
+    with pytest.raises(ValueError):
+        sdc.mesh(arr, method="mc", gate_noise=(0.1, 0.2), **kw)
+
+
+@needs_cli
 def test_sdc_is_self_intersection_free_by_default(tmp_path):
     """As `sdc mesh`: an SDC model's mesh is untangled unless no_self_intersections=False
     (`--self-intersections`); the baselines keep their vertices."""
