@@ -50,7 +50,7 @@ static void test_matches_reference(void)
     sdc_grid g;
     CHECK(make_grid(&g, SDC_SHAPE_TORUS, 17, 19, 17) == 0);
     sdc_mesh mesh = { 0 };
-    sdc_sdc_options o = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+    sdc_sdc_options o = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
     sdc_sdc_stats st;
     CHECK(sdc_sdc_extract(&g, &m, &o, &mesh, &st) == SDC_OK);
     sdc_dual d;
@@ -110,7 +110,7 @@ static void test_sizes_topology_threads(void)
         sdc_grid g;
         CHECK(make_grid(&g, shapes[t], dims[t][0], dims[t][1], dims[t][2]) == 0);
         sdc_mesh a = { 0 }, b = { 0 }, dc = { 0 };
-        sdc_sdc_options o1 = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0 }, o2 = { 0.0f, 2, 0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+        sdc_sdc_options o1 = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 }, o2 = { 0.0f, 2, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
         CHECK(sdc_sdc_extract(&g, &m, &o1, &a, NULL) == SDC_OK);
         CHECK(sdc_sdc_extract(&g, &m, &o2, &b, NULL) == SDC_OK);
         sdc_dc_options od = { 0.0f, 0, 0.0, 1 };
@@ -148,7 +148,7 @@ static void test_saturation_and_linear(void)
         for (size_t i = w0; i < w1; i++) m.params[i] *= 400.0f;
         sdc_mesh mesh = { 0 };
         sdc_sdc_stats st;
-        sdc_sdc_options o = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0 }; /* no gate: the head's own rule */
+        sdc_sdc_options o = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 }; /* no gate: the head's own rule */
         CHECK(sdc_sdc_extract(&g, &m, &o, &mesh, &st) == SDC_OK);
         CHECKF(st.clipped > d.ncells / 4, "head %d: %zu of %zu clipped", h, st.clipped, d.ncells);
         CHECKF(vertices_in_cells(&g, &d, &mesh, h), "head %d", h);
@@ -169,7 +169,7 @@ static void test_level(void)
     CHECK(make_grid(&s, SDC_SHAPE_SPHERE, 21, 21, 21) == 0);
     for (size_t i = 0; i < 21 * 21 * 21; i++) s.values[i] = g.values[i] - 0.05f;
     sdc_mesh a = { 0 }, b = { 0 };
-    sdc_sdc_options oa = { 0.05f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0 }, ob = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+    sdc_sdc_options oa = { 0.05f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 }, ob = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
     CHECK(sdc_sdc_extract(&g, &m, &oa, &a, NULL) == SDC_OK);
     CHECK(sdc_sdc_extract(&s, &m, &ob, &b, NULL) == SDC_OK);
     CHECK(a.nv == b.nv && a.nt == b.nt && a.nt > 0);
@@ -191,7 +191,7 @@ static void test_bad_args(void)
     CHECK(sdc_sdc_extract(NULL, &m, NULL, &mesh, NULL) == SDC_ERR_INVALID);
     CHECK(sdc_sdc_extract(&g, NULL, NULL, &mesh, NULL) == SDC_ERR_INVALID);
     CHECK(sdc_sdc_extract(&g, &m, NULL, NULL, NULL) == SDC_ERR_INVALID);
-    sdc_sdc_options bad = { NAN, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+    sdc_sdc_options bad = { NAN, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
     CHECK(sdc_sdc_extract(&g, &m, &bad, &mesh, NULL) == SDC_ERR_INVALID);
     g.values[3] = NAN;
     CHECK(sdc_sdc_extract(&g, &m, NULL, &mesh, NULL) == SDC_ERR_NUMERIC);

@@ -33,21 +33,21 @@ static uint32_t options_crc(const sdc_din_train_options *o)
     /* the CRC of the bytes, kept by the CRC sink in front of a sink that stores nothing (so
      * no allocation can fail here) */
     sdc_sink null = { null_write, NULL };
-    sdc__din_crc_sink cs = { &null, 0 };
-    sdc_sink s = { sdc__din_crc_write, &cs };
+    sdc__crc_sink cs = { &null, 0 };
+    sdc_sink s = { sdc__crc_sink_write, &cs };
     sdc__din_put_config(&s, &o->cfg);
     const int32_t iv[6] = { o->epochs, o->shapes_per_batch, o->points_per_shape, o->micro_batch,
                             o->lr_halve_every, o->nstages };
-    for (int k = 0; k < 6; k++) sdc__din_put_u32(&s, (uint32_t)iv[k]);
+    for (int k = 0; k < 6; k++) sdc__sink_put_u32(&s, (uint32_t)iv[k]);
     const float fv[3] = { o->lr_net, o->lr_code, o->code_reg };
-    sdc__din_put_floats(&s, fv, 3);
-    sdc__din_put_f64(&s, o->code_std);
+    sdc__sink_put_floats(&s, fv, 3);
+    sdc__sink_put_f64(&s, o->code_std);
     for (int k = 0; k < o->nstages && k < SDC_DIN_MAX_STAGES; k++) {
         const float sv[2] = { o->stage[k].delta, o->stage[k].eps };
-        sdc__din_put_u32(&s, (uint32_t)o->stage[k].epoch);
-        sdc__din_put_floats(&s, sv, 2);
+        sdc__sink_put_u32(&s, (uint32_t)o->stage[k].epoch);
+        sdc__sink_put_floats(&s, sv, 2);
     }
-    sdc__din_put_u64(&s, o->seed);
+    sdc__sink_put_u64(&s, o->seed);
     return cs.crc;
 }
 
@@ -56,27 +56,27 @@ sdc_status sdc_din_trainer_save_sink(const sdc_din_trainer *t, sdc_sink *sink)
     if (!t || !sink) return SDC_ERR_INVALID;
     const sdc_din_model *m = &t->m;
     size_t NC = m->nshapes * (size_t)m->cfg.latent;
-    sdc__din_crc_sink cs = { sink, 0 };
-    sdc_sink s = { sdc__din_crc_write, &cs };
+    sdc__crc_sink cs = { sink, 0 };
+    sdc_sink s = { sdc__crc_sink_write, &cs };
     sdc_status st = s.write(s.ctx, MAGIC, 8);
-    if (!st) st = sdc__din_put_u32(&s, VERSION);
-    if (!st) st = sdc__din_put_u32(&s, 0);
+    if (!st) st = sdc__sink_put_u32(&s, VERSION);
+    if (!st) st = sdc__sink_put_u32(&s, 0);
     if (!st) st = sdc__din_put_config(&s, &m->cfg);
-    if (!st) st = sdc__din_put_u64(&s, t->o.seed);
-    if (!st) st = sdc__din_put_u32(&s, options_crc(&t->o));
-    if (!st) st = sdc__din_put_u32(&s, (uint32_t)t->epoch);
-    if (!st) st = sdc__din_put_u64(&s, (uint64_t)t->step);
-    if (!st) st = sdc__din_put_u64(&s, (uint64_t)m->nparams);
-    if (!st) st = sdc__din_put_u64(&s, (uint64_t)m->nshapes);
-    if (!st) st = sdc__din_put_floats(&s, m->params, m->nparams);
-    if (!st) st = sdc__din_put_floats(&s, t->mp, m->nparams);
-    if (!st) st = sdc__din_put_floats(&s, t->vp, m->nparams);
+    if (!st) st = sdc__sink_put_u64(&s, t->o.seed);
+    if (!st) st = sdc__sink_put_u32(&s, options_crc(&t->o));
+    if (!st) st = sdc__sink_put_u32(&s, (uint32_t)t->epoch);
+    if (!st) st = sdc__sink_put_u64(&s, (uint64_t)t->step);
+    if (!st) st = sdc__sink_put_u64(&s, (uint64_t)m->nparams);
+    if (!st) st = sdc__sink_put_u64(&s, (uint64_t)m->nshapes);
+    if (!st) st = sdc__sink_put_floats(&s, m->params, m->nparams);
+    if (!st) st = sdc__sink_put_floats(&s, t->mp, m->nparams);
+    if (!st) st = sdc__sink_put_floats(&s, t->vp, m->nparams);
     if (NC) {
-        if (!st) st = sdc__din_put_floats(&s, m->codes, NC);
-        if (!st) st = sdc__din_put_floats(&s, t->mc, NC);
-        if (!st) st = sdc__din_put_floats(&s, t->vc, NC);
+        if (!st) st = sdc__sink_put_floats(&s, m->codes, NC);
+        if (!st) st = sdc__sink_put_floats(&s, t->mc, NC);
+        if (!st) st = sdc__sink_put_floats(&s, t->vc, NC);
     }
-    if (!st) st = sdc__din_put_u32(sink, cs.crc);
+    if (!st) st = sdc__sink_put_u32(sink, cs.crc);
     return st;
 }
 
@@ -101,7 +101,7 @@ sdc_status sdc_din_trainer_resume_mem(sdc_din_trainer *t, const void *data, size
     const unsigned char *p = data;
     if (size < HEAD + 4 || memcmp(p, MAGIC, 8) != 0)
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, 0, "not an sdc DIN checkpoint (bad magic or size)");
-    uint32_t ver = sdc__din_get_u32(p + 8), flags = sdc__din_get_u32(p + 12);
+    uint32_t ver = sdc__le32(p + 8), flags = sdc__le32(p + 12);
     if (ver != VERSION)
         return sdc__fail(diag, SDC_ERR_UNSUPPORTED, 0, 8, "DIN checkpoint version %u (expected %u)",
                          (unsigned)ver, VERSION);
@@ -109,10 +109,10 @@ sdc_status sdc_din_trainer_resume_mem(sdc_din_trainer *t, const void *data, size
     sdc_din_config cfg;
     if (sdc__din_get_config(&cfg, p + 16))
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, 16, "the checkpoint's architecture is out of range");
-    uint64_t seed = sdc__din_get_u64(p + 40);
-    uint32_t ocrc = sdc__din_get_u32(p + 48), epoch = sdc__din_get_u32(p + 52);
-    uint64_t step = sdc__din_get_u64(p + 56), np = sdc__din_get_u64(p + 64),
-             ns = sdc__din_get_u64(p + 72);
+    uint64_t seed = sdc__le64(p + 40);
+    uint32_t ocrc = sdc__le32(p + 48), epoch = sdc__le32(p + 52);
+    uint64_t step = sdc__le64(p + 56), np = sdc__le64(p + 64),
+             ns = sdc__le64(p + 72);
     const sdc_din_model *m = &t->m;
     size_t NC = m->nshapes * (size_t)m->cfg.latent, P = m->nparams, bytes = 0;
     if (np != P || ns != m->nshapes || np != sdc_din_param_count(&cfg))
@@ -122,7 +122,7 @@ sdc_status sdc_din_trainer_resume_mem(sdc_din_trainer *t, const void *data, size
     if (!sdc__mul_ok(P + NC, 12, &bytes) || !sdc__add_ok(bytes, HEAD + 4, &bytes) || bytes != size)
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, -1, "the checkpoint has %zu bytes, its header says %zu",
                          size, bytes);
-    if (sdc__crc32(0, p, size - 4) != sdc__din_get_u32(p + size - 4))
+    if (sdc__crc32(0, p, size - 4) != sdc__le32(p + size - 4))
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)(size - 4), "checksum mismatch");
     if (!same_cfg(&cfg, &m->cfg) || seed != t->o.seed)
         return sdc__fail(diag, SDC_ERR_INVALID, 0, 16,
@@ -135,17 +135,17 @@ sdc_status sdc_din_trainer_resume_mem(sdc_din_trainer *t, const void *data, size
         return sdc__fail(diag, SDC_ERR_INVALID, 0, 52, "the checkpoint is at epoch %u, past the run's %d",
                          (unsigned)epoch, t->o.epochs);
     const unsigned char *q = p + HEAD;
-    if (!sdc__din_get_floats(NULL, q, 3 * (P + NC)))
+    if (!sdc__get_floats(NULL, q, 3 * (P + NC)))
         return sdc__fail(diag, SDC_ERR_NUMERIC, 0, HEAD, "a value of the checkpoint is not finite");
     /* every check passed: now the state changes */
-    sdc__din_get_floats(t->m.params, q, P);
-    sdc__din_get_floats(t->mp, q + 4 * P, P);
-    sdc__din_get_floats(t->vp, q + 8 * P, P);
+    sdc__get_floats(t->m.params, q, P);
+    sdc__get_floats(t->mp, q + 4 * P, P);
+    sdc__get_floats(t->vp, q + 8 * P, P);
     if (NC) {
         q += 12 * P;
-        sdc__din_get_floats(t->m.codes, q, NC);
-        sdc__din_get_floats(t->mc, q + 4 * NC, NC);
-        sdc__din_get_floats(t->vc, q + 8 * NC, NC);
+        sdc__get_floats(t->m.codes, q, NC);
+        sdc__get_floats(t->mc, q + 4 * NC, NC);
+        sdc__get_floats(t->vc, q + 8 * NC, NC);
     }
     t->epoch = (int)epoch;
     t->step = (long long)step;

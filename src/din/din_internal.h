@@ -6,7 +6,9 @@
 #include <stddef.h>
 #include <stdint.h>
 #include "sdc/din.h"
+#include "core/endian.h"
 #include "core/rng.h"
+#include "core/sink_fields.h"
 
 struct sdc_din_ws {
     size_t cap;
@@ -34,21 +36,7 @@ double sdc__din_normal(sdc__pcg32 *r);
 
 /* Adam's arithmetic as sdc__adam_update, the learning rate given per step. */
 
-/* Little-endian field serialisation shared by the three formats (file.c). */
-typedef struct sdc__din_crc_sink {
-    sdc_sink *inner;
-    uint32_t crc;
-} sdc__din_crc_sink;
-sdc_status sdc__din_crc_write(void *ctx, const void *data, size_t n);
-sdc_status sdc__din_put_u32(sdc_sink *s, uint32_t v);
-sdc_status sdc__din_put_u64(sdc_sink *s, uint64_t v);
-sdc_status sdc__din_put_f64(sdc_sink *s, double v);
-sdc_status sdc__din_put_floats(sdc_sink *s, const float *x, size_t n);
-uint32_t sdc__din_get_u32(const unsigned char *p);
-uint64_t sdc__din_get_u64(const unsigned char *p);
-double sdc__din_get_f64(const unsigned char *p);
-/* 1 if all n floats at p are finite (stored into x, which may be NULL to only check). */
-int sdc__din_get_floats(float *x, const unsigned char *p, size_t n);
+/* Little-endian fields, the CRC sink and the float reader: core/sink_fields.h, core/endian.h. */
 /* The config's serialised form (6 u32) and its reader (SDC_ERR_FORMAT if out of range). */
 sdc_status sdc__din_put_config(sdc_sink *s, const sdc_din_config *c);
 sdc_status sdc__din_get_config(sdc_din_config *c, const unsigned char *p);

@@ -14,90 +14,13 @@
 #define SAMPLES_MAGIC "SDCDINSP"
 #define VERSION 1u
 
-/* ---- field helpers ------------------------------------------------------------------------ */
-
-sdc_status sdc__din_crc_write(void *ctx, const void *data, size_t n)
-{
-    sdc__din_crc_sink *c = ctx;
-    c->crc = sdc__crc32(c->crc, data, n);
-    return c->inner->write(c->inner->ctx, data, n);
-}
-
-sdc_status sdc__din_put_u32(sdc_sink *s, uint32_t v)
-{
-    unsigned char b[4] = { (unsigned char)v, (unsigned char)(v >> 8), (unsigned char)(v >> 16),
-                           (unsigned char)(v >> 24) };
-    return s->write(s->ctx, b, 4);
-}
-
-sdc_status sdc__din_put_u64(sdc_sink *s, uint64_t v)
-{
-    sdc_status st = sdc__din_put_u32(s, (uint32_t)v);
-    return st ? st : sdc__din_put_u32(s, (uint32_t)(v >> 32));
-}
-
-sdc_status sdc__din_put_f64(sdc_sink *s, double v)
-{
-    uint64_t u;
-    memcpy(&u, &v, 8);
-    return sdc__din_put_u64(s, u);
-}
-
-sdc_status sdc__din_put_floats(sdc_sink *s, const float *x, size_t n)
-{
-    unsigned char buf[4096];
-    size_t used = 0;
-    for (size_t i = 0; i < n; i++) {
-        uint32_t u;
-        memcpy(&u, &x[i], 4);
-        buf[used++] = (unsigned char)u;
-        buf[used++] = (unsigned char)(u >> 8);
-        buf[used++] = (unsigned char)(u >> 16);
-        buf[used++] = (unsigned char)(u >> 24);
-        if (used == sizeof buf) {
-            sdc_status st = s->write(s->ctx, buf, used);
-            if (st) return st;
-            used = 0;
-        }
-    }
-    return used ? s->write(s->ctx, buf, used) : SDC_OK;
-}
-
-uint32_t sdc__din_get_u32(const unsigned char *p)
-{
-    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
-}
-
-uint64_t sdc__din_get_u64(const unsigned char *p)
-{
-    return (uint64_t)sdc__din_get_u32(p) | (uint64_t)sdc__din_get_u32(p + 4) << 32;
-}
-
-double sdc__din_get_f64(const unsigned char *p)
-{
-    uint64_t u = sdc__din_get_u64(p);
-    double d;
-    memcpy(&d, &u, 8);
-    return d;
-}
-
-int sdc__din_get_floats(float *x, const unsigned char *p, size_t n)
-{
-    for (size_t i = 0; i < n; i++) {
-        uint32_t u = sdc__din_get_u32(p + 4 * i);
-        float f;
-        memcpy(&f, &u, 4);
-        if (!isfinite(f)) return 0;
-        if (x) x[i] = f;
-    }
-    return 1;
-}
+/* ---- the config's fields ---------------------------------------------------------------- */
 
 sdc_status sdc__din_put_config(sdc_sink *s, const sdc_din_config *c)
 {
     const int v[6] = { c->latent, c->width, c->depth, c->skip, c->weight_norm, c->tanh_out };
     sdc_status st = SDC_OK;
-    for (int k = 0; k < 6 && !st; k++) st = sdc__din_put_u32(s, (uint32_t)v[k]);
+    for (int k = 0; k < 6 && !st; k++) st = sdc__sink_put_u32(s, (uint32_t)v[k]);
     return st;
 }
 
@@ -105,7 +28,7 @@ sdc_status sdc__din_get_config(sdc_din_config *c, const unsigned char *p)
 {
     uint32_t v[6];
     for (int k = 0; k < 6; k++) {
-        v[k] = sdc__din_get_u32(p + 4 * k);
+        v[k] = sdc__le32(p + 4 * k);
         if (v[k] > 1u << 20) return SDC_ERR_FORMAT;
     }
     c->latent = (int)v[0];
@@ -127,17 +50,17 @@ sdc_status sdc_din_model_write_sink(const sdc_din_model *m, sdc_sink *sink)
     if (!m || !m->params || !sink || sdc_din_config_check(&m->cfg)) return SDC_ERR_INVALID;
     size_t nc = m->nshapes * (size_t)m->cfg.latent;
     if (nc && !m->codes) return SDC_ERR_INVALID;
-    sdc__din_crc_sink cs = { sink, 0 };
-    sdc_sink s = { sdc__din_crc_write, &cs };
+    sdc__crc_sink cs = { sink, 0 };
+    sdc_sink s = { sdc__crc_sink_write, &cs };
     sdc_status st = s.write(s.ctx, MODEL_MAGIC, 8);
-    if (!st) st = sdc__din_put_u32(&s, VERSION);
-    if (!st) st = sdc__din_put_u32(&s, 0);
+    if (!st) st = sdc__sink_put_u32(&s, VERSION);
+    if (!st) st = sdc__sink_put_u32(&s, 0);
     if (!st) st = sdc__din_put_config(&s, &m->cfg);
-    if (!st) st = sdc__din_put_u64(&s, (uint64_t)m->nparams);
-    if (!st) st = sdc__din_put_u64(&s, (uint64_t)m->nshapes);
-    if (!st) st = sdc__din_put_floats(&s, m->params, m->nparams);
-    if (!st && nc) st = sdc__din_put_floats(&s, m->codes, nc);
-    if (!st) st = sdc__din_put_u32(sink, cs.crc);
+    if (!st) st = sdc__sink_put_u64(&s, (uint64_t)m->nparams);
+    if (!st) st = sdc__sink_put_u64(&s, (uint64_t)m->nshapes);
+    if (!st) st = sdc__sink_put_floats(&s, m->params, m->nparams);
+    if (!st && nc) st = sdc__sink_put_floats(&s, m->codes, nc);
+    if (!st) st = sdc__sink_put_u32(sink, cs.crc);
     return st;
 }
 
@@ -161,7 +84,7 @@ sdc_status sdc_din_model_read_mem(sdc_din_model *m, const void *data, size_t siz
     const unsigned char *p = data;
     if (size < MODEL_HEAD + 4 || memcmp(p, MODEL_MAGIC, 8) != 0)
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, 0, "not an sdc DIN model (bad magic or size)");
-    uint32_t ver = sdc__din_get_u32(p + 8), flags = sdc__din_get_u32(p + 12);
+    uint32_t ver = sdc__le32(p + 8), flags = sdc__le32(p + 12);
     if (ver != VERSION)
         return sdc__fail(diag, SDC_ERR_UNSUPPORTED, 0, 8, "DIN model version %u (expected %u)",
                          (unsigned)ver, VERSION);
@@ -169,7 +92,7 @@ sdc_status sdc_din_model_read_mem(sdc_din_model *m, const void *data, size_t siz
     sdc_din_config cfg;
     if (sdc__din_get_config(&cfg, p + 16))
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, 16, "the model's architecture is out of range");
-    uint64_t np = sdc__din_get_u64(p + 40), ns = sdc__din_get_u64(p + 48);
+    uint64_t np = sdc__le64(p + 40), ns = sdc__le64(p + 48);
     size_t want = sdc_din_param_count(&cfg);
     if (np != want)
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, 40, "parameter count %llu does not match the "
@@ -182,12 +105,12 @@ sdc_status sdc_din_model_read_mem(sdc_din_model *m, const void *data, size_t siz
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, -1, "the model file has %zu bytes, its header "
                          "says %zu", size, bytes);
     uint32_t crc = sdc__crc32(0, p, size - 4);
-    if (crc != sdc__din_get_u32(p + size - 4))
+    if (crc != sdc__le32(p + size - 4))
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)(size - 4), "checksum mismatch");
     sdc_status st = sdc_din_init(m, &cfg, (size_t)ns);
     if (st) return sdc__fail(diag, st, 0, -1, "cannot allocate the model: %s", sdc_status_str(st));
-    if (!sdc__din_get_floats(m->params, p + MODEL_HEAD, want) ||
-        (nc && !sdc__din_get_floats(m->codes, p + MODEL_HEAD + 4 * want, nc))) {
+    if (!sdc__get_floats(m->params, p + MODEL_HEAD, want) ||
+        (nc && !sdc__get_floats(m->codes, p + MODEL_HEAD + 4 * want, nc))) {
         sdc_din_free(m);
         return sdc__fail(diag, SDC_ERR_NUMERIC, 0, -1, "a parameter or code is not finite");
     }
@@ -222,20 +145,20 @@ void sdc_din_samples_free(sdc_din_samples *s)
 sdc_status sdc_din_samples_write_sink(const sdc_din_samples *s, sdc_sink *sink)
 {
     if (!s || !sink || s->nneg > s->n || (s->n && (!s->pts || !s->sdf))) return SDC_ERR_INVALID;
-    sdc__din_crc_sink cs = { sink, 0 };
-    sdc_sink k = { sdc__din_crc_write, &cs };
+    sdc__crc_sink cs = { sink, 0 };
+    sdc_sink k = { sdc__crc_sink_write, &cs };
     sdc_status st = k.write(k.ctx, SAMPLES_MAGIC, 8);
-    if (!st) st = sdc__din_put_u32(&k, VERSION);
-    if (!st) st = sdc__din_put_u32(&k, 0);
-    if (!st) st = sdc__din_put_u64(&k, (uint64_t)s->n);
-    if (!st) st = sdc__din_put_u64(&k, (uint64_t)s->nneg);
-    if (!st) st = sdc__din_put_f64(&k, s->xf.scale);
-    for (int a = 0; a < 3 && !st; a++) st = sdc__din_put_f64(&k, s->xf.translate[a]);
+    if (!st) st = sdc__sink_put_u32(&k, VERSION);
+    if (!st) st = sdc__sink_put_u32(&k, 0);
+    if (!st) st = sdc__sink_put_u64(&k, (uint64_t)s->n);
+    if (!st) st = sdc__sink_put_u64(&k, (uint64_t)s->nneg);
+    if (!st) st = sdc__sink_put_f64(&k, s->xf.scale);
+    for (int a = 0; a < 3 && !st; a++) st = sdc__sink_put_f64(&k, s->xf.translate[a]);
     for (size_t q = 0; q < s->n && !st; q++) {
         float r[4] = { s->pts[3 * q], s->pts[3 * q + 1], s->pts[3 * q + 2], s->sdf[q] };
-        st = sdc__din_put_floats(&k, r, 4);
+        st = sdc__sink_put_floats(&k, r, 4);
     }
-    if (!st) st = sdc__din_put_u32(sink, cs.crc);
+    if (!st) st = sdc__sink_put_u32(sink, cs.crc);
     return st;
 }
 
@@ -259,23 +182,23 @@ sdc_status sdc_din_samples_read_mem(sdc_din_samples *out, const void *data, size
     const unsigned char *p = data;
     if (size < SAMPLES_HEAD + 4 || memcmp(p, SAMPLES_MAGIC, 8) != 0)
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, 0, "not an sdc DIN sample file (bad magic or size)");
-    uint32_t ver = sdc__din_get_u32(p + 8), flags = sdc__din_get_u32(p + 12);
+    uint32_t ver = sdc__le32(p + 8), flags = sdc__le32(p + 12);
     if (ver != VERSION)
         return sdc__fail(diag, SDC_ERR_UNSUPPORTED, 0, 8, "DIN sample file version %u (expected %u)",
                          (unsigned)ver, VERSION);
     if (flags != 0) return sdc__fail(diag, SDC_ERR_FORMAT, 0, 12, "unknown sample flags %u", (unsigned)flags);
-    uint64_t n = sdc__din_get_u64(p + 16), nneg = sdc__din_get_u64(p + 24);
+    uint64_t n = sdc__le64(p + 16), nneg = sdc__le64(p + 24);
     size_t bytes;
     if (n > ((uint64_t)1 << 32) || nneg > n || !sdc__mul_ok((size_t)n, 16, &bytes) ||
         !sdc__add_ok(bytes, SAMPLES_HEAD + 4, &bytes) || bytes != size)
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, 16, "the sample file has %zu bytes, its header "
                          "does not match", size);
     uint32_t crc = sdc__crc32(0, p, size - 4);
-    if (crc != sdc__din_get_u32(p + size - 4))
+    if (crc != sdc__le32(p + size - 4))
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)(size - 4), "checksum mismatch");
     sdc_sdf_transform xf;
-    xf.scale = sdc__din_get_f64(p + 32);
-    for (int a = 0; a < 3; a++) xf.translate[a] = sdc__din_get_f64(p + 40 + 8 * a);
+    xf.scale = sdc__le_f64(p + 32);
+    for (int a = 0; a < 3; a++) xf.translate[a] = sdc__le_f64(p + 40 + 8 * a);
     if (!isfinite(xf.scale) || !(xf.scale > 0) || !isfinite(xf.translate[0]) ||
         !isfinite(xf.translate[1]) || !isfinite(xf.translate[2]))
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, 32, "the transform is not finite with a positive scale");
@@ -290,7 +213,7 @@ sdc_status sdc_din_samples_read_mem(sdc_din_samples *out, const void *data, size
     for (size_t q = 0; q < N; q++) {
         float r[4];
         const unsigned char *rec = p + SAMPLES_HEAD + 16 * q;
-        if (!sdc__din_get_floats(r, rec, 4)) {
+        if (!sdc__get_floats(r, rec, 4)) {
             sdc_din_samples_free(out);
             return sdc__fail(diag, SDC_ERR_NUMERIC, 0, (long long)(SAMPLES_HEAD + 16 * q),
                              "sample %zu is not finite", q);

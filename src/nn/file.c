@@ -7,83 +7,41 @@
 #include "nn/nn_internal.h"
 #include "core/diag.h"
 #include "core/endian.h"
+#include "core/sink_fields.h"
 
 #define MAGIC "SDCNNMOD"
 #define VERSION 1u
 #define FLAG_OPT 1u
 
-/* A sink that keeps a running CRC of what passes through. */
-typedef struct crc_sink {
-    sdc_sink *inner;
-    uint32_t crc;
-} crc_sink;
-
-static sdc_status crc_write(void *ctx, const void *data, size_t n)
-{
-    crc_sink *c = ctx;
-    c->crc = sdc__crc32(c->crc, data, n);
-    return c->inner->write(c->inner->ctx, data, n);
-}
-
-static sdc_status put_u32(sdc_sink *s, uint32_t v)
-{
-    unsigned char b[4];
-    sdc__put_le32(b, v);
-    return s->write(s->ctx, b, 4);
-}
-static sdc_status put_u64(sdc_sink *s, uint64_t v)
-{
-    sdc_status st = put_u32(s, (uint32_t)v);
-    return st ? st : put_u32(s, (uint32_t)(v >> 32));
-}
-static sdc_status put_floats(sdc_sink *s, const float *x, size_t n)
-{
-    unsigned char buf[4096];
-    size_t used = 0;
-    for (size_t i = 0; i < n; i++) {
-        uint32_t u = sdc__bits_f32(x[i]);
-        buf[used++] = (unsigned char)u;
-        buf[used++] = (unsigned char)(u >> 8);
-        buf[used++] = (unsigned char)(u >> 16);
-        buf[used++] = (unsigned char)(u >> 24);
-        if (used == sizeof buf) {
-            sdc_status st = s->write(s->ctx, buf, used);
-            if (st) return st;
-            used = 0;
-        }
-    }
-    return used ? s->write(s->ctx, buf, used) : SDC_OK;
-}
-
 sdc_status sdc_nn_model_write_sink(const sdc_nn_model *m, int with_optimizer, sdc_sink *sink)
 {
     if (!m || !m->params || !sink || sdc_nn_config_check(&m->cfg)) return SDC_ERR_INVALID;
     int opt = with_optimizer && m->m && m->v;
-    crc_sink cs = { sink, 0 };
-    sdc_sink s = { crc_write, &cs };
+    sdc__crc_sink cs = { sink, 0 };
+    sdc_sink s = { sdc__crc_sink_write, &cs };
     const sdc_nn_config *c = &m->cfg;
     sdc_status st = s.write(s.ctx, MAGIC, 8);
-    if (!st) st = put_u32(&s, VERSION);
-    if (!st) st = put_u32(&s, opt ? FLAG_OPT : 0);
-    if (!st) st = put_u32(&s, (uint32_t)c->nlayers);
-    if (!st) st = put_u32(&s, (uint32_t)c->channels[0]);
+    if (!st) st = sdc__sink_put_u32(&s, VERSION);
+    if (!st) st = sdc__sink_put_u32(&s, opt ? FLAG_OPT : 0);
+    if (!st) st = sdc__sink_put_u32(&s, (uint32_t)c->nlayers);
+    if (!st) st = sdc__sink_put_u32(&s, (uint32_t)c->channels[0]);
     for (int i = 0; i < c->nlayers && !st; i++) {
-        st = put_u32(&s, (uint32_t)c->kernel[i]);
-        if (!st) st = put_u32(&s, (uint32_t)c->channels[i + 1]);
+        st = sdc__sink_put_u32(&s, (uint32_t)c->kernel[i]);
+        if (!st) st = sdc__sink_put_u32(&s, (uint32_t)c->channels[i + 1]);
     }
-    if (!st) st = put_u32(&s, (uint32_t)c->head);
-    if (!st) st = put_u32(&s, sdc__bits_f32(c->head_scale));
-    if (!st) st = put_u32(&s, sdc__bits_f32(c->leaky_slope));
-    if (!st) st = put_u32(&s, sdc__bits_f32(c->input_clip));
-    if (!st) st = put_u32(&s, sdc__bits_f32(c->pad_value));
-    if (!st) st = put_u64(&s, (uint64_t)m->nparams);
-    if (!st) st = put_floats(&s, m->params, m->nparams);
+    if (!st) st = sdc__sink_put_u32(&s, (uint32_t)c->head);
+    if (!st) st = sdc__sink_put_u32(&s, sdc__bits_f32(c->head_scale));
+    if (!st) st = sdc__sink_put_u32(&s, sdc__bits_f32(c->leaky_slope));
+    if (!st) st = sdc__sink_put_u32(&s, sdc__bits_f32(c->input_clip));
+    if (!st) st = sdc__sink_put_u32(&s, sdc__bits_f32(c->pad_value));
+    if (!st) st = sdc__sink_put_u64(&s, (uint64_t)m->nparams);
+    if (!st) st = sdc__sink_put_floats(&s, m->params, m->nparams);
     if (opt) {
-        if (!st) st = put_u64(&s, (uint64_t)m->step);
-        if (!st) st = put_floats(&s, m->m, m->nparams);
-        if (!st) st = put_floats(&s, m->v, m->nparams);
+        if (!st) st = sdc__sink_put_u64(&s, (uint64_t)m->step);
+        if (!st) st = sdc__sink_put_floats(&s, m->m, m->nparams);
+        if (!st) st = sdc__sink_put_floats(&s, m->v, m->nparams);
     }
-    if (!st) st = put_u32(sink, cs.crc);
+    if (!st) st = sdc__sink_put_u32(sink, cs.crc);
     return st;
 }
 
@@ -99,15 +57,6 @@ sdc_status sdc_nn_model_write(const sdc_nn_model *m, int with_optimizer, const c
     if (!m || !m->params) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no model to write");
     const void *ctx[2] = { m, &with_optimizer };
     return sdc_write_atomic(path, emit_model, ctx, diag);
-}
-
-static int get_floats(float *x, const unsigned char *p, size_t n)
-{
-    for (size_t i = 0; i < n; i++) {
-        x[i] = sdc__f32_bits(sdc__le32(p + 4 * i));
-        if (!isfinite(x[i])) return 0;
-    }
-    return 1;
 }
 
 sdc_status sdc_nn_model_read_mem(sdc_nn_model *m, const void *data, size_t size,
@@ -191,7 +140,7 @@ sdc_status sdc_nn_model_read_mem(sdc_nn_model *m, const void *data, size_t size,
                          "file is corrupt", stored, crc);
     sdc_status st = sdc_nn_model_init(m, &cfg);
     if (st) return sdc__fail(diag, st, 0, -1, "cannot allocate the model");
-    if (!get_floats(m->params, p + off, want)) {
+    if (!sdc__get_floats(m->params, p + off, want)) {
         sdc_nn_model_free(m);
         return sdc__fail(diag, SDC_ERR_NUMERIC, 0, (long long)off, "model has non-finite weights");
     }
@@ -209,7 +158,7 @@ sdc_status sdc_nn_model_read_mem(sdc_nn_model *m, const void *data, size_t size,
             return sdc__fail(diag, st, 0, -1, "cannot allocate the optimiser state");
         }
         m->step = (long long)step;
-        if (!get_floats(m->m, p + off, want) || !get_floats(m->v, p + off + 4 * want, want)) {
+        if (!sdc__get_floats(m->m, p + off, want) || !sdc__get_floats(m->v, p + off + 4 * want, want)) {
             sdc_nn_model_free(m);
             return sdc__fail(diag, SDC_ERR_NUMERIC, 0, (long long)off,
                              "model has non-finite optimiser state");
