@@ -112,6 +112,15 @@ void sdc_sdf_options_default(sdc_sdf_options *opt);
  * SDC_ERR_RANGE if (res + 1)^3 exceeds SDC_GRID_MAX_NODES. */
 sdc_status sdc_sdf_domain_ndc(sdc_sdf_domain *dom, size_t res);
 
+/* Checks dom: at least 2 nodes per axis, finite non-empty bounds, at most SDC_GRID_MAX_NODES
+ * nodes (SDC_ERR_RANGE), a geometry float32 coordinates can carry (sdc_grid_check_bounds);
+ * SDC_ERR_INVALID otherwise, with the reason in diag (may be NULL). */
+sdc_status sdc_sdf_domain_check(const sdc_sdf_domain *dom, sdc_diag *diag);
+/* sdc_sdf_domain_check, then *out = a grid of dom's nodes and bounds (values uninitialised).
+ * *out is zeroed first and left empty on failure (SDC_ERR_NOMEM too). What sdc_sdf_grid, the
+ * neural field's and the DIN decoder's grid samplers allocate. */
+sdc_status sdc_sdf_domain_grid(const sdc_sdf_domain *dom, sdc_grid *out, sdc_diag *diag);
+
 /* The normalising transform described above. margin in [0, 0.5). Errors: SDC_ERR_INVALID (no
  * triangles, bad margin, index out of range), SDC_ERR_NUMERIC (non-finite vertex, or all
  * referenced vertices coincide). */

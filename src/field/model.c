@@ -244,22 +244,10 @@ sdc_status sdc_field_sample(const sdc_field *f, const sdc_sdf_domain *dom, int t
     if (!out) return SDC_ERR_INVALID;
     memset(out, 0, sizeof *out);
     if (!f || !f->params || !dom) return SDC_ERR_INVALID;
-    size_t tot = 1;
-    for (int a = 0; a < 3; a++) {
-        if (dom->nodes[a] < 2 || !isfinite(dom->lo[a]) || !isfinite(dom->hi[a]) ||
-            !(dom->hi[a] > dom->lo[a]))
-            return SDC_ERR_INVALID;
-        if (!sdc__mul_ok(tot, dom->nodes[a], &tot) || tot > SDC_GRID_MAX_NODES)
-            return SDC_ERR_RANGE;
-    }
-    sdc_status st = sdc_grid_init(out, dom->nodes[0], dom->nodes[1], dom->nodes[2]);
+    /* the domain checked, the grid allocated with its geometry (sdc/sdf.h) */
+    sdc_status st = sdc_sdf_domain_grid(dom, out, NULL);
     if (st) return st;
-    /* Refuses a geometry beyond float32 coordinates (sdc_grid_check_geometry). */
-    st = sdc_grid_set_bounds(out, dom->lo, dom->hi);
-    if (st) {
-        sdc_grid_free(out);
-        return st;
-    }
+    const size_t tot = dom->nodes[0] * dom->nodes[1] * dom->nodes[2];
     st = eval_points(f, pos_node, out, tot, out->values, threads);
     for (size_t x = 0; x < tot && !st; x++)
         if (!isfinite(out->values[x])) st = SDC_ERR_NUMERIC;

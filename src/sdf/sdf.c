@@ -79,6 +79,45 @@ sdc_status sdc_sdf_domain_ndc(sdc_sdf_domain *dom, size_t res)
     return SDC_OK;
 }
 
+sdc_status sdc_sdf_domain_check(const sdc_sdf_domain *dom, sdc_diag *diag)
+{
+    if (!dom) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no grid domain");
+    sdc_status st;
+    size_t tot = 1;
+    for (int a = 0; a < 3; a++) {
+        if (dom->nodes[a] < 2)
+            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the grid needs at least 2 nodes per axis (axis %d has %zu)",
+                             a, dom->nodes[a]);
+        if (!isfinite(dom->lo[a]) || !isfinite(dom->hi[a]) || !(dom->hi[a] > dom->lo[a]))
+            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the grid bounds of axis %d are empty or not finite", a);
+        if (!sdc__mul_ok(tot, dom->nodes[a], &tot) || tot > SDC_GRID_MAX_NODES)
+            return sdc__fail(diag, SDC_ERR_RANGE, 0, -1, "the grid has too many nodes (limit %zu)",
+                             (size_t)SDC_GRID_MAX_NODES);
+    }
+    /* The geometry must suit float32 mesh coordinates (sdc_grid_check_geometry), before any
+     * work is done; sdc_grid_set_bounds then cannot fail. */
+    sdc_grid probe = { dom->nodes[0], dom->nodes[1], dom->nodes[2], { 0 }, { 0 }, 0, NULL, NULL, 0 };
+    sdc_diag gd = { { 0 }, 0, -1 };
+    st = sdc_grid_check_bounds(&probe, dom->lo, dom->hi, &gd);
+    if (st) return sdc__fail(diag, st, 0, -1, "the grid domain: %s", gd.msg);
+    return SDC_OK;
+}
+
+sdc_status sdc_sdf_domain_grid(const sdc_sdf_domain *dom, sdc_grid *out, sdc_diag *diag)
+{
+    if (!out) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no output grid");
+    memset(out, 0, sizeof *out);
+    sdc_status st = sdc_sdf_domain_check(dom, diag);
+    if (st) return st;
+    st = sdc_grid_init(out, dom->nodes[0], dom->nodes[1], dom->nodes[2]);
+    if (st)
+        return sdc__fail(diag, st, 0, -1, "cannot allocate a %zu x %zu x %zu grid: %s", dom->nodes[0],
+                         dom->nodes[1], dom->nodes[2], sdc_status_str(st));
+    sdc_grid_set_bounds(out, dom->lo, dom->hi);
+    return SDC_OK;
+}
+
+
 /* Checks indices and the finiteness of referenced vertices; fills the referenced bbox. */
 static sdc_status check_mesh(const sdc_mesh *m, double lo[3], double hi[3], sdc_diag *diag)
 {
@@ -526,23 +565,8 @@ sdc_status sdc_sdf_from_mesh(const sdc_mesh *m, const sdc_sdf_transform *xf,
     sdc_status st = sdc__sdf_resolve(opt, xf, &o, &t, diag);
     if (st) return st;
     xf = &t;
-    size_t tot = 1;
-    for (int a = 0; a < 3; a++) {
-        if (dom->nodes[a] < 2)
-            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the grid needs at least 2 nodes per axis (axis %d has %zu)",
-                             a, dom->nodes[a]);
-        if (!isfinite(dom->lo[a]) || !isfinite(dom->hi[a]) || !(dom->hi[a] > dom->lo[a]))
-            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "the grid bounds of axis %d are empty or not finite", a);
-        if (!sdc__mul_ok(tot, dom->nodes[a], &tot) || tot > SDC_GRID_MAX_NODES)
-            return sdc__fail(diag, SDC_ERR_RANGE, 0, -1, "the grid has too many nodes (limit %zu)",
-                             (size_t)SDC_GRID_MAX_NODES);
-    }
-    /* The geometry must suit float32 mesh coordinates (sdc_grid_check_geometry), before any
-     * work is done; sdc_grid_set_bounds below then cannot fail. */
-    sdc_grid probe = { dom->nodes[0], dom->nodes[1], dom->nodes[2], { 0 }, { 0 }, 0, NULL, NULL, 0 };
-    sdc_diag gd = { { 0 }, 0, -1 };
-    st = sdc_grid_check_bounds(&probe, dom->lo, dom->hi, &gd);
-    if (st) return sdc__fail(diag, st, 0, -1, "the grid domain: %s", gd.msg);
+    st = sdc_sdf_domain_check(dom, diag);
+    if (st) return st;
     double lo[3], hi[3];
     st = check_mesh(m, lo, hi, diag);
     if (st) return st;
