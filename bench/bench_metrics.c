@@ -3,7 +3,9 @@
  * the self-intersection count alone. The pair: Dual Contouring of the analytic CSG shape at
  * two resolutions (prediction unclamped, ground truth clamped and finer).
  *
- * usage: bench_metrics [THREADS] [RUNS]   (defaults 1 and 5; median of RUNS after a warm-up) */
+ * usage: bench_metrics [THREADS] [RUNS]   (defaults 1 and 5; median of RUNS after a warm-up)
+ *        bench_metrics THREADS RUNS MESH...  the self-intersection count alone of each mesh file
+ *                                            (best and median of RUNS) */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -28,11 +30,40 @@ static int dc_mesh(int res, int clamp, sdc_mesh *m)
     return st ? -1 : 0;
 }
 
+/* sdc_si_count alone on each of the n mesh files. */
+static int si_files(int n, char **paths, int threads, int runs)
+{
+    double *t = malloc((size_t)runs * sizeof *t);
+    if (!t) return 1;
+    for (int f = 0; f < n; f++) {
+        sdc_mesh m = { 0 };
+        if (sdc_mesh_read(&m, paths[f], NULL)) {
+            fprintf(stderr, "bench_metrics: cannot read %s\n", paths[f]);
+            free(t);
+            return 1;
+        }
+        sdc_si_result s;
+        sdc_si_count(&m, threads, &s, NULL, NULL); /* warm-up */
+        for (int i = 0; i < runs; i++) {
+            double t0 = bench_now_s();
+            sdc_si_count(&m, threads, &s, NULL, NULL);
+            t[i] = bench_now_s() - t0;
+        }
+        qsort(t, (size_t)runs, sizeof *t, bench_cmp_double);
+        printf("sdc_si_count %s: best %.2f ms, median %.2f ms (%zu triangles, %zu pairs tested, "
+               "si %zu)\n", paths[f], 1e3 * t[0], 1e3 * t[runs / 2], m.nt, s.tested, s.si);
+        sdc_mesh_free(&m);
+    }
+    free(t);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     int threads = argc > 1 ? atoi(argv[1]) : 1, runs = argc > 2 ? atoi(argv[2]) : 5;
     if (threads < 1) threads = 1;
     if (runs < 1) runs = 1;
+    if (argc > 3) return si_files(argc - 3, argv + 3, threads, runs);
     sdc_mesh pred = { 0 }, gt = { 0 };
     if (dc_mesh(44, 0, &pred) || dc_mesh(48, 1, &gt)) {
         fprintf(stderr, "bench_metrics: cannot build the meshes\n");
