@@ -65,9 +65,11 @@ void sdc_sdc_gate_apply(const double *w, const float *base, size_t n, float *off
     }
 }
 
-sdc_status sdc_sdc_smooth_blend(const sdc_grid *g, const sdc_dual *d, double lo_deg,
-                                double hi_deg, double defect_lo, double defect_hi, int threads,
-                                float *offsets, size_t *gated)
+/* The blend with every weight first moved toward the network by the fade t in [0, 1)
+ * (w + (1 - w) t; t = 0: the gate as it is). */
+sdc_status sdc__sdc_gate_blend(const sdc_grid *g, const sdc_dual *d, double lo_deg,
+                               double hi_deg, double defect_lo, double defect_hi, double fade,
+                               int threads, float *offsets, size_t *gated)
 {
     if (gated) *gated = 0;
     if (!g || !d || (d->ncells && !offsets)) return SDC_ERR_INVALID;
@@ -78,12 +80,23 @@ sdc_status sdc_sdc_smooth_blend(const sdc_grid *g, const sdc_dual *d, double lo_
     if (w && base)
         st = sdc_sdc_gate_weights(g, d, lo_deg, hi_deg, defect_lo, defect_hi, threads, w, base);
     if (!st) {
-        sdc_sdc_gate_apply(w, base, n, offsets);
         size_t count = 0;
-        for (size_t c = 0; c < n; c++) count += w[c] < 1.0;
+        for (size_t c = 0; c < n; c++) {
+            if (fade > 0.0) w[c] += (1.0 - w[c]) * fade;
+            count += w[c] < 1.0;
+        }
+        sdc_sdc_gate_apply(w, base, n, offsets);
         if (gated) *gated = count;
     }
     free(w);
     free(base);
     return st;
+}
+
+sdc_status sdc_sdc_smooth_blend(const sdc_grid *g, const sdc_dual *d, double lo_deg,
+                                double hi_deg, double defect_lo, double defect_hi, int threads,
+                                float *offsets, size_t *gated)
+{
+    return sdc__sdc_gate_blend(g, d, lo_deg, hi_deg, defect_lo, defect_hi, 0.0, threads, offsets,
+                               gated);
 }

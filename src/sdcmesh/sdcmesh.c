@@ -9,6 +9,7 @@
 #include <string.h>
 #include "sdc/sdcmesh.h"
 #include "core/diag.h"
+#include "sdcmesh/sdcmesh_internal.h"
 
 size_t sdc_sdc_offsets_to_cell(const sdc_dual *d, const float *offsets, sdc_nn_head head,
                                int clip, float *verts)
@@ -144,9 +145,9 @@ sdc_status sdc_sdc_frame_forward(sdc_sdc_frame *f, const sdc_nn_model *model, sd
     return SDC_OK;
 }
 
-/* The smooth-region gate with its noise fade (sdc_sdc_options.gate_noise_lo/hi): the weights
- * of sdc_sdc_gate_weights, each moved toward the network by the fade t of the grid's noise
- * estimate, then applied. t = 1 leaves the network's offsets untouched. */
+/* The smooth-region gate with its noise fade (sdc_sdc_options.gate_noise_lo/hi): the blend
+ * with its weights moved toward the network by the fade t of the grid's noise estimate; t = 1
+ * leaves the network's offsets untouched. */
 static sdc_status gate_faded(const sdc_grid *g, const sdc_dual *d, const sdc_sdc_options *o,
                              int nt, float *offsets, size_t *gated, sdc_sdc_stats *stats)
 {
@@ -162,25 +163,8 @@ static sdc_status gate_faded(const sdc_grid *g, const sdc_dual *d, const sdc_sdc
         if (stats) stats->noise = ne.sigma, stats->gate_fade = t;
     }
     if (t >= 1.0) return SDC_OK;
-    size_t n = d->ncells;
-    double *w = malloc((n ? n : 1) * sizeof(double));
-    float *base = malloc((n ? n : 1) * 3 * sizeof(float));
-    sdc_status st = SDC_ERR_NOMEM;
-    if (w && base)
-        st = sdc_sdc_gate_weights(g, d, o->gate_lo, o->gate_hi, o->gate_defect_lo,
-                                  o->gate_defect_hi, nt, w, base);
-    if (!st) {
-        size_t count = 0;
-        for (size_t c = 0; c < n; c++) {
-            if (t > 0.0) w[c] += (1.0 - w[c]) * t;
-            count += w[c] < 1.0;
-        }
-        sdc_sdc_gate_apply(w, base, n, offsets);
-        *gated = count;
-    }
-    free(w);
-    free(base);
-    return st;
+    return sdc__sdc_gate_blend(g, d, o->gate_lo, o->gate_hi, o->gate_defect_lo,
+                               o->gate_defect_hi, t, nt, offsets, gated);
 }
 
 void sdc_sdc_options_default(sdc_sdc_options *o)

@@ -4,6 +4,12 @@
 
 #include "sdc/sdcmesh.h"
 
+/* The smooth-region gate's blend (gate.c) with its weights faded toward the network by fade
+ * in [0, 1) (sdc_sdc_smooth_blend is fade 0; sdc_sdc_extract's noise fade passes its t). */
+sdc_status sdc__sdc_gate_blend(const sdc_grid *g, const sdc_dual *d, double lo_deg,
+                               double hi_deg, double defect_lo, double defect_hi, double fade,
+                               int threads, float *offsets, size_t *gated);
+
 /* sdc_sdc_base_offsets, and with spread/defect non-NULL also each cell's normal spread and
  * gradient defect (sdc_dc_normal_spread's) from the same pass over the Hermite data, which the
  * smooth-region gate needs beside the base. */
