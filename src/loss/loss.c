@@ -40,6 +40,7 @@ typedef struct loss_ctx {
 typedef struct node_res {
     double term;     /* (|f| - d)^2 */
     double coef;     /* dterm/dd / d = -2 (|f| - d) / d (0 at d = 0) */
+    double dres;     /* dterm/d|f| = 2 (|f| - d) */
     double dir[3];   /* c - g (closest point minus node), scaled frame */
     double bary[3];
     uint32_t tri;    /* nearest triangle, UINT32_MAX if none */
@@ -413,6 +414,7 @@ static void distance_terms(const loss_ctx *c, const uint32_t *band, size_t nb, i
         r->term = res * res;
         r->tri = bt.tri;
         r->coef = dist > 0.0 ? -2.0 * res / dist : 0.0;
+        r->dres = 2.0 * res;
         for (int a = 0; a < 3; a++) {
             r->dir[a] = bt.cl.point[a] - c->s[a] * (double)g[a];
             r->bary[a] = bt.cl.bary[a];
@@ -479,9 +481,24 @@ static void gradient(const loss_ctx *c, const node_res *nres, size_t nb, const q
         for (int a = 0; a < 3; a++) grad[3 * v + a] = c->s[a] * gacc[3 * v + a];
 }
 
-sdc_status sdc__loss_eval_d(const sdc_grid *input, const sdc_grid *target, const sdc_dual *d,
-                            const double *verts, const sdc_loss_options *opt,
-                            sdc_loss_terms *out, double *grad)
+/* d L_D / d target values (world units of the values) into dtarget (nnodes, zeroed here):
+ * 2 (|f_c| - d) sgn(f - level) / (h |B|) at each band node, 0 elsewhere. */
+static void target_gradient(const loss_ctx *c, const uint32_t *band, const node_res *nres,
+                            size_t nb, size_t nnodes, double *dtarget)
+{
+    memset(dtarget, 0, nnodes * sizeof *dtarget);
+    double w = nb ? c->inv_h / (double)nb : 0.0;
+    for (size_t b = 0; b < nb; b++) {
+        size_t lin = band[b];
+        double f = (double)c->tg->values[lin] - c->level;
+        dtarget[lin] = f > 0 ? w * nres[b].dres : (f < 0 ? -w * nres[b].dres : 0.0);
+    }
+}
+
+static sdc_status loss_eval_impl(const sdc_grid *input, const sdc_grid *target,
+                                 const sdc_dual *d, const double *verts,
+                                 const sdc_loss_options *opt, int with_normal,
+                                 sdc_loss_terms *out, double *grad, double *dtarget)
 {
     sdc_status st = check_args(input, target, d, verts, out);
     if (st) return st;
@@ -530,9 +547,15 @@ sdc_status sdc__loss_eval_d(const sdc_grid *input, const sdc_grid *target, const
     if (nb) band_fill(&c, o.band, nt, slab_count, band);
 
     distance_terms(&c, band, nb, nt, nres);
-    /* L_N: one term per quad. */
+    /* L_N: one term per quad (left out entirely for L_D alone). */
+    if (with_normal) {
 #pragma omp parallel for num_threads(nt) schedule(static, 256)
-    for (size_t q = 0; q < d->nquads; q++) quad_normal_term(&c, &d->quads[q], &qres[q]);
+        for (size_t q = 0; q < d->nquads; q++) quad_normal_term(&c, &d->quads[q], &qres[q]);
+    } else {
+        for (size_t q = 0; q < d->nquads; q++) qres[q].used = 0;
+        o.alpha_normal = 0.0;
+        out->alpha = 0.0;
+    }
 
     size_t ne;
     reduce_terms(nres, nb, qres, d->nquads, o.alpha_normal, out, &ne);
@@ -541,6 +564,7 @@ sdc_status sdc__loss_eval_d(const sdc_grid *input, const sdc_grid *target, const
         if (!gacc) goto nomem;
         gradient(&c, nres, nb, qres, ne, o.alpha_normal, gacc, grad);
     }
+    if (dtarget) target_gradient(&c, band, nres, nb, nnodes, dtarget);
     goto done;
 nomem:
     st = SDC_ERR_NOMEM;
@@ -553,6 +577,51 @@ done:
     free(slab_count);
     free(nres);
     free(qres);
+    return st;
+}
+
+sdc_status sdc__loss_eval_d(const sdc_grid *input, const sdc_grid *target, const sdc_dual *d,
+                            const double *verts, const sdc_loss_options *opt,
+                            sdc_loss_terms *out, double *grad)
+{
+    return loss_eval_impl(input, target, d, verts, opt, 1, out, grad, NULL);
+}
+
+sdc_status sdc__loss_distance_d(const sdc_grid *input, const sdc_grid *target, const sdc_dual *d,
+                                const double *verts, double band, int threads,
+                                sdc_loss_terms *out, double *grad, double *dtarget)
+{
+    sdc_loss_options o;
+    sdc_loss_options_default(&o);
+    o.band = band;
+    o.alpha_normal = 0.0;
+    o.threads = threads;
+    return loss_eval_impl(input, target, d, verts, &o, 0, out, grad, dtarget);
+}
+
+sdc_status sdc_loss_distance(const sdc_grid *input, const sdc_grid *target, const sdc_dual *d,
+                             const float *verts, double band, int threads, sdc_loss_terms *out,
+                             float *grad, float *dtarget)
+{
+    if (!d || (d->ncells && !verts) || !target) return SDC_ERR_INVALID;
+    size_t n = d->ncells * 3, nn = target->nx * target->ny * target->nz;
+    double *v = calloc(n ? n : 1, sizeof *v), *g = grad ? malloc((n ? n : 1) * sizeof *g) : NULL;
+    double *dt = dtarget ? malloc((nn ? nn : 1) * sizeof *dt) : NULL;
+    if (!v || (grad && !g) || (dtarget && !dt)) {
+        free(v);
+        free(g);
+        free(dt);
+        return SDC_ERR_NOMEM;
+    }
+    for (size_t i = 0; i < n; i++) v[i] = (double)verts[i];
+    sdc_status st = sdc__loss_distance_d(input, target, d, v, band, threads, out, g, dt);
+    if (!st && grad)
+        for (size_t i = 0; i < n; i++) grad[i] = (float)g[i];
+    if (!st && dtarget)
+        for (size_t i = 0; i < nn; i++) dtarget[i] = (float)dt[i];
+    free(v);
+    free(g);
+    free(dt);
     return st;
 }
 

@@ -1,0 +1,78 @@
+/* sdc/sdr.h - the mesh regulariser L_SDR of the SDC paper (its Sec. 3.2, eq. 7): how far a
+ * predicted SDF grid is from being the distance field of the mesh a frozen learned mesher
+ * extracts from it.
+ *
+ * For grid values f (an SDF sampled at the nodes of g, world units, level 0) the frozen network
+ * (an SDC or NDC model, sdc/nn.h) gives one vertex per sign-changing cell, v = v(f), and Dual
+ * Contouring's connectivity of f gives the mesh M(f). Then
+ *
+ *   L_SDR(f) = mean over the near-surface nodes g of (|f_c(g)| - d(g, M(f)))^2
+ *
+ * in cell units (f_c = f / h, d the exact point-to-triangle distance in cells; near-surface
+ * nodes: |f_c(g)| < band, the nodes of L_D in sdc/loss.h, which this is with the target equal to
+ * the input). Where the paper measures in world units, L_SDR here is that figure divided by h^2
+ * (its weight scales accordingly). It is L_D with the target made the variable: the gradient
+ * with respect to the values has two parts,
+ *
+ *   dL/df = dL_D/d target (direct: 2 (|f_c| - d) sgn f / (h |B|) at the band nodes)
+ *         + (dL_D/dv) (dv/df)       (through the mesh: the network's input gradient),
+ *
+ * so training a function through it pulls f towards the distance to its own extracted surface
+ * and moves the surface itself. The connectivity, the band and each node's nearest triangle
+ * are piecewise constant in f and carry no gradient. The vertices are the network's alone (no
+ * smooth-region gate, no untangling: the function the paper differentiates), unclipped.
+ *
+ * Deterministic: the same bits for any thread count (the network's and the loss's reductions
+ * are fixed-order). tests/test_sdr.c checks the gradient by finite differences through the
+ * network and the value against a brute-force reference. */
+#ifndef SDC_SDR_H
+#define SDC_SDR_H
+
+#include <stddef.h>
+#include "sdc/status.h"
+#include "sdc/grid.h"
+#include "sdc/nn.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct sdc_sdr_options {
+    double band;  /* near-surface nodes: |f| < band cells (<= 0 or NaN: 1.5, L_D's band) */
+    int threads;  /* OpenMP threads (<= 0: 1); results do not depend on it */
+} sdc_sdr_options;
+
+/* band 1.5, threads 1. */
+void sdc_sdr_options_default(sdc_sdr_options *o);
+
+typedef struct sdc_sdr_terms {
+    double loss;      /* L_SDR (cells^2); 0 when the grid has no sign change */
+    size_t nodes;     /* near-surface nodes in the mean */
+    size_t verts;     /* mesh vertices (sign-changing cells) */
+    size_t tris;      /* mesh triangles (two per quad) */
+} sdc_sdr_terms;
+
+/* Evaluates L_SDR of the values of g (has_geometry not required: the spacing must be positive;
+ * level 0) under the frozen model `mesher`, and, when dvalues is not NULL, dL/d values into
+ * dvalues (nx*ny*nz floats, the grid's layout, overwritten, world units of the values). The
+ * model is only read except for its gradient buffers, which this allocates when missing
+ * (sdc_nn_model_alloc_train) and overwrites; its parameters are not changed. o may be NULL.
+ * A grid without a sign change gives loss 0 and a zero gradient. Errors (diag, may be NULL,
+ * says why): SDC_ERR_INVALID (NULL, a grid smaller than 2 nodes on an axis), SDC_ERR_NUMERIC
+ * (a non-finite value, or a non-finite network output), SDC_ERR_RANGE, SDC_ERR_NOMEM. Working
+ * memory: the network's training workspace over the surface cells plus sdc_loss_distance's. */
+sdc_status sdc_sdr_eval(const sdc_grid *g, sdc_nn_model *mesher, const sdc_sdr_options *o,
+                        sdc_sdr_terms *out, float *dvalues, sdc_diag *diag);
+
+/* The loss part alone for given vertices (cell units, one per active cell of g at level 0 in
+ * sdc_dual_build's order, nverts of them), with dL/dverts (grad, nverts*3, may be NULL) and the
+ * direct dL/dvalues (dvalues, may be NULL): what sdc_sdr_eval composes with the network.
+ * SDC_ERR_INVALID also when nverts differs from the number of active cells. */
+sdc_status sdc_sdr_eval_verts(const sdc_grid *g, const float *verts, size_t nverts,
+                              const sdc_sdr_options *o, sdc_sdr_terms *out, float *grad,
+                              float *dvalues, sdc_diag *diag);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
