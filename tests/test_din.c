@@ -360,17 +360,7 @@ static void test_losses(void)
 
 static void sphere_samples(sdc_din_samples *s, double r, size_t count, int threads)
 {
-    sdc_mesh m;
-    memset(&m, 0, sizeof m);
-    const double c[3] = { 0, 0, 0 };
-    fixture_icosphere_mesh(&m, 4, r, c);
-    sdc_din_sample_options o;
-    sdc_din_sample_options_default(&o);
-    o.count = count;
-    o.threads = threads;
-    sdc_sdf_transform id = { 1, { 0, 0, 0 } };
-    CHECK(sdc_din_sample_mesh(&m, &id, &o, s, NULL) == SDC_OK);
-    sdc_mesh_free(&m);
+    CHECK(fixture_din_sphere_samples(s, r, count, threads) == 0);
 }
 
 static void test_sampling(void)

@@ -228,6 +228,25 @@ typedef struct sdc_din_stage {
     float eps;   /* hard-sample weight, in [0, 1] (so every weight 1 +- eps stays >= 0) */
 } sdc_din_stage;
 
+/* The regulariser a run adds from epoch reg_from on (the SDC paper trains CSDF plainly and adds
+ * it for the last tenth of the epochs), to the first reg_shapes shapes of every step:
+ *   SDC_DIN_REG_EIKONAL: IGR's unit-gradient term, mean over reg_points of the shape's drawn
+ *     points of (|grad_p f| - 1)^2, the gradient by central differences of step reg_fd (six
+ *     decoder evaluations per point; a documented finite-difference form of the second-order
+ *     term, exact for the decoder's piecewise-linear ReLU parts up to O(reg_fd^2) from tanh);
+ *   SDC_DIN_REG_MESH: L_SDR (sdc/sdr.h) of the shape's predicted grid at reg_res cells per axis
+ *     over sdc_sdf_domain_ndc(reg_res), meshed by the frozen model reg_mesher (an SDC or NDC
+ *     network), its gradient back into the decoder and the code at every node where it is not
+ *     zero. L_SDR is in cell units of that grid.
+ * Each adds reg_weight * (mean over the reg shapes) to the step's loss. */
+typedef enum sdc_din_reg {
+    SDC_DIN_REG_NONE = 0,
+    SDC_DIN_REG_EIKONAL = 1,
+    SDC_DIN_REG_MESH = 2
+} sdc_din_reg;
+
+struct sdc_nn_model;
+
 typedef struct sdc_din_train_options {
     sdc_din_config cfg;   /* architecture (sdc_din_config_default) */
     int epochs;           /* passes over the shapes (200) */
@@ -245,6 +264,19 @@ typedef struct sdc_din_train_options {
     sdc_din_stage stage[SDC_DIN_MAX_STAGES]; /* epochs strictly increasing from 0 */
     uint64_t seed;        /* initialisation, shape order, point draws (1) */
     int threads;          /* OpenMP threads (1); results do not depend on it */
+    /* the regulariser (see sdc_din_reg above; defaults: none, epoch 0, weight 1, 1 shape,
+     * 32 cells, band 1.5 cells, 512 points, step 1e-3) */
+    int reg;                          /* sdc_din_reg */
+    int reg_from;                     /* first epoch with the regulariser (0..epochs) */
+    float reg_weight;                 /* its weight (> 0) */
+    int reg_shapes;                   /* shapes of each step regularised (>= 1) */
+    int reg_res;                      /* mesh: cells per axis of the predicted grid (4..256) */
+    double reg_band;                  /* mesh: L_SDR's band in cells */
+    int reg_points;                   /* eikonal: points per regularised shape (>= 1) */
+    float reg_fd;                     /* eikonal: central-difference step, grid-frame units */
+    struct sdc_nn_model *reg_mesher;  /* mesh: the frozen mesher (borrowed; its gradient
+                                         buffers are used as scratch); the checkpoint's
+                                         option CRC covers its parameters */
 } sdc_din_train_options;
 
 void sdc_din_train_options_default(sdc_din_train_options *o);
@@ -264,6 +296,7 @@ typedef struct sdc_din_epoch_stats {
     long long step;    /* Adam steps so far */
     double loss;       /* mean total loss of the epoch's steps */
     double sdf_loss;   /* mean L_SDF part */
+    double reg_loss;   /* mean regulariser term, unweighted (0 when none was applied) */
     double lr_net, lr_code;
     float delta, eps;  /* the stage's */
 } sdc_din_epoch_stats;

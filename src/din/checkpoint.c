@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "sdc/din.h"
+#include "sdc/nn.h"
 #include "core/checksum.h"
 #include "core/diag.h"
 #include "din/din_internal.h"
@@ -28,7 +29,7 @@ static sdc_status null_write(void *ctx, const void *data, size_t n)
 
 /* A CRC-32 of every training option the run's numbers depend on (all but the thread count),
  * serialised field by field: a checkpoint resumes only the run it was saved from. */
-static uint32_t options_crc(const sdc_din_train_options *o)
+static uint32_t options_crc(const sdc_din_train_options *o, uint32_t epoch)
 {
     /* the CRC of the bytes, kept by the CRC sink in front of a sink that stores nothing (so
      * no allocation can fail here) */
@@ -48,6 +49,18 @@ static uint32_t options_crc(const sdc_din_train_options *o)
         sdc__sink_put_floats(&s, sv, 2);
     }
     sdc__sink_put_u64(&s, o->seed);
+    /* The regulariser's options (and the mesher's parameters) only once it has acted: a
+     * checkpoint saved before epoch reg_from is the state of the plain run, so one base run
+     * can be continued with each regulariser and give the bytes of an uninterrupted run. */
+    if (o->reg != SDC_DIN_REG_NONE && epoch > (uint32_t)o->reg_from) {
+        const int32_t rv[5] = { o->reg, o->reg_from, o->reg_shapes, o->reg_res, o->reg_points };
+        for (int k = 0; k < 5; k++) sdc__sink_put_u32(&s, (uint32_t)rv[k]);
+        const float rf[2] = { o->reg_weight, o->reg_fd };
+        sdc__sink_put_floats(&s, rf, 2);
+        sdc__sink_put_f64(&s, o->reg_band);
+        if (o->reg == SDC_DIN_REG_MESH && o->reg_mesher && o->reg_mesher->params)
+            sdc__sink_put_floats(&s, o->reg_mesher->params, o->reg_mesher->nparams);
+    }
     return cs.crc;
 }
 
@@ -63,7 +76,7 @@ sdc_status sdc_din_trainer_save_sink(const sdc_din_trainer *t, sdc_sink *sink)
     if (!st) st = sdc__sink_put_u32(&s, 0);
     if (!st) st = sdc__din_put_config(&s, &m->cfg);
     if (!st) st = sdc__sink_put_u64(&s, t->o.seed);
-    if (!st) st = sdc__sink_put_u32(&s, options_crc(&t->o));
+    if (!st) st = sdc__sink_put_u32(&s, options_crc(&t->o, (uint32_t)t->epoch));
     if (!st) st = sdc__sink_put_u32(&s, (uint32_t)t->epoch);
     if (!st) st = sdc__sink_put_u64(&s, (uint64_t)t->step);
     if (!st) st = sdc__sink_put_u64(&s, (uint64_t)m->nparams);
@@ -127,10 +140,10 @@ sdc_status sdc_din_trainer_resume_mem(sdc_din_trainer *t, const void *data, size
     if (!same_cfg(&cfg, &m->cfg) || seed != t->o.seed)
         return sdc__fail(diag, SDC_ERR_INVALID, 0, 16,
                          "the checkpoint was made with another architecture or seed");
-    if (ocrc != options_crc(&t->o))
+    if (epoch <= (uint32_t)t->o.epochs && ocrc != options_crc(&t->o, epoch))
         return sdc__fail(diag, SDC_ERR_INVALID, 0, 48,
                          "the checkpoint was made with other training options (epochs, batch, "
-                         "rates, curriculum)");
+                         "rates, curriculum, or a regulariser that had already acted)");
     if (epoch > (uint32_t)t->o.epochs || step > ((uint64_t)1 << 62))
         return sdc__fail(diag, SDC_ERR_INVALID, 0, 52, "the checkpoint is at epoch %u, past the run's %d",
                          (unsigned)epoch, t->o.epochs);

@@ -81,4 +81,13 @@ struct sdc_din_trainer {
     float *pts, *tgt, *pred, *dpred; /* [B] the step's batch */
     uint32_t *shp;                   /* [B] */
     uint32_t *order;                 /* [S] this epoch's shape order */
+    /* the regulariser's decoder passes (reg != none): [M] points, outputs, gradients, shapes */
+    float *rpts, *rpred, *rdout;
+    uint32_t *rshp;
 };
+
+/* The regularisers (reg.c): accumulate scale * d(term) into t->gp / t->gc, *term unweighted.
+ * Eikonal over the K points pts[s * stride] (s < K) of shape j; mesh: L_SDR of shape j's grid. */
+sdc_status sdc__din_reg_eikonal(sdc_din_trainer *t, uint32_t j, const float *pts, size_t K,
+                                size_t stride, float scale, double *term);
+sdc_status sdc__din_reg_mesh(sdc_din_trainer *t, uint32_t j, float scale, double *term);

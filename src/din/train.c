@@ -12,6 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "sdc/din.h"
+#include "sdc/nn.h"
 #include "core/adam.h"
 #include "core/diag.h"
 #include "din/din_internal.h"
@@ -36,6 +37,15 @@ void sdc_din_train_options_default(sdc_din_train_options *o)
     o->stage[0].eps = 0.0f;
     o->seed = 1;
     o->threads = 1;
+    o->reg = SDC_DIN_REG_NONE;
+    o->reg_from = 0;
+    o->reg_weight = 1.0f;
+    o->reg_shapes = 1;
+    o->reg_res = 32;
+    o->reg_band = 1.5;
+    o->reg_points = 512;
+    o->reg_fd = 1e-3f;
+    o->reg_mesher = NULL;
 }
 
 void sdc_din_curriculum_csdf(sdc_din_train_options *o)
@@ -79,6 +89,24 @@ sdc_status sdc_din_train_options_check(const sdc_din_train_options *o, sdc_diag 
             !(o->stage[k].eps >= 0) || !(o->stage[k].eps <= 1))
             return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
                              "curriculum stage %d: epochs must increase, eps in [0, 1]", k);
+    if (o->reg != SDC_DIN_REG_NONE) {
+        if (o->reg != SDC_DIN_REG_EIKONAL && o->reg != SDC_DIN_REG_MESH)
+            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "unknown regulariser %d", o->reg);
+        if (o->reg_from < 0 || o->reg_from > o->epochs || !(o->reg_weight > 0) ||
+            !isfinite(o->reg_weight) || o->reg_shapes < 1)
+            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
+                             "regulariser: first epoch in 0..epochs, weight > 0, >= 1 shape");
+        if (o->reg == SDC_DIN_REG_EIKONAL &&
+            (o->reg_points < 1 || o->reg_points > (1 << 24) || !(o->reg_fd > 0) ||
+             !(o->reg_fd < 0.1f) || (size_t)o->micro_batch < 6))
+            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
+                             "Eikonal: 1..2^24 points, step in (0, 0.1), micro-batch >= 6");
+        if (o->reg == SDC_DIN_REG_MESH &&
+            (!o->reg_mesher || !o->reg_mesher->params || o->reg_res < 4 || o->reg_res > 256 ||
+             !(o->reg_band > 0) || !isfinite(o->reg_band)))
+            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
+                             "mesh regulariser: a mesher model, 4..256 cells, band > 0");
+    }
     return SDC_OK;
 }
 
@@ -99,6 +127,10 @@ void sdc_din_trainer_free(sdc_din_trainer *t)
     free(t->dpred);
     free(t->shp);
     free(t->order);
+    free(t->rpts);
+    free(t->rpred);
+    free(t->rdout);
+    free(t->rshp);
     free(t);
 }
 
@@ -145,7 +177,15 @@ sdc_status sdc_din_trainer_create(sdc_din_trainer **out, const sdc_din_train_opt
     t->dpred = malloc(t->B * sizeof(float));
     t->shp = malloc(t->B * sizeof(uint32_t));
     t->order = malloc(nshapes * sizeof(uint32_t));
-    st = (t->gp && t->mp && t->vp && t->gc && t->mc && t->vc && t->pts && t->tgt && t->pred &&
+    int rok = 1;
+    if (o->reg != SDC_DIN_REG_NONE) {
+        t->rpts = malloc(M * 3 * sizeof(float));
+        t->rpred = malloc(M * sizeof(float));
+        t->rdout = malloc(M * sizeof(float));
+        t->rshp = malloc(M * sizeof(uint32_t));
+        rok = t->rpts && t->rpred && t->rdout && t->rshp;
+    }
+    st = (rok && t->gp && t->mp && t->vp && t->gc && t->mc && t->vc && t->pts && t->tgt && t->pred &&
           t->dpred && t->shp && t->order)
              ? sdc_din_ws_create(&t->ws, &t->m, M, 1)
              : SDC_ERR_NOMEM;
@@ -216,7 +256,7 @@ sdc_status sdc_din_trainer_epoch(sdc_din_trainer *t, sdc_din_epoch_stats *out)
         t->order[i] = tmp;
     }
     size_t kmax = (size_t)o->shapes_per_batch, nb = (S + kmax - 1) / kmax;
-    double sum = 0, sum_sdf = 0;
+    double sum = 0, sum_sdf = 0, sum_reg = 0;
     for (size_t b = 0; b < nb; b++) {
         size_t j0 = b * kmax, k = S - j0 < kmax ? S - j0 : kmax;
         size_t n = k * (size_t)o->points_per_shape;
@@ -251,7 +291,29 @@ sdc_status sdc_din_trainer_epoch(sdc_din_trainer *t, sdc_din_epoch_stats *out)
             sdc_din_prior_backward(t->gc + j * (size_t)L, t->m.codes + j * (size_t)L, 1, L,
                                    o->code_reg, (float)(1.0 / (double)k));
         }
-        double loss = lsdf + lprior;
+        /* the regulariser over the step's first reg_shapes shapes */
+        double lreg = 0;
+        if (o->reg != SDC_DIN_REG_NONE && t->epoch >= o->reg_from) {
+            size_t kr = (size_t)o->reg_shapes < k ? (size_t)o->reg_shapes : k;
+            float sc = (float)((double)o->reg_weight / (double)kr);
+            for (size_t q = 0; q < kr; q++) {
+                uint32_t j = t->order[j0 + q];
+                double term = 0;
+                sdc_status st;
+                if (o->reg == SDC_DIN_REG_EIKONAL) {
+                    /* every (K / n)-th of the shape's drawn points: inside and outside */
+                    size_t Kp = (size_t)o->points_per_shape;
+                    size_t nr = (size_t)o->reg_points < Kp ? (size_t)o->reg_points : Kp;
+                    st = sdc__din_reg_eikonal(t, j, t->pts + 3 * q * Kp, nr, Kp / nr, sc, &term);
+                } else {
+                    st = sdc__din_reg_mesh(t, j, sc, &term);
+                }
+                if (st) return st;
+                lreg += term / (double)kr;
+            }
+            sum_reg += lreg;
+        }
+        double loss = lsdf + lprior + (double)o->reg_weight * lreg;
         if (!isfinite(loss)) return SDC_ERR_NUMERIC;
         t->step++;
         sdc__adam_update(t->m.params, t->gp, t->mp, t->vp, P, t->step, lr_net, 0.9f, 0.999f,
@@ -267,6 +329,7 @@ sdc_status sdc_din_trainer_epoch(sdc_din_trainer *t, sdc_din_epoch_stats *out)
         out->step = t->step;
         out->loss = sum / (double)nb;
         out->sdf_loss = sum_sdf / (double)nb;
+        out->reg_loss = sum_reg / (double)nb;
         out->lr_net = lr_net;
         out->lr_code = lr_code;
         out->delta = sg->delta;

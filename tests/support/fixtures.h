@@ -8,6 +8,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include "sdc/sdc.h"
+#include "sdc/din.h"
 
 /* splitmix64: advances *s and returns the next 64-bit value. */
 uint64_t fixture_splitmix64(uint64_t *s);
@@ -42,5 +43,9 @@ int fixture_same_file(const char *a, const char *b);
 int fixture_temp_dir(char *dir, size_t n, const char *name);
 /* Removes the folder dir and everything below it (rm -rf); says so on stderr when it cannot. */
 void fixture_rm_rf(const char *dir);
+
+/* DIN training samples (sdc_din_sample_mesh, count points) of an icosphere of radius r at the
+ * origin, in the identity frame. Returns 0 on success. */
+int fixture_din_sphere_samples(sdc_din_samples *s, double r, size_t count, int threads);
 
 #endif
