@@ -43,6 +43,18 @@ prints "epochs 4..6"
 same "$T/m.sdcdin" "$T/m6.sdcdin"
 expect 1 "$SDC" din train "$T/a.sdcs" "$T/b.sdcs" -o "$T/mx.sdcdin" $NET --epochs 6 --seed 5 --resume "$T/ck"; says "seed"
 expect 1 "$SDC" din train "$T/a.sdcs" "$T/b.sdcs" -o "$T/mx.sdcdin" $NET --epochs 7 --csdf --resume "$T/ck"; says "other training options"
+# ---- regularisers: a plain checkpoint at epoch 3 branches into each, equal to the full run ----
+expect 1 "$SDC" din train "$T/a.sdcs" -o "$T/m.sdcdin" --reg frob.sdcnn; says "frob.sdcnn"
+expect 2 "$SDC" din train "$T/a.sdcs" -o "$T/m.sdcdin" --reg-res 2; says "--reg-res"
+for R in eikonal sdc ndc; do
+  expect 0 "$SDC" din train "$T/a.sdcs" "$T/b.sdcs" -o "$T/r-$R.sdcdin" $NET --epochs 6 --csdf --reg $R --reg-from 3 --reg-res 12 --reg-shapes 2 --reg-weight 0.5 --log "$T/r-$R.csv" --threads 1 --quiet
+  expect 0 "$SDC" din train "$T/a.sdcs" "$T/b.sdcs" -o "$T/rb-$R.sdcdin" $NET --epochs 6 --csdf --reg $R --reg-from 3 --reg-res 12 --reg-shapes 2 --reg-weight 0.5 --resume "$T/ck" --log "$T/rb-$R.csv" --threads 2 --quiet
+  same "$T/r-$R.sdcdin" "$T/rb-$R.sdcdin"
+done
+# the log: a header and one row per epoch; the regulariser's column is 0 before epoch 4
+if [ "$(wc -l <"$T/r-sdc.csv")" -eq 7 ] && [ "$(sed -n 2p "$T/r-sdc.csv" | cut -d, -f5)" = 0 ] &&
+   [ "$(sed -n 5p "$T/r-eikonal.csv" | cut -d, -f5)" != 0 ]; then ok; else bad "din train --log"; cat "$T/r-sdc.csv"; fi
+cmp -s "$T/r-sdc.sdcdin" "$T/r-ndc.sdcdin" && bad "SDC and NDC regularisers gave the same model" || ok
 expect 0 "$SDC" din grid "$T/m.sdcdin" --shape 1 -o "$T/g1.npy" --res 12
 expect 2 "$SDC" din grid "$T/m.sdcdin" --shape 2 -o "$T/g2.npy" --res 12; says "2 shapes"
 expect 0 "$SDC" din infer "$T/m.sdcdin" "$T/b.sdcs" -o "$T/gi.npy" --res 12 --iters 20 --threads 1

@@ -4,8 +4,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <errno.h>
 #include "cli.h"
 #include "sdc/din.h"
+#include "sdc/nn.h"
 
 static void din_usage(FILE *f)
 {
@@ -15,7 +17,9 @@ static void din_usage(FILE *f)
             "                 [--depth D] [--skip K] [--no-weight-norm] [--shapes-per-batch k]\n"
             "                 [--points K] [--lr-net LR] [--lr-code LR] [--halve-every E]\n"
             "                 [--clamp D] [--code-reg X] [--csdf] [--checkpoint CK]\n"
-            "                 [--resume CK] [--stop-at E] [--seed S] [--threads T] [--quiet]\n"
+            "                 [--resume CK] [--stop-at E] [--log LOG.csv] [--seed S] [--threads T]\n"
+            "                 [--reg eikonal|sdc|ndc|MESHER.sdcnn] [--reg-weight A] [--reg-from E]\n"
+            "                 [--reg-shapes k] [--reg-res R] [--reg-points n] [--quiet]\n"
             "       sdc din infer MODEL SAMPLES -o OUT.npy --res N [--iters N] [--seed S] [--threads T]\n"
             "       sdc din grid MODEL --shape J -o OUT.npy --res N [--threads T]\n"
             "\n"
@@ -27,7 +31,14 @@ static void din_usage(FILE *f)
             "  2048 points a step, lr 5e-4 / 1e-3, clamp 0.05, code-reg 1e-4]; --csdf uses Curriculum\n"
             "  DeepSDF's 5 stages of clamp and hard-sample weight; --checkpoint CK saves the run\n"
             "  after every epoch (atomically), --resume CK continues it (same options and files);\n"
-            "  --stop-at E ends the run after epoch E (the schedule is still that of --epochs).\n"
+            "  --stop-at E ends the run after epoch E (the schedule is still that of --epochs);\n"
+            "  --log appends one CSV row per epoch (a fresh run starts the file).\n"
+            "  --reg adds a regulariser from epoch --reg-from (0-based) on, weight --reg-weight\n"
+            "  [1], to the first --reg-shapes shapes [1] of every step: eikonal = mean\n"
+            "  (|grad f| - 1)^2 at --reg-points [512] of their points (central differences);\n"
+            "  sdc / ndc / a model file = L_SDR, the distance of f on a --reg-res^3 grid [32] to\n"
+            "  the mesh that frozen mesher extracts from it (cell units). A checkpoint saved\n"
+            "  before --reg-from resumes with any regulariser: one plain run branches into all.\n"
             "infer: recovers the code of SAMPLES with the decoder frozen (800 Adam steps), then\n"
             "  writes f(z, .) on the (N+1)^3 nodes of [-0.5, 0.5]^3, ready for 'sdc mesh'.\n"
             "grid: the same for training shape J's learnt code.\n");
@@ -107,8 +118,11 @@ done:
 
 static int din_train(int argc, char **argv)
 {
-    const char *out = NULL, *ck = NULL, *resume = NULL;
+    const char *out = NULL, *ck = NULL, *resume = NULL, *reg = NULL, *log_path = NULL;
     const char **files = calloc((size_t)argc, sizeof *files);
+    sdc_nn_model mesher;
+    memset(&mesher, 0, sizeof mesher);
+    FILE *logf = NULL;
     size_t nf = 0;
     long v, threads = cli_default_threads();
     int quiet = 0, csdf = 0, stop_at = 0, skip_given = 0;
@@ -178,6 +192,27 @@ static int din_train(int argc, char **argv)
             o.seed = (uint64_t)v;
         } else if (strcmp(a, "--threads") == 0) {
             if (opt_long("train", argv, argc, &i, 1, 1024, &threads)) goto usage;
+        } else if (strcmp(a, "--reg") == 0) {
+            if (++i >= argc) goto usage;
+            reg = argv[i];
+        } else if (strcmp(a, "--reg-weight") == 0) {
+            if (opt_double("train", argv, argc, &i, 1e-12, 1e12, &dv)) goto usage;
+            o.reg_weight = (float)dv;
+        } else if (strcmp(a, "--reg-from") == 0) {
+            if (opt_long("train", argv, argc, &i, 0, 1000000, &v)) goto usage;
+            o.reg_from = (int)v;
+        } else if (strcmp(a, "--reg-shapes") == 0) {
+            if (opt_long("train", argv, argc, &i, 1, 1 << 16, &v)) goto usage;
+            o.reg_shapes = (int)v;
+        } else if (strcmp(a, "--reg-res") == 0) {
+            if (opt_long("train", argv, argc, &i, 4, 256, &v)) goto usage;
+            o.reg_res = (int)v;
+        } else if (strcmp(a, "--reg-points") == 0) {
+            if (opt_long("train", argv, argc, &i, 1, 1 << 24, &v)) goto usage;
+            o.reg_points = (int)v;
+        } else if (strcmp(a, "--log") == 0) {
+            if (++i >= argc) goto usage;
+            log_path = argv[i];
         } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
             quiet = 1;
         } else if (a[0] == '-' && a[1]) {
@@ -197,6 +232,26 @@ static int din_train(int argc, char **argv)
     if (clamp >= 0)
         for (int k = 0; k < o.nstages; k++) o.stage[k].delta = (float)clamp;
     o.threads = (int)threads;
+    if (reg) {
+        /* eikonal, or the mesh regulariser through a built-in model (sdc, ndc) or a model file */
+        if (strcmp(reg, "eikonal") == 0) {
+            o.reg = SDC_DIN_REG_EIKONAL;
+        } else {
+            sdc_diag md = { { 0 }, 0, -1 };
+            int builtin = strcmp(reg, "sdc") == 0 || strcmp(reg, "ndc") == 0;
+            sdc_status ms = builtin ? sdc_nn_model_builtin(&mesher, strcmp(reg, "sdc") == 0
+                                                                        ? "sdc-default"
+                                                                        : "ndc-default", &md)
+                                    : sdc_nn_model_read(&mesher, reg, &md);
+            if (ms) {
+                cli_error_status(builtin ? "built-in model" : reg, ms, &md);
+                rc = 1;
+                goto usage;
+            }
+            o.reg = SDC_DIN_REG_MESH;
+            o.reg_mesher = &mesher;
+        }
+    }
     {
         sdc_diag od = { { 0 }, 0, -1 };
         if (sdc_din_train_options_check(&o, &od)) {
@@ -233,6 +288,16 @@ static int din_train(int argc, char **argv)
             goto done;
         }
     }
+    if (log_path) {
+        /* a fresh run starts the log; a resumed one appends to it */
+        logf = fopen(log_path, resume ? "a" : "w");
+        if (!logf) {
+            cli_error("%s: cannot open the log: %s", log_path, strerror(errno));
+            goto done;
+        }
+        if (!resume)
+            fprintf(logf, "epoch,step,loss,sdf_loss,reg_loss,lr_net,lr_code,delta,eps,seconds\n");
+    }
     if (!quiet)
         printf("din: %zu shapes, %zu parameters, epochs %d..%d\n", nf,
                sdc_din_trainer_model(t)->nparams, sdc_din_trainer_epochs_done(t) + 1, o.epochs);
@@ -246,9 +311,15 @@ static int din_train(int argc, char **argv)
             goto done;
         }
         if (!quiet && (es.epoch % 10 == 0 || es.epoch + 1 == last))
-            printf("  epoch %5d  loss %.6f  sdf %.6f  lr %.2e/%.2e  delta %.4f eps %.2f  %.1f s\n",
-                   es.epoch + 1, es.loss, es.sdf_loss, es.lr_net, es.lr_code, es.delta, es.eps,
-                   cli_now() - t0);
+            printf("  epoch %5d  loss %.6f  sdf %.6f  reg %.6f  lr %.2e/%.2e  delta %.4f eps %.2f  %.1f s\n",
+                   es.epoch + 1, es.loss, es.sdf_loss, es.reg_loss, es.lr_net, es.lr_code,
+                   es.delta, es.eps, cli_now() - t0);
+        if (logf) {
+            fprintf(logf, "%d,%lld,%.9g,%.9g,%.9g,%.6g,%.6g,%.6g,%.3g,%.3f\n", es.epoch + 1,
+                    es.step, es.loss, es.sdf_loss, es.reg_loss, es.lr_net, es.lr_code,
+                    (double)es.delta, (double)es.eps, cli_now() - t0);
+            fflush(logf);
+        }
         if (ck) {
             st = sdc_din_trainer_save(t, ck, &d);
             if (st) {
@@ -265,15 +336,21 @@ static int din_train(int argc, char **argv)
     if (!quiet) printf("%s: written\n", out);
     rc = 0;
 done:
+    if (logf && fclose(logf) != 0 && rc == 0) {
+        cli_error("%s: cannot write the log", log_path);
+        rc = 1;
+    }
     sdc_din_trainer_free(t);
+    sdc_nn_model_free(&mesher);
     if (sh)
         for (size_t k = 0; k < nf; k++) sdc_din_samples_free(&sh[k]);
     free(sh);
     free(files);
     return rc;
 usage:
+    sdc_nn_model_free(&mesher);
     free(files);
-    return 2;
+    return rc == 1 ? 1 : 2;
 }
 
 /* infer (samples given) or grid (--shape J): the code, then the grid */
