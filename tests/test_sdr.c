@@ -35,7 +35,7 @@ static double sdr_loss(const sdc_grid *g, sdc_nn_model *m, int threads)
     return t.loss;
 }
 
-static void test_loss_part_matches_reference(void)
+static void loss_part_vs_reference(int by_mesh)
 {
     sdc_grid g;
     make_grid(&g, SDC_SHAPE_TORUS, 14);
@@ -51,10 +51,14 @@ static void test_loss_part_matches_reference(void)
         vd[i] = (double)v[i];
     }
     sdc_sdr_terms t;
-    CHECK(sdc_sdr_eval_verts(&g, v, d.ncells, NULL, &t, gv, dv, NULL) == SDC_OK);
+    sdc_sdr_options o;
+    sdc_sdr_options_default(&o);
+    o.nodes = by_mesh ? SDC_SDR_NODES_MESH : SDC_SDR_NODES_VALUE;
+    CHECK(sdc_sdr_eval_verts(&g, v, d.ncells, &o, &t, gv, dv, NULL) == SDC_OK);
     double rl;
     size_t rn;
-    CHECK(sdc__sdr_ref_loss(&g, &d, vd, 1.5, &rl, &rn, rgv, rdv) == SDC_OK);
+    CHECK(sdc__sdr_ref_loss(&g, &d, vd, 1.5, by_mesh, &rl, &rn, rgv, rdv) == SDC_OK);
+    CHECK(rn > 100);
     CHECKF(fabs(t.loss - rl) <= 1e-9 * rl + 1e-12, "loss %.12g ref %.12g", t.loss, rl);
     CHECK(t.nodes == rn && t.verts == d.ncells && t.tris == 2 * d.nquads);
     double emax = 0, gmax = 0;
@@ -71,6 +75,8 @@ static void test_loss_part_matches_reference(void)
     CHECKF(gmax > 0 && emax <= 1e-5 * gmax, "dvalues err %g of %g", emax, gmax);
     /* wrong vertex count */
     CHECK(sdc_sdr_eval_verts(&g, v, d.ncells - 1, NULL, &t, NULL, NULL, NULL) == SDC_ERR_INVALID);
+    o.nodes = 5;
+    CHECK(sdc_sdr_eval_verts(&g, v, d.ncells, &o, &t, NULL, NULL, NULL) == SDC_ERR_INVALID);
     free(v);
     free(gv);
     free(dv);
@@ -79,6 +85,12 @@ static void test_loss_part_matches_reference(void)
     free(rdv);
     sdc_dual_free(&d);
     sdc_grid_free(&g);
+}
+
+static void test_loss_part_matches_reference(void)
+{
+    loss_part_vs_reference(1);
+    loss_part_vs_reference(0);
 }
 
 /* dL/dvalues of the whole composition (network vertices + loss) against central differences at

@@ -84,15 +84,19 @@ sdc_status sdc_loss_eval(const sdc_grid *input, const sdc_grid *target, const sd
 
 /* L_D alone (L_N is not computed: out->normal = 0, alpha 0) with its gradients w.r.t. both
  * the vertices and the target's values, for losses where the target is itself a function being
- * learnt (the mesh regulariser L_SDR of sdc/sdr.h). grad (may be NULL): dL_D/dverts as
- * sdc_loss_eval. dtarget (may be NULL): nx*ny*nz floats, overwritten, dL_D/d target->values[g]
- * in the values' own (world) units: 2 (|f_c(g)| - d(g, M)) sgn(f(g) - level) / (h |B|) at each
- * band node g (f_c = (f - level) / h), 0 elsewhere (and 0 at a node exactly on the level). Band
- * membership and the nearest triangle are held fixed: both are piecewise constant. band <= 0
- * means 1.5 cells. Errors as sdc_loss_eval. */
+ * learnt (the mesh regulariser L_SDR of sdc/sdr.h). The band is L_D's (|f_c(g)| < band) when
+ * band_by_mesh is 0; otherwise it is the nodes within band cells of M itself, d(g, M) < band
+ * (the paper's "regular grid nodes close to the surface of the mesh": a learnt f may be small
+ * far from its surface, where L_D's band would take nodes no surface is near). grad (may be
+ * NULL): dL_D/dverts as sdc_loss_eval. dtarget (may be NULL): nx*ny*nz floats, overwritten,
+ * dL_D/d target->values[g] in the values' own (world) units: 2 (|f_c(g)| - d(g, M))
+ * sgn(f(g) - level) / (h |B|) at each band node g (f_c = (f - level) / h), 0 elsewhere (and 0
+ * at a node exactly on the level). Band membership and the nearest triangle are held fixed:
+ * both are piecewise constant (the loss jumps by a node's residual^2 / |B| where it enters or
+ * leaves the band). band <= 0 means 1.5 cells. Errors as sdc_loss_eval. */
 sdc_status sdc_loss_distance(const sdc_grid *input, const sdc_grid *target, const sdc_dual *d,
-                             const float *verts, double band, int threads, sdc_loss_terms *out,
-                             float *grad, float *dtarget);
+                             const float *verts, double band, int band_by_mesh, int threads,
+                             sdc_loss_terms *out, float *grad, float *dtarget);
 
 /* Converts world-coordinate vertices (e.g. from sdc_dc_solve) to cell units:
  * (v - origin) / spacing per axis, in double then rounded. n vertices; out may alias in. */

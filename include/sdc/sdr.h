@@ -9,8 +9,11 @@
  *   L_SDR(f) = mean over the near-surface nodes g of (|f_c(g)| - d(g, M(f)))^2
  *
  * in cell units (f_c = f / h, d the exact point-to-triangle distance in cells; near-surface
- * nodes: |f_c(g)| < band, the nodes of L_D in sdc/loss.h, which this is with the target equal to
- * the input). Where the paper measures in world units, L_SDR here is that figure divided by h^2
+ * nodes: those within band cells of M, the paper's "regular grid nodes close to the surface of
+ * the mesh", or optionally |f_c(g)| < band, the nodes of L_D in sdc/loss.h, which this then is
+ * with the target equal to the input). A learnt f need not be a distance away from its surface
+ * (a clamped training loss leaves it small there): L_D's set would take such nodes with no
+ * surface near, which is why the mesh's own neighbourhood is the default. Where the paper measures in world units, L_SDR here is that figure divided by h^2
  * (its weight scales accordingly). It is L_D with the target made the variable: the gradient
  * with respect to the values has two parts,
  *
@@ -37,12 +40,19 @@
 extern "C" {
 #endif
 
+/* Which nodes are near the surface. */
+typedef enum sdc_sdr_nodes {
+    SDC_SDR_NODES_MESH = 0,  /* d(g, M) < band: nodes close to the extracted mesh (default) */
+    SDC_SDR_NODES_VALUE = 1  /* |f_c(g)| < band: L_D's nodes (an SDF's own near-surface set) */
+} sdc_sdr_nodes;
+
 typedef struct sdc_sdr_options {
-    double band;  /* near-surface nodes: |f| < band cells (<= 0 or NaN: 1.5, L_D's band) */
+    double band;  /* near-surface distance in cells (<= 0 or NaN: 1.5, L_D's band) */
+    int nodes;    /* sdc_sdr_nodes */
     int threads;  /* OpenMP threads (<= 0: 1); results do not depend on it */
 } sdc_sdr_options;
 
-/* band 1.5, threads 1. */
+/* band 1.5, nodes SDC_SDR_NODES_MESH, threads 1. */
 void sdc_sdr_options_default(sdc_sdr_options *o);
 
 typedef struct sdc_sdr_terms {

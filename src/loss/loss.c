@@ -398,6 +398,65 @@ static void band_fill(const loss_ctx *c, double band_cells, int nt, const size_t
     }
 }
 
+/* Candidates of the mesh-distance band: every node within Chebyshev index distance r of an
+ * active cell's box, r large enough that no node farther can be within band_cells of M (M lies
+ * in the active cells widened by the vertices' excursion; distances in the scaled frame are at
+ * least smin times index distances). Linear indices in increasing order into *out (malloc'd),
+ * their count into *nb. */
+static sdc_status mesh_band_candidates(const loss_ctx *c, double band_cells, size_t nnodes,
+                                       uint32_t **out, size_t *nb)
+{
+    const sdc_dual *d = c->d;
+    *out = NULL;
+    *nb = 0;
+    double rr = band_cells / c->smin + c->excess;
+    if (!(rr < 1e6)) return SDC_ERR_RANGE;
+    long long r = (long long)floor(rr) + 1;
+    unsigned char *mask = calloc(nnodes ? nnodes : 1, 1);
+    if (!mask) return SDC_ERR_NOMEM;
+    for (size_t v = 0; v < d->ncells; v++) {
+        size_t lo[3], hi[3];
+        for (int a = 0; a < 3; a++) {
+            long long cl = (long long)d->cells[3 * v + a];
+            long long l = cl - r, h = cl + 1 + r, top = (long long)c->dim[a] - 1;
+            lo[a] = (size_t)(l < 0 ? 0 : l);
+            hi[a] = (size_t)(h > top ? top : h);
+        }
+        for (size_t i = lo[0]; i <= hi[0]; i++)
+            for (size_t j = lo[1]; j <= hi[1]; j++)
+                memset(mask + i * c->stride[0] + j * c->stride[1] + lo[2], 1, hi[2] - lo[2] + 1);
+    }
+    size_t n = 0;
+    for (size_t i = 0; i < nnodes; i++) n += mask[i];
+    uint32_t *b = malloc((n ? n : 1) * sizeof *b);
+    if (!b) {
+        free(mask);
+        return SDC_ERR_NOMEM;
+    }
+    n = 0;
+    for (size_t i = 0; i < nnodes; i++)
+        if (mask[i]) b[n++] = (uint32_t)i;
+    free(mask);
+    *out = b;
+    *nb = n;
+    return SDC_OK;
+}
+
+/* Keeps the band nodes whose distance to M is below band_cells, in order (both arrays). */
+static size_t mesh_band_filter(uint32_t *band, node_res *nres, size_t nb, double band_cells)
+{
+    size_t w = 0;
+    for (size_t b = 0; b < nb; b++) {
+        const double *u = nres[b].dir;
+        if (nres[b].tri == UINT32_MAX || !(sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) < band_cells))
+            continue;
+        band[w] = band[b];
+        nres[w] = nres[b];
+        w++;
+    }
+    return w;
+}
+
 /* L_D: one independent search per band node. */
 static void distance_terms(const loss_ctx *c, const uint32_t *band, size_t nb, int nt,
                            node_res *nres)
@@ -497,7 +556,7 @@ static void target_gradient(const loss_ctx *c, const uint32_t *band, const node_
 
 static sdc_status loss_eval_impl(const sdc_grid *input, const sdc_grid *target,
                                  const sdc_dual *d, const double *verts,
-                                 const sdc_loss_options *opt, int with_normal,
+                                 const sdc_loss_options *opt, int with_normal, int mesh_band,
                                  sdc_loss_terms *out, double *grad, double *dtarget)
 {
     sdc_status st = check_args(input, target, d, verts, out);
@@ -540,13 +599,18 @@ static sdc_status loss_eval_impl(const sdc_grid *input, const sdc_grid *target,
     /* Band nodes: count per x slab, scan, fill (node linear indices in increasing order). */
     if ((st = band_count(&c, o.band, nt, slab_count))) goto done;
     size_t nb = d->nquads ? slab_count[c.dim[0]] : 0;
-    band = malloc((nb ? nb : 1) * sizeof *band);
+    if (mesh_band && d->nquads) {
+        if ((st = mesh_band_candidates(&c, o.band, nnodes, &band, &nb))) goto done;
+    } else {
+        band = malloc((nb ? nb : 1) * sizeof *band);
+    }
     nres = malloc((nb ? nb : 1) * sizeof *nres);
     qres = malloc((d->nquads ? d->nquads : 1) * sizeof *qres);
     if (!band || !nres || !qres) goto nomem;
-    if (nb) band_fill(&c, o.band, nt, slab_count, band);
+    if (nb && !mesh_band) band_fill(&c, o.band, nt, slab_count, band);
 
     distance_terms(&c, band, nb, nt, nres);
+    if (mesh_band) nb = mesh_band_filter(band, nres, nb, o.band);
     /* L_N: one term per quad (left out entirely for L_D alone). */
     if (with_normal) {
 #pragma omp parallel for num_threads(nt) schedule(static, 256)
@@ -584,11 +648,11 @@ sdc_status sdc__loss_eval_d(const sdc_grid *input, const sdc_grid *target, const
                             const double *verts, const sdc_loss_options *opt,
                             sdc_loss_terms *out, double *grad)
 {
-    return loss_eval_impl(input, target, d, verts, opt, 1, out, grad, NULL);
+    return loss_eval_impl(input, target, d, verts, opt, 1, 0, out, grad, NULL);
 }
 
 sdc_status sdc__loss_distance_d(const sdc_grid *input, const sdc_grid *target, const sdc_dual *d,
-                                const double *verts, double band, int threads,
+                                const double *verts, double band, int band_by_mesh, int threads,
                                 sdc_loss_terms *out, double *grad, double *dtarget)
 {
     sdc_loss_options o;
@@ -596,12 +660,12 @@ sdc_status sdc__loss_distance_d(const sdc_grid *input, const sdc_grid *target, c
     o.band = band;
     o.alpha_normal = 0.0;
     o.threads = threads;
-    return loss_eval_impl(input, target, d, verts, &o, 0, out, grad, dtarget);
+    return loss_eval_impl(input, target, d, verts, &o, 0, band_by_mesh != 0, out, grad, dtarget);
 }
 
 sdc_status sdc_loss_distance(const sdc_grid *input, const sdc_grid *target, const sdc_dual *d,
-                             const float *verts, double band, int threads, sdc_loss_terms *out,
-                             float *grad, float *dtarget)
+                             const float *verts, double band, int band_by_mesh, int threads,
+                             sdc_loss_terms *out, float *grad, float *dtarget)
 {
     if (!d || (d->ncells && !verts) || !target) return SDC_ERR_INVALID;
     size_t n = d->ncells * 3, nn = target->nx * target->ny * target->nz;
@@ -614,7 +678,7 @@ sdc_status sdc_loss_distance(const sdc_grid *input, const sdc_grid *target, cons
         return SDC_ERR_NOMEM;
     }
     for (size_t i = 0; i < n; i++) v[i] = (double)verts[i];
-    sdc_status st = sdc__loss_distance_d(input, target, d, v, band, threads, out, g, dt);
+    sdc_status st = sdc__loss_distance_d(input, target, d, v, band, band_by_mesh, threads, out, g, dt);
     if (!st && grad)
         for (size_t i = 0; i < n; i++) grad[i] = (float)g[i];
     if (!st && dtarget)

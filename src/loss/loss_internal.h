@@ -12,7 +12,7 @@ sdc_status sdc__loss_eval_d(const sdc_grid *input, const sdc_grid *target, const
 
 /* As sdc_loss_distance, in double (dtarget: nx*ny*nz doubles, may be NULL). */
 sdc_status sdc__loss_distance_d(const sdc_grid *input, const sdc_grid *target, const sdc_dual *d,
-                                const double *verts, double band, int threads,
+                                const double *verts, double band, int band_by_mesh, int threads,
                                 sdc_loss_terms *out, double *grad, double *dtarget);
 
 #endif

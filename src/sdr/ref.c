@@ -6,8 +6,8 @@
 #include "sdr/sdr_internal.h"
 
 sdc_status sdc__sdr_ref_loss(const sdc_grid *g, const sdc_dual *d, const double *verts,
-                             double band, double *loss, size_t *nodes, double *dverts,
-                             double *dvalues)
+                             double band, int by_mesh, double *loss, size_t *nodes,
+                             double *dverts, double *dvalues)
 {
     size_t nx = g->nx, ny = g->ny, nz = g->nz, nn = nx * ny * nz, nt = 2 * d->nquads;
     double h = g->spacing[0];
@@ -29,8 +29,20 @@ sdc_status sdc__sdr_ref_loss(const sdc_grid *g, const sdc_dual *d, const double 
     if (dverts) memset(dverts, 0, d->ncells * 3 * sizeof *dverts);
     if (dvalues) memset(dvalues, 0, nn * sizeof *dvalues);
     size_t nb = 0;
-    for (size_t lin = 0; lin < nn && nt; lin++)
-        if (fabs((double)g->values[lin] / h) < band) bn[nb++] = (uint32_t)lin;
+    for (size_t lin = 0; lin < nn && nt; lin++) {
+        if (!by_mesh) {
+            if (fabs((double)g->values[lin] / h) < band) bn[nb++] = (uint32_t)lin;
+            continue;
+        }
+        double p[3] = { (double)(lin / (ny * nz)), (double)((lin / nz) % ny), (double)(lin % nz) };
+        double best = INFINITY;
+        for (size_t t = 0; t < nt; t++) {
+            double dd = sdc_tri_closest_point(p, verts + 3 * tri[t][0], verts + 3 * tri[t][1],
+                                              verts + 3 * tri[t][2], NULL);
+            best = dd < best ? dd : best;
+        }
+        if (sqrt(best) < band) bn[nb++] = (uint32_t)lin;
+    }
     double sum = 0;
     for (int pass = 0; pass < 2; pass++) {
         for (size_t b = 0; b < nb; b++) {

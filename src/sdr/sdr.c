@@ -14,20 +14,25 @@ void sdc_sdr_options_default(sdc_sdr_options *o)
 {
     if (!o) return;
     o->band = SDC_LOSS_DEFAULT_BAND;
+    o->nodes = SDC_SDR_NODES_MESH;
     o->threads = 1;
 }
 
-static void resolve(const sdc_sdr_options *o, double *band, int *threads)
+static void resolve(const sdc_sdr_options *o, double *band, int *by_mesh, int *threads)
 {
     *band = SDC_LOSS_DEFAULT_BAND;
     *threads = 1;
+    *by_mesh = 1;
     if (!o) return;
+    *by_mesh = o->nodes != SDC_SDR_NODES_VALUE;
     if (o->band > 0.0 && isfinite(o->band)) *band = o->band;
     if (o->threads > 0) *threads = o->threads;
 }
 
-static sdc_status check_grid(const sdc_grid *g, sdc_diag *diag)
+static sdc_status check_grid(const sdc_grid *g, const sdc_sdr_options *o, sdc_diag *diag)
 {
+    if (o && o->nodes != SDC_SDR_NODES_MESH && o->nodes != SDC_SDR_NODES_VALUE)
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "unknown near-surface node set %d", o->nodes);
     if (!g || !g->values) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no grid given");
     if (g->nx < 2 || g->ny < 2 || g->nz < 2)
         return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
@@ -53,11 +58,11 @@ sdc_status sdc_sdr_eval_verts(const sdc_grid *g, const float *verts, size_t nver
 {
     if (!out) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no output given");
     memset(out, 0, sizeof *out);
-    sdc_status st = check_grid(g, diag);
+    sdc_status st = check_grid(g, o, diag);
     if (st) return st;
     double band;
-    int threads;
-    resolve(o, &band, &threads);
+    int threads, by_mesh;
+    resolve(o, &band, &by_mesh, &threads);
     sdc_dual d;
     if ((st = sdc_dual_build(g, 0.0f, threads, &d)))
         return sdc__fail(diag, st, 0, -1, "cannot build the grid's connectivity: %s",
@@ -69,7 +74,7 @@ sdc_status sdc_sdr_eval_verts(const sdc_grid *g, const float *verts, size_t nver
                          d.ncells);
     }
     sdc_loss_terms t;
-    st = sdc_loss_distance(g, g, &d, verts, band, threads, &t, grad, dvalues);
+    st = sdc_loss_distance(g, g, &d, verts, band, by_mesh, threads, &t, grad, dvalues);
     if (!st) fill_terms(out, &t, &d);
     sdc_dual_free(&d);
     return st ? sdc__fail(diag, st, 0, -1, "L_SDR: %s", sdc_status_str(st)) : SDC_OK;
@@ -80,12 +85,12 @@ sdc_status sdc_sdr_eval(const sdc_grid *g, sdc_nn_model *mesher, const sdc_sdr_o
 {
     if (!out) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no output given");
     memset(out, 0, sizeof *out);
-    sdc_status st = check_grid(g, diag);
+    sdc_status st = check_grid(g, o, diag);
     if (st) return st;
     if (!mesher || !mesher->params) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no mesher model");
     double band;
-    int threads;
-    resolve(o, &band, &threads);
+    int threads, by_mesh;
+    resolve(o, &band, &by_mesh, &threads);
     int backward = dvalues != NULL;
     size_t nn = g->nx * g->ny * g->nz;
     if (backward && !mesher->grads && (st = sdc_nn_model_alloc_train(mesher)))
@@ -109,7 +114,7 @@ sdc_status sdc_sdr_eval(const sdc_grid *g, sdc_nn_model *mesher, const sdc_sdr_o
     if ((st = sdc_nn_ws_init(&ws, mesher, &f.plan, backward))) goto done;
     if ((st = sdc_sdc_frame_forward(&f, mesher, &ws, g, threads))) goto done;
     sdc_loss_terms t;
-    st = sdc_loss_distance(g, g, &f.dual, f.verts, band, threads, &t, backward ? f.grad : NULL,
+    st = sdc_loss_distance(g, g, &f.dual, f.verts, band, by_mesh, threads, &t, backward ? f.grad : NULL,
                            dvalues);
     if (st) goto done;
     fill_terms(out, &t, &f.dual);

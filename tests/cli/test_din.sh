@@ -59,6 +59,7 @@ expect 0 "$SDC" din grid "$T/m.sdcdin" --shape 1 -o "$T/g1.npy" --res 12
 expect 2 "$SDC" din grid "$T/m.sdcdin" --shape 2 -o "$T/g2.npy" --res 12; says "2 shapes"
 expect 0 "$SDC" din infer "$T/m.sdcdin" "$T/b.sdcs" -o "$T/gi.npy" --res 12 --iters 20 --threads 1
 expect 0 "$SDC" din infer "$T/m.sdcdin" "$T/b.sdcs" -o "$T/gi2.npy" --res 12 --iters 20 --threads 2
+expect 2 "$SDC" din infer "$T/m.sdcdin" "$T/b.sdcs" -o "$T/gi3.npy" --res 12 --points 0; says "--points"
 same "$T/gi.npy" "$T/gi2.npy"
 expect 0 "$SDC" info "$T/gi.npy"; prints "13"
 expect 1 "$SDC" din grid "$T/bad.sdcs" --shape 0 -o "$T/g3.npy" --res 12; says "bad.sdcs"

@@ -20,7 +20,8 @@ static void din_usage(FILE *f)
             "                 [--resume CK] [--stop-at E] [--log LOG.csv] [--seed S] [--threads T]\n"
             "                 [--reg eikonal|sdc|ndc|MESHER.sdcnn] [--reg-weight A] [--reg-from E]\n"
             "                 [--reg-shapes k] [--reg-res R] [--reg-points n] [--quiet]\n"
-            "       sdc din infer MODEL SAMPLES -o OUT.npy --res N [--iters N] [--seed S] [--threads T]\n"
+            "       sdc din infer MODEL SAMPLES -o OUT.npy --res N [--iters N] [--points K] [--seed S]\n"
+            "                 [--threads T]\n"
             "       sdc din grid MODEL --shape J -o OUT.npy --res N [--threads T]\n"
             "\n"
             "sample: DeepSDF's training points of MESH in the frame of 'sdc sdf' (normalised,\n"
@@ -32,14 +33,16 @@ static void din_usage(FILE *f)
             "  DeepSDF's 5 stages of clamp and hard-sample weight; --checkpoint CK saves the run\n"
             "  after every epoch (atomically), --resume CK continues it (same options and files);\n"
             "  --stop-at E ends the run after epoch E (the schedule is still that of --epochs);\n"
-            "  --log appends one CSV row per epoch (a fresh run starts the file).\n"
+            "  --log appends one CSV row per epoch (a fresh run starts the file, a resumed one\n"
+            "  appends; a new file gets the header).\n"
             "  --reg adds a regulariser from epoch --reg-from (0-based) on, weight --reg-weight\n"
             "  [1], to the first --reg-shapes shapes [1] of every step: eikonal = mean\n"
             "  (|grad f| - 1)^2 at --reg-points [512] of their points (central differences);\n"
             "  sdc / ndc / a model file = L_SDR, the distance of f on a --reg-res^3 grid [32] to\n"
             "  the mesh that frozen mesher extracts from it (cell units). A checkpoint saved\n"
             "  before --reg-from resumes with any regulariser: one plain run branches into all.\n"
-            "infer: recovers the code of SAMPLES with the decoder frozen (800 Adam steps), then\n"
+            "infer: recovers the code of SAMPLES with the decoder frozen (800 Adam steps of 4096\n"
+            "  points by default), then\n"
             "  writes f(z, .) on the (N+1)^3 nodes of [-0.5, 0.5]^3, ready for 'sdc mesh'.\n"
             "grid: the same for training shape J's learnt code.\n");
 }
@@ -289,13 +292,13 @@ static int din_train(int argc, char **argv)
         }
     }
     if (log_path) {
-        /* a fresh run starts the log; a resumed one appends to it */
+        /* a fresh run starts the log; a resumed one appends to it (a header when it is new) */
         logf = fopen(log_path, resume ? "a" : "w");
         if (!logf) {
             cli_error("%s: cannot open the log: %s", log_path, strerror(errno));
             goto done;
         }
-        if (!resume)
+        if (fseek(logf, 0, SEEK_END) == 0 && ftell(logf) == 0)
             fprintf(logf, "epoch,step,loss,sdf_loss,reg_loss,lr_net,lr_code,delta,eps,seconds\n");
     }
     if (!quiet)
@@ -372,6 +375,9 @@ static int din_grid(int argc, char **argv, int infer)
         } else if (infer && strcmp(a, "--iters") == 0) {
             if (opt_long(cmd, argv, argc, &i, 1, 1000000, &v)) return 2;
             io.iters = (int)v;
+        } else if (infer && strcmp(a, "--points") == 0) {
+            if (opt_long(cmd, argv, argc, &i, 1, 1 << 20, &v)) return 2;
+            io.points = (int)v;
         } else if (infer && strcmp(a, "--seed") == 0) {
             if (opt_long(cmd, argv, argc, &i, 0, 0x7fffffffL, &v)) return 2;
             io.seed = (uint64_t)v;
