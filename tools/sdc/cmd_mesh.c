@@ -232,6 +232,45 @@ static int check_mesh_args(mesh_args *A)
 
 /* Parses and checks the options. Returns -1 to go on, else the exit status (0 after --help,
  * 2 a usage error, already reported). */
+/* "LO:HI" with 0 <= LO < HI <= max (HI finite), or "off" (LO = HI = 0). 0 or -1. */
+static int parse_range(const char *arg, double max, double *lo, double *hi)
+{
+    if (!arg) return -1;
+    if (strcmp(arg, "off") == 0) {
+        *lo = *hi = 0.0;
+        return 0;
+    }
+    const char *colon = strchr(arg, ':');
+    if (!colon || (size_t)(colon - arg) >= 64) return -1;
+    char first[64];
+    memcpy(first, arg, (size_t)(colon - arg));
+    first[colon - arg] = '\0';
+    double l, h;
+    if (cli_parse_double(first, &l) || cli_parse_double(colon + 1, &h) || !(l >= 0.0) ||
+        !(h > l) || !isfinite(h) || h > max)
+        return -1;
+    *lo = l;
+    *hi = h;
+    return 0;
+}
+
+/* The three numbers after argv[i] (--spacing: positive; --origin: finite). 0 or 2. */
+static int parse_vec3(int argc, char **argv, int i, int positive, double v[3])
+{
+    if (i + 3 >= argc) {
+        cli_error("%s needs three numbers (x y z)", argv[i]);
+        return 2;
+    }
+    for (int k = 0; k < 3; k++) {
+        if (cli_parse_double(argv[i + 1 + k], &v[k]) || (positive && !(v[k] > 0.0))) {
+            cli_error("%s: '%s' is not a %s decimal number", argv[i], argv[i + 1 + k],
+                      positive ? "positive" : "finite");
+            return 2;
+        }
+    }
+    return 0;
+}
+
 static int parse_mesh_args(int argc, char **argv, mesh_args *A)
 {
     memset(A, 0, sizeof *A);
@@ -300,41 +339,15 @@ static int parse_mesh_args(int argc, char **argv, mesh_args *A)
             }
         } else if (strcmp(a, "--gate") == 0) {
             A->gate_set = 1;
-            char *colon = ++i < argc ? strchr(argv[i], ':') : NULL;
-            if (i < argc && strcmp(argv[i], "off") == 0) {
-                A->gate_lo = A->gate_hi = 0.0;
-            } else if (!colon) {
+            if (parse_range(++i < argc ? argv[i] : NULL, 180.0, &A->gate_lo, &A->gate_hi)) {
                 cli_error("--gate needs LO:HI in degrees (0 <= LO < HI <= 180) or 'off'");
                 return 2;
-            } else {
-                *colon = '\0';
-                int bad = cli_parse_double(argv[i], &A->gate_lo) ||
-                          cli_parse_double(colon + 1, &A->gate_hi);
-                *colon = ':';
-                if (bad || !(A->gate_lo >= 0.0) || !(A->gate_hi > A->gate_lo) ||
-                    A->gate_hi > 180.0) {
-                    cli_error("--gate needs LO:HI in degrees (0 <= LO < HI <= 180) or 'off'");
-                    return 2;
-                }
             }
         } else if (strcmp(a, "--gate-noise") == 0) {
             A->gate_set = 1;
-            char *colon = ++i < argc ? strchr(argv[i], ':') : NULL;
-            if (i < argc && strcmp(argv[i], "off") == 0) {
-                A->gnoise_lo = A->gnoise_hi = 0.0;
-            } else if (!colon) {
+            if (parse_range(++i < argc ? argv[i] : NULL, INFINITY, &A->gnoise_lo, &A->gnoise_hi)) {
                 cli_error("--gate-noise needs LO:HI in cells (0 <= LO < HI) or 'off'");
                 return 2;
-            } else {
-                *colon = '\0';
-                int bad = cli_parse_double(argv[i], &A->gnoise_lo) ||
-                          cli_parse_double(colon + 1, &A->gnoise_hi);
-                *colon = ':';
-                if (bad || !(A->gnoise_lo >= 0.0) || !(A->gnoise_hi > A->gnoise_lo) ||
-                    !isfinite(A->gnoise_hi)) {
-                    cli_error("--gate-noise needs LO:HI in cells (0 <= LO < HI) or 'off'");
-                    return 2;
-                }
             }
         } else if (strcmp(a, "--no-self-intersections") == 0 || strcmp(a, "--no-si") == 0) {
             A->no_si = 1;
@@ -353,18 +366,7 @@ static int parse_mesh_args(int argc, char **argv, mesh_args *A)
             }
         } else if (strcmp(a, "--spacing") == 0 || strcmp(a, "--origin") == 0) {
             int sp = a[2] == 's';
-            double *v = sp ? A->spacing : A->origin;
-            if (i + 3 >= argc) {
-                cli_error("%s needs three numbers (x y z)", a);
-                return 2;
-            }
-            for (int k = 0; k < 3; k++) {
-                if (cli_parse_double(argv[i + 1 + k], &v[k]) || (sp && !(v[k] > 0.0))) {
-                    cli_error("%s: '%s' is not a %s decimal number", a, argv[i + 1 + k],
-                              sp ? "positive" : "finite");
-                    return 2;
-                }
-            }
+            if (parse_vec3(argc, argv, i, sp, sp ? A->spacing : A->origin)) return 2;
             i += 3;
             if (sp) A->have_spacing = 1;
             else A->have_origin = 1;
