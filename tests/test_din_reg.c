@@ -10,6 +10,7 @@
 #include "sdc/nn.h"
 #include "sdc/sdr.h"
 #include "sdc/sdc.h"
+#include "sdc/analytic.h"
 #include "din/din_internal.h"
 #include "support/check.h"
 #include "support/fixtures.h"
@@ -203,6 +204,180 @@ static void test_mesh_reg_composition(void)
     sdc_nn_model_free(&mesher);
 }
 
+/* sdc_sdr_points_loss at the band nodes equals the node form of L_SDR (L_D's node set), value
+ * and vertex gradient; the mesh's backward equals sdc_sdr_eval's network part. */
+static void test_points_loss_matches_nodes(void)
+{
+    sdc_nn_model mesher;
+    CHECK(sdc_nn_model_builtin(&mesher, "sdc-default", NULL) == SDC_OK);
+    sdc_grid g;
+    CHECK(sdc_grid_init(&g, 18, 18, 18) == SDC_OK);
+    fixture_cubic_bounds(&g);
+    double c[3] = { 0.011, -0.006, 0.004 };
+    CHECK(sdc_grid_fill_shape(&g, SDC_SHAPE_TORUS, c) == SDC_OK);
+    sdc_sdr_mesh sm;
+    CHECK(sdc_sdr_mesh_build(&sm, &g, &mesher, 1, NULL) == SDC_OK);
+    CHECK(sm.ntris > 0);
+    double h = g.spacing[0];
+    size_t nn = g.nx * g.ny * g.nz, nb = 0;
+    double *q = malloc(nn * 3 * sizeof *q), *fq = malloc(nn * sizeof *fq);
+    for (size_t i = 0; i < nn; i++) {
+        double f = (double)g.values[i] / h;
+        if (!(fabs(f) < 1.5)) continue;
+        q[3 * nb] = (double)(i / (g.ny * g.nz));
+        q[3 * nb + 1] = (double)((i / g.nz) % g.ny);
+        q[3 * nb + 2] = (double)(i % g.nz);
+        fq[nb++] = f;
+    }
+    double loss, *dvp = calloc(sm.nverts * 3, sizeof *dvp), *dfq = malloc(nb * sizeof *dfq);
+    CHECK(sdc_sdr_points_loss(&sm, q, fq, nb, 2, &loss, dfq, dvp) == SDC_OK);
+    sdc_sdr_options o;
+    sdc_sdr_options_default(&o);
+    o.nodes = SDC_SDR_NODES_VALUE;
+    sdc_sdr_terms t;
+    float *gv = malloc(sm.nverts * 3 * sizeof *gv);
+    CHECK(sdc_sdr_eval_verts(&g, sm.verts, sm.nverts, &o, &t, gv, NULL, NULL) == SDC_OK);
+    CHECKF(t.nodes == nb && fabs(t.loss - loss) <= 1e-9 * loss, "loss %.10g vs %.10g", loss, t.loss);
+    double e = 0, m = 0;
+    for (size_t i = 0; i < sm.nverts * 3; i++) {
+        e = fmax(e, fabs(dvp[i] - gv[i]));
+        m = fmax(m, fabs(gv[i]));
+    }
+    CHECKF(m > 0 && e <= 1e-5 * m, "dverts err %g of %g", e, m);
+    /* network part: sdc_sdr_eval's dvalues minus its direct part = mesh_backward(dverts) */
+    float *dall = malloc(nn * sizeof *dall), *ddir = malloc(nn * sizeof *ddir), *dnet = malloc(nn * sizeof *dnet);
+    CHECK(sdc_sdr_eval(&g, &mesher, &o, &t, dall, NULL) == SDC_OK);
+    CHECK(sdc_sdr_eval_verts(&g, sm.verts, sm.nverts, &o, &t, gv, ddir, NULL) == SDC_OK);
+    CHECK(sdc_sdr_mesh_backward(&sm, &g, &mesher, gv, dnet, 1) == SDC_OK);
+    e = m = 0;
+    for (size_t i = 0; i < nn; i++) {
+        e = fmax(e, fabs((double)dall[i] - ddir[i] - dnet[i]));
+        m = fmax(m, fabs(dall[i]));
+    }
+    CHECKF(m > 0 && e <= 1e-5 * m, "dvalues err %g of %g", e, m);
+    CHECK(sdc_sdr_points_loss(&sm, q, fq, 0, 1, &loss, NULL, NULL) == SDC_ERR_INVALID);
+    fq[0] = NAN;
+    CHECK(sdc_sdr_points_loss(&sm, q, fq, nb, 1, &loss, NULL, NULL) == SDC_ERR_NUMERIC);
+    free(q);
+    free(fq);
+    free(dvp);
+    free(dfq);
+    free(gv);
+    free(dall);
+    free(ddir);
+    free(dnet);
+    sdc_sdr_mesh_free(&sm);
+    sdc_grid_free(&g);
+    sdc_nn_model_free(&mesher);
+}
+
+/* The surface and near-surface point variants: the code gradient against central differences
+ * at the same points (surface: the same triangles and barycentrics, following the mesh; near:
+ * the same points in space), the public entry point, and the same bits on 2 threads. */
+static double points_term(sdc_din_trainer *t, sdc_nn_model *mesher, const uint32_t *tri,
+                          const double *bary, const double *pw, size_t n, float scale)
+{
+    sdc_sdf_domain dom;
+    CHECK(sdc_sdf_domain_ndc(&dom, 12) == SDC_OK);
+    sdc_grid g;
+    CHECK(sdc_din_predict_grid(&t->m, t->m.codes + 8, &dom, 1, &g) == SDC_OK);
+    sdc_sdr_mesh sm;
+    CHECK(sdc_sdr_mesh_build(&sm, &g, mesher, 1, NULL) == SDC_OK);
+    double term = -1;
+    CHECK(sdc__din_reg_points_at(t, 2, &g, &sm, tri, bary, pw, n, scale, &term) == SDC_OK);
+    sdc_sdr_mesh_free(&sm);
+    sdc_grid_free(&g);
+    return term;
+}
+
+static void point_variant(int sampling)
+{
+    sdc_nn_model mesher;
+    CHECK(sdc_nn_model_builtin(&mesher, "sdc-default", NULL) == SDC_OK);
+    sdc_din_train_options o;
+    base_options(&o);
+    o.reg = SDC_DIN_REG_MESH;
+    o.reg_mesher = &mesher;
+    o.reg_res = 12;
+    o.epochs = 80;
+    o.reg_from = 80;
+    o.reg_sampling = sampling;
+    o.reg_points = 700;
+    sdc_din_trainer *t = trained(&o, 80);
+    const size_t P = t->m.nparams, n = 700;
+    /* the points: drawn on shape 2's mesh, barycentrics from a hash */
+    sdc_sdf_domain dom;
+    CHECK(sdc_sdf_domain_ndc(&dom, 12) == SDC_OK);
+    sdc_grid g;
+    CHECK(sdc_din_predict_grid(&t->m, t->m.codes + 8, &dom, 1, &g) == SDC_OK);
+    sdc_sdr_mesh sm;
+    CHECK(sdc_sdr_mesh_build(&sm, &g, &mesher, 1, NULL) == SDC_OK);
+    CHECK(sm.ntris > 0);
+    uint32_t *tri = malloc(n * sizeof *tri);
+    double *bary = malloc(n * 3 * sizeof *bary), *pw = malloc(n * 3 * sizeof *pw);
+    uint64_t rs = 7;
+    for (size_t i = 0; i < n; i++) {
+        tri[i] = (uint32_t)(fixture_unit(&rs) * (double)sm.ntris);
+        double u = fixture_unit(&rs), v = fixture_unit(&rs);
+        if (u + v > 1) u = 1 - u, v = 1 - v;
+        bary[3 * i] = 1 - u - v, bary[3 * i + 1] = u, bary[3 * i + 2] = v;
+        for (int a = 0; a < 3; a++) {
+            double c = 0;
+            for (int k = 0; k < 3; k++) c += bary[3 * i + k] * sm.verts[3 * sm.tris[3 * tri[i] + k] + a];
+            pw[3 * i + a] = g.origin[a] + g.spacing[0] * (c + 0.6 * (fixture_unit(&rs) - 0.5));
+        }
+    }
+    sdc_sdr_mesh_free(&sm);
+    sdc_grid_free(&g);
+    int surface = sampling == SDC_DIN_SDR_SURFACE;
+    const uint32_t *T = surface ? tri : NULL;
+    const double *B = surface ? bary : NULL, *PW = surface ? NULL : pw;
+    memset(t->gp, 0, P * sizeof(float));
+    memset(t->gc, 0, 12 * sizeof(float));
+    double term = points_term(t, &mesher, T, B, PW, n, 1.0f);
+    CHECKF(term > 0, "sampling %d: term %g", sampling, term);
+    float gc[4];
+    memcpy(gc, t->gc + 8, sizeof gc);
+    int ok = 0, cnt = 0;
+    for (int k = 0; k < 4; k++) {
+        float *x = &t->m.codes[8 + k], x0 = *x;
+        double l[2], e = 2e-5;
+        for (int s2 = 0; s2 < 2; s2++) {
+            *x = (float)(x0 + (s2 ? -e : e));
+            l[s2] = points_term(t, &mesher, T, B, PW, n, 0.0f);
+        }
+        *x = x0;
+        double fd = (l[0] - l[1]) / ((double)(float)(x0 + e) - (double)(float)(x0 - e));
+        cnt++;
+        if (fabs(fd - gc[k]) <= 0.05 * fabs(gc[k]) + 1e-4) ok++;
+        else fprintf(stderr, "  sampling %d code %d: analytic %.6g fd %.6g\n", sampling, k, gc[k], fd);
+    }
+    CHECKF(ok >= cnt - 1, "sampling %d: %d of %d code gradients agree", sampling, ok, cnt);
+    /* the drawing entry point: a term, and the same bits on 2 threads */
+    memset(t->gp, 0, P * sizeof(float));
+    memset(t->gc, 0, 12 * sizeof(float));
+    double t1, t2;
+    CHECK(sdc__din_reg_mesh(t, 2, 1.0f, &t1) == SDC_OK && t1 > 0);
+    float *gp = malloc(P * sizeof(float));
+    memcpy(gp, t->gp, P * sizeof(float));
+    t->o.threads = 2;
+    memset(t->gp, 0, P * sizeof(float));
+    CHECK(sdc__din_reg_mesh(t, 2, 1.0f, &t2) == SDC_OK);
+    CHECK(t1 == t2 && memcmp(gp, t->gp, P * sizeof(float)) == 0);
+    free(gp);
+    free(tri);
+    free(bary);
+    free(pw);
+    sdc_din_trainer_free(t);
+    sdc_nn_model_free(&mesher);
+}
+
+static void test_point_variants(void)
+{
+    point_variant(SDC_DIN_SDR_SURFACE);
+    point_variant(SDC_DIN_SDR_NEAR);
+}
+
 /* A plain run's checkpoint at epoch R, continued with the regulariser from R, equals the
  * regularised run from the start (on another thread count); a checkpoint taken after the
  * regulariser acted resumes only the same regulariser. */
@@ -292,6 +467,8 @@ int main(void)
     CHECK(fixture_din_sphere_samples(&sh[2], 0.38, 4000, 1) == 0);
     RUN(test_eikonal_fd);
     RUN(test_mesh_reg_composition);
+    RUN(test_points_loss_matches_nodes);
+    RUN(test_point_variants);
     RUN(test_branch_resume);
     for (int k = 0; k < 3; k++) sdc_din_samples_free(&sh[k]);
     return check_report();

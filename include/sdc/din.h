@@ -245,6 +245,18 @@ typedef enum sdc_din_reg {
     SDC_DIN_REG_MESH = 2
 } sdc_din_reg;
 
+/* Where the mesh regulariser is evaluated (the paper's sampling ablation): the regular grid
+ * nodes near the extracted mesh (its best, and what the SDF grid already holds), points drawn by
+ * area on the mesh (the term is then f(p)^2 and the points move with the mesh), or those points
+ * moved along their triangle's normal by N(0, (reg_sigma cells)^2) (held fixed; the term is
+ * (|f(p)| - d(p, M))^2). The two point variants take reg_points points per shape and one more
+ * decoder pass at them. */
+typedef enum sdc_din_sdr_sampling {
+    SDC_DIN_SDR_GRID = 0,
+    SDC_DIN_SDR_SURFACE = 1,
+    SDC_DIN_SDR_NEAR = 2
+} sdc_din_sdr_sampling;
+
 struct sdc_nn_model;
 
 typedef struct sdc_din_train_options {
@@ -265,14 +277,17 @@ typedef struct sdc_din_train_options {
     uint64_t seed;        /* initialisation, shape order, point draws (1) */
     int threads;          /* OpenMP threads (1); results do not depend on it */
     /* the regulariser (see sdc_din_reg above; defaults: none, epoch 0, weight 1, 1 shape,
-     * 32 cells, band 1.5 cells, 512 points, step 1e-3) */
+     * 32 cells, band 1.5 cells, 512 points, step 1e-3, grid nodes, sigma 0.5) */
     int reg;                          /* sdc_din_reg */
     int reg_from;                     /* first epoch with the regulariser (0..epochs) */
     float reg_weight;                 /* its weight (> 0) */
     int reg_shapes;                   /* shapes of each step regularised (>= 1) */
     int reg_res;                      /* mesh: cells per axis of the predicted grid (4..256) */
     double reg_band;                  /* mesh: L_SDR's band in cells */
-    int reg_points;                   /* eikonal: points per regularised shape (>= 1) */
+    int reg_points;                   /* eikonal, and the mesh regulariser's point
+                                         variants: points per regularised shape (>= 1) */
+    int reg_sampling;                 /* mesh: sdc_din_sdr_sampling (grid) */
+    float reg_sigma;                  /* mesh, near points: offset std in cells (0.5) */
     float reg_fd;                     /* eikonal: central-difference step, grid-frame units */
     struct sdc_nn_model *reg_mesher;  /* mesh: the frozen mesher (borrowed; its gradient
                                          buffers are used as scratch); the checkpoint's

@@ -32,6 +32,7 @@
 #define SDC_SDR_H
 
 #include <stddef.h>
+#include <stdint.h>
 #include "sdc/status.h"
 #include "sdc/grid.h"
 #include "sdc/nn.h"
@@ -81,6 +82,39 @@ sdc_status sdc_sdr_eval(const sdc_grid *g, sdc_nn_model *mesher, const sdc_sdr_o
 sdc_status sdc_sdr_eval_verts(const sdc_grid *g, const float *verts, size_t nverts,
                               const sdc_sdr_options *o, sdc_sdr_terms *out, float *grad,
                               float *dvalues, sdc_diag *diag);
+
+/* ---- Point-sampled variants (the paper's sampling ablation) ----------------------------------
+ * L_SDR at points that are not grid nodes, whose values the caller computes itself (a decoder
+ * evaluated at them): points drawn on the extracted mesh ("surface", where d = 0 and the term
+ * is f(p)^2 with p moving with the mesh), or drawn on it and moved along the normal ("near").
+ * The mesh is built once (sdc_sdr_mesh_build), the point terms give dL/dverts
+ * (sdc_sdr_points_loss), and sdc_sdr_mesh_backward carries that back to the grid values. */
+typedef struct sdc_sdr_mesh {
+    size_t nverts, ntris;
+    float *verts;     /* nverts*3: the network's vertices in cell units (unclipped) */
+    uint32_t *tris;   /* ntris*3: Dual Contouring's triangles of the grid's sign changes */
+    void *priv;       /* the network's frame and workspace, kept for the backward */
+} sdc_sdr_mesh;
+
+/* The mesh of g under the frozen mesher (a zeroed *sm on failure; free with
+ * sdc_sdr_mesh_free, safe on a zeroed one). A grid without a sign change gives 0 triangles.
+ * Errors as sdc_sdr_eval. */
+sdc_status sdc_sdr_mesh_build(sdc_sdr_mesh *sm, const sdc_grid *g, sdc_nn_model *mesher,
+                              int threads, sdc_diag *diag);
+/* dvalues (nx*ny*nz, overwritten) = (dL/dverts)(dverts/dvalues) through the network, for
+ * dverts (nverts*3, cell units). The mesher's gradient buffers are scratch. */
+sdc_status sdc_sdr_mesh_backward(sdc_sdr_mesh *sm, const sdc_grid *g, sdc_nn_model *mesher,
+                                 const float *dverts, float *dvalues, int threads);
+void sdc_sdr_mesh_free(sdc_sdr_mesh *sm);
+
+/* loss = mean over the n points q (cell units, n*3) of (|fq| - d(q, M))^2, fq their values in
+ * cells, d the exact distance to sm's triangles. dfq (n, may be NULL): dloss/dfq; dverts
+ * (nverts*3, may be NULL, accumulated +=): dloss/dverts through each point's nearest triangle
+ * (the point held fixed).
+ * Same bits for any thread count. Errors:
+ * SDC_ERR_INVALID (NULL, no triangles, n == 0), SDC_ERR_NUMERIC, SDC_ERR_NOMEM. */
+sdc_status sdc_sdr_points_loss(const sdc_sdr_mesh *sm, const double *q, const double *fq,
+                               size_t n, int threads, double *loss, double *dfq, double *dverts);
 
 #ifdef __cplusplus
 }

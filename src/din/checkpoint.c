@@ -58,6 +58,10 @@ static uint32_t options_crc(const sdc_din_train_options *o, uint32_t epoch)
         const float rf[2] = { o->reg_weight, o->reg_fd };
         sdc__sink_put_floats(&s, rf, 2);
         sdc__sink_put_f64(&s, o->reg_band);
+        if (o->reg == SDC_DIN_REG_MESH && o->reg_sampling != SDC_DIN_SDR_GRID) {
+            sdc__sink_put_u32(&s, (uint32_t)o->reg_sampling);
+            sdc__sink_put_floats(&s, &o->reg_sigma, 1);
+        }
         if (o->reg == SDC_DIN_REG_MESH && o->reg_mesher && o->reg_mesher->params)
             sdc__sink_put_floats(&s, o->reg_mesher->params, o->reg_mesher->nparams);
     }

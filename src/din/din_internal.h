@@ -91,3 +91,11 @@ struct sdc_din_trainer {
 sdc_status sdc__din_reg_eikonal(sdc_din_trainer *t, uint32_t j, const float *pts, size_t K,
                                 size_t stride, float scale, double *term);
 sdc_status sdc__din_reg_mesh(sdc_din_trainer *t, uint32_t j, float scale, double *term);
+/* The point-sampled variants (o.reg_sampling surface or near), which sdc__din_reg_mesh calls. */
+sdc_status sdc__din_reg_mesh_points(sdc_din_trainer *t, uint32_t j, float scale, double *term);
+/* Their terms at given points of the mesh sm of shape j's grid g: surface points (tri, bary,
+ * following the current vertices; pw NULL) or points fixed in space (pw world, tri/bary NULL). */
+struct sdc_sdr_mesh;
+sdc_status sdc__din_reg_points_at(sdc_din_trainer *t, uint32_t j, const sdc_grid *g,
+                                  struct sdc_sdr_mesh *sm, const uint32_t *tri, const double *bary,
+                                  const double *pw, size_t n, float scale, double *term);

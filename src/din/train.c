@@ -45,6 +45,8 @@ void sdc_din_train_options_default(sdc_din_train_options *o)
     o->reg_band = 1.5;
     o->reg_points = 512;
     o->reg_fd = 1e-3f;
+    o->reg_sampling = SDC_DIN_SDR_GRID;
+    o->reg_sigma = 0.5f;
     o->reg_mesher = NULL;
 }
 
@@ -106,6 +108,15 @@ sdc_status sdc_din_train_options_check(const sdc_din_train_options *o, sdc_diag 
              !(o->reg_band > 0) || !isfinite(o->reg_band)))
             return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
                              "mesh regulariser: a mesher model, 4..256 cells, band > 0");
+        if (o->reg == SDC_DIN_REG_MESH &&
+            ((o->reg_sampling != SDC_DIN_SDR_GRID && o->reg_sampling != SDC_DIN_SDR_SURFACE &&
+              o->reg_sampling != SDC_DIN_SDR_NEAR) ||
+             (o->reg_sampling != SDC_DIN_SDR_GRID &&
+              (o->reg_points < 1 || o->reg_points > (1 << 24) || !(o->reg_sigma >= 0) ||
+               !(o->reg_sigma <= 100)))))
+            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
+                             "mesh regulariser: sampling grid, surface or near; 1..2^24 points, "
+                             "sigma in [0, 100] cells");
     }
     return SDC_OK;
 }

@@ -51,6 +51,12 @@ for R in eikonal sdc ndc; do
   expect 0 "$SDC" din train "$T/a.sdcs" "$T/b.sdcs" -o "$T/rb-$R.sdcdin" $NET --epochs 6 --csdf --reg $R --reg-from 3 --reg-res 12 --reg-shapes 2 --reg-weight 0.5 --resume "$T/ck" --log "$T/rb-$R.csv" --threads 2 --quiet
   same "$T/r-$R.sdcdin" "$T/rb-$R.sdcdin"
 done
+for S in surface near; do
+  expect 0 "$SDC" din train "$T/a.sdcs" "$T/b.sdcs" -o "$T/r-$S.sdcdin" $NET --epochs 6 --csdf --reg sdc --reg-sampling $S --reg-points 300 --reg-from 3 --reg-res 12 --reg-shapes 2 --threads 1 --quiet
+  expect 0 "$SDC" din train "$T/a.sdcs" "$T/b.sdcs" -o "$T/rb-$S.sdcdin" $NET --epochs 6 --csdf --reg sdc --reg-sampling $S --reg-points 300 --reg-from 3 --reg-res 12 --reg-shapes 2 --resume "$T/ck" --threads 2 --quiet
+  same "$T/r-$S.sdcdin" "$T/rb-$S.sdcdin"
+done
+expect 2 "$SDC" din train "$T/a.sdcs" -o "$T/m.sdcdin" --reg sdc --reg-sampling edges; says "grid, surface or near"
 # the log: a header and one row per epoch; the regulariser's column is 0 before epoch 4
 if [ "$(wc -l <"$T/r-sdc.csv")" -eq 7 ] && [ "$(sed -n 2p "$T/r-sdc.csv" | cut -d, -f5)" = 0 ] &&
    [ "$(sed -n 5p "$T/r-eikonal.csv" | cut -d, -f5)" != 0 ]; then ok; else bad "din train --log"; cat "$T/r-sdc.csv"; fi

@@ -19,7 +19,8 @@ static void din_usage(FILE *f)
             "                 [--clamp D] [--code-reg X] [--csdf] [--checkpoint CK]\n"
             "                 [--resume CK] [--stop-at E] [--log LOG.csv] [--seed S] [--threads T]\n"
             "                 [--reg eikonal|sdc|ndc|MESHER.sdcnn] [--reg-weight A] [--reg-from E]\n"
-            "                 [--reg-shapes k] [--reg-res R] [--reg-points n] [--quiet]\n"
+            "                 [--reg-shapes k] [--reg-res R] [--reg-points n]\n"
+            "                 [--reg-sampling grid|surface|near] [--reg-sigma S] [--quiet]\n"
             "       sdc din infer MODEL SAMPLES -o OUT.npy --res N [--iters N] [--points K] [--seed S]\n"
             "                 [--threads T]\n"
             "       sdc din grid MODEL --shape J -o OUT.npy --res N [--threads T]\n"
@@ -39,7 +40,9 @@ static void din_usage(FILE *f)
             "  [1], to the first --reg-shapes shapes [1] of every step: eikonal = mean\n"
             "  (|grad f| - 1)^2 at --reg-points [512] of their points (central differences);\n"
             "  sdc / ndc / a model file = L_SDR, the distance of f on a --reg-res^3 grid [32] to\n"
-            "  the mesh that frozen mesher extracts from it (cell units). A checkpoint saved\n"
+            "  the mesh that frozen mesher extracts from it (cell units), at the grid nodes near\n"
+            "  it, or at --reg-points points drawn on it (surface) or moved off it along the\n"
+            "  normal by N(0, S^2) cells (near, --reg-sigma [0.5]). A checkpoint saved\n"
             "  before --reg-from resumes with any regulariser: one plain run branches into all.\n"
             "infer: recovers the code of SAMPLES with the decoder frozen (800 Adam steps of 4096\n"
             "  points by default), then\n"
@@ -213,6 +216,17 @@ static int din_train(int argc, char **argv)
         } else if (strcmp(a, "--reg-points") == 0) {
             if (opt_long("train", argv, argc, &i, 1, 1 << 24, &v)) goto usage;
             o.reg_points = (int)v;
+        } else if (strcmp(a, "--reg-sampling") == 0) {
+            if (++i >= argc || (strcmp(argv[i], "grid") && strcmp(argv[i], "surface") &&
+                                strcmp(argv[i], "near"))) {
+                cli_error("din train: --reg-sampling needs grid, surface or near");
+                goto usage;
+            }
+            o.reg_sampling = argv[i][0] == 'g' ? SDC_DIN_SDR_GRID
+                             : argv[i][0] == 's' ? SDC_DIN_SDR_SURFACE : SDC_DIN_SDR_NEAR;
+        } else if (strcmp(a, "--reg-sigma") == 0) {
+            if (opt_double("train", argv, argc, &i, 0, 100, &dv)) goto usage;
+            o.reg_sigma = (float)dv;
         } else if (strcmp(a, "--log") == 0) {
             if (++i >= argc) goto usage;
             log_path = argv[i];
