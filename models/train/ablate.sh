@@ -15,3 +15,9 @@ run A --config $C --width 32 --set max_steps=4000
 run B --config $R --width 32 --set max_steps=4000 --set residual=0 --set head_scale=10
 # C: the new recipe (residual head)
 run C --config $R --width 32 --set max_steps=4000
+# The normal weight (issue 10 item 2, and the paper's "without NC" ablation) and the width, on
+# A's recipe: alpha_1 = 0 (H), 0.1 (E), 1 (F) in cell units (A: 0.01), and width 64 (G).
+run H --config $C --width 32 --set max_steps=4000 --set alpha_normal=0
+run E --config $C --width 32 --set max_steps=4000 --set alpha_normal=0.1
+run F --config $C --width 32 --set max_steps=4000 --set alpha_normal=1
+run G --config $C --width 64 --set max_steps=4000
