@@ -88,6 +88,32 @@ void sdc_render_options_default(sdc_render_options *o);
 sdc_status sdc_render_mesh(const sdc_mesh *m, const uint8_t *flags,
                            const sdc_render_options *o, int threads, unsigned char *rgb);
 
+/* ---- comparing two meshes by their renderings (SSIM, sdc/image.h) ------------------------- */
+
+/* The views and image of sdc_render_ssim. az/el NULL: `views` azimuths evenly spaced from
+ * azimuth0 (degrees) at elevation `elevation`; else views pairs (az[k], el[k]). */
+typedef struct sdc_render_ssim_options {
+    int views;           /* 1..64 (8) */
+    int size;            /* pixels per side, 11..SDC_RENDER_MAX_SIDE (256) */
+    int ss;              /* supersampling, 1..SDC_RENDER_MAX_SS (2) */
+    double azimuth0;     /* (30) */
+    double elevation;    /* (20) */
+    int up;              /* up axis (1: y) */
+    const double *az, *el; /* explicit views, or NULL */
+} sdc_render_ssim_options;
+
+/* views 8, size 256, ss 2, azimuth0 30, elevation 20, up y, no explicit views. */
+void sdc_render_ssim_options_default(sdc_render_ssim_options *o);
+
+/* Mean SSIM (on luma, sdc_ssim_rgb) over the views between renderings of pred and gt with
+ * the same camera, orthographic and fitted to gt's bounding box (so a prediction of another
+ * extent is framed like the truth and is penalised for it), the default shading and colours.
+ * per_view (may be NULL): views values. Both meshes in the same coordinates. Errors: those of
+ * sdc_render_mesh and sdc_ssim; SDC_ERR_INVALID for an empty gt or options out of range. */
+sdc_status sdc_render_ssim(const sdc_mesh *pred, const sdc_mesh *gt,
+                           const sdc_render_ssim_options *o, int threads, double *mean,
+                           double *per_view);
+
 /* ---- text and layout -------------------------------------------------------------------- */
 
 /* Built-in 5x7 font, printable ASCII (other bytes draw as '?'); each glyph is drawn scale x

@@ -462,6 +462,22 @@ def write_mesh(path, verts, faces):
     _sdc._write_mesh(_path(path), v, f)
 
 
+def ssim(a, b, data_range=255.0, threads=0):
+    """SSIM of two greyscale images (2-D arrays of the same shape, at least 11 x 11): Wang et
+    al.'s index with an 11x11 Gaussian window of sigma 1.5, K1 = 0.01, K2 = 0.03, the mean over
+    the windows that lie inside the image (scikit-image's structural_similarity with
+    gaussian_weights=True, sigma=1.5, use_sample_covariance=False). RGB arrays (H, W, 3) are
+    compared on their luma (0.299 R + 0.587 G + 0.114 B). Returns a float (1 = identical)."""
+    def gray(x, name):
+        x = np.asarray(x)
+        if x.ndim == 3 and x.shape[2] == 3:
+            x = x[..., 0] * 0.299 + x[..., 1] * 0.587 + x[..., 2] * 0.114
+        if x.ndim != 2:
+            raise InvalidError("%s must be a 2-D image or an (H, W, 3) RGB image" % name)
+        return np.ascontiguousarray(x, dtype=np.float32)
+    return _sdc._ssim(gray(a, "a"), gray(b, "b"), float(data_range), int(threads))
+
+
 def builtin_models():
     """Names of the models built into the library ("sdc-default", "ndc-default", ...)."""
     return _sdc._builtin_models()

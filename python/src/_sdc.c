@@ -24,6 +24,7 @@
 #include <omp.h>
 #endif
 
+#include "sdc/image.h"
 #include "sdc/sdc.h"
 
 /* ---- exceptions ---------------------------------------------------------------------------- */
@@ -1397,6 +1398,45 @@ static PyObject *py_loss_eval(PyObject *self, PyObject *args)
     return r;
 }
 
+/* ---- SSIM (sdc/image.h) ------------------------------------------------------------------ */
+
+PyDoc_STRVAR(ssim_doc,
+"_ssim(a, b, data_range, threads) -> float\n\n"
+"a, b: C-contiguous float32 (H, W) arrays of the same shape, H and W >= 11. Wang et al.'s\n"
+"SSIM (11x11 Gaussian window, sigma 1.5, K1 0.01, K2 0.03), mean over the valid windows.");
+
+static PyObject *py_ssim(PyObject *self, PyObject *args)
+{
+    PyObject *ao, *bo;
+    double L;
+    int threads;
+    if (!PyArg_ParseTuple(args, "OOdi", &ao, &bo, &L, &threads)) return NULL;
+    for (int k = 0; k < 2; k++) {
+        PyObject *o = k ? bo : ao;
+        if (!PyArray_Check(o) || PyArray_TYPE((PyArrayObject *)o) != NPY_FLOAT32 ||
+            PyArray_NDIM((PyArrayObject *)o) != 2 || !PyArray_ISCARRAY_RO((PyArrayObject *)o))
+            return raise_msg(PyExc_TypeError, "images must be C-contiguous float32 2-D arrays");
+    }
+    npy_intp *da = PyArray_DIMS((PyArrayObject *)ao), *db = PyArray_DIMS((PyArrayObject *)bo);
+    if (da[0] != db[0] || da[1] != db[1])
+        return raise_msg(PyExc_ValueError, "the two images differ in shape");
+    if (da[0] < SDC_SSIM_WINDOW || da[1] < SDC_SSIM_WINDOW)
+        return raise_msg(PyExc_ValueError, "SSIM needs images of at least 11 x 11 pixels");
+    if (da[0] > (1 << 30) || da[1] > (1 << 30) || (double)da[0] * (double)da[1] > 2147483648.0)
+        return raise_msg(RangeError, "image too large");
+    if (!(L > 0) || !isfinite(L)) return raise_msg(PyExc_ValueError, "data_range must be positive");
+    double out = 0;
+    sdc_status st;
+    Py_BEGIN_ALLOW_THREADS
+    st = sdc_ssim((const float *)PyArray_DATA((PyArrayObject *)ao),
+                  (const float *)PyArray_DATA((PyArrayObject *)bo), (int)da[1], (int)da[0], L,
+                  resolve_threads(threads), &out);
+    Py_END_ALLOW_THREADS
+    if (st == SDC_ERR_INVALID) return raise_msg(PyExc_ValueError, "an image value is not finite");
+    if (st) return raise_status(st, NULL, "ssim", NULL);
+    return PyFloat_FromDouble(out);
+}
+
 /* ---- module -------------------------------------------------------------------------------- */
 
 static PyMethodDef methods[] = {
@@ -1411,6 +1451,7 @@ static PyMethodDef methods[] = {
     { "_sdc_vertices", py_sdc_vertices, METH_VARARGS, sdc_vertices_doc },
     { "_nearest", py_nearest, METH_VARARGS, nearest_doc },
     { "_loss_eval", py_loss_eval, METH_VARARGS, loss_eval_doc },
+    { "_ssim", py_ssim, METH_VARARGS, ssim_doc },
     { NULL, NULL, 0, NULL }
 };
 

@@ -16,6 +16,7 @@ int cmd_eval(int argc, char **argv);
 int cmd_train(int argc, char **argv);
 int cmd_render(int argc, char **argv);
 int cmd_din(int argc, char **argv);
+int cmd_ssim(int argc, char **argv);
 
 #define SDC_VERSION_STRING "0.1.0"
 

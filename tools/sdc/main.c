@@ -22,6 +22,7 @@ static const command commands[] = {
     { "eval", cmd_eval, "compare a predicted mesh with a ground truth (CD, NC, ECD, SI, LSD, IoU)" },
     { "train", cmd_train, "train the SDC vertex network on a dataset manifest (self-supervised)" },
     { "render", cmd_render, "draw meshes as a PNG (shaded, side by side, self-intersections red)" },
+    { "ssim", cmd_ssim, "compare two meshes by the SSIM of their renderings from the same views" },
     { "din", cmd_din, "latent-conditioned SDF network (DeepSDF auto-decoder): sample, train, infer, grid" },
 };
 
