@@ -65,7 +65,7 @@ SHARED  := $(BUILD)/libsdc.so.$(VERSION)
 PROG    := $(BUILD)/sdc
 PC      := $(BUILD)/sdc.pc
 
-.PHONY: all lib test check bench fuzz install clean python
+.PHONY: all lib test check bench fuzz install clean python mpi
 .SECONDARY:
 all: lib $(PROG) $(PC)
 lib: $(STATIC) $(SHARED)
@@ -97,6 +97,21 @@ $(SHARED): $(LIB_OBJ)
 $(PROG): $(TOOL_OBJ) $(STATIC)
 	$(CC) -o $@ $(TOOL_OBJ) $(STATIC) $(LDFLAGS_ALL) $(LIBS)
 
+# sdc-mpi: the same program with data-parallel `sdc train` over MPI (Open MPI from Debian:
+# libopenmpi-dev, openmpi-bin; docs/training.md). Optional: the library never needs MPI.
+MPICC   ?= mpicc
+MPI_PROG := $(BUILD)/sdc-mpi
+MPI_OBJ := $(TOOL_SRC:%.c=$(BUILD)/mpi/%.o)
+$(BUILD)/mpi/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(MPICC) $(CFLAGS_ALL) -DSDC_WITH_MPI -MMD -MP -c $< -o $@
+$(MPI_PROG): $(MPI_OBJ) $(STATIC)
+	$(MPICC) -o $@ $(MPI_OBJ) $(STATIC) $(LDFLAGS_ALL) $(LIBS)
+mpi: $(MPI_PROG)
+# `make test` builds and tests sdc-mpi where an MPI compiler with its headers is installed
+HAVE_MPI := $(shell printf '\043include <mpi.h>\nint main(void){return 0;}\n' | $(MPICC) -x c - -o /dev/null >/dev/null 2>&1 && echo 1)
+TEST_MPI := $(if $(HAVE_MPI),$(MPI_PROG),)
+
 $(BUILD)/tests/%: $(BUILD)/tests/%.o $(TESTLIB_OBJ) $(STATIC)
 	$(CC) -o $@ $< $(TESTLIB_OBJ) $(STATIC) $(LDFLAGS_ALL) $(LIBS)
 
@@ -115,7 +130,7 @@ $(PC): sdc.pc.in Makefile
 
 # The test runner: every tests/test_* program prints "N passed, N failed" as its last line;
 # tests/run.sh runs them (and the CLI tests) and prints the total.
-test: $(TEST_BIN) $(REPLAY_BIN) $(FAULT_BIN) $(PROG)
+test: $(TEST_BIN) $(REPLAY_BIN) $(FAULT_BIN) $(PROG) $(TEST_MPI)
 	@SDC_BUILD=$(BUILD) sh tests/run.sh $(TEST_BIN) $(REPLAY_BIN) $(FAULT_BIN)
 
 check:

@@ -3,6 +3,7 @@
  * resume after a stop or a simulated kill, missing files, corrupt checkpoints. The loop tests
  * use a stand-in loss (squared distance of the offsets to 0.5) except where marked. */
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -142,7 +143,7 @@ static sdc_status run(const char *name, const sdc_train_config *cfg, int resume,
     mkdir(dir, 0777);
     run_ctx local = { -1, -1, 0, 0, -1 };
     if (!rc) rc = &local;
-    sdc_train_hooks h = { loss, NULL, on_event, on_stop, rc, NULL };
+    sdc_train_hooks h = { loss, NULL, on_event, on_stop, rc, NULL, 0, 0, NULL, NULL };
     sdc_diag d;
     memset(&d, 0, sizeof d);
     sdc_status st = sdc_train_run(man, dir, cfg, resume, threads, &h, res, &d);
@@ -683,7 +684,7 @@ static void test_train_bad_inputs(void)
     /* no loss hook */
     char man[512];
     snprintf(man, sizeof man, "%s/m.tsv", g_dir);
-    sdc_train_hooks h = { NULL, NULL, NULL, NULL, NULL, NULL };
+    sdc_train_hooks h = { NULL, NULL, NULL, NULL, NULL, NULL, 0, 0, NULL, NULL };
     CHECK(sdc_train_run(man, g_dir, &cfg, 0, 1, &h, &r, NULL) == SDC_ERR_INVALID);
     /* a missing manifest */
     h.loss = stand_in_loss;
@@ -931,7 +932,7 @@ static void test_train_gate_and_init(void)
     snprintf(dir, sizeof dir, "%s/%s", g_dir, "fi");
     mkdir(dir, 0777);
     run_ctx rc = { -1, -1, 0, 0, -1 };
-    sdc_train_hooks h = { real_loss, NULL, on_event, on_stop, &rc, &init };
+    sdc_train_hooks h = { real_loss, NULL, on_event, on_stop, &rc, &init, 0, 0, NULL, NULL };
     CHECK(sdc_train_run(man, dir, &cfg, 0, 1, &h, &r, &d) == SDC_OK && r.steps == 3);
     path_in(pb, sizeof pb, "fi", "model.sdcnn");
     CHECK(sdc_nn_model_read(&got, pb, &d) == SDC_OK);
@@ -951,6 +952,129 @@ static void test_train_gate_and_init(void)
     sdc_nn_model_free(&init);
 }
 
+/* ---- batches and ranks -------------------------------------------------------------------- */
+
+/* Two "ranks" as two threads of this process, the allreduce a barrier-synchronised sum (each
+ * slot has one nonzero contributor, so the order does not matter, as with MPI). */
+typedef struct comm2 {
+    pthread_barrier_t bar;
+    float *ptr[2];
+    float *tmp;
+} comm2;
+typedef struct rank_arg {
+    comm2 *c;
+    int rank;
+    const sdc_train_config *cfg;
+    const char *name;
+    int resume;
+    run_ctx rc;
+    sdc_status st;
+} rank_arg;
+
+static sdc_status thread_allreduce(void *vc, float *data, size_t n)
+{
+    rank_arg *a = vc;
+    comm2 *c = a->c;
+    c->ptr[a->rank] = data;
+    pthread_barrier_wait(&c->bar);
+    if (a->rank == 0) {
+        c->tmp = malloc(n * sizeof(float));
+        for (size_t i = 0; c->tmp && i < n; i++) c->tmp[i] = c->ptr[0][i] + c->ptr[1][i];
+    }
+    pthread_barrier_wait(&c->bar);
+    if (c->tmp) memcpy(data, c->tmp, n * sizeof(float));
+    pthread_barrier_wait(&c->bar);
+    if (a->rank == 0) {
+        free(c->tmp);
+        c->tmp = NULL;
+    }
+    pthread_barrier_wait(&c->bar);
+    return SDC_OK;
+}
+
+static void *rank_main(void *va)
+{
+    rank_arg *a = va;
+    char dir[512], man[512];
+    snprintf(dir, sizeof dir, "%s/%s-r%d", g_dir, a->name, a->rank);
+    snprintf(man, sizeof man, "%s/m.tsv", g_dir);
+    mkdir(dir, 0777);
+    sdc_train_hooks h = { stand_in_loss, NULL, on_event, on_stop, &a->rc, NULL, 0, 0, NULL, NULL };
+    h.rank = a->rank;
+    h.ranks = 2;
+    h.allreduce = thread_allreduce;
+    h.comm = a;
+    sdc_diag d;
+    memset(&d, 0, sizeof d);
+    sdc_train_result r;
+    a->st = sdc_train_run(man, dir, a->cfg, a->resume, 1, &h, &r, &d);
+    if (a->st) fprintf(stderr, "  (rank %d: %s)\n", a->rank, d.msg);
+    return NULL;
+}
+
+static void run_two_ranks(const char *name, const sdc_train_config *cfg, int resume,
+                          long long stop_at)
+{
+    comm2 c;
+    memset(&c, 0, sizeof c);
+    pthread_barrier_init(&c.bar, NULL, 2);
+    rank_arg a[2];
+    pthread_t th[2];
+    for (int r = 0; r < 2; r++) {
+        rank_arg x = { &c, r, cfg, name, resume, { stop_at, -1, 0, 0, -1 }, SDC_OK };
+        a[r] = x;
+    }
+    for (int r = 0; r < 2; r++) pthread_create(&th[r], NULL, rank_main, &a[r]);
+    for (int r = 0; r < 2; r++) pthread_join(th[r], NULL);
+    pthread_barrier_destroy(&c.bar);
+    CHECK(a[0].st == SDC_OK && a[1].st == SDC_OK);
+}
+
+/* batch = 2 on one process, on two ranks, and stopped and resumed on two ranks: the same model
+ * bytes; batch 2 trains another model than batch 1; the key round-trips (and is left out of
+ * the file at its default, so older configurations and their run hashes do not change). */
+static void test_train_batch_ranks(void)
+{
+    sdc_train_config cfg;
+    tiny_config(&cfg);
+    cfg.batch = 2;
+    sdc_train_result r;
+    CHECK(run("bat1", &cfg, 0, 1, stand_in_loss, NULL, &r) == SDC_OK);
+    CHECK(r.finished && r.steps == 4 && r.epochs_done == 2); /* 3 items: 2 + 1 a epoch */
+    run_two_ranks("bat2", &cfg, 0, -1);
+    char pa[512], pb[512], pc[512];
+    path_in(pa, sizeof pa, "bat1", "model.sdcnn");
+    path_in(pb, sizeof pb, "bat2-r0", "model.sdcnn");
+    path_in(pc, sizeof pc, "bat2-r1", "model.sdcnn");
+    CHECK(fixture_same_file(pa, pb));
+    CHECK(fixture_same_file(pa, pc));
+    /* two ranks stopped after step 1 (rank 0's decision), then resumed */
+    run_two_ranks("bat3", &cfg, 0, 1);
+    run_two_ranks("bat3", &cfg, 1, -1);
+    path_in(pb, sizeof pb, "bat3-r0", "model.sdcnn");
+    CHECK(fixture_same_file(pa, pb));
+    /* batch 1 is another run */
+    tiny_config(&cfg);
+    CHECK(run("bat4", &cfg, 0, 1, stand_in_loss, NULL, &r) == SDC_OK);
+    path_in(pb, sizeof pb, "bat4", "model.sdcnn");
+    CHECK(!fixture_same_file(pa, pb));
+    /* the key in the file */
+    sdc_membuf mb = { 0 };
+    sdc_sink s = sdc_membuf_sink(&mb);
+    CHECK(sdc_train_config_write_sink(&cfg, &s) == SDC_OK);
+    CHECK(mb.data && !strstr((const char *)mb.data, "batch"));
+    sdc_membuf_free(&mb);
+    cfg.batch = 3;
+    s = sdc_membuf_sink(&mb);
+    CHECK(sdc_train_config_write_sink(&cfg, &s) == SDC_OK);
+    sdc_train_config back;
+    sdc_train_config_default(&back);
+    CHECK(sdc_train_config_parse(&back, (const char *)mb.data, mb.size, NULL) == SDC_OK &&
+          back.batch == 3);
+    sdc_membuf_free(&mb);
+    CHECK(sdc_train_config_set(&back, "batch", "0", NULL) == SDC_ERR_FORMAT);
+}
+
 int main(void)
 {
     if (fixture_temp_dir(g_dir, sizeof g_dir, "train")) return 1;
@@ -968,6 +1092,7 @@ int main(void)
     RUN(test_train_changed_grid);
     RUN(test_train_real_loss);
     RUN(test_train_gate_and_init);
+    RUN(test_train_batch_ranks);
     fixture_rm_rf(g_dir);
     return check_report();
 }

@@ -107,6 +107,9 @@ typedef struct sdc_train_config {
                               * clamped QEF point on the (noisy) input as `sdc mesh` does, and
                               * the loss gradient reaches the network times the cell's weight;
                               * validation meshes with the gate too (0) */
+    int batch;               /* batch     items (shape, resolution, symmetry, noise) per Adam
+                              * step, their gradients averaged; the last batch of an epoch may
+                              * be smaller (1: one item a step, as before the key existed) */
 } sdc_train_config;
 
 /* The defaults above. */
@@ -241,6 +244,18 @@ typedef struct sdc_train_hooks {
     const sdc_nn_model *init; /* may be NULL: a fresh run starts from these weights instead of
                                * the seed's initialisation (fine-tuning; the width and head
                                * must be the configuration's); ignored on resume */
+    /* Data-parallel training (docs/training.md, "Across processes"): ranks > 1 processes run
+     * the same call (configuration, manifest, resume state), each in its own run folder; every
+     * batch's items are dealt out by position (item b of a batch to rank b % ranks), each rank
+     * computes its items' gradients into its slots of a zeroed buffer, and allreduce must sum
+     * that buffer in place across the ranks (MPI_Allreduce, MPI_SUM on floats). Every slot has
+     * one contributor, so the sum is exact in any reduction order; the batch's gradient is then
+     * summed in item order in double on every rank: R ranks give the bytes of one process with
+     * the same batch. The stop decision and the checkpoint timing are rank 0's (sent the same
+     * way). Ranks > 0 skip validation. ranks <= 1: one process (rank, allreduce unused). */
+    int rank, ranks;
+    sdc_status (*allreduce)(void *comm, float *data, size_t n);
+    void *comm;
 } sdc_train_hooks;
 
 typedef struct sdc_train_result {

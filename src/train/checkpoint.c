@@ -199,8 +199,9 @@ static sdc_status bad_field(session *S, const char *name, uint64_t v, const char
 }
 
 /* The range checks of the header fields (after the CRC, the items and configuration checks,
- * before any is used). step = epoch * items + position always holds: the loop advances step
- * and position together and the position returns to 0 when the epoch advances. */
+ * before any is used). step = epoch * ceil(items / B) + ceil(position / B) always holds (B the
+ * batch, 1 by default: step = epoch * items + position): the loop advances the step by one and
+ * the position by a batch, and the position returns to 0 when the epoch advances. */
 static sdc_status check_fields(session *S, const sdc_train_checkpoint *ck)
 {
     char why[160];
@@ -216,8 +217,17 @@ static sdc_status check_fields(session *S, const sdc_train_checkpoint *ck)
         return bad_field(S, "position", ck->position, why);
     }
     if (ck->step > smax) return bad_field(S, "step", ck->step, "negative or beyond 2^63-1");
-    int overflow = items && ck->epoch > (smax - ck->position) / items;
-    uint64_t want = overflow ? 0 : ck->epoch * items + ck->position;
+    /* with batches of B items: ceil(items / B) steps an epoch, the position a multiple of B
+     * (or the epoch's end) */
+    const uint64_t B = S->cfg.batch > 1 ? (uint64_t)S->cfg.batch : 1, spe = (items + B - 1) / B;
+    if (ck->position % B && ck->position != items) {
+        snprintf(why, sizeof why, "the position must be a multiple of the batch (%llu)",
+                 (unsigned long long)B);
+        return bad_field(S, "position", ck->position, why);
+    }
+    uint64_t pstep = (ck->position + B - 1) / B;
+    int overflow = spe && ck->epoch > (smax - pstep) / spe;
+    uint64_t want = overflow ? 0 : ck->epoch * spe + pstep;
     if (overflow || ck->step != want) {
         snprintf(why, sizeof why, "epoch %llu x %llu items + position %llu gives step %llu",
                  (unsigned long long)ck->epoch, (unsigned long long)items,

@@ -36,6 +36,7 @@ void sdc_train_config_default(sdc_train_config *c)
     c->max_shapes = 0;
     c->cache_mb = 2048;
     c->seed = 1;
+    c->batch = 1;
 }
 
 /* One table drives parsing, writing and checking. */
@@ -79,6 +80,7 @@ static const key_def keys[] = {
     { "lr_cosine", K_INT, F(lr_cosine), 0, 1 },
     { "lr_min", K_DOUBLE, F(lr_min), 0.0, 10.0 },
     { "gate", K_INT, F(gate), 0, 1 },
+    { "batch", K_INT, F(batch), 1, 4096 },
 };
 #undef F
 #define NKEYS (sizeof keys / sizeof keys[0])
@@ -280,6 +282,9 @@ sdc_status sdc_train_config_write_sink(const sdc_train_config *c, sdc_sink *sink
     for (size_t i = 0; i < NKEYS && !st; i++) {
         const key_def *k = &keys[i];
         int n = 0;
+        /* batch = 1 (the default) is left out, so configurations (and the run hash of their
+         * checkpoints) from before the key existed stay the same */
+        if (k->off == offsetof(sdc_train_config, batch) && c->batch == 1) continue;
         if (k->k == K_DOUBLE)
             n = snprintf(buf, sizeof buf, "%s = %.17g\n", k->name, *(const double *)(base + k->off));
         else if (k->k == K_LONG)

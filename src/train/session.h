@@ -36,6 +36,15 @@ typedef struct item {
     uint64_t fhash;
 } item;
 
+/* A step's random draws for one item (in this order from S->rng: the symmetry when augmenting,
+ * the noise key, the crop's three uniforms): every rank draws them for every item of a batch,
+ * so the stream stays the same whichever rank computes the item. */
+typedef struct step_draws {
+    uint32_t code;
+    uint64_t noise_key;
+    uint32_t crop_u[3];
+} step_draws;
+
 /* A plot series: x and three y columns. */
 typedef struct series {
     double *x, *y[3];
@@ -76,6 +85,11 @@ typedef struct session {
     int dc_done;
     double *dc_loss;            /* [nval][3]: the loss of DC's vertices per val item (NaN: none) */
     int dc_loss_done;
+    /* batches and ranks (cfg.batch > 1 or hooks->ranks > 1) */
+    int rank, ranks;
+    float *bbuf;                /* batch * (nparams + 4) floats: per item gradient and terms */
+    double *bacc;               /* nparams: the batch's gradient sum */
+    step_draws *bdraws;         /* batch */
 } session;
 
 /* ---- train.c ---------------------------------------------------------------------------- */
@@ -142,6 +156,11 @@ sdc_status sdc__train_infer(session *S, const sdc_grid *g, sdc_dual *d, float **
 /* ---- step.c ----------------------------------------------------------------------------- */
 
 /* One training step on item `it`. *cells_out = active cells (0: nothing to learn, skipped). */
+void sdc__train_step_draws(session *S, step_draws *d);
+/* Item it's loss and parameter gradient under draws d, into S->model.grads (zeroed first; left
+ * zero when *cells_out = 0: nothing to learn). */
+sdc_status sdc__train_item_grad(session *S, item *it, const step_draws *d,
+                                sdc_loss_terms *terms, size_t *cells_out);
 sdc_status sdc__train_step(session *S, item *it, double lr, sdc_loss_terms *terms,
                            size_t *cells_out);
 

@@ -1,5 +1,6 @@
 /* One training step (train/session.h): augmentation, noise, crop, connectivity, the network,
- * the loss (self-supervised, or NDC's masked MSE in supervised mode), backward and Adam. */
+ * the loss (self-supervised, or NDC's masked MSE in supervised mode), backward (one item's
+ * gradient, sdc__train_item_grad) and Adam (sdc__train_step; batches: train.c). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -106,17 +107,34 @@ static sdc_status loss_self(session *S, const sdc_grid *ig, const sdc_grid *tg,
     return SDC_OK;
 }
 
+void sdc__train_step_draws(session *S, step_draws *d)
+{
+    /* always the same number of draws */
+    d->code = S->cfg.augment ? rng_below(&S->rng, SDC_TRAIN_SYMMETRIES) : 0;
+    d->noise_key = ((uint64_t)sdc__pcg32_next(&S->rng) << 32) | sdc__pcg32_next(&S->rng);
+    for (int a = 0; a < 3; a++) d->crop_u[a] = sdc__pcg32_next(&S->rng);
+}
+
 /* One training step on item `it`. *cells_out = active cells (0: nothing to learn, skipped). */
 sdc_status sdc__train_step(session *S, item *it, double lr, sdc_loss_terms *terms,
                            size_t *cells_out)
 {
+    step_draws dr;
+    sdc__train_step_draws(S, &dr);
+    sdc_status st = sdc__train_item_grad(S, it, &dr, terms, cells_out);
+    if (st || *cells_out == 0) return st;
+    return sdc_nn_adam_step(&S->model, &S->adam, (float)lr);
+}
+
+sdc_status sdc__train_item_grad(session *S, item *it, const step_draws *dr,
+                                sdc_loss_terms *terms, size_t *cells_out)
+{
     memset(terms, 0, sizeof *terms);
     *cells_out = 0;
-    /* the step's random draws, always the same number of them */
-    uint32_t code = S->cfg.augment ? rng_below(&S->rng, SDC_TRAIN_SYMMETRIES) : 0;
-    uint64_t noise_key = ((uint64_t)sdc__pcg32_next(&S->rng) << 32) | sdc__pcg32_next(&S->rng);
-    uint32_t crop_u[3];
-    for (int a = 0; a < 3; a++) crop_u[a] = sdc__pcg32_next(&S->rng);
+    sdc_nn_model_zero_grad(&S->model);
+    const uint32_t code = dr->code;
+    const uint64_t noise_key = dr->noise_key;
+    const uint32_t *crop_u = dr->crop_u;
 
     sdc_grid tmp = { 0 }, target = { 0 }, input = { 0 }, tc = { 0 }, ic = { 0 }, io = { 0 };
     sdc_dual d = { 0 };
@@ -199,11 +217,8 @@ sdc_status sdc__train_step(session *S, item *it, double lr, sdc_loss_terms *term
         if ((st = loss_self(S, ig, tg, &d, gw, residual ? toff : NULL, verts, terms, grad)))
             goto done;
     }
-    sdc_nn_model_zero_grad(&S->model);
     st = sdc_nn_backward(&S->model, &plan, &ws, og, sdc_nn_grid_scale(og), grad, NULL,
                          S->threads);
-    if (st) goto done;
-    st = sdc_nn_adam_step(&S->model, &S->adam, (float)lr);
     if (st) goto done;
     *cells_out = d.ncells;
 done:

@@ -88,6 +88,9 @@ static void session_free(session *S)
     free(S->dc_cd);
     free(S->dc_nc);
     free(S->dc_loss);
+    free(S->bbuf);
+    free(S->bacc);
+    free(S->bdraws);
     sdc_nn_model_free(&S->model);
     sdc_train_manifest_free(&S->man);
     sdc__train_series_free(&S->tr);
@@ -161,7 +164,7 @@ static sdc_status end_of_epoch(session *S)
     sdc_diag *diag = S->diag;
     sdc_status st;
     sdc_train_event ev;
-    if (cfg->val_every && (S->epoch + 1) % cfg->val_every == 0 && S->nval) {
+    if (cfg->val_every && (S->epoch + 1) % cfg->val_every == 0 && S->nval && S->rank == 0) {
         memset(&ev, 0, sizeof ev);
         st = sdc__train_validate(S, &ev);
         if (st) {
@@ -189,6 +192,79 @@ static sdc_status end_of_epoch(session *S)
     return SDC_OK;
 }
 
+/* Rank 0's decision (a 0/1 flag), the same on every rank (the allreduce sums rank 0's value
+ * with zeros). */
+static sdc_status rank0_flag(session *S, int *flag)
+{
+    if (S->ranks <= 1) return SDC_OK;
+    float f = S->rank == 0 ? (float)*flag : 0.0f;
+    sdc_status st = S->hooks->allreduce(S->hooks->comm, &f, 1);
+    if (st) return sdc__fail(S->diag, st, 0, -1, "the ranks' allreduce failed");
+    *flag = (int)f;
+    return SDC_OK;
+}
+
+/* The batch's items from the epoch's position: each rank's share of their gradients into its
+ * slots, the allreduce, then the mean gradient over the items that had cells, summed in item
+ * order in double; *terms the mean of their terms, *cells their cells. *nitems: items used. */
+static sdc_status batch_grad(session *S, sdc_loss_terms *terms, size_t *cells, size_t *nitems,
+                             int *have)
+{
+    const size_t P = S->model.nparams, slot = P + 4;
+    size_t B = (size_t)S->cfg.batch, left = S->ntrain - S->pos;
+    if (B > left) B = left;
+    *nitems = B;
+    memset(S->bbuf, 0, B * slot * sizeof(float));
+    for (size_t b = 0; b < B; b++) sdc__train_step_draws(S, &S->bdraws[b]);
+    for (size_t b = 0; b < B; b++) {
+        if ((int)(b % (size_t)S->ranks) != S->rank) continue;
+        item *it = &S->train[S->order[S->pos + b]];
+        sdc_loss_terms t;
+        size_t c = 0;
+        sdc_status st = sdc__train_item_grad(S, it, &S->bdraws[b], &t, &c);
+        if (st) {
+            sdc__fail(S->diag, st, 0, -1, "step %lld (%s at %d^3): %s", S->step,
+                      S->man.shapes[it->shape].id, it->res, sdc_status_str(st));
+            return st;
+        }
+        if (!c) continue;
+        float *g = S->bbuf + b * slot;
+        memcpy(g, S->model.grads, P * sizeof(float));
+        g[P] = (float)t.total;
+        g[P + 1] = (float)t.dist;
+        g[P + 2] = (float)t.normal;
+        g[P + 3] = (float)c;
+    }
+    if (S->ranks > 1) {
+        sdc_status st = S->hooks->allreduce(S->hooks->comm, S->bbuf, B * slot);
+        if (st) return sdc__fail(S->diag, st, 0, -1, "the ranks' allreduce failed");
+    }
+    memset(S->bacc, 0, P * sizeof(double));
+    memset(terms, 0, sizeof *terms);
+    size_t n = 0, nc = 0;
+    double tt = 0, td = 0, tn = 0;
+    for (size_t b = 0; b < B; b++) {
+        const float *g = S->bbuf + b * slot;
+        if (!(g[P + 3] > 0)) continue;
+        for (size_t i = 0; i < P; i++) S->bacc[i] += (double)g[i];
+        tt += g[P];
+        td += g[P + 1];
+        tn += g[P + 2];
+        nc += (size_t)g[P + 3];
+        n++;
+    }
+    *have = n > 0;
+    *cells = nc;
+    if (n) {
+        for (size_t i = 0; i < P; i++) S->model.grads[i] = (float)(S->bacc[i] / (double)n);
+        terms->total = tt / (double)n;
+        terms->dist = td / (double)n;
+        terms->normal = tn / (double)n;
+        terms->alpha = S->cfg.alpha_normal;
+    }
+    return SDC_OK;
+}
+
 /* One step of the loop: the item at the epoch's position, its learning rate, the step, its log
  * row, plot point and event, and a checkpoint when one is due. */
 static sdc_status one_step(session *S, long long total)
@@ -207,15 +283,21 @@ static sdc_status one_step(session *S, long long total)
                     : sdc_nn_lr_step((float)cfg->lr, S->epoch, cfg->lr_every,
                                      (float)cfg->lr_factor);
     sdc_loss_terms terms;
-    size_t cells = 0;
-    st = sdc__train_step(S, it, lr, &terms, &cells);
-    if (st) {
-        sdc__fail(diag, st, 0, -1, "step %lld (%s at %d^3): %s", S->step,
-                  S->man.shapes[it->shape].id, it->res, sdc_status_str(st));
-        return st;
+    size_t cells = 0, used = 1;
+    if (S->cfg.batch <= 1 && S->ranks <= 1) {
+        st = sdc__train_step(S, it, lr, &terms, &cells);
+        if (st) {
+            sdc__fail(diag, st, 0, -1, "step %lld (%s at %d^3): %s", S->step,
+                      S->man.shapes[it->shape].id, it->res, sdc_status_str(st));
+            return st;
+        }
+    } else {
+        int have = 0;
+        if ((st = batch_grad(S, &terms, &cells, &used, &have))) return st;
+        if (have && (st = sdc_nn_adam_step(&S->model, &S->adam, (float)lr))) return st;
     }
     S->step++;
-    S->pos++;
+    S->pos += used;
     S->steps_this_run++;
     double secs = S->seconds_before + (sdc__train_now() - S->t0);
     sdc__train_log_step(S, lr, &terms, cells, secs);
@@ -236,10 +318,11 @@ static sdc_status one_step(session *S, long long total)
     ev.seconds = secs;
     ev.steps_per_s = (double)S->steps_this_run / fmax(sdc__train_now() - S->t0, 1e-9);
     sdc__train_emit(S, &ev);
-    if ((cfg->checkpoint_steps && S->step % cfg->checkpoint_steps == 0) ||
-        (cfg->checkpoint_seconds > 0 &&
-         sdc__train_now() - S->t_ckpt >= cfg->checkpoint_seconds))
-        if ((st = sdc__train_checkpoint_write(S))) return st;
+    int due = (cfg->checkpoint_steps && S->step % cfg->checkpoint_steps == 0) ||
+              (cfg->checkpoint_seconds > 0 &&
+               sdc__train_now() - S->t_ckpt >= cfg->checkpoint_seconds);
+    if ((st = rank0_flag(S, &due))) return st;
+    if (due && (st = sdc__train_checkpoint_write(S))) return st;
     return SDC_OK;
 }
 
@@ -259,6 +342,13 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
     S->hooks = hooks;
     S->loss = hooks->loss ? hooks->loss : library_loss;
     S->loss_ctx = hooks->loss ? hooks->loss_ctx : NULL;
+    S->ranks = hooks->ranks > 1 ? hooks->ranks : 1;
+    S->rank = S->ranks > 1 ? hooks->rank : 0;
+    if (S->ranks > 1 && (!hooks->allreduce || hooks->rank < 0 || hooks->rank >= hooks->ranks)) {
+        free(S);
+        return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
+                         "ranks > 1 needs an allreduce and a rank in 0..ranks-1");
+    }
     S->diag = diag;
     S->t0 = sdc__train_now();
     S->t_ckpt = S->t0;
@@ -303,8 +393,20 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
     if ((st = sdc_write_atomic(S->path_cfg, emit_cfg, &ce, diag))) goto fail;
     if (!resume && (st = sdc__train_checkpoint_write(S))) goto fail;
     if (result) result->resumed = resume ? 1 : 0;
+    if (cfg->batch > 1 || S->ranks > 1) {
+        size_t P = S->model.nparams, B = (size_t)(cfg->batch > 1 ? cfg->batch : 1);
+        S->bbuf = malloc(B * (P + 4) * sizeof(float));
+        S->bacc = malloc(P * sizeof(double));
+        S->bdraws = malloc(B * sizeof *S->bdraws);
+        if (!S->bbuf || !S->bacc || !S->bdraws) {
+            st = sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory (a batch of %zu)", B);
+            goto fail;
+        }
+    }
 
-    long long total = (long long)cfg->epochs * (long long)S->ntrain;
+    long long per_epoch = cfg->batch > 1 ? ((long long)S->ntrain + cfg->batch - 1) / cfg->batch
+                                         : (long long)S->ntrain;
+    long long total = (long long)cfg->epochs * per_epoch;
     if (cfg->max_steps && cfg->max_steps < total) total = cfg->max_steps;
     sdc_train_event ev;
     memset(&ev, 0, sizeof ev);
@@ -327,6 +429,7 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
             continue;
         }
         int stop = hooks->stop ? hooks->stop(hooks->ctx, S->step) : SDC_TRAIN_CONTINUE;
+        if ((st = rank0_flag(S, &stop))) goto fail;
         if (stop == SDC_TRAIN_ABORT) goto aborted;
         if (stop == SDC_TRAIN_STOP) break;
         if ((st = one_step(S, total))) goto fail;

@@ -10,6 +10,9 @@
 #include <string.h>
 #include <sys/stat.h>
 #include "cli.h"
+#ifdef SDC_WITH_MPI
+#include <mpi.h>
+#endif
 #include "sdc/train.h"
 
 static void train_usage(FILE *f)
@@ -339,7 +342,109 @@ static int build_config(const train_args *A, sdc_train_config *cfg)
     return -1;
 }
 
+/* ---- across processes (sdc-mpi, built by `make mpi`; docs/training.md) ---------------------
+ * Under MPI every rank runs this same command; rank 0 owns --out, rank r > 0 works in
+ * OUT/.rank-r (on --resume it starts from copies of rank 0's checkpoint and logs, so any rank
+ * count can continue any run), prints nothing but errors, and an error on any rank aborts the
+ * job (the others would wait in the allreduce forever). */
+typedef struct ranks_ctx {
+    int rank, size;
+    char dir[4096];
+} ranks_ctx;
+
+#ifdef SDC_WITH_MPI
+static sdc_status mpi_allreduce(void *comm, float *data, size_t n)
+{
+    (void)comm;
+    while (n) {
+        int c = n > (size_t)1 << 28 ? 1 << 28 : (int)n;
+        if (MPI_Allreduce(MPI_IN_PLACE, data, c, MPI_FLOAT, MPI_SUM, MPI_COMM_WORLD) != MPI_SUCCESS)
+            return SDC_ERR_IO;
+        data += c;
+        n -= (size_t)c;
+    }
+    return SDC_OK;
+}
+
+/* copies OUT/name into the rank's folder (missing files are fine) */
+static int copy_file(const char *from_dir, const char *to_dir, const char *name)
+{
+    char a[4096], b[4096];
+    snprintf(a, sizeof a, "%s/%s", from_dir, name);
+    snprintf(b, sizeof b, "%s/%s", to_dir, name);
+    FILE *in = fopen(a, "rb");
+    if (!in) return 0;
+    FILE *out = fopen(b, "wb");
+    if (!out) {
+        fclose(in);
+        return -1;
+    }
+    char buf[65536];
+    size_t k;
+    int bad = 0;
+    while ((k = fread(buf, 1, sizeof buf, in)) > 0)
+        if (fwrite(buf, 1, k, out) != k) bad = 1;
+    fclose(in);
+    if (fclose(out) != 0) bad = 1;
+    return bad ? -1 : 0;
+}
+#endif
+
+/* The rank's run folder (rank 0: --out). 0, or the exit status (reported). */
+static int rank_folder(const train_args *A, ranks_ctx *R)
+{
+    snprintf(R->dir, sizeof R->dir, "%s", A->out);
+#ifdef SDC_WITH_MPI
+    if (R->rank > 0) {
+        snprintf(R->dir, sizeof R->dir, "%s/.rank-%d", A->out, R->rank);
+        if (mkdir(R->dir, 0777) != 0 && errno != EEXIST) {
+            cli_error("rank %d: cannot create %s: %s", R->rank, R->dir, strerror(errno));
+            return 1;
+        }
+        static const char *const files[] = { "checkpoint.sdct", "config.txt", "log.csv",
+                                             "val.csv", "gt_times.csv" };
+        for (size_t k = 0; A->resume && k < sizeof files / sizeof files[0]; k++)
+            if (copy_file(A->out, R->dir, files[k])) {
+                cli_error("rank %d: cannot copy %s/%s to %s", R->rank, A->out, files[k], R->dir);
+                return 1;
+            }
+    }
+#else
+    (void)A;
+#endif
+    return 0;
+}
+
+static int train_main(int argc, char **argv, ranks_ctx *R);
+
 int cmd_train(int argc, char **argv)
+{
+    ranks_ctx R;
+    memset(&R, 0, sizeof R);
+    R.size = 1;
+#ifdef SDC_WITH_MPI
+    int provided;
+    if (MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided) != MPI_SUCCESS) {
+        cli_error("train: MPI_Init failed");
+        return 1;
+    }
+    MPI_Comm_rank(MPI_COMM_WORLD, &R.rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &R.size);
+    int rc = train_main(argc, argv, &R);
+    if (R.size > 1) {
+        /* a rank that failed takes the others down with it */
+        int worst = rc, any = 0;
+        MPI_Allreduce(&worst, &any, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+        if (any && !rc) rc = any;
+    }
+    MPI_Finalize();
+    return rc;
+#else
+    return train_main(argc, argv, &R);
+#endif
+}
+
+static int train_main(int argc, char **argv, ranks_ctx *R)
 {
     train_args Av, *A = &Av;
     int rc = parse_train_args(argc, argv, A);
@@ -364,12 +469,16 @@ int cmd_train(int argc, char **argv)
         cli_error("cannot create %s: %s", A->out, strerror(errno));
         return 1;
     }
+    if ((rc = rank_folder(A, R))) {
+        sdc_nn_model_free(&init_model);
+        return rc;
+    }
     cli_ctx c;
     memset(&c, 0, sizeof c);
     c.t_start = cli_now();
     c.last_print = c.t_start;
     c.time_limit = A->time_limit;
-    c.quiet = A->quiet;
+    c.quiet = A->quiet || R->rank > 0;
     c.epochs = cfg.epochs;
     c.supervised = cfg.supervised;
     struct sigaction sa;
@@ -379,16 +488,30 @@ int cmd_train(int argc, char **argv)
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
     sdc_train_hooks hooks = { NULL, NULL, on_event, should_stop, &c,
-                              A->init ? &init_model : NULL };
+                              A->init ? &init_model : NULL, 0, 1, NULL, NULL };
+#ifdef SDC_WITH_MPI
+    hooks.rank = R->rank;
+    hooks.ranks = R->size;
+    hooks.allreduce = mpi_allreduce;
+#endif
     sdc_train_result res;
     memset(&d, 0, sizeof d);
     sdc_status st =
-        sdc_train_run(A->data, A->out, &cfg, A->resume, (int)A->threads, &hooks, &res, &d);
+        sdc_train_run(A->data, R->dir, &cfg, A->resume, (int)A->threads, &hooks, &res, &d);
     sdc_nn_model_free(&init_model);
     if (st) {
+        if (R->size > 1) {
+            char who[64];
+            snprintf(who, sizeof who, "train (rank %d of %d)", R->rank, R->size);
+            cli_error_status(who, st, &d);
+#ifdef SDC_WITH_MPI
+            MPI_Abort(MPI_COMM_WORLD, 1);
+#endif
+        }
         cli_error_status("train", st, &d);
         return 1;
     }
+    if (R->rank > 0) return 0;
     double el = cli_now() - c.t_start;
     if (c.gt_count && !A->quiet)
         fprintf(stderr, "train: ground truth computed %zu times, %.3f s per (shape, resolution) "
