@@ -17,6 +17,13 @@ fi
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_btl=self,vader
 export ASAN_OPTIONS="${ASAN_OPTIONS:-}:detect_leaks=0"
 MPIRUN="mpirun -np 2 --oversubscribe"
+# a machine where Open MPI itself cannot start two processes (no shared memory, a sandbox)
+# is not a failure of this code: say so and skip
+if ! $MPIRUN true >"$T/probe" 2>&1; then
+    echo "test_mpi: skipped (mpirun cannot start 2 processes here: $(head -c 300 "$T/probe" | tr '\n' ' '))"
+    echo "0 passed, 0 failed"
+    exit 0
+fi
 
 mkdir -p "$T/d/g"
 for s in sphere torus box csg; do "$SDC" gen $s --res 16 -o "$T/d/g/$s.npy" >/dev/null || bad "gen $s"; done
