@@ -87,5 +87,20 @@ expect 1 "$SDC" eval --manifest "$T/nope.tsv" $FAST
 printf '# nothing\n' >"$T/none.tsv"
 expect 1 "$SDC" eval --manifest "$T/none.tsv" $FAST; says "no pairs"
 
+# Shards: 3 parts of the manifest's 3 pairs, merged, give the whole batch's rows (the seconds
+# column aside); bad --shard, a merge of files with other columns, a missing part.
+expect 0 "$SDC" eval --manifest "$T/list.tsv" $FAST --csv "$T/whole.csv"
+for i in 0 1 2; do expect 0 "$SDC" eval --manifest "$T/list.tsv" $FAST --shard $i/3 --csv "$T/part$i.csv"; done
+expect 0 "$SDC" eval --merge "$T/part0.csv" "$T/part1.csv" "$T/part2.csv" --csv "$T/merged.csv"
+prints "3 rows from 3 parts (1 failed)"
+strip() { awk -F, -v OFS=, '{ $NF = ""; print }' "$1"; }
+if [ "$(strip "$T/whole.csv")" = "$(strip "$T/merged.csv")" ]; then ok; else bad "merged shards differ from the whole batch"; fi
+expect 2 "$SDC" eval --manifest "$T/list.tsv" $FAST --shard 3/3; says "0 <= I < N"
+expect 2 "$SDC" eval --manifest "$T/list.tsv" $FAST --shard x; says "I/N"
+expect 1 "$SDC" eval --merge "$T/part0.csv" "$T/voff.csv" --csv "$T/m2.csv"; says "columns differ"
+expect 1 "$SDC" eval --merge "$T/part0.csv" "$T/missing.csv" --csv "$T/m2.csv"; says "missing.csv"
+expect 2 "$SDC" eval --merge "$T/part0.csv"; says "--csv OUT"
+if [ ! -e "$T/m2.csv" ]; then ok; else bad "a failed merge wrote its output"; fi
+
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

@@ -15,7 +15,8 @@ static void eval_usage(FILE *f)
     fprintf(f,
             "usage: sdc eval PRED GT [--json] [--csv OUT] [options]\n"
             "       sdc eval --pred-dir D1 --gt-dir D2 [--csv OUT] [--json] [options]\n"
-            "       sdc eval --manifest FILE [--csv OUT] [--json] [options]\n"
+            "       sdc eval --manifest FILE [--csv OUT] [--json] [--shard I/N] [options]\n"
+            "       sdc eval --merge PART.csv... --csv OUT\n"
             "\n"
             "Compares a predicted mesh with a ground-truth mesh (definitions: docs/metrics.md).\n"
             "Printed in the paper's units: CD, ECD, LSD and point-to-surface distances x 1e3;\n"
@@ -53,6 +54,11 @@ static void eval_usage(FILE *f)
             "                     [default: 2]\n"
             "  --json             one JSON object (single pair), or the summary as JSON (batch)\n"
             "  --csv OUT          per-pair CSV (written atomically at the end)\n"
+            "  --shard I/N        batch mode: only the I-th of N equal consecutive parts of the\n"
+            "                     pairs (0 <= I < N), so N processes or cluster tasks share a\n"
+            "                     batch; '--merge' joins their CSVs into the one of the whole batch\n"
+            "  --merge            join the CSVs of the shards 0..N-1, given in that order: one\n"
+            "                     header (they must agree), the rows in order, into --csv OUT\n"
             "  --quiet            no progress line (shown only when stderr is a terminal)\n");
 }
 
@@ -737,6 +743,7 @@ static int run_batch(pair *v, size_t n, const eval_cfg *cfg, const char *csv, in
 typedef struct eval_args {
     const char *pos[2], *pred_dir, *gt_dir, *manifest, *csv;
     int npos, json, quiet;
+    long shard_i, shard_n;   /* --shard I/N (shard_n 0: none) */
     sdc_eval_options o;
     eval_cfg cfg;
     long threads;
@@ -795,6 +802,19 @@ static int parse_eval_args(int argc, char **argv, eval_args *A)
             if (curved) A->cfg.vo.curved_deg = dv;
             else if (strcmp(a, "--voff-cell") == 0) A->cfg.cell = dv;
             else A->cfg.vo.radius = dv;
+        } else if (strcmp(a, "--shard") == 0) {
+            NEED_ARG();
+            const char *slash = strchr(argv[i], '/');
+            char first[32];
+            if (!slash || (size_t)(slash - argv[i]) >= sizeof first) goto bad_shard;
+            memcpy(first, argv[i], (size_t)(slash - argv[i]));
+            first[slash - argv[i]] = 0;
+            if (cli_parse_long(first, 0, 1 << 20, &A->shard_i) ||
+                cli_parse_long(slash + 1, 1, 1 << 20, &A->shard_n) || A->shard_i >= A->shard_n) {
+            bad_shard:
+                cli_error("--shard needs I/N with 0 <= I < N (such as 0/4)");
+                return 2;
+            }
         } else if (strcmp(a, "--pred-dir") == 0) {
             NEED_ARG();
             A->pred_dir = argv[i];
@@ -912,7 +932,13 @@ static int eval_batch(eval_args *A)
         free(v);
         return 1;
     }
-    int rc = run_batch(v, (size_t)n, &A->cfg, A->csv, A->json, A->quiet);
+    /* --shard I/N: pairs [I n / N, (I + 1) n / N) (an empty part is fine: a header only) */
+    long lo = 0, hi = n;
+    if (A->shard_n > 0) {
+        lo = (long)((long long)A->shard_i * n / A->shard_n);
+        hi = (long)((long long)(A->shard_i + 1) * n / A->shard_n);
+    }
+    int rc = run_batch(v + lo, (size_t)(hi - lo), &A->cfg, A->csv, A->json, A->quiet);
     for (long i = 0; i < n; i++) {
         free(v[i].name);
         free(v[i].pred);
@@ -984,8 +1010,112 @@ static int eval_single(eval_args *A)
     return 0;
 }
 
+/* sdc eval --merge PART.csv... --csv OUT: the shards' CSVs joined in the order given. */
+static int eval_merge(int argc, char **argv)
+{
+    const char *out = NULL;
+    int nparts = 0;
+    for (int i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "--merge") == 0) continue;
+        if (strcmp(argv[i], "--csv") == 0) {
+            if (++i >= argc) {
+                cli_error("--csv needs a file name");
+                return 2;
+            }
+            out = argv[i];
+        } else if (argv[i][0] == '-' && argv[i][1]) {
+            cli_error("eval --merge: only PART.csv files and --csv OUT (not '%s')", argv[i]);
+            return 2;
+        } else {
+            nparts++;
+        }
+    }
+    if (!out || nparts == 0) {
+        cli_error("eval --merge: give the shards' CSV files and --csv OUT");
+        return 2;
+    }
+    sdc_membuf buf = { 0 };
+    sdc_sink s = sdc_membuf_sink(&buf);
+    char *header = NULL;
+    size_t rows = 0, failed = 0;
+    int rc = 1;
+    for (int i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "--merge") == 0) continue;
+        if (strcmp(argv[i], "--csv") == 0) {
+            i++;
+            continue;
+        }
+        unsigned char *data = NULL;
+        size_t size = 0;
+        sdc_diag d = { { 0 }, 0, -1 };
+        sdc_status st = sdc_read_file(argv[i], 1u << 30, &data, &size, &d);
+        if (st) {
+            cli_error_status(argv[i], st, &d);
+            goto done;
+        }
+        const char *t = (const char *)data, *end = t + size;
+        const char *nl = memchr(t, '\n', size);
+        if (!nl || size == 0 || memchr(t, 0, size)) {
+            cli_error("%s: not an 'sdc eval --csv' file (no header line)", argv[i]);
+            free(data);
+            goto done;
+        }
+        size_t hl = (size_t)(nl - t) + 1;
+        if (!header) {
+            header = malloc(hl + 1);
+            if (!header) {
+                free(data);
+                cli_error("out of memory");
+                goto done;
+            }
+            memcpy(header, t, hl);
+            header[hl] = 0;
+            if (strncmp(header, "name,pred,gt,status,", 20) != 0) {
+                cli_error("%s: not an 'sdc eval --csv' file (header '%.40s...')", argv[i], header);
+                free(data);
+                goto done;
+            }
+            csv_put(&s, header);
+        } else if (strlen(header) != hl || memcmp(header, t, hl) != 0) {
+            cli_error("%s: its columns differ from the first part's (another --vertex-offsets "
+                      "setting or sdc version?)", argv[i]);
+            free(data);
+            goto done;
+        }
+        /* the rows as they are; count them and the failed ones (the 4th field) */
+        for (const char *r = nl + 1; r < end;) {
+            const char *e = memchr(r, '\n', (size_t)(end - r));
+            size_t len = e ? (size_t)(e - r) + 1 : (size_t)(end - r);
+            if (len > 1 || *r != '\n') {
+                rows++;
+                if (strstr(r, ",failed,") && (size_t)(strstr(r, ",failed,") - r) < len) failed++;
+                s.write(s.ctx, r, len);
+                if (!e) s.write(s.ctx, "\n", 1);
+            }
+            r += len;
+        }
+        free(data);
+    }
+    {
+        sdc_diag d = { { 0 }, 0, -1 };
+        sdc_status st = sdc_write_atomic(out, emit_buf, &buf, &d);
+        if (st) {
+            cli_error_status(out, st, &d);
+            goto done;
+        }
+    }
+    printf("%s: %zu rows from %d parts (%zu failed)\n", out, rows, nparts, failed);
+    rc = 0;
+done:
+    free(header);
+    sdc_membuf_free(&buf);
+    return rc;
+}
+
 int cmd_eval(int argc, char **argv)
 {
+    for (int i = 1; i < argc; i++)
+        if (strcmp(argv[i], "--merge") == 0) return eval_merge(argc, argv);
     eval_args A;
     int rc = parse_eval_args(argc, argv, &A);
     if (rc >= 0) return rc;
