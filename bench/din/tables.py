@@ -69,9 +69,30 @@ def table(args):
             for key, _, _ in COLS: row.append('%.3f' % mean(v, ids, key) if key not in ('nc', 'iou') else '%.2f' % mean(v, ids, key))
             lines.append('| ' + ' | '.join(row) + ' |')
     fails = ', '.join('%s %d' % (LABEL.get(v, v), len(failed[v])) for v in variants)
+    # paired differences over the same shapes (bootstrap over shapes, seeded): is a gap more
+    # than the spread of 80 shapes?
+    import random
+    rng = random.Random(0)
+    pairs = [(a, b) for a, b in (('eikonal', 'csdf'), ('ndc', 'csdf'), ('sdc', 'csdf'),
+                                 ('sdc', 'ndc'), ('sdc', 'eikonal')) if a in variants and b in variants]
+    plines = ['| pair | ' + ' | '.join('%s: mean diff [95 %% CI], wins' % lab for _, lab, _ in COLS) + ' |',
+              '|---|' + '---|' * len(COLS)]
+    for a, b in pairs:
+        row = ['%s - %s' % (LABEL.get(a, a).replace('+ ', ''), LABEL.get(b, b).replace('+ ', ''))]
+        for key, _, _ in COLS:
+            better = 1 if key in ('nc', 'iou') else -1
+            df = [float(vals[a][x][key]) - float(vals[b][x][key]) for x in common]
+            m = sum(df) / len(df)
+            bs = sorted(sum(rng.choice(df) for _ in df) / len(df) for _ in range(2000))
+            wins = sum(1 for x in df if x * better > 0)
+            row.append('%+.3f [%+.3f, %+.3f], %d/%d' % (m, bs[50], bs[1949], wins, len(df)))
+        plines.append('| ' + ' | '.join(row) + ' |')
     text = ('Held-out shapes of each category (%d of %d in all: those every method reconstructed; '
             'shapes without a surface or evaluation per method: %s); CD and LSD-A x 1e-3, NC and '
             'IoU in %%.\n\n' % (len(common), len(cat), fails)) + '\n'.join(lines) + '\n'
+    text += ('\nPaired over the same %d shapes (first method minus second; a 95 %% interval from '
+             '2,000 bootstrap resamples of the shapes, seed 0; wins = shapes where the first is '
+             'better):\n\n' % len(common)) + '\n'.join(plines) + '\n'
     open(os.path.join(d, 'table.md'), 'w').write(text)
     print(text)
     if results:
