@@ -246,7 +246,8 @@ typedef struct sdc_train_hooks {
                                * must be the configuration's); ignored on resume */
     /* Data-parallel training (docs/training.md, "Across processes"): ranks > 1 processes run
      * the same call (configuration, manifest, resume state), each in its own run folder; every
-     * batch's items are dealt out by position (item b of a batch to rank b % ranks), each rank
+     * batch's items are dealt out by size (largest grid first to the least loaded rank, the
+     * same deal on every rank; at most 4096 ranks), each rank
      * computes its items' gradients into its slots of a zeroed buffer, and allreduce must sum
      * that buffer in place across the ranks (MPI_Allreduce, MPI_SUM on floats). Every slot has
      * one contributor, so the sum is exact in any reduction order; the batch's gradient is then

@@ -45,6 +45,10 @@ typedef struct step_draws {
     uint32_t crop_u[3];
 } step_draws;
 
+/* The largest batch (the config's range) and rank count of data-parallel training. */
+#define SDC__TRAIN_MAX_BATCH 4096
+#define SDC__TRAIN_MAX_RANKS 4096
+
 /* A plot series: x and three y columns. */
 typedef struct series {
     double *x, *y[3];

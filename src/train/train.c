@@ -216,8 +216,31 @@ static sdc_status batch_grad(session *S, sdc_loss_terms *terms, size_t *cells, s
     *nitems = B;
     memset(S->bbuf, 0, B * slot * sizeof(float));
     for (size_t b = 0; b < B; b++) sdc__train_step_draws(S, &S->bdraws[b]);
+    /* who computes which item: longest first to the least loaded rank (the cost of an item
+     * taken as res^2, its surface cells' order), ties to the lower item and rank: the same
+     * deal on every rank, and which rank computes an item does not change its gradient */
+    int owner[SDC__TRAIN_MAX_BATCH];
+    if (S->ranks > 1) {
+        double load[SDC__TRAIN_MAX_RANKS] = { 0 };
+        char done[SDC__TRAIN_MAX_BATCH] = { 0 };
+        for (size_t k = 0; k < B; k++) {
+            size_t pick = B;
+            double c = -1;
+            for (size_t b = 0; b < B; b++) {
+                double cb = (double)S->train[S->order[S->pos + b]].res;
+                cb *= cb;
+                if (!done[b] && cb > c) c = cb, pick = b;
+            }
+            int r = 0;
+            for (int q = 1; q < S->ranks && q < SDC__TRAIN_MAX_RANKS; q++)
+                if (load[q] < load[r]) r = q;
+            done[pick] = 1;
+            owner[pick] = r;
+            load[r] += c;
+        }
+    }
     for (size_t b = 0; b < B; b++) {
-        if ((int)(b % (size_t)S->ranks) != S->rank) continue;
+        if (S->ranks > 1 && owner[b] != S->rank) continue;
         item *it = &S->train[S->order[S->pos + b]];
         sdc_loss_terms t;
         size_t c = 0;
@@ -344,10 +367,12 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
     S->loss_ctx = hooks->loss ? hooks->loss_ctx : NULL;
     S->ranks = hooks->ranks > 1 ? hooks->ranks : 1;
     S->rank = S->ranks > 1 ? hooks->rank : 0;
-    if (S->ranks > 1 && (!hooks->allreduce || hooks->rank < 0 || hooks->rank >= hooks->ranks)) {
+    if (S->ranks > 1 && (!hooks->allreduce || hooks->rank < 0 || hooks->rank >= hooks->ranks ||
+                         hooks->ranks > SDC__TRAIN_MAX_RANKS)) {
         free(S);
         return sdc__fail(diag, SDC_ERR_INVALID, 0, -1,
-                         "ranks > 1 needs an allreduce and a rank in 0..ranks-1");
+                         "ranks > 1 needs an allreduce, a rank in 0..ranks-1 and at most %d ranks",
+                         SDC__TRAIN_MAX_RANKS);
     }
     S->diag = diag;
     S->t0 = sdc__train_now();
