@@ -7,8 +7,9 @@
       split, mesh (absolute path).
   tables.py table DIR SPLIT.tsv VARIANTS [--results FILE]
       reads DIR/eval/VARIANT.csv (sdc eval --manifest rows) and writes the table of CD, NC,
-      IoU, LSD-A per category and their mean to DIR/table.md; with --results, replaces the
-      block between <!-- din:table2:begin --> and <!-- din:table2:end --> of FILE (atomically).
+      IoU, LSD-A per category and their mean, and paired differences, to DIR/table.md; with
+      --results, replaces the block between <!-- din:KEY:begin --> and <!-- din:KEY:end --> of
+      FILE (atomically; KEY = table2 for csdf,eikonal,ndc,sdc, else the variants joined by -).
 """
 import csv, hashlib, os, sys, tempfile
 
@@ -32,7 +33,8 @@ def split(args):
     os.replace(out + '.tmp', out)
     for k in sorted(count): print('%s %s: %d' % (k[0], k[1], count[k]))
 
-LABEL = {'csdf': 'CSDF', 'eikonal': '+ Eikonal', 'ndc': '+ NDC', 'sdc': '+ SDC'}
+LABEL = {'csdf': 'CSDF', 'eikonal': '+ Eikonal', 'ndc': '+ NDC', 'sdc': '+ SDC',
+         'sdc-surface': '+ SDC, surface points', 'sdc-near': '+ SDC, near-surface points'}
 COLS = [('cd', 'CD', 1), ('nc', 'NC', 1), ('iou', 'IoU', 1), ('lsd_a', 'LSD-A', 1)]
 
 def table(args):
@@ -74,7 +76,8 @@ def table(args):
     import random
     rng = random.Random(0)
     pairs = [(a, b) for a, b in (('eikonal', 'csdf'), ('ndc', 'csdf'), ('sdc', 'csdf'),
-                                 ('sdc', 'ndc'), ('sdc', 'eikonal')) if a in variants and b in variants]
+                                 ('sdc', 'ndc'), ('sdc', 'eikonal'), ('sdc', 'sdc-surface'),
+                                 ('sdc', 'sdc-near')) if a in variants and b in variants]
     plines = ['| pair | ' + ' | '.join('%s: mean diff [95 %% CI], wins' % lab for _, lab, _ in COLS) + ' |',
               '|---|' + '---|' * len(COLS)]
     for a, b in pairs:
@@ -93,11 +96,13 @@ def table(args):
     text += ('\nPaired over the same %d shapes (first method minus second; a 95 %% interval from '
              '2,000 bootstrap resamples of the shapes, seed 0; wins = shapes where the first is '
              'better):\n\n' % len(common)) + '\n'.join(plines) + '\n'
-    open(os.path.join(d, 'table.md'), 'w').write(text)
+    open(os.path.join(d, 'table.md' if variants == ['csdf', 'eikonal', 'ndc', 'sdc']
+                      else 'table-%s.md' % '-'.join(variants)), 'w').write(text)
     print(text)
     if results:
         s = open(results).read()
-        b, e = '<!-- din:table2:begin -->', '<!-- din:table2:end -->'
+        key = 'table2' if variants == ['csdf', 'eikonal', 'ndc', 'sdc'] else '-'.join(variants)
+        b, e = '<!-- din:%s:begin -->' % key, '<!-- din:%s:end -->' % key
         if b in s and e in s:
             s = s[:s.index(b) + len(b)] + '\n' + text + s[s.index(e):]
         else:
