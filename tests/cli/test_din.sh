@@ -61,6 +61,9 @@ expect 2 "$SDC" din train "$T/a.sdcs" -o "$T/m.sdcdin" --reg sdc --reg-sampling 
 if [ "$(wc -l <"$T/r-sdc.csv")" -eq 7 ] && [ "$(sed -n 2p "$T/r-sdc.csv" | cut -d, -f5)" = 0 ] &&
    [ "$(sed -n 5p "$T/r-eikonal.csv" | cut -d, -f5)" != 0 ]; then ok; else bad "din train --log"; cat "$T/r-sdc.csv"; fi
 cmp -s "$T/r-sdc.sdcdin" "$T/r-ndc.sdcdin" && bad "SDC and NDC regularisers gave the same model" || ok
+# --plot: a PNG after every epoch, on a resumed run from the log's earlier rows too
+expect 0 "$SDC" din train "$T/a.sdcs" "$T/b.sdcs" -o "$T/p.sdcdin" $NET --epochs 6 --csdf --reg sdc --reg-from 3 --reg-res 12 --resume "$T/ck" --log "$T/r-sdc.csv" --plot "$T/loss.png" --threads 1 --quiet
+if [ "$(head -c 4 "$T/loss.png" | od -An -c | tr -d ' ')" = "211PNG" ]; then ok; else bad "din train --plot"; fi
 expect 0 "$SDC" din grid "$T/m.sdcdin" --shape 1 -o "$T/g1.npy" --res 12
 expect 2 "$SDC" din grid "$T/m.sdcdin" --shape 2 -o "$T/g2.npy" --res 12; says "2 shapes"
 expect 0 "$SDC" din infer "$T/m.sdcdin" "$T/b.sdcs" -o "$T/gi.npy" --res 12 --iters 20 --threads 1

@@ -2,12 +2,14 @@
  * line (docs/din.md): DeepSDF samples of a mesh, auto-decoder training over sample files with
  * checkpoints, code recovery for an unseen shape and the grid of f(z, .) for the meshers. */
 #include <stdio.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <errno.h>
 #include "cli.h"
 #include "sdc/din.h"
 #include "sdc/nn.h"
+#include "sdc/train.h"
 
 static void din_usage(FILE *f)
 {
@@ -20,7 +22,8 @@ static void din_usage(FILE *f)
             "                 [--resume CK] [--stop-at E] [--log LOG.csv] [--seed S] [--threads T]\n"
             "                 [--reg eikonal|sdc|ndc|MESHER.sdcnn] [--reg-weight A] [--reg-from E]\n"
             "                 [--reg-shapes k] [--reg-res R] [--reg-points n]\n"
-            "                 [--reg-sampling grid|surface|near] [--reg-sigma S] [--quiet]\n"
+            "                 [--reg-sampling grid|surface|near] [--reg-sigma S] [--plot PNG]\n"
+            "                 [--quiet]\n"
             "       sdc din infer MODEL SAMPLES -o OUT.npy --res N [--iters N] [--points K] [--seed S]\n"
             "                 [--threads T]\n"
             "       sdc din grid MODEL --shape J -o OUT.npy --res N [--threads T]\n"
@@ -35,7 +38,8 @@ static void din_usage(FILE *f)
             "  after every epoch (atomically), --resume CK continues it (same options and files);\n"
             "  --stop-at E ends the run after epoch E (the schedule is still that of --epochs);\n"
             "  --log appends one CSV row per epoch (a fresh run starts the file, a resumed one\n"
-            "  appends; a new file gets the header).\n"
+            "  appends; a new file gets the header); --plot draws L_SDF and the regulariser's\n"
+            "  term per epoch into a PNG after every epoch (with --log, from its earlier rows too).\n"
             "  --reg adds a regulariser from epoch --reg-from (0-based) on, weight --reg-weight\n"
             "  [1], to the first --reg-shapes shapes [1] of every step: eikonal = mean\n"
             "  (|grad f| - 1)^2 at --reg-points [512] of their points (central differences);\n"
@@ -122,9 +126,77 @@ done:
     return rc;
 }
 
+/* The loss curve of --plot: L_SDF and the regulariser's term per epoch. */
+typedef struct loss_curve {
+    double *x, *sdf, *reg;
+    size_t n, cap;
+} loss_curve;
+
+static int curve_push(loss_curve *c, double epoch, double sdf, double reg)
+{
+    if (c->n == c->cap) {
+        size_t cap = c->cap ? 2 * c->cap : 256;
+        double *x = realloc(c->x, cap * sizeof *x);
+        if (x) c->x = x;
+        double *a = realloc(c->sdf, cap * sizeof *a);
+        if (a) c->sdf = a;
+        double *b = realloc(c->reg, cap * sizeof *b);
+        if (b) c->reg = b;
+        if (!x || !a || !b) return -1;
+        c->cap = cap;
+    }
+    c->x[c->n] = epoch;
+    c->sdf[c->n] = sdf;
+    c->reg[c->n] = reg;
+    c->n++;
+    return 0;
+}
+
+static void curve_free(loss_curve *c)
+{
+    free(c->x);
+    free(c->sdf);
+    free(c->reg);
+}
+
+/* the rows of an existing --log (epoch, ..., sdf_loss, reg_loss, ...); bad rows are skipped */
+static void curve_load(loss_curve *c, const char *path)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) return;
+    char line[512];
+    while (fgets(line, sizeof line, f)) {
+        double e, sdf, reg, loss;
+        long long step;
+        if (sscanf(line, "%lf,%lld,%lf,%lf,%lf", &e, &step, &loss, &sdf, &reg) == 5 &&
+            isfinite(sdf) && isfinite(reg))
+            if (curve_push(c, e, sdf, reg)) break;
+    }
+    fclose(f);
+}
+
+/* L_SDF (and the regulariser's term where it acted) against the epoch, log scale */
+static int curve_plot(const loss_curve *c, const char *path)
+{
+    size_t first = c->n;
+    for (size_t i = 0; i < c->n; i++)
+        if (c->reg[i] > 0) {
+            first = i;
+            break;
+        }
+    sdc_train_plot_series s[2] = {
+        { c->x, c->sdf, c->n, { 30, 90, 200 }, "sdf loss", 0 },
+        { c->x + first, c->reg + first, c->n - first, { 200, 60, 40 }, "reg", 0 },
+    };
+    sdc_diag d = { { 0 }, 0, -1 };
+    return sdc_train_plot_png(path, s, first < c->n ? 2 : 1, 800, 400, &d) != SDC_OK;
+}
+
 static int din_train(int argc, char **argv)
 {
     const char *out = NULL, *ck = NULL, *resume = NULL, *reg = NULL, *log_path = NULL;
+    const char *plot_path = NULL;
+    loss_curve curve = { NULL, NULL, NULL, 0, 0 };
     const char **files = calloc((size_t)argc, sizeof *files);
     sdc_nn_model mesher;
     memset(&mesher, 0, sizeof mesher);
@@ -230,6 +302,9 @@ static int din_train(int argc, char **argv)
         } else if (strcmp(a, "--log") == 0) {
             if (++i >= argc) goto usage;
             log_path = argv[i];
+        } else if (strcmp(a, "--plot") == 0) {
+            if (++i >= argc) goto usage;
+            plot_path = argv[i];
         } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
             quiet = 1;
         } else if (a[0] == '-' && a[1]) {
@@ -314,6 +389,8 @@ static int din_train(int argc, char **argv)
         }
         if (fseek(logf, 0, SEEK_END) == 0 && ftell(logf) == 0)
             fprintf(logf, "epoch,step,loss,sdf_loss,reg_loss,lr_net,lr_code,delta,eps,seconds\n");
+        else if (plot_path)
+            curve_load(&curve, log_path); /* the epochs before this run, for the plot */
     }
     if (!quiet)
         printf("din: %zu shapes, %zu parameters, epochs %d..%d\n", nf,
@@ -331,6 +408,13 @@ static int din_train(int argc, char **argv)
             printf("  epoch %5d  loss %.6f  sdf %.6f  reg %.6f  lr %.2e/%.2e  delta %.4f eps %.2f  %.1f s\n",
                    es.epoch + 1, es.loss, es.sdf_loss, es.reg_loss, es.lr_net, es.lr_code,
                    es.delta, es.eps, cli_now() - t0);
+        if (plot_path) {
+            if (curve_push(&curve, es.epoch + 1, es.sdf_loss, es.reg_loss) ||
+                curve_plot(&curve, plot_path)) {
+                cli_error("%s: cannot write the loss plot", plot_path);
+                goto done;
+            }
+        }
         if (logf) {
             fprintf(logf, "%d,%lld,%.9g,%.9g,%.9g,%.6g,%.6g,%.6g,%.3g,%.3f\n", es.epoch + 1,
                     es.step, es.loss, es.sdf_loss, es.reg_loss, es.lr_net, es.lr_code,
@@ -359,6 +443,7 @@ done:
     }
     sdc_din_trainer_free(t);
     sdc_nn_model_free(&mesher);
+    curve_free(&curve);
     if (sh)
         for (size_t k = 0; k < nf; k++) sdc_din_samples_free(&sh[k]);
     free(sh);
