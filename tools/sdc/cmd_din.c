@@ -38,8 +38,8 @@ static void din_usage(FILE *f)
             "  after every epoch (atomically), --resume CK continues it (same options and files);\n"
             "  --stop-at E ends the run after epoch E (the schedule is still that of --epochs);\n"
             "  --log appends one CSV row per epoch (a fresh run starts the file, a resumed one\n"
-            "  appends; a new file gets the header); --plot draws L_SDF and the regulariser's\n"
-            "  term per epoch into a PNG after every epoch (with --log, from its earlier rows too).\n"
+            "  appends; a new file gets the header); --plot draws each epoch's L_SDF and\n"
+            "  regulariser term against the step into a PNG (with --log, its earlier rows too).\n"
             "  --reg adds a regulariser from epoch --reg-from (0-based) on, weight --reg-weight\n"
             "  [1], to the first --reg-shapes shapes [1] of every step: eikonal = mean\n"
             "  (|grad f| - 1)^2 at --reg-points [512] of their points (central differences);\n"
@@ -126,7 +126,8 @@ done:
     return rc;
 }
 
-/* The loss curve of --plot: L_SDF and the regulariser's term per epoch. */
+/* The loss curve of --plot: L_SDF ("train loss": the plot's font has no f) and the
+ * regulariser's term at the end of each epoch, against the Adam step. */
 typedef struct loss_curve {
     double *x, *sdf, *reg;
     size_t n, cap;
@@ -170,12 +171,12 @@ static void curve_load(loss_curve *c, const char *path)
         long long step;
         if (sscanf(line, "%lf,%lld,%lf,%lf,%lf", &e, &step, &loss, &sdf, &reg) == 5 &&
             isfinite(sdf) && isfinite(reg))
-            if (curve_push(c, e, sdf, reg)) break;
+            if (curve_push(c, (double)step, sdf, reg)) break;
     }
     fclose(f);
 }
 
-/* L_SDF (and the regulariser's term where it acted) against the epoch, log scale */
+/* L_SDF (and the regulariser's term where it acted) against the step, log scale */
 static int curve_plot(const loss_curve *c, const char *path)
 {
     size_t first = c->n;
@@ -185,7 +186,7 @@ static int curve_plot(const loss_curve *c, const char *path)
             break;
         }
     sdc_train_plot_series s[2] = {
-        { c->x, c->sdf, c->n, { 30, 90, 200 }, "sdf loss", 0 },
+        { c->x, c->sdf, c->n, { 30, 90, 200 }, "train loss", 0 },
         { c->x + first, c->reg + first, c->n - first, { 200, 60, 40 }, "reg", 0 },
     };
     sdc_diag d = { { 0 }, 0, -1 };
@@ -409,7 +410,7 @@ static int din_train(int argc, char **argv)
                    es.epoch + 1, es.loss, es.sdf_loss, es.reg_loss, es.lr_net, es.lr_code,
                    es.delta, es.eps, cli_now() - t0);
         if (plot_path) {
-            if (curve_push(&curve, es.epoch + 1, es.sdf_loss, es.reg_loss) ||
+            if (curve_push(&curve, (double)es.step, es.sdf_loss, es.reg_loss) ||
                 curve_plot(&curve, plot_path)) {
                 cli_error("%s: cannot write the loss plot", plot_path);
                 goto done;
