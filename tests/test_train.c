@@ -1062,7 +1062,10 @@ static void test_train_batch_ranks(void)
     sdc_membuf mb = { 0 };
     sdc_sink s = sdc_membuf_sink(&mb);
     CHECK(sdc_train_config_write_sink(&cfg, &s) == SDC_OK);
-    CHECK(mb.data && !strstr((const char *)mb.data, "batch"));
+    char *txt = mb.data ? calloc(mb.size + 1, 1) : NULL; /* the sink's bytes are not a string */
+    if (txt) memcpy(txt, mb.data, mb.size);
+    CHECK(txt && !strstr(txt, "batch"));
+    free(txt);
     sdc_membuf_free(&mb);
     cfg.batch = 3;
     s = sdc_membuf_sink(&mb);
