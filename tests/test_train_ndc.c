@@ -133,7 +133,7 @@ static sdc_status run(const char *name, const sdc_train_config *cfg, int resume,
     mkdir(dir, 0777);
     run_ctx local = { -1, -1, 0, 0, -1, 0 };
     if (!rc) rc = &local;
-    sdc_train_hooks h = { real_loss, NULL, on_event, on_stop, rc, NULL };
+    sdc_train_hooks h = { real_loss, NULL, on_event, on_stop, rc, NULL, 0, 0, NULL, NULL };
     sdc_diag d;
     memset(&d, 0, sizeof d);
     sdc_status st = sdc_train_run(man, dir, cfg, resume, threads, &h, res, &d);
