@@ -12,6 +12,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include "sdc/grid.h"
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include "core/diag.h"
 
 /* The float level equivalent to a double one: for every float x, x < level == x < lf (the
@@ -39,6 +42,38 @@ typedef struct row_acc {
     size_t inside, nonfinite;
 } row_acc;
 
+#if defined(__SSE2__)
+/* 64 values with SSE2 (baseline x86-64): bits of v < lf and of the finite values, four lanes
+ * at a time through movemask; the finite values' min / max in *mn / *mx. The same bits and
+ * counts as the scalar loop below; min / max the same values (of a +0 / -0 tie either zero). */
+static void word_sse2(const float *v, float lf, uint64_t *b_out, uint64_t *fin_out, float *mn,
+                      float *mx)
+{
+    const __m128i expm = _mm_set1_epi32(0x7f800000);
+    const __m128 vlf = _mm_set1_ps(lf);
+    __m128 vmn = _mm_set1_ps(*mn), vmx = _mm_set1_ps(*mx);
+    uint64_t b = 0, fin = 0;
+    for (int t = 0; t < 64; t += 4) {
+        __m128 x = _mm_loadu_ps(v + t);
+        __m128 nf = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(_mm_castps_si128(x), expm), expm));
+        /* non-finite lanes compare against the running min / max themselves */
+        vmn = _mm_min_ps(vmn, _mm_or_ps(_mm_and_ps(nf, vmn), _mm_andnot_ps(nf, x)));
+        vmx = _mm_max_ps(vmx, _mm_or_ps(_mm_and_ps(nf, vmx), _mm_andnot_ps(nf, x)));
+        b |= (uint64_t)_mm_movemask_ps(_mm_cmplt_ps(x, vlf)) << t;
+        fin |= (uint64_t)(~_mm_movemask_ps(nf) & 0xf) << t;
+    }
+    float lo[4], hi[4];
+    _mm_storeu_ps(lo, vmn);
+    _mm_storeu_ps(hi, vmx);
+    for (int k = 0; k < 4; k++) {
+        *mn = lo[k] < *mn ? lo[k] : *mn;
+        *mx = hi[k] > *mx ? hi[k] : *mx;
+    }
+    *b_out = b;
+    *fin_out = fin;
+}
+#endif
+
 static void row_scan(const float *v, size_t n, float lf, uint64_t *bits, row_acc *acc)
 {
     float mn = acc->mn, mx = acc->mx;
@@ -46,6 +81,15 @@ static void row_scan(const float *v, size_t n, float lf, uint64_t *bits, row_acc
     for (size_t w = 0, base = 0; base < n; w++, base += 64) {
         size_t m = n - base < 64 ? n - base : 64;
         uint64_t b = 0, fin = 0;
+#if defined(__SSE2__)
+        if (m == 64) {
+            word_sse2(v + base, lf, &b, &fin, &mn, &mx);
+            bits[w] = b;
+            inside += popc(b & fin);
+            nonfinite += m - popc(fin);
+            continue;
+        }
+#endif
         for (size_t t = 0; t < m; t++) {
             float x = v[base + t];
             uint32_t u;

@@ -23,6 +23,9 @@
 #include <sys/stat.h>
 #define NPY_HAVE_MMAP 1
 #endif
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include "sdc/grid.h"
 #include "core/diag.h"
 #include "core/file.h"
@@ -403,11 +406,22 @@ static size_t npy_first_nonfinite(const float *v, size_t n)
     size_t base = 0;
     for (; n - base >= BLOCK; base += BLOCK) {
         uint32_t bad = 0;
+#if defined(__SSE2__)
+        /* four lanes at a time: all-ones where the exponent is all ones (Inf, NaN) */
+        const __m128i expm = _mm_set1_epi32(0x7f800000);
+        __m128i acc = _mm_setzero_si128();
+        for (int t = 0; t < BLOCK; t += 4) {
+            __m128i u = _mm_castps_si128(_mm_loadu_ps(v + base + t));
+            acc = _mm_or_si128(acc, _mm_cmpeq_epi32(_mm_and_si128(u, expm), expm));
+        }
+        bad = (uint32_t)_mm_movemask_epi8(acc);
+#else
         for (int t = 0; t < BLOCK; t++) {
             uint32_t u;
             memcpy(&u, &v[base + t], sizeof u);
             bad |= (u & 0x7f800000u) == 0x7f800000u;
         }
+#endif
         if (bad) break;
     }
     for (; base < n; base++)
