@@ -71,6 +71,13 @@ expect 0 "$SDC" din infer "$T/m.sdcdin" "$T/b.sdcs" -o "$T/gi2.npy" --res 12 --i
 expect 2 "$SDC" din infer "$T/m.sdcdin" "$T/b.sdcs" -o "$T/gi3.npy" --res 12 --points 0; says "--points"
 same "$T/gi.npy" "$T/gi2.npy"
 expect 0 "$SDC" info "$T/gi.npy"; prints "13"
+# reconstruct: the same code and grid, meshed as sdc mesh does (same bytes on 1 and 2 threads)
+expect 0 "$SDC" din reconstruct "$T/m.sdcdin" "$T/b.sdcs" -o "$T/rec1.ply" --res 12 --iters 20 --threads 1; prints "triangles"
+expect 0 "$SDC" din reconstruct "$T/m.sdcdin" "$T/b.sdcs" -o "$T/rec2.ply" --res 12 --iters 20 --threads 2
+same "$T/rec1.ply" "$T/rec2.ply"
+"$SDC" mesh "$T/gi.npy" -o "$T/rec3.ply" --threads 1 -q
+same "$T/rec1.ply" "$T/rec3.ply"
+expect 2 "$SDC" din reconstruct "$T/m.sdcdin" "$T/b.sdcs" -o "$T/rec.npy" --res 12; says "mesh file"
 expect 1 "$SDC" din grid "$T/bad.sdcs" --shape 0 -o "$T/g3.npy" --res 12; says "bad.sdcs"
 
 echo "$pass passed, $fail failed"

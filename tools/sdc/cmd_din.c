@@ -9,6 +9,8 @@
 #include "cli.h"
 #include "sdc/din.h"
 #include "sdc/nn.h"
+#include "sdc/untangle.h"
+#include "sdc/sdcmesh.h"
 #include "sdc/train.h"
 
 static void din_usage(FILE *f)
@@ -27,6 +29,8 @@ static void din_usage(FILE *f)
             "       sdc din infer MODEL SAMPLES -o OUT.npy --res N [--iters N] [--points K] [--seed S]\n"
             "                 [--threads T]\n"
             "       sdc din grid MODEL --shape J -o OUT.npy --res N [--threads T]\n"
+            "       sdc din reconstruct MODEL SAMPLES -o MESH.obj --res N [--iters N] [--points K]\n"
+            "                 [--seed S] [--threads T]\n"
             "\n"
             "sample: DeepSDF's training points of MESH in the frame of 'sdc sdf' (normalised,\n"
             "  margin 1/32): surface points with Gaussian offsets (std 0.025 and 0.0079) and 6%%\n"
@@ -51,7 +55,9 @@ static void din_usage(FILE *f)
             "infer: recovers the code of SAMPLES with the decoder frozen (800 Adam steps of 4096\n"
             "  points by default), then\n"
             "  writes f(z, .) on the (N+1)^3 nodes of [-0.5, 0.5]^3, ready for 'sdc mesh'.\n"
-            "grid: the same for training shape J's learnt code.\n");
+            "grid: the same for training shape J's learnt code.\n"
+            "reconstruct: infer's code and grid, meshed as 'sdc mesh' does by default (SDC with\n"
+            "  the built-in model, the smooth-region gate, no self-intersections).\n");
 }
 
 static int opt_long(const char *cmd, char **argv, int argc, int *i, long lo, long hi, long *out)
@@ -457,9 +463,11 @@ usage:
 }
 
 /* infer (samples given) or grid (--shape J): the code, then the grid */
-static int din_grid(int argc, char **argv, int infer)
+/* mode: 0 grid (--shape J), 1 infer (a grid from SAMPLES), 2 reconstruct (a mesh from SAMPLES) */
+static int din_grid(int argc, char **argv, int mode)
 {
-    const char *cmd = infer ? "infer" : "grid";
+    const int infer = mode != 0, mesh_out = mode == 2;
+    const char *cmd = mesh_out ? "reconstruct" : infer ? "infer" : "grid";
     const char *model = NULL, *samples = NULL, *out = NULL;
     long v, res = -1, shape = -1, threads = cli_default_threads();
     sdc_din_infer_options io;
@@ -467,7 +475,9 @@ static int din_grid(int argc, char **argv, int infer)
     for (int i = 2; i < argc; i++) {
         const char *a = argv[i];
         if (strcmp(a, "-o") == 0) {
-            if (cli_output(infer ? "din infer" : "din grid", argc, argv, &i, &out)) return 2;
+            if (cli_output(mesh_out ? "din reconstruct" : infer ? "din infer" : "din grid", argc,
+                           argv, &i, &out))
+                return 2;
         } else if (strcmp(a, "--res") == 0) {
             if (opt_long(cmd, argv, argc, &i, 1, 1289, &res)) return 2;
         } else if (!infer && strcmp(a, "--shape") == 0) {
@@ -500,8 +510,18 @@ static int din_grid(int argc, char **argv, int infer)
                   infer ? ", SAMPLES" : ", --shape J");
         return 2;
     }
-    int as_sdf;
-    if (cli_grid_output(infer ? "din infer" : "din grid", out, &as_sdf)) return 2;
+    int as_sdf = 0;
+    if (mesh_out) {
+        const char *dot = strrchr(out, '.');
+        if (!dot || (strcmp(dot, ".obj") && strcmp(dot, ".ply") && strcmp(dot, ".stl") &&
+                     strcmp(dot, ".off"))) {
+            cli_error("din reconstruct: -o needs a mesh file (.obj, .ply, .stl or .off), not '%s'",
+                      out);
+            return 2;
+        }
+    } else if (cli_grid_output(infer ? "din infer" : "din grid", out, &as_sdf)) {
+        return 2;
+    }
     io.threads = (int)threads;
     sdc_din_model m = { 0 };
     sdc_din_samples s = { 0 };
@@ -549,6 +569,39 @@ static int din_grid(int argc, char **argv, int infer)
         cli_error("din %s: predicting the grid: %s", cmd, sdc_status_str(st));
         goto done;
     }
+    if (mesh_out) {
+        /* as `sdc mesh` meshes it by default: SDC with the built-in model, the gate, untangled */
+        sdc_nn_model nm = { 0 };
+        sdc_mesh mesh = { 0 };
+        sdc_sdc_options so;
+        sdc_sdc_options_default(&so);
+        so.threads = (int)threads;
+        sdc_sdc_stats ss;
+        st = sdc_nn_model_builtin(&nm, "sdc-default", &d);
+        if (!st) st = sdc_sdc_extract(&g, &nm, &so, &mesh, &ss);
+        sdc_untangle_stats us;
+        if (!st && mesh.nt) st = sdc_dual_untangle_mesh(&g, 0.0f, 0, (int)threads, &mesh, &us);
+        sdc_nn_model_free(&nm);
+        if (st) {
+            cli_error("din reconstruct: meshing the predicted grid: %s", sdc_status_str(st));
+            sdc_mesh_free(&mesh);
+            goto done;
+        }
+        if (mesh.nt == 0)
+            fprintf(stderr, "sdc: warning: %s: the predicted SDF has no sign change at %ld^3; "
+                            "writing an empty mesh\n", samples, res);
+        st = sdc_mesh_write(&mesh, out, &d);
+        size_t nv = mesh.nv, nt = mesh.nt;
+        sdc_mesh_free(&mesh);
+        if (st) {
+            cli_error_status(out, st, &d);
+            goto done;
+        }
+        printf("%s: %zu vertices, %zu triangles (SDC of the %ld^3 predicted grid)\n", out, nv,
+               nt, res);
+        rc = 0;
+        goto done;
+    }
     st = cli_write_grid(&g, out, as_sdf, &d);
     if (st) {
         cli_error_status(out, st, &d);
@@ -578,6 +631,7 @@ int cmd_din(int argc, char **argv)
     if (strcmp(argv[1], "sample") == 0) return din_sample(argc, argv);
     if (strcmp(argv[1], "train") == 0) return din_train(argc, argv);
     if (strcmp(argv[1], "infer") == 0) return din_grid(argc, argv, 1);
+    if (strcmp(argv[1], "reconstruct") == 0) return din_grid(argc, argv, 2);
     if (strcmp(argv[1], "grid") == 0) return din_grid(argc, argv, 0);
     cli_error("din: unknown step '%s' (sample, train, infer or grid)", argv[1]);
     return 2;
