@@ -199,166 +199,206 @@ static int curve_plot(const loss_curve *c, const char *path)
     return sdc_train_plot_png(path, s, first < c->n ? 2 : 1, 800, 400, &d) != SDC_OK;
 }
 
-static int din_train(int argc, char **argv)
+/* The command line of `sdc din train`. */
+typedef struct din_train_args {
+    const char *out, *ck, *resume, *reg, *log_path, *plot_path;
+    const char **files;   /* the sample files, nf of them (argv's strings) */
+    size_t nf;
+    long threads;
+    int quiet, csdf, stop_at, skip_given;
+    double clamp;
+} din_train_args;
+
+/* Parses argv into *A and *o (files: argc slots, the caller frees). -1 to go on, else the exit
+ * status (reported). */
+static int parse_din_train(int argc, char **argv, din_train_args *A, sdc_din_train_options *o)
 {
-    const char *out = NULL, *ck = NULL, *resume = NULL, *reg = NULL, *log_path = NULL;
-    const char *plot_path = NULL;
-    loss_curve curve = { NULL, NULL, NULL, 0, 0 };
-    const char **files = calloc((size_t)argc, sizeof *files);
-    sdc_nn_model mesher;
-    memset(&mesher, 0, sizeof mesher);
-    FILE *logf = NULL;
-    size_t nf = 0;
-    long v, threads = cli_default_threads();
-    int quiet = 0, csdf = 0, stop_at = 0, skip_given = 0;
-    double dv, clamp = -1;
-    sdc_din_train_options o;
-    sdc_din_train_options_default(&o);
-    if (!files) {
-        cli_error("din train: out of memory");
-        return 1;
-    }
-    int rc = 2;
+    long v;
+    double dv;
     for (int i = 2; i < argc; i++) {
         const char *a = argv[i];
         if (strcmp(a, "-o") == 0) {
-            if (cli_output("din train", argc, argv, &i, &out)) goto usage;
+            if (cli_output("din train", argc, argv, &i, &A->out)) return 2;
         } else if (strcmp(a, "--epochs") == 0) {
-            if (opt_long("train", argv, argc, &i, 1, 1000000, &v)) goto usage;
-            o.epochs = (int)v;
+            if (opt_long("train", argv, argc, &i, 1, 1000000, &v)) return 2;
+            o->epochs = (int)v;
         } else if (strcmp(a, "--latent") == 0) {
-            if (opt_long("train", argv, argc, &i, 1, SDC_DIN_MAX_LATENT, &v)) goto usage;
-            o.cfg.latent = (int)v;
+            if (opt_long("train", argv, argc, &i, 1, SDC_DIN_MAX_LATENT, &v)) return 2;
+            o->cfg.latent = (int)v;
         } else if (strcmp(a, "--width") == 0) {
-            if (opt_long("train", argv, argc, &i, 1, SDC_DIN_MAX_WIDTH, &v)) goto usage;
-            o.cfg.width = (int)v;
+            if (opt_long("train", argv, argc, &i, 1, SDC_DIN_MAX_WIDTH, &v)) return 2;
+            o->cfg.width = (int)v;
         } else if (strcmp(a, "--depth") == 0) {
-            if (opt_long("train", argv, argc, &i, 2, SDC_DIN_MAX_DEPTH, &v)) goto usage;
-            o.cfg.depth = (int)v;
+            if (opt_long("train", argv, argc, &i, 2, SDC_DIN_MAX_DEPTH, &v)) return 2;
+            o->cfg.depth = (int)v;
         } else if (strcmp(a, "--skip") == 0) {
-            if (opt_long("train", argv, argc, &i, 0, SDC_DIN_MAX_DEPTH, &v)) goto usage;
-            o.cfg.skip = (int)v;
-            skip_given = 1;
+            if (opt_long("train", argv, argc, &i, 0, SDC_DIN_MAX_DEPTH, &v)) return 2;
+            o->cfg.skip = (int)v;
+            A->skip_given = 1;
         } else if (strcmp(a, "--no-weight-norm") == 0) {
-            o.cfg.weight_norm = 0;
+            o->cfg.weight_norm = 0;
         } else if (strcmp(a, "--shapes-per-batch") == 0) {
-            if (opt_long("train", argv, argc, &i, 1, 1 << 16, &v)) goto usage;
-            o.shapes_per_batch = (int)v;
+            if (opt_long("train", argv, argc, &i, 1, 1 << 16, &v)) return 2;
+            o->shapes_per_batch = (int)v;
         } else if (strcmp(a, "--points") == 0) {
-            if (opt_long("train", argv, argc, &i, 1, 1 << 20, &v)) goto usage;
-            o.points_per_shape = (int)v;
+            if (opt_long("train", argv, argc, &i, 1, 1 << 20, &v)) return 2;
+            o->points_per_shape = (int)v;
         } else if (strcmp(a, "--halve-every") == 0) {
-            if (opt_long("train", argv, argc, &i, 0, 1000000, &v)) goto usage;
-            o.lr_halve_every = (int)v;
+            if (opt_long("train", argv, argc, &i, 0, 1000000, &v)) return 2;
+            o->lr_halve_every = (int)v;
         } else if (strcmp(a, "--lr-net") == 0) {
-            if (opt_double("train", argv, argc, &i, 1e-9, 1, &dv)) goto usage;
-            o.lr_net = (float)dv;
+            if (opt_double("train", argv, argc, &i, 1e-9, 1, &dv)) return 2;
+            o->lr_net = (float)dv;
         } else if (strcmp(a, "--lr-code") == 0) {
-            if (opt_double("train", argv, argc, &i, 0, 1, &dv)) goto usage;
-            o.lr_code = (float)dv;
+            if (opt_double("train", argv, argc, &i, 0, 1, &dv)) return 2;
+            o->lr_code = (float)dv;
         } else if (strcmp(a, "--clamp") == 0) {
-            if (opt_double("train", argv, argc, &i, 0, 10, &clamp)) goto usage;
+            if (opt_double("train", argv, argc, &i, 0, 10, &A->clamp)) return 2;
         } else if (strcmp(a, "--code-reg") == 0) {
-            if (opt_double("train", argv, argc, &i, 0, 1e6, &dv)) goto usage;
-            o.code_reg = (float)dv;
+            if (opt_double("train", argv, argc, &i, 0, 1e6, &dv)) return 2;
+            o->code_reg = (float)dv;
         } else if (strcmp(a, "--stop-at") == 0) {
-            if (opt_long("train", argv, argc, &i, 1, 1000000, &v)) goto usage;
-            stop_at = (int)v;
+            if (opt_long("train", argv, argc, &i, 1, 1000000, &v)) return 2;
+            A->stop_at = (int)v;
         } else if (strcmp(a, "--csdf") == 0) {
-            csdf = 1;
+            A->csdf = 1;
         } else if (strcmp(a, "--checkpoint") == 0) {
-            if (++i >= argc) goto usage;
-            ck = argv[i];
+            if (++i >= argc) return 2;
+            A->ck = argv[i];
         } else if (strcmp(a, "--resume") == 0) {
-            if (++i >= argc) goto usage;
-            resume = argv[i];
+            if (++i >= argc) return 2;
+            A->resume = argv[i];
         } else if (strcmp(a, "--seed") == 0) {
-            if (opt_long("train", argv, argc, &i, 0, 0x7fffffffL, &v)) goto usage;
-            o.seed = (uint64_t)v;
+            if (opt_long("train", argv, argc, &i, 0, 0x7fffffffL, &v)) return 2;
+            o->seed = (uint64_t)v;
         } else if (strcmp(a, "--threads") == 0) {
-            if (opt_long("train", argv, argc, &i, 1, 1024, &threads)) goto usage;
+            if (opt_long("train", argv, argc, &i, 1, 1024, &A->threads)) return 2;
         } else if (strcmp(a, "--reg") == 0) {
-            if (++i >= argc) goto usage;
-            reg = argv[i];
+            if (++i >= argc) return 2;
+            A->reg = argv[i];
         } else if (strcmp(a, "--reg-weight") == 0) {
-            if (opt_double("train", argv, argc, &i, 1e-12, 1e12, &dv)) goto usage;
-            o.reg_weight = (float)dv;
+            if (opt_double("train", argv, argc, &i, 1e-12, 1e12, &dv)) return 2;
+            o->reg_weight = (float)dv;
         } else if (strcmp(a, "--reg-from") == 0) {
-            if (opt_long("train", argv, argc, &i, 0, 1000000, &v)) goto usage;
-            o.reg_from = (int)v;
+            if (opt_long("train", argv, argc, &i, 0, 1000000, &v)) return 2;
+            o->reg_from = (int)v;
         } else if (strcmp(a, "--reg-shapes") == 0) {
-            if (opt_long("train", argv, argc, &i, 1, 1 << 16, &v)) goto usage;
-            o.reg_shapes = (int)v;
+            if (opt_long("train", argv, argc, &i, 1, 1 << 16, &v)) return 2;
+            o->reg_shapes = (int)v;
         } else if (strcmp(a, "--reg-res") == 0) {
-            if (opt_long("train", argv, argc, &i, 4, 256, &v)) goto usage;
-            o.reg_res = (int)v;
+            if (opt_long("train", argv, argc, &i, 4, 256, &v)) return 2;
+            o->reg_res = (int)v;
         } else if (strcmp(a, "--reg-points") == 0) {
-            if (opt_long("train", argv, argc, &i, 1, 1 << 24, &v)) goto usage;
-            o.reg_points = (int)v;
+            if (opt_long("train", argv, argc, &i, 1, 1 << 24, &v)) return 2;
+            o->reg_points = (int)v;
         } else if (strcmp(a, "--reg-sampling") == 0) {
             if (++i >= argc || (strcmp(argv[i], "grid") && strcmp(argv[i], "surface") &&
                                 strcmp(argv[i], "near"))) {
                 cli_error("din train: --reg-sampling needs grid, surface or near");
-                goto usage;
+                return 2;
             }
-            o.reg_sampling = argv[i][0] == 'g' ? SDC_DIN_SDR_GRID
+            o->reg_sampling = argv[i][0] == 'g' ? SDC_DIN_SDR_GRID
                              : argv[i][0] == 's' ? SDC_DIN_SDR_SURFACE : SDC_DIN_SDR_NEAR;
         } else if (strcmp(a, "--reg-sigma") == 0) {
-            if (opt_double("train", argv, argc, &i, 0, 100, &dv)) goto usage;
-            o.reg_sigma = (float)dv;
+            if (opt_double("train", argv, argc, &i, 0, 100, &dv)) return 2;
+            o->reg_sigma = (float)dv;
         } else if (strcmp(a, "--log") == 0) {
-            if (++i >= argc) goto usage;
-            log_path = argv[i];
+            if (++i >= argc) return 2;
+            A->log_path = argv[i];
         } else if (strcmp(a, "--plot") == 0) {
-            if (++i >= argc) goto usage;
-            plot_path = argv[i];
+            if (++i >= argc) return 2;
+            A->plot_path = argv[i];
         } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
-            quiet = 1;
+            A->quiet = 1;
         } else if (a[0] == '-' && a[1]) {
             cli_error("din train: unknown option '%s'", a);
-            goto usage;
+            return 2;
         } else {
-            files[nf++] = a;
+            A->files[A->nf++] = a;
         }
     }
-    if (nf == 0 || !out) {
-        cli_error("din train: %s", nf == 0 ? "no sample files given" : "-o MODEL is required");
-        goto usage;
+    if (A->nf == 0 || !A->out) {
+        cli_error("din train: %s", A->nf == 0 ? "no sample files given" : "-o MODEL is required");
+        return 2;
     }
     /* the default skip layer (3) follows a shallower --depth; a given --skip is checked */
-    if (!skip_given && o.cfg.skip > o.cfg.depth) o.cfg.skip = o.cfg.depth / 2 + 1;
-    if (csdf) sdc_din_curriculum_csdf(&o);
-    if (clamp >= 0)
-        for (int k = 0; k < o.nstages; k++) o.stage[k].delta = (float)clamp;
-    o.threads = (int)threads;
-    if (reg) {
-        /* eikonal, or the mesh regulariser through a built-in model (sdc, ndc) or a model file */
-        if (strcmp(reg, "eikonal") == 0) {
-            o.reg = SDC_DIN_REG_EIKONAL;
-        } else {
-            sdc_diag md = { { 0 }, 0, -1 };
-            int builtin = strcmp(reg, "sdc") == 0 || strcmp(reg, "ndc") == 0;
-            sdc_status ms = builtin ? sdc_nn_model_builtin(&mesher, strcmp(reg, "sdc") == 0
-                                                                        ? "sdc-default"
-                                                                        : "ndc-default", &md)
-                                    : sdc_nn_model_read(&mesher, reg, &md);
-            if (ms) {
-                cli_error_status(builtin ? "built-in model" : reg, ms, &md);
-                rc = 1;
-                goto usage;
-            }
-            o.reg = SDC_DIN_REG_MESH;
-            o.reg_mesher = &mesher;
-        }
+    if (!A->skip_given && o->cfg.skip > o->cfg.depth) o->cfg.skip = o->cfg.depth / 2 + 1;
+    if (A->csdf) sdc_din_curriculum_csdf(o);
+    if (A->clamp >= 0)
+        for (int k = 0; k < o->nstages; k++) o->stage[k].delta = (float)A->clamp;
+    o->threads = (int)A->threads;
+    return -1;
+}
+
+/* --reg: eikonal, or the mesh regulariser through a built-in model (sdc, ndc) or a model file
+ * into *mesher. -1 to go on, else the exit status (reported). */
+static int din_train_reg(const char *reg, sdc_din_train_options *o, sdc_nn_model *mesher)
+{
+    if (!reg) return -1;
+    if (strcmp(reg, "eikonal") == 0) {
+        o->reg = SDC_DIN_REG_EIKONAL;
+        return -1;
     }
-    {
+    sdc_diag md = { { 0 }, 0, -1 };
+    int builtin = strcmp(reg, "sdc") == 0 || strcmp(reg, "ndc") == 0;
+    sdc_status ms = builtin ? sdc_nn_model_builtin(mesher, strcmp(reg, "sdc") == 0
+                                                               ? "sdc-default"
+                                                               : "ndc-default", &md)
+                            : sdc_nn_model_read(mesher, reg, &md);
+    if (ms) {
+        cli_error_status(builtin ? "built-in model" : reg, ms, &md);
+        return 1;
+    }
+    o->reg = SDC_DIN_REG_MESH;
+    o->reg_mesher = mesher;
+    return -1;
+}
+
+static int din_train_run(const din_train_args *A, const sdc_din_train_options *opt);
+
+static int din_train(int argc, char **argv)
+{
+    din_train_args A;
+    memset(&A, 0, sizeof A);
+    A.threads = cli_default_threads();
+    A.clamp = -1;
+    A.files = calloc((size_t)argc, sizeof *A.files);
+    if (!A.files) {
+        cli_error("din train: out of memory");
+        return 1;
+    }
+    sdc_din_train_options o;
+    sdc_din_train_options_default(&o);
+    sdc_nn_model mesher;
+    memset(&mesher, 0, sizeof mesher);
+    int rc = parse_din_train(argc, argv, &A, &o);
+    if (rc < 0) rc = din_train_reg(A.reg, &o, &mesher);
+    if (rc < 0) {
         sdc_diag od = { { 0 }, 0, -1 };
         if (sdc_din_train_options_check(&o, &od)) {
             cli_error("din train: %s", od.msg);
-            goto usage;
+            rc = 2;
         }
     }
+    if (rc < 0) rc = din_train_run(&A, &o);
+    sdc_nn_model_free(&mesher);
+    free(A.files);
+    return rc;
+}
 
+/* The run: samples, trainer, resume, the epochs with their log, plot and checkpoints, the
+ * model. Returns the exit status. */
+static int din_train_run(const din_train_args *A, const sdc_din_train_options *opt)
+{
+    const sdc_din_train_options o = *opt;
+    const char *out = A->out, *ck = A->ck, *resume = A->resume, *log_path = A->log_path,
+               *plot_path = A->plot_path;
+    const char **files = A->files;
+    const size_t nf = A->nf;
+    const int quiet = A->quiet, stop_at = A->stop_at;
+    loss_curve curve = { NULL, NULL, NULL, 0, 0 };
+    FILE *logf = NULL;
+    int rc;
     rc = 1;
     sdc_din_samples *sh = calloc(nf, sizeof *sh);
     sdc_din_trainer *t = NULL;
@@ -449,20 +489,13 @@ done:
         rc = 1;
     }
     sdc_din_trainer_free(t);
-    sdc_nn_model_free(&mesher);
     curve_free(&curve);
     if (sh)
         for (size_t k = 0; k < nf; k++) sdc_din_samples_free(&sh[k]);
     free(sh);
-    free(files);
     return rc;
-usage:
-    sdc_nn_model_free(&mesher);
-    free(files);
-    return rc == 1 ? 1 : 2;
 }
 
-/* infer (samples given) or grid (--shape J): the code, then the grid */
 /* mode: 0 grid (--shape J), 1 infer (a grid from SAMPLES), 2 reconstruct (a mesh from SAMPLES) */
 static int din_grid(int argc, char **argv, int mode)
 {
