@@ -1,0 +1,50 @@
+/* sdc/enc.h - the image encoder's ops (single-view reconstruction, the SDC paper's Sec. 3.3: an
+ * image -> latent code network of ResNet-18's structure). This is its first op, the 2-D
+ * convolution; normalisation, pooling, residual blocks and the encoder itself follow.
+ *
+ * Layout: images are NHWC floats, [n][y][x][c] (channels fastest), so one row of a filter
+ * window is KW * C contiguous floats. A convolution's weights are [KH][KW][C][OC] (output
+ * channels fastest), its bias [OC]. Output size: OH = (H + 2 pad - KH) / stride + 1 (and the
+ * same for W), zero padding.
+ *
+ * Ops follow the neural core: _forward writes (=), _backward accumulates (+=) into the gradients
+ * it is given (NULL: not wanted); every result is bitwise identical for any thread count (an
+ * output element, a weight-gradient element and an image of the input gradient each belong to
+ * one thread and are summed in a fixed order). The forward is the library's gathered GEMM over
+ * a zero-padded copy of the input; src/enc/ref.c is the naive double reference the tests
+ * compare it with, and whose gradients they check by finite differences. */
+#ifndef SDC_ENC_H
+#define SDC_ENC_H
+
+#include <stddef.h>
+#include "sdc/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct sdc_enc_conv2d {
+    int C, OC;          /* input and output channels, >= 1 */
+    int KH, KW;         /* kernel size, >= 1 */
+    int stride, pad;    /* >= 1, >= 0 */
+} sdc_enc_conv2d;
+
+/* SDC_OK, or SDC_ERR_INVALID for a parameter out of range or an input smaller than the
+ * (padded) kernel; *oh, *ow (may be NULL) receive the output size. */
+sdc_status sdc_enc_conv2d_shape(const sdc_enc_conv2d *c, int H, int W, int *oh, int *ow);
+
+/* out [N][OH][OW][OC] = conv(in [N][H][W][C], w, b) (b may be NULL: no bias). Errors:
+ * SDC_ERR_INVALID (bad shape, NULL), SDC_ERR_RANGE (sizes beyond 2^31 elements),
+ * SDC_ERR_NOMEM (the padded copy and the row pointers are allocated per call). */
+sdc_status sdc_enc_conv2d_forward(const sdc_enc_conv2d *c, const float *in, int N, int H, int W,
+                                  const float *w, const float *b, float *out, int threads);
+/* Backward from dout [N][OH][OW][OC]: din [N][H][W][C] += dL/din, dw [KH][KW][C][OC] += dL/dw,
+ * db [OC] += dL/db; each may be NULL. Errors as the forward. */
+sdc_status sdc_enc_conv2d_backward(const sdc_enc_conv2d *c, const float *in, int N, int H, int W,
+                                   const float *w, const float *dout, float *din, float *dw,
+                                   float *db, int threads);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

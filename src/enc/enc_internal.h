@@ -1,0 +1,15 @@
+/* Internal to src/enc: the naive double references of the encoder's ops. */
+#ifndef SDC__ENC_INTERNAL_H
+#define SDC__ENC_INTERNAL_H
+
+#include "sdc/enc.h"
+
+/* The definitions, loop by loop, in double; same layouts and semantics as the float ops
+ * (backward accumulates; NULL gradients are skipped). The shape must be valid. */
+void sdc__enc_ref_conv2d_forward(const sdc_enc_conv2d *c, const double *in, int N, int H, int W,
+                                 const double *w, const double *b, double *out);
+void sdc__enc_ref_conv2d_backward(const sdc_enc_conv2d *c, const double *in, int N, int H,
+                                  int W, const double *w, const double *dout, double *din,
+                                  double *dw, double *db);
+
+#endif

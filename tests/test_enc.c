@@ -1,0 +1,126 @@
+/* The image encoder's ops (sdc/enc.h): the 2-D convolution against its double reference over
+ * random shapes (strides, paddings, kernel sizes, channel counts), the reference's gradients by
+ * finite differences, the accumulate semantics, thread determinism and bad shapes. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include "sdc/enc.h"
+#include "enc/enc_internal.h"
+#include "support/check.h"
+#include "support/fixtures.h"
+
+static uint64_t rs = 2024;
+static double u(void) { return 2.0 * fixture_unit(&rs) - 1.0; }
+static int irand(int lo, int hi) { return lo + (int)(fixture_unit(&rs) * (hi - lo + 1)); }
+
+static float *fr(size_t n) { float *p = malloc(n * sizeof *p); for (size_t i = 0; i < n; i++) p[i] = (float)u(); return p; }
+static double *td(const float *p, size_t n) { double *q = malloc(n * sizeof *q); for (size_t i = 0; i < n; i++) q[i] = p[i]; return q; }
+
+static double max_err(const float *a, const double *b, size_t n, double *scale)
+{
+    double e = 0, m = 1e-30;
+    for (size_t i = 0; i < n; i++) {
+        e = fmax(e, fabs((double)a[i] - b[i]));
+        m = fmax(m, fabs(b[i]));
+    }
+    *scale = m;
+    return e;
+}
+
+static void test_conv2d_vs_ref(void)
+{
+    for (int rep = 0; rep < 24; rep++) {
+        sdc_enc_conv2d c = { irand(1, 5), irand(1, 9), irand(1, 4), irand(1, 4), irand(1, 3),
+                             irand(0, 2) };
+        if (rep == 0) c = (sdc_enc_conv2d){ 3, 8, 7, 7, 2, 3 }; /* ResNet's stem */
+        int N = irand(1, 3), H = irand(c.KH, c.KH + 9), W = irand(c.KW, c.KW + 9), OH, OW;
+        CHECK(sdc_enc_conv2d_shape(&c, H, W, &OH, &OW) == SDC_OK);
+        size_t ni = (size_t)N * H * W * c.C, nw = (size_t)c.KH * c.KW * c.C * c.OC;
+        size_t no = (size_t)N * OH * OW * c.OC;
+        float *in = fr(ni), *w = fr(nw), *b = fr((size_t)c.OC), *out = malloc(no * sizeof *out);
+        double *din_ = td(in, ni), *dw_ = td(w, nw), *db_ = td(b, (size_t)c.OC);
+        double *ro = malloc(no * sizeof *ro);
+        CHECK(sdc_enc_conv2d_forward(&c, in, N, H, W, w, b, out, 1) == SDC_OK);
+        sdc__enc_ref_conv2d_forward(&c, din_, N, H, W, dw_, db_, ro);
+        double sc, e = max_err(out, ro, no, &sc);
+        CHECKF(e <= 1e-5 * sc, "rep %d forward err %g of %g", rep, e, sc);
+        /* backward, accumulating onto nonzero gradients */
+        float *go = fr(no), *gi = fr(ni), *gw = fr(nw), *gb = fr((size_t)c.OC);
+        double *rgi = td(gi, ni), *rgw = td(gw, nw), *rgb = td(gb, (size_t)c.OC), *rgo = td(go, no);
+        CHECK(sdc_enc_conv2d_backward(&c, in, N, H, W, w, go, gi, gw, gb, 2) == SDC_OK);
+        sdc__enc_ref_conv2d_backward(&c, din_, N, H, W, dw_, rgo, rgi, rgw, rgb);
+        e = max_err(gi, rgi, ni, &sc);
+        CHECKF(e <= 1e-5 * sc, "rep %d din err %g of %g", rep, e, sc);
+        e = max_err(gw, rgw, nw, &sc);
+        CHECKF(e <= 1e-5 * sc, "rep %d dw err %g of %g", rep, e, sc);
+        e = max_err(gb, rgb, (size_t)c.OC, &sc);
+        CHECKF(e <= 1e-5 * sc, "rep %d db err %g of %g", rep, e, sc);
+        free(in); free(w); free(b); free(out); free(din_); free(dw_); free(db_); free(ro);
+        free(go); free(gi); free(gw); free(gb); free(rgi); free(rgw); free(rgb); free(rgo);
+    }
+}
+
+/* the reference's gradients of L = sum(out * R) against central differences */
+static void test_conv2d_ref_fd(void)
+{
+    sdc_enc_conv2d c = { 2, 3, 3, 2, 2, 1 };
+    int N = 2, H = 5, W = 6, OH, OW;
+    CHECK(sdc_enc_conv2d_shape(&c, H, W, &OH, &OW) == SDC_OK);
+    size_t ni = (size_t)N * H * W * c.C, nw = (size_t)c.KH * c.KW * c.C * c.OC, no = (size_t)N * OH * OW * c.OC;
+    double *in = malloc(ni * sizeof *in), *w = malloc(nw * sizeof *w), *b = malloc(3 * sizeof *b);
+    double *R = malloc(no * sizeof *R), *out = malloc(no * sizeof *out);
+    for (size_t i = 0; i < ni; i++) in[i] = u();
+    for (size_t i = 0; i < nw; i++) w[i] = u();
+    for (int i = 0; i < 3; i++) b[i] = u();
+    for (size_t i = 0; i < no; i++) R[i] = u();
+    double *gi = calloc(ni, sizeof *gi), *gw = calloc(nw, sizeof *gw), gb[3] = { 0, 0, 0 };
+    sdc__enc_ref_conv2d_backward(&c, in, N, H, W, w, R, gi, gw, gb);
+    double worst = 0;
+    for (int k = 0; k < 3; k++) {
+        double *arr = k == 0 ? in : k == 1 ? w : b, *g = k == 0 ? gi : k == 1 ? gw : gb;
+        size_t n = k == 0 ? ni : k == 1 ? nw : 3;
+        for (size_t i = 0; i < n; i += (n > 20 ? n / 20 : 1)) {
+            double x0 = arr[i], l[2];
+            for (int s = 0; s < 2; s++) {
+                arr[i] = x0 + (s ? -1e-6 : 1e-6);
+                sdc__enc_ref_conv2d_forward(&c, in, N, H, W, w, b, out);
+                l[s] = 0;
+                for (size_t j = 0; j < no; j++) l[s] += out[j] * R[j];
+            }
+            arr[i] = x0;
+            worst = fmax(worst, fabs((l[0] - l[1]) / 2e-6 - g[i]));
+        }
+    }
+    CHECKF(worst < 1e-6, "finite differences: worst error %g", worst);
+    free(in); free(w); free(b); free(R); free(out); free(gi); free(gw);
+}
+
+static void test_conv2d_threads_and_errors(void)
+{
+    sdc_enc_conv2d c = { 4, 6, 3, 3, 1, 1 };
+    int N = 3, H = 17, W = 13, OH, OW;
+    CHECK(sdc_enc_conv2d_shape(&c, H, W, &OH, &OW) == SDC_OK && OH == 17 && OW == 13);
+    size_t ni = (size_t)N * H * W * c.C, nw = 3 * 3 * 4 * 6, no = (size_t)N * OH * OW * 6;
+    float *in = fr(ni), *w = fr(nw), *go = fr(no);
+    float *a = calloc(ni, 4), *b = calloc(ni, 4), *wa = calloc(nw, 4), *wb = calloc(nw, 4);
+    CHECK(sdc_enc_conv2d_backward(&c, in, N, H, W, w, go, a, wa, NULL, 1) == SDC_OK);
+    CHECK(sdc_enc_conv2d_backward(&c, in, N, H, W, w, go, b, wb, NULL, 2) == SDC_OK);
+    CHECK(memcmp(a, b, ni * 4) == 0 && memcmp(wa, wb, nw * 4) == 0);
+    sdc_enc_conv2d bad = c;
+    bad.stride = 0;
+    CHECK(sdc_enc_conv2d_shape(&bad, H, W, NULL, NULL) == SDC_ERR_INVALID);
+    bad = c;
+    bad.KH = 20;
+    CHECK(sdc_enc_conv2d_shape(&bad, H, W, NULL, NULL) == SDC_ERR_INVALID);
+    CHECK(sdc_enc_conv2d_forward(&c, NULL, N, H, W, w, NULL, a, 1) == SDC_ERR_INVALID);
+    CHECK(sdc_enc_conv2d_forward(&c, in, 0, H, W, w, NULL, a, 1) == SDC_ERR_INVALID);
+    free(in); free(w); free(go); free(a); free(b); free(wa); free(wb);
+}
+
+int main(void)
+{
+    RUN(test_conv2d_vs_ref);
+    RUN(test_conv2d_ref_fd);
+    RUN(test_conv2d_threads_and_errors);
+    return check_report();
+}
