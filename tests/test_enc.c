@@ -1,6 +1,7 @@
 /* The image encoder's ops (sdc/enc.h): the 2-D convolution against its double reference over
- * random shapes (strides, paddings, kernel sizes, channel counts), the reference's gradients by
- * finite differences, the accumulate semantics, thread determinism and bad shapes. */
+ * random shapes (strides, paddings, kernel sizes, channel counts) and group normalisation against
+ * its reference; the references' gradients by finite differences, the accumulate semantics,
+ * thread determinism and bad arguments. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -117,10 +118,73 @@ static void test_conv2d_threads_and_errors(void)
     free(in); free(w); free(go); free(a); free(b); free(wa); free(wb);
 }
 
+/* group norm against its reference (forward, and the accumulating backward), the reference's
+ * gradients by finite differences, thread determinism and bad arguments */
+static void test_groupnorm(void)
+{
+    const int shapes[][5] = { { 2, 5, 4, 6, 2 }, { 1, 3, 7, 8, 8 }, { 3, 4, 4, 6, 1 } };
+    for (int s = 0; s < 3; s++) {
+        int N = shapes[s][0], H = shapes[s][1], W = shapes[s][2], C = shapes[s][3], G = shapes[s][4];
+        size_t n = (size_t)N * H * W * C;
+        float *x = fr(n), *g = fr((size_t)C), *b = fr((size_t)C), *y = malloc(n * 4);
+        for (size_t i = 0; i < n; i++) x[i] = 3.0f * x[i] + 0.5f;
+        double *xd = td(x, n), *gd = td(g, (size_t)C), *bd = td(b, (size_t)C), *yd = malloc(n * 8);
+        CHECK(sdc_enc_groupnorm_forward(x, N, H, W, C, G, g, b, 1e-5f, y, 1) == SDC_OK);
+        sdc__enc_ref_groupnorm_forward(xd, N, H, W, C, G, gd, bd, 1e-5, yd);
+        double sc, e = max_err(y, yd, n, &sc);
+        CHECKF(e <= 1e-5 * sc, "shape %d forward err %g", s, e);
+        float *dy = fr(n), *dx = fr(n), *dg = fr((size_t)C), *db = fr((size_t)C);
+        double *dyd = td(dy, n), *dxd = td(dx, n), *dgd = td(dg, (size_t)C), *dbd = td(db, (size_t)C);
+        CHECK(sdc_enc_groupnorm_backward(x, N, H, W, C, G, g, 1e-5f, dy, dx, dg, db, 2) == SDC_OK);
+        sdc__enc_ref_groupnorm_backward(xd, N, H, W, C, G, gd, 1e-5, dyd, dxd, dgd, dbd);
+        e = max_err(dx, dxd, n, &sc);
+        CHECKF(e <= 1e-4 * sc, "shape %d dx err %g of %g", s, e, sc);
+        e = max_err(dg, dgd, (size_t)C, &sc);
+        CHECKF(e <= 1e-5 * sc, "shape %d dgamma err %g", s, e);
+        e = max_err(db, dbd, (size_t)C, &sc);
+        CHECKF(e <= 1e-5 * sc, "shape %d dbeta err %g", s, e);
+        /* the reference's dx and dgamma by central differences of sum(y * R) */
+        double *R = malloc(n * 8), *gx = calloc(n, 8), *gg = calloc((size_t)C, 8);
+        for (size_t i = 0; i < n; i++) R[i] = u();
+        sdc__enc_ref_groupnorm_backward(xd, N, H, W, C, G, gd, 1e-5, R, gx, gg, NULL);
+        double worst = 0;
+        for (int k = 0; k < 2; k++) {
+            double *arr = k ? gd : xd, *gr = k ? gg : gx;
+            size_t m = k ? (size_t)C : n;
+            for (size_t i = 0; i < m; i += (m > 15 ? m / 15 : 1)) {
+                double x0 = arr[i], l[2];
+                for (int t = 0; t < 2; t++) {
+                    arr[i] = x0 + (t ? -1e-6 : 1e-6);
+                    sdc__enc_ref_groupnorm_forward(xd, N, H, W, C, G, gd, bd, 1e-5, yd);
+                    l[t] = 0;
+                    for (size_t q = 0; q < n; q++) l[t] += yd[q] * R[q];
+                }
+                arr[i] = x0;
+                worst = fmax(worst, fabs((l[0] - l[1]) / 2e-6 - gr[i]));
+            }
+        }
+        CHECKF(worst < 1e-5, "shape %d finite differences: %g", s, worst);
+        /* 1 and 2 threads */
+        float *dx1 = calloc(n, 4), *dx2 = calloc(n, 4);
+        CHECK(sdc_enc_groupnorm_backward(x, N, H, W, C, G, g, 1e-5f, dy, dx1, NULL, NULL, 1) == SDC_OK);
+        CHECK(sdc_enc_groupnorm_backward(x, N, H, W, C, G, g, 1e-5f, dy, dx2, NULL, NULL, 2) == SDC_OK);
+        CHECK(memcmp(dx1, dx2, n * 4) == 0);
+        free(x); free(g); free(b); free(y); free(xd); free(gd); free(bd); free(yd); free(dy);
+        free(dx); free(dg); free(db); free(dyd); free(dxd); free(dgd); free(dbd); free(R);
+        free(gx); free(gg); free(dx1); free(dx2);
+    }
+    float v[24] = { 0 }, gm[6] = { 1, 1, 1, 1, 1, 1 }, out[24];
+    CHECK(sdc_enc_groupnorm_forward(v, 1, 2, 2, 6, 4, gm, gm, 1e-5f, out, 1) == SDC_ERR_INVALID);
+    CHECK(sdc_enc_groupnorm_forward(v, 1, 2, 2, 6, 3, gm, gm, 0.0f, out, 1) == SDC_ERR_INVALID);
+    /* a constant image: y = beta (x - mu = 0), finite */
+    CHECK(sdc_enc_groupnorm_forward(v, 1, 2, 2, 6, 3, gm, gm, 1e-5f, out, 1) == SDC_OK && out[5] == 1.0f);
+}
+
 int main(void)
 {
     RUN(test_conv2d_vs_ref);
     RUN(test_conv2d_ref_fd);
     RUN(test_conv2d_threads_and_errors);
+    RUN(test_groupnorm);
     return check_report();
 }

@@ -1,6 +1,6 @@
 /* sdc/enc.h - the image encoder's ops (single-view reconstruction, the SDC paper's Sec. 3.3: an
- * image -> latent code network of ResNet-18's structure). This is its first op, the 2-D
- * convolution; normalisation, pooling, residual blocks and the encoder itself follow.
+ * image -> latent code network of ResNet-18's structure). Its ops so far: the 2-D convolution
+ * and group normalisation; pooling, residual blocks and the encoder itself follow.
  *
  * Layout: images are NHWC floats, [n][y][x][c] (channels fastest), so one row of a filter
  * window is KW * C contiguous floats. A convolution's weights are [KH][KW][C][OC] (output
@@ -43,6 +43,22 @@ sdc_status sdc_enc_conv2d_forward(const sdc_enc_conv2d *c, const float *in, int 
 sdc_status sdc_enc_conv2d_backward(const sdc_enc_conv2d *c, const float *in, int N, int H, int W,
                                    const float *w, const float *dout, float *din, float *dw,
                                    float *db, int threads);
+
+/* Group normalisation (Wu and He 2018) of x [N][H][W][C] with G groups of C / G consecutive
+ * channels (G divides C; G = 1: layer norm, G = C: instance norm): per image and group, mean mu
+ * and variance var (biased) over its H W C/G values, y = (x - mu) / sqrt(var + eps) gamma[c] +
+ * beta[c]. Unlike batch norm it does not depend on the batch, so a single image is encoded the
+ * same way in training and at inference. Sums in double, per (image, group) in a fixed order.
+ * Backward: dx += (rstd / M) (M dxh - sum dxh - xh sum(dxh xh)), dxh = dy gamma, M = H W C/G;
+ * dgamma[c] += sum dy xh, dbeta[c] += sum dy (over images in order). The forward keeps nothing:
+ * the backward recomputes the statistics from x. Errors: SDC_ERR_INVALID (NULL, G not dividing
+ * C, eps not positive, sizes < 1), SDC_ERR_RANGE (more than 2^31 values). */
+sdc_status sdc_enc_groupnorm_forward(const float *x, int N, int H, int W, int C, int G,
+                                     const float *gamma, const float *beta, float eps, float *y,
+                                     int threads);
+sdc_status sdc_enc_groupnorm_backward(const float *x, int N, int H, int W, int C, int G,
+                                      const float *gamma, float eps, const float *dy, float *dx,
+                                      float *dgamma, float *dbeta, int threads);
 
 #ifdef __cplusplus
 }

@@ -12,4 +12,11 @@ void sdc__enc_ref_conv2d_backward(const sdc_enc_conv2d *c, const double *in, int
                                   int W, const double *w, const double *dout, double *din,
                                   double *dw, double *db);
 
+void sdc__enc_ref_groupnorm_forward(const double *x, int N, int H, int W, int C, int G,
+                                    const double *gamma, const double *beta, double eps,
+                                    double *y);
+void sdc__enc_ref_groupnorm_backward(const double *x, int N, int H, int W, int C, int G,
+                                     const double *gamma, double eps, const double *dy,
+                                     double *dx, double *dgamma, double *dbeta);
+
 #endif

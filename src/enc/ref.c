@@ -1,4 +1,5 @@
 /* Naive double references of the encoder's ops (enc_internal.h). */
+#include <math.h>
 #include <stddef.h>
 #include "enc/enc_internal.h"
 
@@ -46,4 +47,67 @@ void sdc__enc_ref_conv2d_backward(const sdc_enc_conv2d *c, const double *in, int
                             }
                         }
                 }
+}
+
+/* group norm, by the definition: the statistics of each (image, group), then each value */
+static void gn_stats(const double *x, int n, int H, int W, int C, int cg, int g, double eps,
+                     double *mu, double *rstd)
+{
+    double s = 0, s2 = 0, M = (double)H * W * cg;
+    for (int p = 0; p < H * W; p++)
+        for (int k = 0; k < cg; k++) s += x[((size_t)n * H * W + p) * C + g * cg + k];
+    *mu = s / M;
+    for (int p = 0; p < H * W; p++)
+        for (int k = 0; k < cg; k++) {
+            double d = x[((size_t)n * H * W + p) * C + g * cg + k] - *mu;
+            s2 += d * d;
+        }
+    *rstd = 1.0 / sqrt(s2 / M + eps);
+}
+
+void sdc__enc_ref_groupnorm_forward(const double *x, int N, int H, int W, int C, int G,
+                                    const double *gamma, const double *beta, double eps, double *y)
+{
+    int cg = C / G;
+    for (int n = 0; n < N; n++)
+        for (int g = 0; g < G; g++) {
+            double mu, rstd;
+            gn_stats(x, n, H, W, C, cg, g, eps, &mu, &rstd);
+            for (int p = 0; p < H * W; p++)
+                for (int k = 0; k < cg; k++) {
+                    int c = g * cg + k;
+                    size_t i = ((size_t)n * H * W + p) * C + c;
+                    y[i] = (x[i] - mu) * rstd * gamma[c] + beta[c];
+                }
+        }
+}
+
+void sdc__enc_ref_groupnorm_backward(const double *x, int N, int H, int W, int C, int G,
+                                     const double *gamma, double eps, const double *dy,
+                                     double *dx, double *dgamma, double *dbeta)
+{
+    int cg = C / G;
+    double M = (double)H * W * cg;
+    for (int n = 0; n < N; n++)
+        for (int g = 0; g < G; g++) {
+            double mu, rstd, sd = 0, sdx = 0;
+            gn_stats(x, n, H, W, C, cg, g, eps, &mu, &rstd);
+            for (int p = 0; p < H * W; p++)
+                for (int k = 0; k < cg; k++) {
+                    int c = g * cg + k;
+                    size_t i = ((size_t)n * H * W + p) * C + c;
+                    double xh = (x[i] - mu) * rstd, d = dy[i] * gamma[c];
+                    sd += d;
+                    sdx += d * xh;
+                    if (dgamma) dgamma[c] += dy[i] * xh;
+                    if (dbeta) dbeta[c] += dy[i];
+                }
+            for (int p = 0; p < H * W && dx; p++)
+                for (int k = 0; k < cg; k++) {
+                    int c = g * cg + k;
+                    size_t i = ((size_t)n * H * W + p) * C + c;
+                    double xh = (x[i] - mu) * rstd, d = dy[i] * gamma[c];
+                    dx[i] += rstd / M * (M * d - sd - xh * sdx);
+                }
+        }
 }
