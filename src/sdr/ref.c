@@ -13,11 +13,9 @@ sdc_status sdc__sdr_ref_loss(const sdc_grid *g, const sdc_dual *d, const double 
     double h = g->spacing[0];
     uint32_t (*tri)[3] = malloc((nt ? nt : 1) * sizeof *tri);
     uint32_t *bn = malloc(nn * sizeof *bn);
-    double *res = malloc(nn * sizeof *res);
-    if (!tri || !bn || !res) {
+    if (!tri || !bn) {
         free(tri);
         free(bn);
-        free(res);
         return SDC_ERR_NOMEM;
     }
     for (size_t q = 0; q < d->nquads; q++) {
@@ -63,7 +61,6 @@ sdc_status sdc__sdr_ref_loss(const sdc_grid *g, const sdc_dual *d, const double 
             double f = (double)g->values[lin], dist = sqrt(best), r = fabs(f / h) - dist;
             if (pass == 0) {
                 sum += r * r;
-                res[b] = r;
                 continue;
             }
             double w = 1.0 / (double)nb;
@@ -80,6 +77,5 @@ sdc_status sdc__sdr_ref_loss(const sdc_grid *g, const sdc_dual *d, const double 
     if (nodes) *nodes = nb;
     free(tri);
     free(bn);
-    free(res);
     return SDC_OK;
 }

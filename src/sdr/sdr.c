@@ -9,6 +9,7 @@
 #include "sdc/loss.h"
 #include "sdc/sdcmesh.h"
 #include "core/diag.h"
+#include "sdr/sdr_internal.h"
 
 void sdc_sdr_options_default(sdc_sdr_options *o)
 {
@@ -91,57 +92,39 @@ sdc_status sdc_sdr_eval(const sdc_grid *g, sdc_nn_model *mesher, const sdc_sdr_o
     double band;
     int threads, by_mesh;
     resolve(o, &band, &by_mesh, &threads);
-    int backward = dvalues != NULL;
-    size_t nn = g->nx * g->ny * g->nz;
-    if (backward && !mesher->grads && (st = sdc_nn_model_alloc_train(mesher)))
-        return sdc__fail(diag, st, 0, -1, "cannot allocate the mesher's gradients");
-    sdc_sdc_frame f;
-    sdc_nn_ws ws;
-    memset(&f, 0, sizeof f);
-    memset(&ws, 0, sizeof ws);
+    const int backward = dvalues != NULL;
+    const size_t nn = g->nx * g->ny * g->nz;
+    /* the network's mesh, then L_D against the grid itself (its direct value gradient into
+     * dvalues), then the vertex gradient back through the network */
+    sdc_sdr_mesh sm;
+    if ((st = sdc__sdr_mesh_build(&sm, g, mesher, backward, threads, diag))) return st;
+    sdc__sdr_priv *p = sm.priv;
     float *dnet = NULL;
-    st = sdc_sdc_frame_build(&f, mesher, g, backward, threads);
-    if (st) {
-        if (st == SDC_ERR_NUMERIC)
-            return sdc__fail(diag, st, 0, -1, "the grid has a non-finite value");
-        return sdc__fail(diag, st, 0, -1, "cannot plan the mesher: %s", sdc_status_str(st));
-    }
-    if (f.dual.ncells == 0) { /* no surface: nothing to regularise */
-        sdc_sdc_frame_free(&f);
+    if (sm.nverts == 0) { /* no surface: nothing to regularise */
         if (dvalues) memset(dvalues, 0, nn * sizeof *dvalues);
-        return SDC_OK;
+        goto done;
     }
-    if ((st = sdc_nn_ws_init(&ws, mesher, &f.plan, backward))) goto done;
-    if ((st = sdc_sdc_frame_forward(&f, mesher, &ws, g, threads))) goto done;
     sdc_loss_terms t;
-    st = sdc_loss_distance(g, g, &f.dual, f.verts, band, by_mesh, threads, &t, backward ? f.grad : NULL,
-                           dvalues);
+    st = sdc_loss_distance(g, g, &p->f.dual, sm.verts, band, by_mesh, threads, &t,
+                           backward ? p->f.grad : NULL, dvalues);
     if (st) goto done;
-    fill_terms(out, &t, &f.dual);
+    fill_terms(out, &t, &p->f.dual);
     if (backward) {
-        /* verts = cells + offsets (unclipped): dL/doffsets = dL/dverts; then the head. */
-        size_t n = f.dual.ncells;
-        if (mesher->cfg.head == SDC_NN_HEAD_RESIDUAL)
-            sdc_sdc_residual_backward(f.offsets, f.grad, mesher->cfg.head_scale, n, f.grad);
-        dnet = calloc(nn, sizeof *dnet);
+        dnet = malloc(nn * sizeof *dnet);
         if (!dnet) {
             st = SDC_ERR_NOMEM;
             goto done;
         }
-        memset(mesher->grads, 0, mesher->nparams * sizeof *mesher->grads);
-        st = sdc_nn_backward(mesher, &f.plan, &ws, g, f.scale, f.grad, dnet, threads);
+        st = sdc_sdr_mesh_backward(&sm, g, mesher, p->f.grad, dnet, threads);
         if (!st)
             for (size_t i = 0; i < nn; i++) dvalues[i] = (float)((double)dvalues[i] + dnet[i]);
     }
 done:
     free(dnet);
-    sdc_nn_ws_free(&ws);
-    sdc_sdc_frame_free(&f);
+    sdc_sdr_mesh_free(&sm);
     if (st) {
         memset(out, 0, sizeof *out);
-        return sdc__fail(diag, st, 0, -1, "L_SDR: %s", st == SDC_ERR_NUMERIC
-                                                         ? "the mesher's output is not finite"
-                                                         : sdc_status_str(st));
+        return sdc__fail(diag, st, 0, -1, "L_SDR: %s", sdc_status_str(st));
     }
     return SDC_OK;
 }
