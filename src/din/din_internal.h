@@ -30,6 +30,12 @@ struct sdc_din_ws {
     float *scratch;                     /* sdc_field_linear_scratch of the largest layer */
 };
 
+/* K training points of s into pts [K][3] and tgt [K], DeepSDF's balanced subsample: the first
+ * half inside and the second outside when s has both, each index uniform in its group (one
+ * draw of r per point). What a training step and code inference both draw. */
+void sdc__din_draw_balanced(const sdc_din_samples *s, size_t K, sdc__pcg32 *r, float *pts,
+                            float *tgt);
+
 /* [0, 1) with 53 bits, and one standard normal (Box-Muller, one draw pair per call). */
 double sdc__din_unit(sdc__pcg32 *r);
 double sdc__din_normal(sdc__pcg32 *r);

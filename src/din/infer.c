@@ -38,7 +38,6 @@ sdc_status sdc_din_infer_code(const sdc_din_model *m, const sdc_din_samples *s,
         return SDC_ERR_INVALID;
     const int L = m->cfg.latent, threads = o->threads > 0 ? o->threads : 1;
     const size_t K = (size_t)o->points, M = K < PASS ? K : PASS;
-    const size_t npos = s->n - s->nneg;
     sdc_din_ws *ws = NULL;
     float *pts = malloc(K * 3 * sizeof *pts), *tgt = malloc(K * sizeof *tgt);
     float *pred = malloc(M * sizeof *pred), *dp = malloc(M * sizeof *dp);
@@ -56,20 +55,7 @@ sdc_status sdc_din_infer_code(const sdc_din_model *m, const sdc_din_samples *s,
     for (int it = 0; it < o->iters; it++) {
         sdc__pcg32 rb;
         sdc__pcg32_seed(&rb, o->seed, 0x200000000ull + (uint64_t)it);
-        for (size_t q = 0; q < K; q++) {
-            size_t lo = 0, cnt = s->n;
-            if (s->nneg > 0 && npos > 0) {
-                if (q < K / 2) cnt = s->nneg;
-                else {
-                    lo = s->nneg;
-                    cnt = npos;
-                }
-            }
-            size_t i = lo + (size_t)(sdc__din_unit(&rb) * (double)cnt);
-            if (i >= lo + cnt) i = lo + cnt - 1;
-            memcpy(pts + 3 * q, s->pts + 3 * i, 3 * sizeof(float));
-            tgt[q] = s->sdf[i];
-        }
+        sdc__din_draw_balanced(s, K, &rb, pts, tgt);
         memset(gz, 0, (size_t)L * sizeof *gz);
         double loss = 0;
         for (size_t s0 = 0; s0 < K; s0 += M) {

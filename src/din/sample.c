@@ -121,3 +121,23 @@ done:
     free(sd);
     return st;
 }
+
+void sdc__din_draw_balanced(const sdc_din_samples *s, size_t K, sdc__pcg32 *r, float *pts,
+                            float *tgt)
+{
+    size_t npos = s->n - s->nneg;
+    for (size_t q = 0; q < K; q++) {
+        size_t lo = 0, cnt = s->n;
+        if (s->nneg > 0 && npos > 0) {
+            if (q < K / 2) cnt = s->nneg;
+            else {
+                lo = s->nneg;
+                cnt = npos;
+            }
+        }
+        size_t i = lo + (size_t)(sdc__din_unit(r) * (double)cnt);
+        if (i >= lo + cnt) i = lo + cnt - 1;
+        memcpy(pts + 3 * q, s->pts + 3 * i, 3 * sizeof(float));
+        tgt[q] = s->sdf[i];
+    }
+}

@@ -218,23 +218,9 @@ const sdc_din_model *sdc_din_trainer_model(const sdc_din_trainer *t) { return t 
  * (DeepSDF's balanced subsample), each index uniform in its group. */
 static void draw_points(sdc_din_trainer *t, uint32_t j, size_t w, sdc__pcg32 *r)
 {
-    const sdc_din_samples *s = &t->shapes[j];
-    size_t K = (size_t)t->o.points_per_shape, npos = s->n - s->nneg;
-    for (size_t q = 0; q < K; q++) {
-        size_t lo = 0, cnt = s->n;
-        if (s->nneg > 0 && npos > 0) {
-            if (q < K / 2) cnt = s->nneg;
-            else {
-                lo = s->nneg;
-                cnt = npos;
-            }
-        }
-        size_t i = lo + (size_t)(sdc__din_unit(r) * (double)cnt);
-        if (i >= lo + cnt) i = lo + cnt - 1;
-        memcpy(t->pts + 3 * (w + q), s->pts + 3 * i, 3 * sizeof(float));
-        t->tgt[w + q] = s->sdf[i];
-        t->shp[w + q] = j;
-    }
+    size_t K = (size_t)t->o.points_per_shape;
+    sdc__din_draw_balanced(&t->shapes[j], K, r, t->pts + 3 * w, t->tgt + w);
+    for (size_t q = 0; q < K; q++) t->shp[w + q] = j;
 }
 
 static const sdc_din_stage *stage_of(const sdc_din_train_options *o, int epoch)
