@@ -107,6 +107,12 @@ static void test_conv2d_threads_and_errors(void)
     CHECK(sdc_enc_conv2d_backward(&c, in, N, H, W, w, go, a, wa, NULL, 1) == SDC_OK);
     CHECK(sdc_enc_conv2d_backward(&c, in, N, H, W, w, go, b, wb, NULL, 2) == SDC_OK);
     CHECK(memcmp(a, b, ni * 4) == 0 && memcmp(wa, wb, nw * 4) == 0);
+    float *o1 = malloc(no * 4), *o2 = malloc(no * 4);
+    CHECK(sdc_enc_conv2d_forward(&c, in, N, H, W, w, NULL, o1, 1) == SDC_OK);
+    CHECK(sdc_enc_conv2d_forward(&c, in, N, H, W, w, NULL, o2, 2) == SDC_OK);
+    CHECK(memcmp(o1, o2, no * 4) == 0);
+    free(o1);
+    free(o2);
     sdc_enc_conv2d bad = c;
     bad.stride = 0;
     CHECK(sdc_enc_conv2d_shape(&bad, H, W, NULL, NULL) == SDC_ERR_INVALID);

@@ -106,6 +106,21 @@ def _path(path):
 
 # ---- meshing --------------------------------------------------------------------------------
 
+def _range_arg(value, name, unit, bound):
+    """(lo, hi) of a gate-like argument: None -> the default (-1, -1), False or "off" -> (0, 0),
+    else a pair with 0 <= lo (the library checks lo < hi and the upper bound)."""
+    if value is None:
+        return -1.0, -1.0
+    if value is False or value == "off":
+        return 0.0, 0.0
+    if len(value) != 2:
+        raise ValueError("%s must be (lo, hi) in %s, False (off) or None (default)" % (name, unit))
+    lo, hi = float(value[0]), float(value[1])
+    if not lo >= 0.0:
+        raise ValueError("%s must be (lo, hi) with 0 <= lo < hi%s" % (name, bound))
+    return lo, hi
+
+
 def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), method="sdc",
          threads=0, model=None, refine=0, *, bounds=None, refine_lr=0.0, refine_noisy=False,
          clamp=False, weld=True, gate=None, gate_noise=None, inside="negative",
@@ -179,26 +194,8 @@ def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), met
         refine = 0
     if model is not None:
         model = _path(model)
-    if gate is None:
-        gate_lo = gate_hi = -1.0
-    elif gate is False or gate == "off":
-        gate_lo = gate_hi = 0.0
-    else:
-        if len(gate) != 2:
-            raise ValueError("gate must be (lo, hi) in degrees, False (off) or None (default)")
-        gate_lo, gate_hi = float(gate[0]), float(gate[1])
-        if not gate_lo >= 0.0:
-            raise ValueError("gate must be (lo, hi) with 0 <= lo < hi <= 180")
-    if gate_noise is None:
-        gnoise_lo = gnoise_hi = -1.0
-    elif gate_noise is False or gate_noise == "off":
-        gnoise_lo = gnoise_hi = 0.0
-    else:
-        if len(gate_noise) != 2:
-            raise ValueError("gate_noise must be (lo, hi) in cells, False (off) or None (default)")
-        gnoise_lo, gnoise_hi = float(gate_noise[0]), float(gate_noise[1])
-        if not gnoise_lo >= 0.0:
-            raise ValueError("gate_noise must be (lo, hi) with 0 <= lo < hi")
+    gate_lo, gate_hi = _range_arg(gate, "gate", "degrees", " <= 180")
+    gnoise_lo, gnoise_hi = _range_arg(gate_noise, "gate_noise", "cells", "")
     verts, faces, stats = _sdc._mesh(vol, float(level), _vec3(origin, "origin"),
                                      _vec3(spacing, "spacing"), method, int(threads), model,
                                      int(refine), float(refine_lr), bool(refine_noisy),

@@ -38,28 +38,22 @@ sdc_status sdc__din_reg_eikonal(sdc_din_trainer *t, uint32_t j, const float *pts
         sdc_status st = sdc_din_forward(&t->m, t->ws, t->m.codes, shp, q, n, f, threads);
         if (st) return st;
         for (size_t s = 0; s < c; s++) {
-            double g[3], gn = 0;
+            /* the float step actually taken on each axis, the gradient and r = |g| - 1 */
+            double g[3], dx[3], gn = 0;
             for (int a = 0; a < 3; a++) {
-                /* the actual float step of the two points */
-                double xp = (double)q[3 * (6 * s + 2 * (size_t)a) + (size_t)a];
-                double xm = (double)q[3 * (6 * s + 2 * (size_t)a + 1) + (size_t)a];
-                double dx = xp - xm;
-                g[a] = dx > 0 ? ((double)f[6 * s + 2 * (size_t)a] -
-                                 (double)f[6 * s + 2 * (size_t)a + 1]) / dx
-                              : 0.0;
+                size_t ip = 6 * s + 2 * (size_t)a, im = ip + 1;
+                dx[a] = (double)q[3 * ip + (size_t)a] - (double)q[3 * im + (size_t)a];
+                g[a] = dx[a] > 0 ? ((double)f[ip] - (double)f[im]) / dx[a] : 0.0;
                 gn += g[a] * g[a];
             }
             gn = sqrt(gn);
             double r = gn - 1.0;
             sum += r * r;
-            /* d r^2 / d f(p +- h e_a) = +- 2 r (g_a / |g|) / dx, times scale / K */
+            /* d r^2 / d f(p +- h e_a) = +- 2 r (g_a / |g|) / dx_a, times scale / K */
             for (int a = 0; a < 3; a++) {
-                double xp = (double)q[3 * (6 * s + 2 * (size_t)a) + (size_t)a];
-                double xm = (double)q[3 * (6 * s + 2 * (size_t)a + 1) + (size_t)a];
-                double dx = xp - xm;
-                double w = (gn > 0 && dx > 0) ? 2.0 * r * (g[a] / gn) / dx * (double)scale /
-                                                    (double)K
-                                              : 0.0;
+                double w = (gn > 0 && dx[a] > 0)
+                               ? 2.0 * r * (g[a] / gn) / dx[a] * (double)scale / (double)K
+                               : 0.0;
                 df[6 * s + 2 * (size_t)a] = (float)w;
                 df[6 * s + 2 * (size_t)a + 1] = (float)-w;
             }

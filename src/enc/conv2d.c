@@ -84,7 +84,7 @@ sdc_status sdc_enc_conv2d_forward(const sdc_enc_conv2d *c, const float *in, int 
     if (!in || !w || !out) return SDC_ERR_INVALID;
     sdc_status st = dims_of(c, N, H, W, &d);
     if (st) return st;
-    (void)threads; /* the GEMM's blocking is single-threaded here; the bits do not depend on it */
+    if (threads < 1) threads = 1;
     float *pad = padded(c, &d, in, N, H, W);
     const float **rows = pad ? window_rows(c, &d, pad, N) : NULL;
     if (!pad || !rows) {
@@ -92,9 +92,16 @@ sdc_status sdc_enc_conv2d_forward(const sdc_enc_conv2d *c, const float *in, int 
         free((void *)rows);
         return SDC_ERR_NOMEM;
     }
+    /* row blocks of the output, one GEMM each: every output element is one sum in a fixed
+     * order whatever block it is in, so the bits do not depend on the thread count */
     sdc__epi epi = { b, SDC__ACT_NONE, 0.0f };
-    sdc__gemm_gather_epi(d.M, (size_t)c->OC, d.P, d.K, rows, w, (size_t)c->OC, out,
-                         (size_t)c->OC, 0, SDC__GEMM_AUTO, &epi);
+    const size_t blk = 256, nblk = (d.M + blk - 1) / blk;
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (long long k = 0; k < (long long)nblk; k++) {
+        size_t m0 = (size_t)k * blk, mb = d.M - m0 < blk ? d.M - m0 : blk;
+        sdc__gemm_gather_epi(mb, (size_t)c->OC, d.P, d.K, rows + m0 * d.P, w, (size_t)c->OC,
+                             out + m0 * (size_t)c->OC, (size_t)c->OC, 0, SDC__GEMM_AUTO, &epi);
+    }
     free(pad);
     free((void *)rows);
     return SDC_OK;
