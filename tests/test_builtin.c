@@ -59,7 +59,7 @@ static void check_sdc_model(const char *name)
         sdc_grid g;
         CHECK(make_grid(&g, shapes[s], 65) == 0);
         sdc_mesh a = { 0 }, b = { 0 };
-        sdc_sdc_options o1 = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 }, o2 = { 0.0f, 2, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+        sdc_sdc_options o1 = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0 }, o2 = { 0.0f, 2, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0 };
         sdc_sdc_stats st;
         CHECK(sdc_sdc_extract(&g, &m, &o1, &a, &st) == SDC_OK && a.nt > 0);
         CHECK(sdc_sdc_extract(&g, &m, &o2, &b, NULL) == SDC_OK);
@@ -100,7 +100,7 @@ static void check_sdc_model(const char *name)
     sdc_grid g;
     CHECK(make_grid(&g, SDC_SHAPE_TORUS, 129) == 0);
     sdc_mesh a = { 0 };
-    sdc_sdc_options o = { 0.0f, 2, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+    sdc_sdc_options o = { 0.0f, 2, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0 };
     CHECK(sdc_sdc_extract(&g, &m, &o, &a, NULL) == SDC_OK && a.nt > 0);
     double e = mean_vertex_error(&g, SDC_SHAPE_TORUS, &a);
     CHECKF(e < 0.08, "%s torus 129^3: mean |f(vertex)| %.4f cells", name, e);

@@ -335,6 +335,20 @@ static void test_npy_errors(void)
           has(&d, "preamble"));
     CHECK(sdc_grid_read_npy_mem(&g, "\x93NUMPY\x01\x00\x10\x00{}", 12, &d) == SDC_ERR_FORMAT &&
           has(&d, "header declares 16 bytes but only 2 follow"));
+    /* A header longer than 1 MiB is refused before anything is allocated for it, even when
+     * the file holds that many bytes. */
+    {
+        size_t hl = SDC_NPY_MAX_HEADER_BYTES + 1, sz = 12 + hl;
+        unsigned char *b = calloc(sz, 1);
+        CHECK(b != NULL);
+        memcpy(b, "\x93NUMPY\x02\x00", 8);
+        b[8] = (unsigned char)(hl & 0xff), b[9] = (unsigned char)(hl >> 8 & 0xff);
+        b[10] = (unsigned char)(hl >> 16 & 0xff), b[11] = (unsigned char)(hl >> 24 & 0xff);
+        CHECKF(sdc_grid_read_npy_mem(&g, b, sz, &d) == SDC_ERR_RANGE && has(&d, "header of") &&
+                   zeroed(&g),
+               "%s", d.msg);
+        free(b);
+    }
     CHECK(sdc_grid_read_npy_mem(NULL, "", 0, &d) == SDC_ERR_INVALID);
     CHECK(sdc_grid_read_npy_mem(&g, NULL, 10, &d) == SDC_ERR_INVALID);
 }

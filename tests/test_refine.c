@@ -93,7 +93,7 @@ static void test_base_and_zero_model(void)
     remove(path);
     CHECK(m2.cfg.head == SDC_NN_HEAD_RESIDUAL && m2.cfg.head_scale == 2.0f);
     sdc_mesh mesh = { 0 };
-    sdc_sdc_options so = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+    sdc_sdc_options so = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0 };
     CHECK(sdc_sdc_extract(&g, &m2, &so, &mesh, NULL) == SDC_OK);
     CHECK(mesh.nv == d.ncells);
     size_t off = 0, outside = 0;

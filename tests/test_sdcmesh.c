@@ -50,7 +50,7 @@ static void test_matches_reference(void)
     sdc_grid g;
     CHECK(make_grid(&g, SDC_SHAPE_TORUS, 17, 19, 17) == 0);
     sdc_mesh mesh = { 0 };
-    sdc_sdc_options o = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+    sdc_sdc_options o = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0 };
     sdc_sdc_stats st;
     CHECK(sdc_sdc_extract(&g, &m, &o, &mesh, &st) == SDC_OK);
     sdc_dual d;
@@ -110,7 +110,7 @@ static void test_sizes_topology_threads(void)
         sdc_grid g;
         CHECK(make_grid(&g, shapes[t], dims[t][0], dims[t][1], dims[t][2]) == 0);
         sdc_mesh a = { 0 }, b = { 0 }, dc = { 0 };
-        sdc_sdc_options o1 = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 }, o2 = { 0.0f, 2, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+        sdc_sdc_options o1 = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0 }, o2 = { 0.0f, 2, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0 };
         CHECK(sdc_sdc_extract(&g, &m, &o1, &a, NULL) == SDC_OK);
         CHECK(sdc_sdc_extract(&g, &m, &o2, &b, NULL) == SDC_OK);
         sdc_dc_options od = { 0.0f, 0, 0.0, 1 };
@@ -148,7 +148,7 @@ static void test_saturation_and_linear(void)
         for (size_t i = w0; i < w1; i++) m.params[i] *= 400.0f;
         sdc_mesh mesh = { 0 };
         sdc_sdc_stats st;
-        sdc_sdc_options o = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 }; /* no gate: the head's own rule */
+        sdc_sdc_options o = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0 }; /* no gate: the head's own rule */
         CHECK(sdc_sdc_extract(&g, &m, &o, &mesh, &st) == SDC_OK);
         CHECKF(st.clipped > d.ncells / 4, "head %d: %zu of %zu clipped", h, st.clipped, d.ncells);
         CHECKF(vertices_in_cells(&g, &d, &mesh, h), "head %d", h);
@@ -169,7 +169,7 @@ static void test_level(void)
     CHECK(make_grid(&s, SDC_SHAPE_SPHERE, 21, 21, 21) == 0);
     for (size_t i = 0; i < 21 * 21 * 21; i++) s.values[i] = g.values[i] - 0.05f;
     sdc_mesh a = { 0 }, b = { 0 };
-    sdc_sdc_options oa = { 0.05f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 }, ob = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+    sdc_sdc_options oa = { 0.05f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0 }, ob = { 0.0f, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0 };
     CHECK(sdc_sdc_extract(&g, &m, &oa, &a, NULL) == SDC_OK);
     CHECK(sdc_sdc_extract(&s, &m, &ob, &b, NULL) == SDC_OK);
     CHECK(a.nv == b.nv && a.nt == b.nt && a.nt > 0);
@@ -178,6 +178,86 @@ static void test_level(void)
     sdc_mesh_free(&b);
     sdc_grid_free(&g);
     sdc_grid_free(&s);
+    sdc_nn_model_free(&m);
+}
+
+/* The network over tiles (sdc_sdc_options.tile): every tile size gives the bytes of one tile
+ * (a tile edge past the grid), for the three heads, 1 and 2 threads, a level, non-cubic grids;
+ * a workspace reused across plans of growing and shrinking size; the workspace rules. */
+static void test_tiles(void)
+{
+    const sdc_nn_head heads[3] = { SDC_NN_HEAD_SIGMOID, SDC_NN_HEAD_LINEAR, SDC_NN_HEAD_RESIDUAL };
+    const size_t dims[3][3] = { { 41, 33, 29 }, { 65, 65, 65 }, { 18, 40, 23 } };
+    const sdc_shape shapes[3] = { SDC_SHAPE_CSG, SDC_SHAPE_TORUS, SDC_SHAPE_SPHERE };
+    const int tiles[5] = { 1, 3, 7, 16, 0 };
+    for (int h = 0; h < 3; h++) {
+        sdc_nn_model m;
+        CHECK(make_model(&m, 8, heads[h], 21 + (uint64_t)h) == 0);
+        for (int t = 0; t < 3; t++) {
+            sdc_grid g;
+            CHECK(make_grid(&g, shapes[t], dims[t][0], dims[t][1], dims[t][2]) == 0);
+            sdc_sdc_options o;
+            sdc_sdc_options_default(&o);
+            o.level = t == 2 ? 0.03f : 0.0f;
+            o.tile = 1 << 20;
+            sdc_mesh whole = { 0 };
+            CHECK(sdc_sdc_extract(&g, &m, &o, &whole, NULL) == SDC_OK);
+            CHECK(whole.nt > 0);
+            for (int k = 0; k < 5; k++) {
+                if (tiles[k] == 1 && t == 1) continue; /* 65^3 one cell a tile: slow */
+                sdc_mesh a = { 0 };
+                o.tile = tiles[k];
+                o.threads = 1 + (k & 1);
+                CHECK(sdc_sdc_extract(&g, &m, &o, &a, NULL) == SDC_OK);
+                CHECKF(a.nv == whole.nv && a.nt == whole.nt &&
+                           memcmp(a.verts, whole.verts, a.nv * 3 * sizeof(float)) == 0 &&
+                           memcmp(a.tris, whole.tris, a.nt * 3 * sizeof(uint32_t)) == 0,
+                       "head %d grid %d tile %d", h, t, tiles[k]);
+                sdc_mesh_free(&a);
+            }
+            sdc_mesh_free(&whole);
+            sdc_grid_free(&g);
+        }
+        sdc_nn_model_free(&m);
+    }
+    /* The workspace: reserved for a large plan, it serves a small one; not the other way
+     * round without reserving; a training workspace is not reserved into. */
+    sdc_nn_model m;
+    CHECK(make_model(&m, 4, SDC_NN_HEAD_SIGMOID, 3) == 0);
+    sdc_grid g;
+    CHECK(make_grid(&g, SDC_SHAPE_SPHERE, 21, 21, 21) == 0);
+    sdc_dual d;
+    CHECK(sdc_dual_build(&g, 0.0f, 1, &d) == SDC_OK);
+    CHECK(d.ncells > 10);
+    int K = sdc_nn_config_conv3_count(&m.cfg);
+    sdc_nn_plan big, small;
+    CHECK(sdc_nn_plan_build(&big, K, 21, 21, 21, d.cells, d.ncells, 0, 1) == SDC_OK);
+    CHECK(sdc_nn_plan_build(&small, K, 21, 21, 21, d.cells, 10, 0, 1) == SDC_OK);
+    float *ob = malloc(d.ncells * 3 * sizeof *ob), *os = malloc(10 * 3 * sizeof *os);
+    float scale = sdc_nn_grid_scale(&g);
+    sdc_nn_ws ws;
+    memset(&ws, 0, sizeof ws);
+    CHECK(sdc_nn_ws_reserve(&ws, &m, &small) == SDC_OK);
+    CHECK(sdc_nn_forward(&m, &big, &ws, &g, scale, ob, 1) == SDC_ERR_INVALID);
+    CHECK(sdc_nn_ws_reserve(&ws, &m, &big) == SDC_OK);
+    CHECK(sdc_nn_forward(&m, &big, &ws, &g, scale, ob, 1) == SDC_OK);
+    CHECK(sdc_nn_ws_reserve(&ws, &m, &small) == SDC_OK);
+    CHECK(sdc_nn_forward(&m, &small, &ws, &g, scale, os, 2) == SDC_OK);
+    CHECK(memcmp(os, ob, 10 * 3 * sizeof *os) == 0);
+    sdc_nn_ws_free(&ws);
+    CHECK(sdc_nn_ws_reserve(NULL, &m, &big) == SDC_ERR_INVALID);
+    sdc_nn_plan tp;
+    CHECK(sdc_nn_plan_build(&tp, K, 21, 21, 21, d.cells, 10, 1, 1) == SDC_OK);
+    CHECK(sdc_nn_ws_init(&ws, &m, &tp, 1) == SDC_OK);
+    CHECK(sdc_nn_ws_reserve(&ws, &m, &big) == SDC_ERR_INVALID);
+    sdc_nn_ws_free(&ws);
+    sdc_nn_plan_free(&tp);
+    sdc_nn_plan_free(&big);
+    sdc_nn_plan_free(&small);
+    free(ob);
+    free(os);
+    sdc_dual_free(&d);
+    sdc_grid_free(&g);
     sdc_nn_model_free(&m);
 }
 
@@ -191,7 +271,7 @@ static void test_bad_args(void)
     CHECK(sdc_sdc_extract(NULL, &m, NULL, &mesh, NULL) == SDC_ERR_INVALID);
     CHECK(sdc_sdc_extract(&g, NULL, NULL, &mesh, NULL) == SDC_ERR_INVALID);
     CHECK(sdc_sdc_extract(&g, &m, NULL, NULL, NULL) == SDC_ERR_INVALID);
-    sdc_sdc_options bad = { NAN, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
+    sdc_sdc_options bad = { NAN, 1, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0 };
     CHECK(sdc_sdc_extract(&g, &m, &bad, &mesh, NULL) == SDC_ERR_INVALID);
     g.values[3] = NAN;
     CHECK(sdc_sdc_extract(&g, &m, NULL, &mesh, NULL) == SDC_ERR_NUMERIC);
@@ -270,6 +350,7 @@ int main(void)
     RUN(test_sizes_topology_threads);
     RUN(test_saturation_and_linear);
     RUN(test_level);
+    RUN(test_tiles);
     RUN(test_training_helper);
     return check_report();
 }

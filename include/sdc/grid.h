@@ -35,6 +35,12 @@ extern "C" {
 /* Largest grid accepted: 2^31 nodes (8 GiB of float32, more than 1290^3). */
 #define SDC_GRID_MAX_NODES ((size_t)1 << 31)
 
+/* Largest grid file read from a path: a .npy of the largest grid in float64 with its header
+ * (16 GiB + 1 MiB; a .npy header is at most 1 MiB). Text .sdf files, parsed in memory, keep the
+ * readers' SDC_MAX_FILE_BYTES (4 GiB). */
+#define SDC_GRID_MAX_FILE_BYTES (SDC_GRID_MAX_NODES * 8 + ((size_t)1 << 20))
+#define SDC_NPY_MAX_HEADER_BYTES ((size_t)1 << 20)
+
 typedef struct sdc_grid {
     size_t nx, ny, nz;   /* node counts per axis, each >= 2 */
     double origin[3];    /* world position of node (0,0,0) */

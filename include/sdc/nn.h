@@ -204,17 +204,27 @@ typedef struct sdc_nn_ws {
     float *act[SDC_NN_MAX_LAYERS];     /* layer outputs (after LeakyReLU / head) */
     float *buf[2];                     /* inference ping-pong / training gradient ping-pong */
     float *dx;                         /* gradient w.r.t. x [n0] (training) */
+    size_t xcap, bufcap;               /* floats allocated in x and in each buf */
 } sdc_nn_ws;
 
 sdc_status sdc_nn_ws_init(sdc_nn_ws *ws, const sdc_nn_model *m, const sdc_nn_plan *plan,
                           int train);
 void sdc_nn_ws_free(sdc_nn_ws *ws);
+/* Makes an inference workspace fit plan: a zeroed ws is initialised (sdc_nn_ws_init, train =
+ * 0); one that already fits is left as it is; a smaller one has its buffers replaced by ones of
+ * this plan's sizes. So one workspace serves a sequence of plans (the tiles of one grid) with
+ * the memory of the largest and the page faults of it alone. SDC_ERR_INVALID for a training
+ * workspace; on SDC_ERR_NOMEM / SDC_ERR_RANGE the workspace is freed (zeroed). */
+sdc_status sdc_nn_ws_reserve(sdc_nn_ws *ws, const sdc_nn_model *m, const sdc_nn_plan *plan);
 /* Bytes sdc_nn_ws_init would allocate (0 on overflow). */
 size_t sdc_nn_ws_bytes(const sdc_nn_model *m, const sdc_nn_plan *plan, int train);
 
 /* Forward pass at the plan's output cells. out [n_K][OC_last] (may be NULL: then read
  * ws->act[nlayers-1] in training mode). The plan must come from the same grid size and
- * m's number of 3^3 layers. */
+ * m's number of 3^3 layers; a training workspace must be the plan's own (sdc_nn_ws_init), an
+ * inference one may be larger (sdc_nn_ws_reserve). A site's outputs depend only on the grid
+ * values around it, never on which other sites the plan holds: a plan over a subset of the
+ * cells gives those cells' rows of the full plan bit for bit. */
 sdc_status sdc_nn_forward(const sdc_nn_model *m, const sdc_nn_plan *plan, sdc_nn_ws *ws,
                           const sdc_grid *g, float scale, float *out, int threads);
 /* Backward of the last sdc_nn_forward (ws in training mode, plan built for training): dout

@@ -65,7 +65,18 @@ typedef struct sdc_sdc_options {
                                           * (cells): every cell's network weight w becomes
                                           * w + (1 - w) t, t = smoothstep of sigma from lo to
                                           * hi; gate_noise_hi <= 0: no fade */
+    int tile;     /* the network runs over cubes of tile^3 cells, one at a time (<= 0:
+                   * SDC_SDC_TILE): memory follows the largest tile's surface, not the grid's.
+                   * The mesh does not depend on it (a cell's vertex depends only on the grid
+                   * around it); smaller tiles cost time (each recomputes a rim of its
+                   * neighbours' sites, 3 cells deep for the built-in networks) */
 } sdc_sdc_options;
+
+/* The default inference tile edge (cells): a grid of up to 64^3 cells is one tile. Measured on
+ * an off-centre sphere (docs/RESULTS.md): at 256^3 the overlap's extra work is within the
+ * noise of the CPU time while the peak memory falls from 330 to 110 MB and the time from 0.88
+ * to 0.68 s (2 threads; fewer fresh pages to fault in); at 512^3 1.53 GB -> 0.70 GB. */
+#define SDC_SDC_TILE 64
 
 /* level 0, 1 thread, no refinement, the gate at SDC_SDC_GATE_LO..SDC_SDC_GATE_HI degrees,
  * SDC_SDC_GATE_DEFECT_LO..HI and SDC_SDC_GATE_NOISE_LO..HI (what sdc_sdc_extract uses for opt = NULL and `sdc mesh` for
@@ -89,8 +100,9 @@ typedef struct sdc_sdc_stats {
  * world coordinates. Errors: SDC_ERR_INVALID (NULL, a model whose last layer does not have 3
  * channels, a non-finite level, bad geometry), SDC_ERR_NUMERIC (a non-finite grid value or
  * network output), SDC_ERR_RANGE (grid larger than the network's site limit), SDC_ERR_NOMEM.
- * Working memory: the dual connectivity, the sparse plan and the inference activations
- * (sdc_nn_ws_bytes), plus a shifted copy of the grid when level != 0. */
+ * Working memory: the dual connectivity, and the sparse plan and inference activations
+ * (sdc_nn_ws_bytes) of the largest tile (sdc_sdc_options.tile), plus a shifted copy of the
+ * grid when level != 0. */
 sdc_status sdc_sdc_extract(const sdc_grid *g, const sdc_nn_model *model,
                            const sdc_sdc_options *opt, sdc_mesh *out, sdc_sdc_stats *stats);
 

@@ -40,7 +40,7 @@ static sdc_status grid_read(sdc_grid *g, const char *path, int map, sdc_diag *di
     memset(g, 0, sizeof *g);
     int fd;
     size_t size;
-    sdc_status st = sdc__open_read(path, SDC_MAX_FILE_BYTES, &fd, &size, diag);
+    sdc_status st = sdc__open_read(path, SDC_GRID_MAX_FILE_BYTES, &fd, &size, diag);
     if (st) return st; /* sdc__open_read's messages already name the path */
     unsigned char first = 0;
     int err = 0;

@@ -283,6 +283,11 @@ static sdc_status npy_preamble(const unsigned char *b, size_t size, size_t *hsta
                          "truncated .npy file: %zu bytes, shorter than the %zu-byte preamble",
                          size, hstart);
     size_t hlen = major == 1 ? (size_t)(b[8] | b[9] << 8) : (size_t)sdc__le32(b + 8);
+    if (hlen > SDC_NPY_MAX_HEADER_BYTES)
+        return sdc__fail(diag, SDC_ERR_RANGE, 0, 8,
+                         ".npy header of %zu bytes, more than sdc reads (%zu; NumPy writes "
+                         "headers of a few hundred)",
+                         hlen, (size_t)SDC_NPY_MAX_HEADER_BYTES);
     if (hlen > size - hstart)
         return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)size,
                          "truncated .npy file: header declares %zu bytes but only %zu follow",

@@ -260,6 +260,8 @@ sdc_status sdc_nn_ws_init(sdc_nn_ws *ws, const sdc_nn_model *m, const sdc_nn_pla
     ws->buf[0] = ws_alloc(cap);
     ws->buf[1] = ws_alloc(cap);
     if (!ws->x || !ws->buf[0] || !ws->buf[1]) goto fail;
+    ws->xcap = plan->n[0];
+    ws->bufcap = cap;
     for (int i = 0; i < m->cfg.nlayers; i++) {
         ws->cap[i] = act[i];
         if (train) {
@@ -277,6 +279,35 @@ fail:
     return SDC_ERR_NOMEM;
 }
 
+sdc_status sdc_nn_ws_reserve(sdc_nn_ws *ws, const sdc_nn_model *m, const sdc_nn_plan *plan)
+{
+    if (!ws || !m || !plan) return SDC_ERR_INVALID;
+    if (!ws->x) return sdc_nn_ws_init(ws, m, plan, 0);
+    if (ws->train || plan->nlevels != sdc_nn_config_conv3_count(&m->cfg) + 1)
+        return SDC_ERR_INVALID;
+    size_t act[SDC_NN_MAX_LAYERS], cap, total;
+    if (!ws_sizes(m, plan, 0, act, &cap, &total)) {
+        sdc_nn_ws_free(ws);
+        return SDC_ERR_RANGE;
+    }
+    if (plan->n[0] > ws->xcap) {
+        free(ws->x);
+        ws->x = ws_alloc(plan->n[0]);
+        ws->xcap = ws->x ? plan->n[0] : 0;
+    }
+    for (int b = 0; b < 2 && cap > ws->bufcap; b++) {
+        free(ws->buf[b]);
+        ws->buf[b] = ws_alloc(cap);
+    }
+    if (cap > ws->bufcap) ws->bufcap = cap;
+    if (!ws->x || !ws->buf[0] || !ws->buf[1]) {
+        sdc_nn_ws_free(ws);
+        return SDC_ERR_NOMEM;
+    }
+    for (int i = 0; i < m->cfg.nlayers; i++) ws->cap[i] = act[i];
+    return SDC_OK;
+}
+
 /* ---- forward / backward ---------------------------------------------------------------- */
 
 static sdc_status check_run(const sdc_nn_model *m, const sdc_nn_plan *plan,
@@ -285,9 +316,12 @@ static sdc_status check_run(const sdc_nn_model *m, const sdc_nn_plan *plan,
     if (!m || !m->params || !plan || !ws || !ws->x || !g || !g->values) return SDC_ERR_INVALID;
     if (plan->nlevels != sdc_nn_config_conv3_count(&m->cfg) + 1) return SDC_ERR_INVALID;
     if (plan->nx != g->nx || plan->ny != g->ny || plan->nz != g->nz) return SDC_ERR_INVALID;
-    for (int i = 0; i < m->cfg.nlayers; i++)
-        if (ws->cap[i] != plan->n[out_level(&m->cfg, i)] * (size_t)m->cfg.channels[i + 1])
-            return SDC_ERR_INVALID;
+    /* training: the plan's own workspace; inference: buffers at least the plan's sizes */
+    if (!ws->train && plan->n[0] > ws->xcap) return SDC_ERR_INVALID;
+    for (int i = 0; i < m->cfg.nlayers; i++) {
+        size_t need = plan->n[out_level(&m->cfg, i)] * (size_t)m->cfg.channels[i + 1];
+        if (ws->train ? ws->cap[i] != need : need > ws->bufcap) return SDC_ERR_INVALID;
+    }
     return SDC_OK;
 }
 

@@ -75,10 +75,11 @@ static sdc_status check_model(const sdc_nn_model *m)
     return SDC_OK;
 }
 
-sdc_status sdc_sdc_frame_build(sdc_sdc_frame *f, const sdc_nn_model *model,
-                               const sdc_grid *input, int for_training, int threads)
+/* The frame without its plan: scale, connectivity and the per-cell arrays (inference builds
+ * its plans tile by tile). */
+static sdc_status frame_alloc(sdc_sdc_frame *f, const sdc_nn_model *model, const sdc_grid *input,
+                              int threads)
 {
-    if (!f) return SDC_ERR_INVALID;
     memset(f, 0, sizeof *f);
     sdc_status st = check_model(model);
     if (st) return st;
@@ -91,20 +92,6 @@ sdc_status sdc_sdc_frame_build(sdc_sdc_frame *f, const sdc_nn_model *model,
     st = sdc_dual_build(input, 0.0f, threads, &f->dual);
     if (st) return st;
     size_t n = f->dual.ncells;
-    int K = sdc_nn_config_conv3_count(&model->cfg);
-    st = sdc_nn_plan_build(&f->plan, K, input->nx, input->ny, input->nz, f->dual.cells, n,
-                           for_training, threads);
-    if (st) goto fail;
-    /* Output row c must be cell c: both are the sorted, distinct active cells. */
-    if (f->plan.n[K] != n) {
-        st = SDC_ERR_INVALID;
-        goto fail;
-    }
-    for (size_t i = 0; i < 3 * n; i++)
-        if ((uint32_t)f->plan.coords[K][i] != f->dual.cells[i]) {
-            st = SDC_ERR_INVALID;
-            goto fail;
-        }
     f->offsets = malloc((n ? n : 1) * 3 * sizeof(float));
     f->verts = malloc((n ? n : 1) * 3 * sizeof(float));
     f->grad = calloc((n ? n : 1) * 3, sizeof(float));
@@ -124,6 +111,48 @@ fail:
     return st;
 }
 
+sdc_status sdc_sdc_frame_build(sdc_sdc_frame *f, const sdc_nn_model *model,
+                               const sdc_grid *input, int for_training, int threads)
+{
+    if (!f) return SDC_ERR_INVALID;
+    sdc_status st = frame_alloc(f, model, input, threads);
+    if (st) return st;
+    size_t n = f->dual.ncells;
+    int K = sdc_nn_config_conv3_count(&model->cfg);
+    st = sdc_nn_plan_build(&f->plan, K, input->nx, input->ny, input->nz, f->dual.cells, n,
+                           for_training, threads);
+    if (st) goto fail;
+    /* Output row c must be cell c: both are the sorted, distinct active cells. */
+    if (f->plan.n[K] != n) {
+        st = SDC_ERR_INVALID;
+        goto fail;
+    }
+    for (size_t i = 0; i < 3 * n; i++)
+        if ((uint32_t)f->plan.coords[K][i] != f->dual.cells[i]) {
+            st = SDC_ERR_INVALID;
+            goto fail;
+        }
+    return SDC_OK;
+fail:
+    sdc_sdc_frame_free(f);
+    return st;
+}
+
+/* After the network: non-finite outputs refused, the residual head's base added, and the
+ * vertices in cell units. */
+static sdc_status frame_finish(sdc_sdc_frame *f, const sdc_nn_model *model)
+{
+    size_t n = f->dual.ncells;
+    for (size_t i = 0; i < 3 * n; i++)
+        if (!isfinite(f->offsets[i])) return SDC_ERR_NUMERIC;
+    if (model->cfg.head == SDC_NN_HEAD_RESIDUAL) {
+        if (!f->base) return SDC_ERR_INVALID;
+        sdc_sdc_residual_forward(f->base, f->offsets, model->cfg.head_scale, n, f->offsets);
+    }
+    sdc_sdc_offsets_to_cell(&f->dual, f->offsets, model->cfg.head, 0, f->verts);
+    return SDC_OK;
+}
+
 sdc_status sdc_sdc_frame_forward(sdc_sdc_frame *f, const sdc_nn_model *model, sdc_nn_ws *ws,
                                  const sdc_grid *input, int threads)
 {
@@ -135,14 +164,7 @@ sdc_status sdc_sdc_frame_forward(sdc_sdc_frame *f, const sdc_nn_model *model, sd
     if (!f->offsets || !f->verts) return SDC_ERR_INVALID;
     st = sdc_nn_forward(model, &f->plan, ws, input, f->scale, f->offsets, threads);
     if (st) return st;
-    for (size_t i = 0; i < 3 * n; i++)
-        if (!isfinite(f->offsets[i])) return SDC_ERR_NUMERIC;
-    if (model->cfg.head == SDC_NN_HEAD_RESIDUAL) {
-        if (!f->base) return SDC_ERR_INVALID;
-        sdc_sdc_residual_forward(f->base, f->offsets, model->cfg.head_scale, n, f->offsets);
-    }
-    sdc_sdc_offsets_to_cell(&f->dual, f->offsets, model->cfg.head, 0, f->verts);
-    return SDC_OK;
+    return frame_finish(f, model);
 }
 
 /* The smooth-region gate with its noise fade (sdc_sdc_options.gate_noise_lo/hi): the blend
@@ -302,8 +324,6 @@ static sdc_status extract(const sdc_grid *g, const sdc_nn_model *model, const sd
     const sdc_grid *in = g;
     sdc_sdc_frame f;
     memset(&f, 0, sizeof f);
-    sdc_nn_ws ws;
-    memset(&ws, 0, sizeof ws);
     if (o.level != 0.0f) {
         /* The network sees value - level; float subtraction keeps every sign (it is 0 only
          * for value == level), so the connectivity is exactly that of g at the level. */
@@ -313,14 +333,14 @@ static sdc_status extract(const sdc_grid *g, const sdc_nn_model *model, const sd
         for (size_t i = 0; i < nnodes; i++) shifted.values[i] = g->values[i] - o.level;
         in = &shifted;
     }
-    st = sdc_sdc_frame_build(&f, model, in, 0, nt);
+    st = frame_alloc(&f, model, in, nt);
     if (st) goto done;
     size_t n = f.dual.ncells;
     size_t clipped = 0;
     if (n) {
-        st = sdc_nn_ws_init(&ws, model, &f.plan, 0);
-        if (st) goto done;
-        st = sdc_sdc_frame_forward(&f, model, &ws, in, nt);
+        st = sdc__sdc_forward_tiled(model, in, &f.dual, f.scale,
+                                    o.tile > 0 ? (size_t)o.tile : 0, nt, f.offsets);
+        if (!st) st = frame_finish(&f, model);
         if (st) goto done;
         size_t gated = 0;
         if (o.gate_hi > 0.0 && model->cfg.head != SDC_NN_HEAD_LINEAR) {
@@ -358,7 +378,6 @@ static sdc_status extract(const sdc_grid *g, const sdc_nn_model *model, const sd
     }
 done:
     if (st) sdc_mesh_free(out);
-    sdc_nn_ws_free(&ws);
     sdc_sdc_frame_free(&f);
     free(shifted.values);
     return st;

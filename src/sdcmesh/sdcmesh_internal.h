@@ -16,4 +16,10 @@ sdc_status sdc__sdc_gate_blend(const sdc_grid *g, const sdc_dual *d, double lo_d
 sdc_status sdc__sdc_base_spread(const sdc_grid *g, const sdc_dual *d, int threads, float *base,
                                 float *spread, float *defect);
 
+/* The network's offsets [ncells][3] (after the head's activation, before the residual base)
+ * of every cell of d, computed over tiles of tile^3 cells (tiles.c; tile 0: SDC_SDC_TILE); the
+ * bits do not depend on the tile. */
+sdc_status sdc__sdc_forward_tiled(const sdc_nn_model *m, const sdc_grid *in, const sdc_dual *d,
+                                  float scale, size_t tile, int threads, float *offsets);
+
 #endif

@@ -679,6 +679,18 @@ static sdc_status op_sdc(af_out *o)
     return mesher_result(o, sdc_sdc_extract(&g_torus, &g_model, &opt, &m, &stats), &m);
 }
 
+/* SDC over tiles of 5^3 cells: the workspace grown and reused across tiles. */
+static sdc_status op_sdc_tiles(af_out *o)
+{
+    sdc_mesh m;
+    prefill(&m);
+    sdc_sdc_options opt;
+    sdc_sdc_options_default(&opt);
+    opt.threads = 1;
+    opt.tile = 5;
+    return mesher_result(o, sdc_sdc_extract(&g_torus, &g_model, &opt, &m, NULL), &m);
+}
+
 /* SDC at a nonzero level (the shifted grid copy) with 2 refinement steps. */
 static sdc_status op_sdc_refine(af_out *o)
 {
@@ -1210,6 +1222,7 @@ static const af_op g_ops[] = {
     { "dual_build", op_dual_build, 0, 0 },
     { "weld", op_weld, 0, 0 },
     { "sdc", op_sdc, 0, 0 },
+    { "sdc_tiles", op_sdc_tiles, 0, 0 },
     { "sdc_refine", op_sdc_refine, 0, 0 },
     { "untangle", op_untangle, 0, 0 },
     { "refine", op_refine, 0, 0 },

@@ -73,6 +73,8 @@ static void mesh_usage(FILE *f)
             "                  the vertices for N steps (Adam; vertices stay in their cells)\n"
             "                  [default N: 30]; slower, closer to the surface (docs/refine.md)\n"
             "  --refine-lr R   the refinement's first step size in cells [default: 0.02]\n"
+            "  --tile N        sdc/ndc: run the network over cubes of N^3 cells, one at a time:\n"
+            "                  less memory for smaller N, the same mesh [default: 64]\n"
             "  --refine-noisy  refine even a grid whose noise estimate is >= 0.1 cell (skipped\n"
             "                  by default: refinement takes the grid as the truth)\n"
 
@@ -166,7 +168,7 @@ typedef struct mesh_args {
     double level, lo[3], hi[3];
     int clamp, have_bounds, quiet, weld, have_spacing, have_origin;
     double spacing[3], origin[3];
-    long threads, refine;
+    long threads, refine, tile;
     double refine_lr, gate_lo, gate_hi, gnoise_lo, gnoise_hi;
     int gate_set, no_si, inside_positive, to_source, density, refine_noisy, manifold;
     int is_dmc, is_dc, is_ndc, is_sdc;
@@ -204,6 +206,10 @@ static int check_mesh_args(mesh_args *A)
     }
     if (A->refine && !A->is_sdc) {
         cli_error("mesh: --refine applies to --method sdc or ndc only");
+        return 2;
+    }
+    if (A->tile && !A->is_sdc) {
+        cli_error("mesh: --tile applies to --method sdc or ndc only");
         return 2;
     }
     if (A->no_si > 0 && !A->is_dc && !A->is_sdc) {
@@ -328,6 +334,11 @@ static int parse_mesh_args(int argc, char **argv, mesh_args *A)
                     cli_error("--refine takes an optional step count in 0..100000");
                     return 2;
                 }
+            }
+        } else if (strcmp(a, "--tile") == 0) {
+            if (++i >= argc || cli_parse_long(argv[i], 1, 1 << 20, &A->tile)) {
+                cli_error("--tile needs a tile edge in cells, 1..1048576");
+                return 2;
             }
         } else if (strcmp(a, "--refine-noisy") == 0) {
             A->refine_noisy = 1;
@@ -506,6 +517,7 @@ static sdc_status run_mesher(const mesh_args *A, const sdc_grid *g, const sdc_nn
         o.threads = (int)A->threads;
         o.refine = (int)A->refine;
         o.refine_lr = A->refine_lr;
+        o.tile = (int)A->tile;
         o.gate_lo = A->gate_lo;
         o.gate_hi = A->gate_hi;
         o.gate_noise_lo = A->gnoise_lo;
