@@ -113,9 +113,10 @@ static size_t tri_boxes(const float *V, const uint32_t *T, size_t nt, int thread
 
 /* The uniform grid over the boxes of the nlive non-degenerate triangles (bounds lo..hi): cell
  * size ext / cbrt(nlive), grown by 1.5 until the cell entries are at most 8 per triangle;
- * range[6t..] = each triangle's cell range. Sets dims, *ncell and *entries. */
+ * range[6t..] = each triangle's cell range (uint16: dims are capped at 1024). Sets dims, *ncell and
+ * *entries. */
 static void size_grid(const float *box, const uint8_t *deg, size_t nt, size_t nlive,
-                      const double lo[3], const double hi[3], int *range, int dims[3],
+                      const double lo[3], const double hi[3], uint16_t *range, int dims[3],
                       size_t *ncell_out, size_t *entries_out)
 {
     double ext = 0;
@@ -138,8 +139,8 @@ static void size_grid(const float *box, const uint8_t *deg, size_t nt, size_t nl
             for (int a = 0; a < 3; a++) {
                 int c0 = cell_of(box[6 * t + a], lo[a], inv, dims[a]);
                 int c1 = cell_of(box[6 * t + 3 + a], lo[a], inv, dims[a]);
-                range[6 * t + a] = c0;
-                range[6 * t + 3 + a] = c1;
+                range[6 * t + a] = (uint16_t)c0; /* dims <= 1024 */
+                range[6 * t + 3 + a] = (uint16_t)c1;
                 e *= (size_t)(c1 - c0 + 1);
             }
             entries += e;
@@ -156,12 +157,12 @@ static void size_grid(const float *box, const uint8_t *deg, size_t nt, size_t nl
 /* Bins the non-degenerate triangles into the grid's cells: cell c's triangles are
  * list[start[c] .. start[c + 1]), ascending (start: ncell + 1 zeroed entries). SDC_ERR_NOMEM
  * without the fill cursors. */
-static sdc_status bin_triangles(const uint8_t *deg, const int *range, size_t nt,
+static sdc_status bin_triangles(const uint8_t *deg, const uint16_t *range, size_t nt,
                                 const int dims[3], size_t ncell, size_t *start, uint32_t *list)
 {
     for (size_t t = 0; t < nt; t++) {
         if (deg[t]) continue;
-        const int *r = range + 6 * t;
+        const uint16_t *r = range + 6 * t;
         for (int i = r[0]; i <= r[3]; i++)
             for (int j = r[1]; j <= r[4]; j++)
                 for (int k = r[2]; k <= r[5]; k++) start[CELL(i, j, k) + 1]++;
@@ -172,7 +173,7 @@ static sdc_status bin_triangles(const uint8_t *deg, const int *range, size_t nt,
     memcpy(fill, start, ncell * sizeof *fill);
     for (size_t t = 0; t < nt; t++) { /* ascending t: each cell's list is sorted */
         if (deg[t]) continue;
-        const int *r = range + 6 * t;
+        const uint16_t *r = range + 6 * t;
         for (int i = r[0]; i <= r[3]; i++)
             for (int j = r[1]; j <= r[4]; j++)
                 for (int k = r[2]; k <= r[5]; k++) list[fill[CELL(i, j, k)]++] = (uint32_t)t;
@@ -185,7 +186,7 @@ static sdc_status bin_triangles(const uint8_t *deg, const int *range, size_t nt,
  * first cell they share), the intersecting ones into the threads' lists. *tested = the pairs
  * tested; returns 1 when a list could not grow. */
 static int test_pairs(const float *V, const uint32_t *T, size_t nt, int threads,
-                      const float *box, const uint8_t *deg, const int *range, const int dims[3],
+                      const float *box, const uint8_t *deg, const uint16_t *range, const int dims[3],
                       const size_t *start, const uint32_t *list, pair_list *lists,
                       size_t *tested_out)
 {
@@ -201,7 +202,7 @@ static int test_pairs(const float *V, const uint32_t *T, size_t nt, int threads,
 #pragma omp for schedule(dynamic, 64)
         for (long long f = 0; f < (long long)nt; f++) {
             if (deg[f]) continue;
-            const int *rf = range + 6 * f;
+            const uint16_t *rf = range + 6 * f;
             const float *bf = box + 6 * f;
             for (int i = rf[0]; i <= rf[3]; i++)
                 for (int j = rf[1]; j <= rf[4]; j++)
@@ -214,7 +215,7 @@ static int test_pairs(const float *V, const uint32_t *T, size_t nt, int threads,
                             if (bg[0] > bf[3] || bg[3] < bf[0] || bg[1] > bf[4] ||
                                 bg[4] < bf[1] || bg[2] > bf[5] || bg[5] < bf[2])
                                 continue;
-                            const int *rg = range + 6 * (size_t)g;
+                            const uint16_t *rg = range + 6 * (size_t)g;
                             /* Only in the first common cell. */
                             if (i != (rf[0] > rg[0] ? rf[0] : rg[0]) ||
                                 j != (rf[1] > rg[1] ? rf[1] : rg[1]) ||
@@ -296,7 +297,7 @@ sdc_status sdc_si_count(const sdc_mesh *m, int threads, sdc_si_result *out, uint
     const uint32_t *T = m->tris;
     float *box = malloc(nt * 6 * sizeof *box);
     uint8_t *deg = malloc(nt);
-    int *range = malloc(nt * 6 * sizeof *range);
+    uint16_t *range = malloc(nt * 6 * sizeof *range);
     size_t *start = NULL;
     uint32_t *list = NULL;
     pair_list *lists = calloc((size_t)threads, sizeof *lists);
