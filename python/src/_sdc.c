@@ -267,23 +267,6 @@ static int check_finite(const sdc_grid *g, const char *name, int threads)
     return -1;
 }
 
-/* Sets the geometry from origin/spacing (both 3 doubles) and checks it. */
-static int grid_geometry(sdc_grid *g, const double origin[3], const double spacing[3])
-{
-    for (int a = 0; a < 3; a++) {
-        g->origin[a] = origin[a];
-        g->spacing[a] = spacing[a];
-    }
-    g->has_geometry = 1;
-    sdc_diag d = { { 0 }, 0, -1 };
-    sdc_status st = sdc_grid_check_geometry(g, &d);
-    if (st) {
-        raise_status(st, &d, "unusable spacing/origin", NULL);
-        return -1;
-    }
-    return 0;
-}
-
 /* A mesh viewing verts (float32 (V,3) C-contiguous) and faces ((F,3) C-contiguous int32,
  * uint32, int64 or uint64). Indices are checked (0 <= index < V); int32 and uint32 are viewed,
  * others converted into *owned (free() it). Vertices are checked by the library. */
@@ -402,7 +385,74 @@ static PyObject *vec3(const double v[3])
     return Py_BuildValue("(ddd)", v[0], v[1], v[2]);
 }
 
-/* ---- mesh ---------------------------------------------------------------------------------- */
+/* Sets the geometry from origin_o/spacing_o (sequences of 3 numbers) and checks it. */
+static int grid_frame(sdc_grid *g, PyObject *origin_o, PyObject *spacing_o)
+{
+    if (parse_vec3(origin_o, g->origin, "origin") || parse_vec3(spacing_o, g->spacing, "spacing"))
+        return -1;
+    g->has_geometry = 1;
+    sdc_diag d = { { 0 }, 0, -1 };
+    sdc_status st = sdc_grid_check_geometry(g, &d);
+    if (st) {
+        raise_status(st, &d, "unusable spacing/origin", NULL);
+        return -1;
+    }
+    return 0;
+}
+
+/* A new 3-D float32 array that takes over g's values (malloc'ed): on failure they are freed. */
+static PyObject *grid_to_array(sdc_grid *g)
+{
+    npy_intp dims[3] = { (npy_intp)g->nx, (npy_intp)g->ny, (npy_intp)g->nz };
+    PyObject *arr = PyArray_SimpleNewFromData(3, dims, NPY_FLOAT32, g->values);
+    PyObject *cap = arr ? PyCapsule_New(g->values, "sdc.buffer", free_capsule) : NULL;
+    if (!cap || PyArray_SetBaseObject((PyArrayObject *)arr, cap) < 0) {
+        if (!cap) free(g->values);
+        else Py_DECREF(cap);
+        Py_XDECREF(arr);
+        return NULL;
+    }
+    return arr;
+}
+
+/* Reads the file at path_b (PyUnicode_FSConverter's bytes, released here) with the GIL released:
+ * a grid into *grid (sdc_grid_read), or with grid NULL a mesh into *mesh (sdc_mesh_read). */
+static int read_path(PyObject *path_b, sdc_grid *grid, sdc_mesh *mesh)
+{
+    const char *path = PyBytes_AS_STRING(path_b);
+    sdc_diag d = { { 0 }, 0, -1 };
+    sdc_status st;
+    Py_BEGIN_ALLOW_THREADS
+    st = grid ? sdc_grid_read(grid, path, &d) : sdc_mesh_read(mesh, path, &d);
+    Py_END_ALLOW_THREADS
+    if (st) raise_status(st, &d, NULL, path);
+    Py_DECREF(path_b);
+    return st ? -1 : 0;
+}
+
+/* Reads the model at model_o (a path), or with None the built-in model `builtin`, with the GIL
+ * released; on failure raises with the file's (or the built-in's) diagnostic. */
+static int load_model(PyObject *model_o, const char *builtin, sdc_nn_model *model)
+{
+    PyObject *path_b = NULL;
+    if (model_o != Py_None && !PyUnicode_FSConverter(model_o, &path_b)) return -1;
+    const char *path = path_b ? PyBytes_AS_STRING(path_b) : NULL;
+    sdc_diag d = { { 0 }, 0, -1 };
+    sdc_status st;
+    Py_BEGIN_ALLOW_THREADS
+    st = path ? sdc_nn_model_read(model, path, &d) : sdc_nn_model_builtin(model, builtin, &d);
+    Py_END_ALLOW_THREADS
+    if (st) raise_status(st, &d, path ? NULL : "built-in model", path);
+    Py_XDECREF(path_b);
+    return st ? -1 : 0;
+}
+
+/* ---- mesh ----------------------------------------------------------------------------------
+ * py_mesh is a straight list of stages: the arguments (mesh_parse_args, mesh_check_method), the
+ * grid view in its frame (mesh_grid) and its values (mesh_values), the model (mesh_model), the
+ * CLI's grid checks (mesh_grid_checks), one mesher run (mesh_run_sdc / _dc / _mc, each building
+ * its options), the untangling pass (mesh_untangle) and the result (mesh_result). Each stage
+ * raises and returns -1 (NULL) on failure; py_mesh frees what they made at its one exit. */
 
 PyDoc_STRVAR(mesh_doc,
 "_mesh(volume, level, origin, spacing, method, threads, model, refine, refine_lr,\n"
@@ -415,274 +465,358 @@ PyDoc_STRVAR(mesh_doc,
 "an SDC model, else 0); gnoise_lo < 0: the gate's default noise fade, else the fade in cells\n"
 "(0, 0: off). Use sdc.mesh.");
 
-static PyObject *py_mesh(PyObject *self, PyObject *args)
-{
+/* _mesh's arguments in mesh_doc's order, and what the checks derive from them. */
+typedef struct mesh_args {
     PyObject *vol, *origin_o, *spacing_o, *bounds_o, *model_o;
     double level, refine_lr, gate_lo, gate_hi, gnoise_lo, gnoise_hi;
     const char *method;
     int threads, refine, refine_noisy, clamp, weld, orient, manifold, no_si, density;
-    if (!PyArg_ParseTuple(args, "OdOOsiOidpppOddppipdd", &vol, &level, &origin_o, &spacing_o,
-                          &method, &threads, &model_o, &refine, &refine_lr, &refine_noisy, &clamp,
-                          &weld, &bounds_o, &gate_lo, &gate_hi, &orient, &manifold, &no_si,
-                          &density, &gnoise_lo, &gnoise_hi))
-        return NULL;
-    int gnoise_set = gnoise_lo >= 0.0;
-    if (gnoise_set && !(gnoise_lo == 0.0 && gnoise_hi == 0.0) &&
-        !(gnoise_hi > gnoise_lo && isfinite(gnoise_hi)))
-        return raise_msg(PyExc_ValueError, "gate_noise must be (lo, hi) in cells with 0 <= lo < "
-                         "hi, or False (off)");
-    int gate_set = gate_lo >= 0.0 || gnoise_set; /* either: an SDC model only */
-    if (gate_lo >= 0.0 && !(gate_lo == 0.0 && gate_hi == 0.0) &&
-        !(gate_hi > gate_lo && gate_hi <= 180.0 && isfinite(gate_lo)))
-        return raise_msg(PyExc_ValueError, "gate must be (lo, hi) in degrees with 0 <= lo < hi "
-                         "<= 180, or False (off)");
-    PyArrayObject *arr;
-    sdc_grid g;
-    if (grid_view(vol, &arr, &g, "volume")) return NULL;
-    if (!isfinite(level) || fabs(level) > 3.4028234663852886e38)
-        return raise_msg(PyExc_ValueError, "level must be a finite float32 number");
-    if (bounds_o != Py_None) {
-        PyObject *lo_o, *hi_o;
-        double lo[3], hi[3];
-        if (!PyArg_ParseTuple(bounds_o, "OO", &lo_o, &hi_o)) return NULL;
-        if (parse_vec3(lo_o, lo, "bounds[0]") || parse_vec3(hi_o, hi, "bounds[1]")) return NULL;
-        sdc_diag d = { { 0 }, 0, -1 };
-        sdc_status st = sdc_grid_check_bounds(&g, lo, hi, &d);
-        if (st) return raise_status(st, &d, "unusable bounds", NULL);
-        sdc_grid_set_bounds(&g, lo, hi);
-    } else {
-        double origin[3], spacing[3];
-        if (parse_vec3(origin_o, origin, "origin") || parse_vec3(spacing_o, spacing, "spacing"))
-            return NULL;
-        if (grid_geometry(&g, origin, spacing)) return NULL;
-    }
-    int is_mc = strcmp(method, "mc") == 0, is_dmc = strcmp(method, "dmc") == 0;
-    int is_dc = strcmp(method, "dc") == 0 || is_dmc;
-    if (is_dmc) manifold = 1; /* DMC is the manifold connectivity with mass points */
-    int is_ndc = strcmp(method, "ndc") == 0, is_sdc = strcmp(method, "sdc") == 0 || is_ndc;
-    if (!is_mc && !is_dc && !is_sdc)
-        return PyErr_Format(PyExc_ValueError, "unknown method '%s' (use 'sdc', 'ndc', 'mc', "
-                            "'dc' or 'dmc')", method);
-    if ((manifold || no_si > 0) && is_mc)
-        return raise_msg(PyExc_ValueError, "manifold and no_self_intersections apply to the dual "
-                         "methods (sdc, ndc, dc, dmc) only");
-    if (is_dmc && clamp) return raise_msg(PyExc_ValueError, "clamp applies to method 'dc' only");
-    if (model_o != Py_None && !is_sdc)
-        return raise_msg(PyExc_ValueError, "model applies to method 'sdc' or 'ndc' only");
-    if (refine < 0 || refine > 100000)
-        return raise_msg(PyExc_ValueError, "refine must be a step count in 0..100000");
-    if (refine && !is_sdc)
-        return raise_msg(PyExc_ValueError, "refine applies to method 'sdc' or 'ndc' only");
-    if (!(refine_lr >= 0.0 && refine_lr <= 1.0))
-        return raise_msg(PyExc_ValueError, "refine_lr must be a rate in (0, 1] cells per step "
-                         "(0: the default)");
-    if (clamp && !is_dc) return raise_msg(PyExc_ValueError, "clamp applies to method 'dc' only");
-    if (!weld && !is_mc) return raise_msg(PyExc_ValueError, "weld=False applies to method 'mc' "
-                                          "only");
-    /* Non-finite values: the dual methods' sdc_dual_build refuses any (SDC_ERR_NUMERIC), so
-     * for them the pass naming the first one runs only on that error; MC refuses only those on
-     * crossed edges (elsewhere NaN counts as outside), so the pass runs first there. */
-    double t_in = now_s();
-    threads = resolve_threads(threads);
-    if ((is_mc || density) && check_finite(&g, "volume", threads)) return NULL;
-    /* field = "density": the distance estimate (v - level) / |grad v| replaces the values, at
-     * level 0 (`sdc mesh --field density`); its buffer is freed at every exit below. */
-    sdc_grid dg = { 0 };
-    if (density) {
-        sdc_status ds;
-        Py_BEGIN_ALLOW_THREADS
-        ds = sdc_grid_distance_estimate(&g, level, threads, &dg);
-        Py_END_ALLOW_THREADS
-        if (ds) return raise_status(ds, NULL, "field='density'", NULL);
-        g.values = dg.values;
-        level = 0.0;
-    }
+    int gate_set, gnoise_set;                 /* a gate or a noise fade given: SDC only */
+    int is_mc, is_dc, is_dmc, is_sdc, is_ndc; /* dmc is also a dc method, ndc also an sdc one */
+} mesh_args;
 
-    PyObject *stats = PyDict_New();
-    if (!stats) {
-        free(dg.values);
-        return NULL;
+/* The argument tuple, and the ranges of the gate and of its noise fade. */
+static int mesh_parse_args(PyObject *args, mesh_args *A)
+{
+    memset(A, 0, sizeof *A);
+    if (!PyArg_ParseTuple(args, "OdOOsiOidpppOddppipdd", &A->vol, &A->level, &A->origin_o,
+                          &A->spacing_o, &A->method, &A->threads, &A->model_o, &A->refine,
+                          &A->refine_lr, &A->refine_noisy, &A->clamp, &A->weld, &A->bounds_o,
+                          &A->gate_lo, &A->gate_hi, &A->orient, &A->manifold, &A->no_si,
+                          &A->density, &A->gnoise_lo, &A->gnoise_hi))
+        return -1;
+    A->gnoise_set = A->gnoise_lo >= 0.0;
+    if (A->gnoise_set && !(A->gnoise_lo == 0.0 && A->gnoise_hi == 0.0) &&
+        !(A->gnoise_hi > A->gnoise_lo && isfinite(A->gnoise_hi))) {
+        raise_msg(PyExc_ValueError, "gate_noise must be (lo, hi) in cells with 0 <= lo < hi, or "
+                  "False (off)");
+        return -1;
     }
-    sdc_nn_model model = { 0 };
-    sdc_mesh m = { 0 };
-    sdc_status st = SDC_OK;
+    A->gate_set = A->gate_lo >= 0.0 || A->gnoise_set;
+    if (A->gate_lo >= 0.0 && !(A->gate_lo == 0.0 && A->gate_hi == 0.0) &&
+        !(A->gate_hi > A->gate_lo && A->gate_hi <= 180.0 && isfinite(A->gate_lo))) {
+        raise_msg(PyExc_ValueError, "gate must be (lo, hi) in degrees with 0 <= lo < hi <= 180, "
+                  "or False (off)");
+        return -1;
+    }
+    return 0;
+}
+
+/* The volume as a grid view (*g borrows its data), the level (a float32 number), and the frame:
+ * bounds exactly as sdc_grid_set_bounds (the CLI's --bounds), else origin/spacing. */
+static int mesh_grid(const mesh_args *A, sdc_grid *g)
+{
+    PyArrayObject *arr;
+    if (grid_view(A->vol, &arr, g, "volume")) return -1;
+    if (!isfinite(A->level) || fabs(A->level) > 3.4028234663852886e38) {
+        raise_msg(PyExc_ValueError, "level must be a finite float32 number");
+        return -1;
+    }
+    if (A->bounds_o == Py_None) return grid_frame(g, A->origin_o, A->spacing_o);
+    PyObject *lo_o, *hi_o;
+    double lo[3], hi[3];
+    if (!PyArg_ParseTuple(A->bounds_o, "OO", &lo_o, &hi_o)) return -1;
+    if (parse_vec3(lo_o, lo, "bounds[0]") || parse_vec3(hi_o, hi, "bounds[1]")) return -1;
     sdc_diag d = { { 0 }, 0, -1 };
-    if (is_sdc) {
-        const char *builtin = is_ndc ? "ndc-default" : "sdc-default";
-        PyObject *path_b = NULL;
-        if (model_o != Py_None && !PyUnicode_FSConverter(model_o, &path_b)) goto fail_stats;
-        const char *path = path_b ? PyBytes_AS_STRING(path_b) : NULL;
-        Py_BEGIN_ALLOW_THREADS
-        st = path ? sdc_nn_model_read(&model, path, &d) : sdc_nn_model_builtin(&model, builtin, &d);
-        Py_END_ALLOW_THREADS
-        if (st) {
-            raise_status(st, &d, path ? NULL : "built-in model", path);
-            Py_XDECREF(path_b);
-            goto fail_stats;
-        }
-        Py_XDECREF(path_b);
-        int linear = model.cfg.head == SDC_NN_HEAD_LINEAR;
-        if (model_o == Py_None && linear != is_ndc) {
-            PyErr_Format(Error, "the built-in model '%s' has the wrong head for method '%s'",
-                         builtin, method);
-            goto fail;
-        }
-        if (gate_set && linear) {
-            PyErr_SetString(PyExc_ValueError, "gate applies to SDC models (method 'sdc') only");
-            goto fail;
-        }
-        if (no_si < 0) no_si = !linear; /* SDC models: self-intersection-free by default */
-    } else if (gate_set) {
-        PyErr_SetString(PyExc_ValueError, "gate applies to method 'sdc' only");
-        goto fail_stats;
+    sdc_status st = sdc_grid_check_bounds(g, lo, hi, &d);
+    if (st) {
+        raise_status(st, &d, "unusable bounds", NULL);
+        return -1;
     }
-    if (no_si < 0) no_si = 0;
-    /* The CLI's warnings (inside-out grids; refinement of a noisy grid) are reported through
-     * stats, and the package turns them into Python warnings. */
-    sdc_grid_orient o;
-    int inside_out = 0, occupancy = 0;
-    double sigma = -1.0;
+    sdc_grid_set_bounds(g, lo, hi);
+    return 0;
+}
+
+/* The method, and the options that apply to some methods only. */
+static int mesh_check_method(mesh_args *A)
+{
+    A->is_mc = strcmp(A->method, "mc") == 0;
+    A->is_dmc = strcmp(A->method, "dmc") == 0;
+    A->is_dc = strcmp(A->method, "dc") == 0 || A->is_dmc;
+    if (A->is_dmc) A->manifold = 1; /* DMC is the manifold connectivity with mass points */
+    A->is_ndc = strcmp(A->method, "ndc") == 0;
+    A->is_sdc = strcmp(A->method, "sdc") == 0 || A->is_ndc;
+    const char *bad = NULL;
+    if (!A->is_mc && !A->is_dc && !A->is_sdc) {
+        PyErr_Format(PyExc_ValueError, "unknown method '%s' (use 'sdc', 'ndc', 'mc', 'dc' or "
+                     "'dmc')", A->method);
+        return -1;
+    }
+    if ((A->manifold || A->no_si > 0) && A->is_mc)
+        bad = "manifold and no_self_intersections apply to the dual methods (sdc, ndc, dc, dmc) "
+              "only";
+    else if (A->is_dmc && A->clamp) bad = "clamp applies to method 'dc' only";
+    else if (A->model_o != Py_None && !A->is_sdc)
+        bad = "model applies to method 'sdc' or 'ndc' only";
+    else if (A->refine < 0 || A->refine > 100000)
+        bad = "refine must be a step count in 0..100000";
+    else if (A->refine && !A->is_sdc) bad = "refine applies to method 'sdc' or 'ndc' only";
+    else if (!(A->refine_lr >= 0.0 && A->refine_lr <= 1.0))
+        bad = "refine_lr must be a rate in (0, 1] cells per step (0: the default)";
+    else if (A->clamp && !A->is_dc) bad = "clamp applies to method 'dc' only";
+    else if (!A->weld && !A->is_mc) bad = "weld=False applies to method 'mc' only";
+    if (bad) raise_msg(PyExc_ValueError, bad);
+    return bad ? -1 : 0;
+}
+
+/* The values: non-finite ones, and field = "density". The dual methods' sdc_dual_build refuses
+ * any non-finite value (SDC_ERR_NUMERIC), so for them the pass naming the first one runs only
+ * on that error (mesh_untangle); MC refuses only those on crossed edges (elsewhere NaN counts
+ * as outside), so the pass runs first there. With density the distance estimate
+ * (v - level) / |grad v| replaces the values, at level 0 (`sdc mesh --field density`), in
+ * dg's buffer (the caller frees it). */
+static int mesh_values(mesh_args *A, sdc_grid *g, sdc_grid *dg)
+{
+    if ((A->is_mc || A->density) && check_finite(g, "volume", A->threads)) return -1;
+    if (!A->density) return 0;
+    sdc_status ds;
     Py_BEGIN_ALLOW_THREADS
-    if (orient && sdc_grid_orientation(&g, level, &o) == SDC_OK) {
-        inside_out = o.inside_out;
-        occupancy = o.occupancy;
+    ds = sdc_grid_distance_estimate(g, A->level, A->threads, dg);
+    Py_END_ALLOW_THREADS
+    if (ds) {
+        raise_status(ds, NULL, "field='density'", NULL);
+        return -1;
     }
-    if (refine && !refine_noisy) {
+    g->values = dg->values;
+    A->level = 0.0;
+    return 0;
+}
+
+/* SDC/NDC: the model (model_o's file, else the method's built-in one), the checks that need its
+ * head, and no_si's default (on for an SDC model); the other methods: no gate, no_si off. On
+ * failure *model is left freed. */
+static int mesh_model(mesh_args *A, sdc_nn_model *model)
+{
+    if (!A->is_sdc) {
+        if (A->gate_set) {
+            raise_msg(PyExc_ValueError, "gate applies to method 'sdc' only");
+            return -1;
+        }
+        if (A->no_si < 0) A->no_si = 0;
+        return 0;
+    }
+    const char *builtin = A->is_ndc ? "ndc-default" : "sdc-default";
+    if (load_model(A->model_o, builtin, model)) return -1;
+    int linear = model->cfg.head == SDC_NN_HEAD_LINEAR;
+    if (A->model_o == Py_None && linear != A->is_ndc) {
+        PyErr_Format(Error, "the built-in model '%s' has the wrong head for method '%s'",
+                     builtin, A->method);
+    } else if (A->gate_set && linear) {
+        PyErr_SetString(PyExc_ValueError, "gate applies to SDC models (method 'sdc') only");
+    } else {
+        if (A->no_si < 0) A->no_si = !linear; /* SDC models: self-intersection-free by default */
+        return 0;
+    }
+    sdc_nn_model_free(model);
+    return -1;
+}
+
+/* The CLI's warnings (an inside-out grid; refinement of a noisy grid, then skipped), which
+ * stats reports and the package turns into Python warnings. */
+typedef struct mesh_checks {
+    int inside_out, occupancy, refine_skipped;
+    double sigma; /* the noise estimate in cells; -1: not estimated */
+} mesh_checks;
+
+static void mesh_grid_checks(mesh_args *A, const sdc_grid *g, mesh_checks *c)
+{
+    sdc_grid_orient o;
+    c->inside_out = c->occupancy = 0;
+    c->sigma = -1.0;
+    Py_BEGIN_ALLOW_THREADS
+    if (A->orient && sdc_grid_orientation(g, A->level, &o) == SDC_OK) {
+        c->inside_out = o.inside_out;
+        c->occupancy = o.occupancy;
+    }
+    if (A->refine && !A->refine_noisy) {
         sdc_grid_noise ne;
-        if (sdc_grid_noise_estimate(&g, level, threads, &ne) == SDC_OK && ne.samples)
-            sigma = ne.sigma;
+        if (sdc_grid_noise_estimate(g, A->level, A->threads, &ne) == SDC_OK && ne.samples)
+            c->sigma = ne.sigma;
     }
     Py_END_ALLOW_THREADS
-    int refine_skipped = sigma >= SDC_REFINE_NOISY_SIGMA;
-    if (refine_skipped) refine = 0;
+    c->refine_skipped = c->sigma >= SDC_REFINE_NOISY_SIGMA;
+    if (c->refine_skipped) A->refine = 0;
+}
 
-    double t0 = 0, t1 = 0;
-    size_t active = 0;
-    if (is_sdc) {
-        /* The library's defaults (the smooth-region gate of an SDC model), as `sdc mesh`. */
-        sdc_sdc_options so;
-        sdc_sdc_options_default(&so);
-        so.level = (float)level;
-        so.threads = threads;
-        so.refine = refine;
-        so.refine_lr = refine_lr;
-        if (gate_lo >= 0.0) {
-            so.gate_lo = gate_lo;
-            so.gate_hi = gate_hi;
-        }
-        if (gnoise_set) {
-            so.gate_noise_lo = gnoise_lo;
-            so.gate_noise_hi = gnoise_hi;
-        }
-        if (model.cfg.head == SDC_NN_HEAD_LINEAR) so.gate_lo = so.gate_hi = 0.0; /* NDC: none */
-        sdc_sdc_stats s;
-        memset(&s, 0, sizeof s);
-        Py_BEGIN_ALLOW_THREADS
-        t0 = now_s();
-        st = manifold ? sdc_sdc_extract_manifold(&g, &model, &so, &m, &s, NULL)
-                      : sdc_sdc_extract(&g, &model, &so, &m, &s);
-        t1 = now_s();
-        Py_END_ALLOW_THREADS
-        if (!st) {
-            active = s.cells;
-            if (SET_S(stats, "method", model.cfg.head == SDC_NN_HEAD_LINEAR ? "ndc" : "sdc") ||
-                SET_S(stats, "head", model.cfg.head == SDC_NN_HEAD_LINEAR ? "linear"
-                                     : model.cfg.head == SDC_NN_HEAD_SIGMOID ? "sigmoid"
-                                                                             : "residual") ||
-                SET_SIZE(stats, "cells", s.cells) || SET_SIZE(stats, "quads", s.quads) ||
-                SET_SIZE(stats, "clipped", s.clipped) || SET_I(stats, "refine_steps", refine) ||
-                SET_SIZE(stats, "gated", s.gated) ||
-                dict_set(stats, "gate", so.gate_hi > 0.0 ? Py_BuildValue("(dd)", so.gate_lo,
-                                                                         so.gate_hi)
-                                                         : (Py_INCREF(Py_None), Py_None)))
-                goto fail;
-            if (refine && (SET_F(stats, "loss_start", s.loss_start) ||
-                           SET_F(stats, "loss_end", s.loss_end)))
-                goto fail;
-        }
-    } else if (is_dc) {
-        sdc_dc_options dop = { (float)level, clamp, 0.0, threads };
-        sdc_dc_stats s;
-        memset(&s, 0, sizeof s);
-        Py_BEGIN_ALLOW_THREADS
-        t0 = now_s();
-        st = is_dmc     ? sdc_dmc_extract(&g, &dop, &m, &s, NULL)
-             : manifold ? sdc_dc_extract_manifold(&g, &dop, &m, &s, NULL)
-                        : sdc_dc_extract(&g, &dop, &m, &s);
-        t1 = now_s();
-        Py_END_ALLOW_THREADS
-        if (!st) {
-            active = s.cells;
-            if (SET_S(stats, "method", is_dmc ? "dmc" : "dc") ||
-                SET_SIZE(stats, "cells", s.cells) ||
-                SET_SIZE(stats, "quads", s.quads) || SET_SIZE(stats, "fallbacks", s.fallbacks) ||
-                SET_SIZE(stats, "clamped", s.clamped))
-                goto fail;
-        }
-    } else {
-        sdc_mc_options mo = { (float)level, threads };
-        sdc_mc_stats s;
-        sdc_mesh_weld_stats ws = { 0, 0 };
-        memset(&s, 0, sizeof s);
-        Py_BEGIN_ALLOW_THREADS
-        t0 = now_s();
-        st = sdc_mc_extract(&g, &mo, &m, &s);
-        if (!st && weld) st = sdc_mesh_weld(&m, &ws);
-        t1 = now_s();
-        Py_END_ALLOW_THREADS
-        if (!st) {
-            active = s.cells_active;
-            if (SET_S(stats, "method", "mc") || SET_SIZE(stats, "cells", s.cells_active) ||
-                SET_SIZE(stats, "interior_vertices", s.interior_vertices) ||
-                SET_SIZE(stats, "ambiguous_cells", s.ambiguous_cells) ||
-                SET_SIZE(stats, "welded_vertices", ws.merged_vertices) ||
-                SET_SIZE(stats, "dropped_triangles", ws.dropped_triangles))
-                goto fail;
-        }
+/* One mesher run: its mesh, status, the library call's wall time [t0, t1] and active cells. */
+typedef struct mesh_run {
+    sdc_mesh m;
+    sdc_status st;
+    double t0, t1;
+    size_t active;
+} mesh_run;
+
+/* The learned mesher's options: the library's defaults (the smooth-region gate of an SDC
+ * model), as `sdc mesh`, with the arguments given; an NDC model has no gate. */
+static void mesh_sdc_options(const mesh_args *A, const sdc_nn_model *model, sdc_sdc_options *so)
+{
+    sdc_sdc_options_default(so);
+    so->level = (float)A->level;
+    so->threads = A->threads;
+    so->refine = A->refine;
+    so->refine_lr = A->refine_lr;
+    if (A->gate_lo >= 0.0) {
+        so->gate_lo = A->gate_lo;
+        so->gate_hi = A->gate_hi;
     }
-    sdc_nn_model_free(&model);
+    if (A->gnoise_set) {
+        so->gate_noise_lo = A->gnoise_lo;
+        so->gate_noise_hi = A->gnoise_hi;
+    }
+    if (model->cfg.head == SDC_NN_HEAD_LINEAR) so->gate_lo = so->gate_hi = 0.0;
+}
+
+/* Each mesher run below fills R (R->st its status) and, when it succeeds, the method's stats;
+ * -1 only when setting those fails. */
+static int mesh_run_sdc(const mesh_args *A, const sdc_grid *g, const sdc_nn_model *model,
+                        mesh_run *R, PyObject *stats)
+{
+    sdc_sdc_options so;
+    mesh_sdc_options(A, model, &so);
+    sdc_sdc_stats s;
+    memset(&s, 0, sizeof s);
+    Py_BEGIN_ALLOW_THREADS
+    R->t0 = now_s();
+    R->st = A->manifold ? sdc_sdc_extract_manifold(g, model, &so, &R->m, &s, NULL)
+                        : sdc_sdc_extract(g, model, &so, &R->m, &s);
+    R->t1 = now_s();
+    Py_END_ALLOW_THREADS
+    if (R->st) return 0;
+    R->active = s.cells;
+    sdc_nn_head head = model->cfg.head;
+    if (SET_S(stats, "method", head == SDC_NN_HEAD_LINEAR ? "ndc" : "sdc") ||
+        SET_S(stats, "head", head == SDC_NN_HEAD_LINEAR    ? "linear"
+                             : head == SDC_NN_HEAD_SIGMOID ? "sigmoid"
+                                                           : "residual") ||
+        SET_SIZE(stats, "cells", s.cells) || SET_SIZE(stats, "quads", s.quads) ||
+        SET_SIZE(stats, "clipped", s.clipped) || SET_I(stats, "refine_steps", A->refine) ||
+        SET_SIZE(stats, "gated", s.gated) ||
+        dict_set(stats, "gate", so.gate_hi > 0.0 ? Py_BuildValue("(dd)", so.gate_lo, so.gate_hi)
+                                                 : (Py_INCREF(Py_None), Py_None)))
+        return -1;
+    if (A->refine &&
+        (SET_F(stats, "loss_start", s.loss_start) || SET_F(stats, "loss_end", s.loss_end)))
+        return -1;
+    return 0;
+}
+
+/* DC, DMC, and DC with manifold connectivity. */
+static int mesh_run_dc(const mesh_args *A, const sdc_grid *g, mesh_run *R, PyObject *stats)
+{
+    sdc_dc_options dop = { (float)A->level, A->clamp, 0.0, A->threads };
+    sdc_dc_stats s;
+    memset(&s, 0, sizeof s);
+    Py_BEGIN_ALLOW_THREADS
+    R->t0 = now_s();
+    R->st = A->is_dmc     ? sdc_dmc_extract(g, &dop, &R->m, &s, NULL)
+            : A->manifold ? sdc_dc_extract_manifold(g, &dop, &R->m, &s, NULL)
+                          : sdc_dc_extract(g, &dop, &R->m, &s);
+    R->t1 = now_s();
+    Py_END_ALLOW_THREADS
+    if (R->st) return 0;
+    R->active = s.cells;
+    if (SET_S(stats, "method", A->is_dmc ? "dmc" : "dc") || SET_SIZE(stats, "cells", s.cells) ||
+        SET_SIZE(stats, "quads", s.quads) || SET_SIZE(stats, "fallbacks", s.fallbacks) ||
+        SET_SIZE(stats, "clamped", s.clamped))
+        return -1;
+    return 0;
+}
+
+/* Marching Cubes, then (weld) the merge of its coincident vertices, timed together. */
+static int mesh_run_mc(const mesh_args *A, const sdc_grid *g, mesh_run *R, PyObject *stats)
+{
+    sdc_mc_options mo = { (float)A->level, A->threads };
+    sdc_mc_stats s;
+    sdc_mesh_weld_stats ws = { 0, 0 };
+    memset(&s, 0, sizeof s);
+    Py_BEGIN_ALLOW_THREADS
+    R->t0 = now_s();
+    R->st = sdc_mc_extract(g, &mo, &R->m, &s);
+    if (!R->st && A->weld) R->st = sdc_mesh_weld(&R->m, &ws);
+    R->t1 = now_s();
+    Py_END_ALLOW_THREADS
+    if (R->st) return 0;
+    R->active = s.cells_active;
+    if (SET_S(stats, "method", "mc") || SET_SIZE(stats, "cells", s.cells_active) ||
+        SET_SIZE(stats, "interior_vertices", s.interior_vertices) ||
+        SET_SIZE(stats, "ambiguous_cells", s.ambiguous_cells) ||
+        SET_SIZE(stats, "welded_vertices", ws.merged_vertices) ||
+        SET_SIZE(stats, "dropped_triangles", ws.dropped_triangles))
+        return -1;
+    return 0;
+}
+
+/* no_si: the untangling pass over the mesher's output (stats si_before, si_after, moved); then
+ * a failed run's error, naming the first non-finite value where that was the cause. */
+static int mesh_untangle(const mesh_args *A, const sdc_grid *g, mesh_run *R, PyObject *stats)
+{
     sdc_untangle_stats us;
     memset(&us, 0, sizeof us);
-    if (!st && no_si) {
+    if (!R->st && A->no_si) {
         Py_BEGIN_ALLOW_THREADS
-        st = sdc_dual_untangle_mesh(&g, (float)level, manifold, threads, &m, &us);
+        R->st = sdc_dual_untangle_mesh(g, (float)A->level, A->manifold, A->threads, &R->m, &us);
         Py_END_ALLOW_THREADS
     }
-    if (st) {
-        sdc_mesh_free(&m);
-        if (st != SDC_ERR_NUMERIC || !check_finite(&g, "volume", threads))
-            raise_status(st, NULL, "meshing failed", NULL);
-        goto fail_stats;
+    if (R->st) {
+        if (R->st != SDC_ERR_NUMERIC || !check_finite(g, "volume", A->threads))
+            raise_status(R->st, NULL, "meshing failed", NULL);
+        return -1;
     }
-    if (no_si && (SET_SIZE(stats, "si_before", us.si_before) ||
-                  SET_SIZE(stats, "si_after", us.si_after) || SET_SIZE(stats, "moved", us.moved))) {
-        sdc_mesh_free(&m);
-        goto fail_stats;
-    }
-    if (SET_SIZE(stats, "vertices", m.nv) || SET_SIZE(stats, "triangles", m.nt) ||
-        SET_SIZE(stats, "active_cells", active) || SET_F(stats, "time_s", t1 - t0) ||
-        SET_F(stats, "prepare_s", t0 - t_in) ||
-        SET_I(stats, "threads", threads) || SET_I(stats, "inside_out", inside_out) ||
-        SET_I(stats, "occupancy", occupancy) || SET_I(stats, "refine_skipped", refine_skipped) ||
-        SET_F(stats, "noise_sigma", sigma < 0 ? NAN : sigma) ||
-        dict_set(stats, "origin", vec3(g.origin)) || dict_set(stats, "spacing", vec3(g.spacing))) {
-        sdc_mesh_free(&m);
-        goto fail_stats;
-    }
-    PyObject *vf = mesh_to_arrays(&m);
-    if (!vf) goto fail_stats;
+    if (A->no_si &&
+        (SET_SIZE(stats, "si_before", us.si_before) || SET_SIZE(stats, "si_after", us.si_after) ||
+         SET_SIZE(stats, "moved", us.moved)))
+        return -1;
+    return 0;
+}
+
+/* (verts, faces, stats) with the stats of every method, taking over R's mesh buffers. t_in: the
+ * time before mesh_values (stats prepare_s: the grid passes before the mesher). */
+static PyObject *mesh_result(const mesh_args *A, const sdc_grid *g, mesh_run *R,
+                             const mesh_checks *c, double t_in, PyObject *stats)
+{
+    if (SET_SIZE(stats, "vertices", R->m.nv) || SET_SIZE(stats, "triangles", R->m.nt) ||
+        SET_SIZE(stats, "active_cells", R->active) || SET_F(stats, "time_s", R->t1 - R->t0) ||
+        SET_F(stats, "prepare_s", R->t0 - t_in) || SET_I(stats, "threads", A->threads) ||
+        SET_I(stats, "inside_out", c->inside_out) || SET_I(stats, "occupancy", c->occupancy) ||
+        SET_I(stats, "refine_skipped", c->refine_skipped) ||
+        SET_F(stats, "noise_sigma", c->sigma < 0 ? NAN : c->sigma) ||
+        dict_set(stats, "origin", vec3(g->origin)) ||
+        dict_set(stats, "spacing", vec3(g->spacing)))
+        return NULL;
+    PyObject *vf = mesh_to_arrays(&R->m);
+    if (!vf) return NULL;
     PyObject *r = Py_BuildValue("(OOO)", PyTuple_GET_ITEM(vf, 0), PyTuple_GET_ITEM(vf, 1), stats);
     Py_DECREF(vf);
-    Py_DECREF(stats);
+    return r;
+}
+
+static PyObject *py_mesh(PyObject *self, PyObject *args)
+{
+    mesh_args A;
+    sdc_grid g;
+    if (mesh_parse_args(args, &A) || mesh_grid(&A, &g) || mesh_check_method(&A)) return NULL;
+    double t_in = now_s();
+    A.threads = resolve_threads(A.threads);
+    sdc_grid dg = { 0 };
+    if (mesh_values(&A, &g, &dg)) return NULL;
+    PyObject *r = NULL, *stats = PyDict_New();
+    sdc_nn_model model = { 0 };
+    mesh_run R;
+    memset(&R, 0, sizeof R);
+    if (stats && !mesh_model(&A, &model)) {
+        mesh_checks c;
+        mesh_grid_checks(&A, &g, &c);
+        int err = A.is_sdc  ? mesh_run_sdc(&A, &g, &model, &R, stats)
+                  : A.is_dc ? mesh_run_dc(&A, &g, &R, stats)
+                            : mesh_run_mc(&A, &g, &R, stats);
+        sdc_nn_model_free(&model);
+        if (!err && !mesh_untangle(&A, &g, &R, stats))
+            r = mesh_result(&A, &g, &R, &c, t_in, stats);
+    }
+    sdc_mesh_free(&R.m);
+    Py_XDECREF(stats);
     free(dg.values);
     return r;
-fail:
-    sdc_nn_model_free(&model);
-    sdc_mesh_free(&m);
-fail_stats:
-    Py_DECREF(stats);
-    free(dg.values);
-    return NULL;
 }
 
 /* ---- sdf ----------------------------------------------------------------------------------- */
@@ -770,13 +904,8 @@ static PyObject *py_sdf(PyObject *self, PyObject *args)
         sdc_grid_free(&g);
         return NULL;
     }
-    npy_intp dims[3] = { (npy_intp)g.nx, (npy_intp)g.ny, (npy_intp)g.nz };
-    PyObject *arr = PyArray_SimpleNewFromData(3, dims, NPY_FLOAT32, g.values);
-    PyObject *cap = arr ? PyCapsule_New(g.values, "sdc.buffer", free_capsule) : NULL;
-    if (!cap || PyArray_SetBaseObject((PyArrayObject *)arr, cap) < 0) {
-        if (!cap) free(g.values);
-        else Py_DECREF(cap);
-        Py_XDECREF(arr);
+    PyObject *arr = grid_to_array(&g);
+    if (!arr) {
         Py_DECREF(stats);
         return NULL;
     }
@@ -927,30 +1056,11 @@ static PyObject *py_read_grid(PyObject *self, PyObject *args)
 {
     PyObject *path_b;
     if (!PyArg_ParseTuple(args, "O&", PyUnicode_FSConverter, &path_b)) return NULL;
-    const char *path = PyBytes_AS_STRING(path_b);
     sdc_grid g;
-    sdc_diag d = { { 0 }, 0, -1 };
-    sdc_status st;
-    Py_BEGIN_ALLOW_THREADS
-    st = sdc_grid_read(&g, path, &d);
-    Py_END_ALLOW_THREADS
-    if (st) {
-        raise_status(st, &d, NULL, path);
-        Py_DECREF(path_b);
-        return NULL;
-    }
-    Py_DECREF(path_b);
-    npy_intp dims[3] = { (npy_intp)g.nx, (npy_intp)g.ny, (npy_intp)g.nz };
-    PyObject *arr = PyArray_SimpleNewFromData(3, dims, NPY_FLOAT32, g.values);
-    PyObject *cap = arr ? PyCapsule_New(g.values, "sdc.buffer", free_capsule) : NULL;
-    if (!cap || PyArray_SetBaseObject((PyArrayObject *)arr, cap) < 0) {
-        if (!cap) free(g.values);
-        else Py_DECREF(cap);
-        Py_XDECREF(arr);
-        return NULL;
-    }
-    PyObject *r = Py_BuildValue("(NNNi)", arr, vec3(g.origin), vec3(g.spacing), g.has_geometry);
-    return r;
+    if (read_path(path_b, &g, NULL)) return NULL;
+    PyObject *arr = grid_to_array(&g);
+    if (!arr) return NULL;
+    return Py_BuildValue("(NNNi)", arr, vec3(g.origin), vec3(g.spacing), g.has_geometry);
 }
 
 PyDoc_STRVAR(write_grid_doc,
@@ -987,19 +1097,8 @@ static PyObject *py_read_mesh(PyObject *self, PyObject *args)
 {
     PyObject *path_b;
     if (!PyArg_ParseTuple(args, "O&", PyUnicode_FSConverter, &path_b)) return NULL;
-    const char *path = PyBytes_AS_STRING(path_b);
     sdc_mesh m = { 0 };
-    sdc_diag d = { { 0 }, 0, -1 };
-    sdc_status st;
-    Py_BEGIN_ALLOW_THREADS
-    st = sdc_mesh_read(&m, path, &d);
-    Py_END_ALLOW_THREADS
-    if (st) {
-        raise_status(st, &d, NULL, path);
-        Py_DECREF(path_b);
-        return NULL;
-    }
-    Py_DECREF(path_b);
+    if (read_path(path_b, NULL, &m)) return NULL;
     return mesh_to_arrays(&m);
 }
 
@@ -1078,10 +1177,7 @@ static PyObject *py_sdc_vertices(PyObject *self, PyObject *args)
         return NULL;
     PyArrayObject *arr;
     sdc_grid g;
-    double origin[3], spacing[3];
-    if (grid_view(vol, &arr, &g, "volume") || parse_vec3(origin_o, origin, "origin") ||
-        parse_vec3(spacing_o, spacing, "spacing") || grid_geometry(&g, origin, spacing))
-        return NULL;
+    if (grid_view(vol, &arr, &g, "volume") || grid_frame(&g, origin_o, spacing_o)) return NULL;
     int is_ndc = strcmp(method, "ndc") == 0;
     if (!is_ndc && strcmp(method, "sdc") != 0)
         return PyErr_Format(PyExc_ValueError, "method must be 'sdc' or 'ndc' (got '%s')", method);
@@ -1092,29 +1188,16 @@ static PyObject *py_sdc_vertices(PyObject *self, PyObject *args)
                      !PyArray_ISCARRAY_RO((PyArrayObject *)grad_o)))
         return raise_msg(PyExc_TypeError, "grad must be a C-contiguous float32 (V, 3) array");
     threads = resolve_threads(threads);
-    PyObject *path_b = NULL;
-    if (model_o != Py_None && !PyUnicode_FSConverter(model_o, &path_b)) return NULL;
-    const char *path = path_b ? PyBytes_AS_STRING(path_b) : NULL;
     sdc_nn_model model = { 0 };
+    if (load_model(model_o, is_ndc ? "ndc-default" : "sdc-default", &model)) return NULL;
     sdc_sdc_frame f;
     sdc_nn_ws ws;
     sdc_mesh m = { 0 };
     memset(&f, 0, sizeof f);
     memset(&ws, 0, sizeof ws);
-    sdc_diag d = { { 0 }, 0, -1 };
     sdc_status st;
     PyArrayObject *dv = NULL;
     float *world = NULL;
-    Py_BEGIN_ALLOW_THREADS
-    st = path ? sdc_nn_model_read(&model, path, &d)
-              : sdc_nn_model_builtin(&model, is_ndc ? "ndc-default" : "sdc-default", &d);
-    Py_END_ALLOW_THREADS
-    if (st) {
-        raise_status(st, &d, path ? NULL : "built-in model", path);
-        Py_XDECREF(path_b);
-        return NULL;
-    }
-    Py_XDECREF(path_b);
     if (backward) {
         npy_intp dims[3] = { (npy_intp)g.nx, (npy_intp)g.ny, (npy_intp)g.nz };
         dv = (PyArrayObject *)PyArray_ZEROS(3, dims, NPY_FLOAT32, 0);
@@ -1326,10 +1409,7 @@ static PyObject *py_loss_eval(PyObject *self, PyObject *args)
         return NULL;
     PyArrayObject *arr;
     sdc_grid g;
-    double origin[3], spacing[3];
-    if (grid_view(vol, &arr, &g, "volume") || parse_vec3(origin_o, origin, "origin") ||
-        parse_vec3(spacing_o, spacing, "spacing") || grid_geometry(&g, origin, spacing))
-        return NULL;
+    if (grid_view(vol, &arr, &g, "volume") || grid_frame(&g, origin_o, spacing_o)) return NULL;
     if (!PyArray_Check(vo) || PyArray_TYPE((PyArrayObject *)vo) != NPY_FLOAT32 ||
         PyArray_NDIM((PyArrayObject *)vo) != 2 || PyArray_DIM((PyArrayObject *)vo, 1) != 3 ||
         !PyArray_ISCARRAY_RO((PyArrayObject *)vo))
