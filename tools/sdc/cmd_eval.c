@@ -749,6 +749,179 @@ typedef struct eval_args {
     long threads;
 } eval_args;
 
+/* The options without a value. Returns 1 when a is one of them. */
+static int eval_flag(eval_args *A, const char *a)
+{
+    if (strcmp(a, "--json") == 0) A->json = 1;
+    else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) A->quiet = 1;
+    else if (strcmp(a, "--no-si") == 0) A->o.skip |= SDC_EVAL_SKIP_SI;
+    else if (strcmp(a, "--no-gt-si") == 0) A->o.skip |= SDC_EVAL_SKIP_GT_SI;
+    else if (strcmp(a, "--no-iou") == 0) A->o.skip |= SDC_EVAL_SKIP_IOU;
+    else if (strcmp(a, "--no-lsdp") == 0) A->o.skip |= SDC_EVAL_SKIP_LSDP;
+    else if (strcmp(a, "--vertex-offsets") == 0) A->cfg.voff = 1;
+    else return 0;
+    return 1;
+}
+
+/* The setters of the options with a value (eval_value_opts): each sets option opt from its
+ * value v and returns 0, or reports a usage error and returns 2. */
+
+/* --pred-dir, --gt-dir, --manifest, --csv: paths, checked when they are opened. */
+static int eval_set_path(eval_args *A, const char *opt, const char *v)
+{
+    if (strcmp(opt, "--pred-dir") == 0) A->pred_dir = v;
+    else if (strcmp(opt, "--gt-dir") == 0) A->gt_dir = v;
+    else if (strcmp(opt, "--manifest") == 0) A->manifest = v;
+    else A->csv = v;
+    return 0;
+}
+
+static int eval_set_samples(eval_args *A, const char *opt, const char *v)
+{
+    long lv;
+    if (cli_parse_long(v, 1, 100000000, &lv)) {
+        cli_error("--samples needs an integer in 1..100000000");
+        return 2;
+    }
+    A->o.samples = (size_t)lv;
+    return 0;
+}
+
+/* --seed S: decimal digits only (no sign, no blanks). */
+static int eval_set_seed(eval_args *A, const char *opt, const char *v)
+{
+    char *end;
+    unsigned long long s = strtoull(v, &end, 10);
+    if (!*v || *end || !isdigit((unsigned char)v[0])) {
+        cli_error("--seed needs a non-negative integer");
+        return 2;
+    }
+    A->o.seed = s;
+    return 0;
+}
+
+static int eval_set_threads(eval_args *A, const char *opt, const char *v)
+{
+    if (cli_parse_long(v, 1, 1024, &A->threads)) {
+        cli_error("--threads needs an integer in 1..1024");
+        return 2;
+    }
+    return 0;
+}
+
+static int eval_set_normalize(eval_args *A, const char *opt, const char *v)
+{
+    if (strcmp(v, "none") == 0) A->o.normalize = SDC_EVAL_NORMALIZE_NONE;
+    else if (strcmp(v, "diag") == 0) A->o.normalize = SDC_EVAL_NORMALIZE_GT_DIAG;
+    else if (strcmp(v, "sdf") == 0) A->o.normalize = SDC_EVAL_NORMALIZE_GT_SDF;
+    else {
+        cli_error("--normalize needs none, diag or sdf");
+        return 2;
+    }
+    return 0;
+}
+
+/* --lsdp-res, --iou-res: grid cells per axis. */
+static int eval_set_res(eval_args *A, const char *opt, const char *v)
+{
+    long lv;
+    if (cli_parse_long(v, 2, 1024, &lv)) {
+        cli_error("%s needs an integer in 2..1024", opt);
+        return 2;
+    }
+    if (opt[2] == 'l') A->o.lsdp_res = (int)lv;
+    else A->o.iou_res = (int)lv;
+    return 0;
+}
+
+/* --margin (below 0.5 too), --tau, --edge-radius, --edge-cos, --lsdp-band: positive numbers. */
+static int eval_set_positive(eval_args *A, const char *opt, const char *v)
+{
+    double dv;
+    if (cli_parse_double(v, &dv) || !(dv > 0)) {
+        cli_error("%s needs a positive number", opt);
+        return 2;
+    }
+    if (strcmp(opt, "--margin") == 0) {
+        if (!(dv < 0.5)) {
+            cli_error("--margin needs a number in (0, 0.5)");
+            return 2;
+        }
+        A->o.margin = dv;
+    } else if (strcmp(opt, "--tau") == 0) A->o.f1_tau = dv;
+    else if (strcmp(opt, "--edge-radius") == 0) A->o.edge_radius = dv;
+    else if (strcmp(opt, "--edge-cos") == 0) A->o.edge_cos = dv;
+    else A->o.lsdp_band = dv;
+    return 0;
+}
+
+/* --shard I/N: 0 <= I < N <= 2^20. */
+static int eval_set_shard(eval_args *A, const char *opt, const char *v)
+{
+    const char *slash = strchr(v, '/');
+    char first[32];
+    if (slash && (size_t)(slash - v) < sizeof first) {
+        memcpy(first, v, (size_t)(slash - v));
+        first[slash - v] = 0;
+        if (!cli_parse_long(first, 0, 1 << 20, &A->shard_i) &&
+            !cli_parse_long(slash + 1, 1, 1 << 20, &A->shard_n) && A->shard_i < A->shard_n)
+            return 0;
+    }
+    cli_error("--shard needs I/N with 0 <= I < N (such as 0/4)");
+    return 2;
+}
+
+/* --voff-res N: the prediction's grid had N cells across [-0.5, 0.5]. */
+static int eval_set_voff_res(eval_args *A, const char *opt, const char *v)
+{
+    long lv;
+    if (cli_parse_long(v, 1, 1 << 20, &lv)) {
+        cli_error("--voff-res needs an integer in 1..1048576");
+        return 2;
+    }
+    A->cfg.cell = 1.0 / (double)lv;
+    return 0;
+}
+
+/* --voff-cell, --voff-radius, --voff-curved (degrees, below 90): positive finite numbers. */
+static int eval_set_voff(eval_args *A, const char *opt, const char *v)
+{
+    double dv;
+    int curved = strcmp(opt, "--voff-curved") == 0;
+    if (cli_parse_double(v, &dv) || !(dv > 0) || !isfinite(dv) || (curved && !(dv < 90))) {
+        cli_error("%s needs a positive number%s", opt, curved ? " below 90" : "");
+        return 2;
+    }
+    if (curved) A->cfg.vo.curved_deg = dv;
+    else if (strcmp(opt, "--voff-cell") == 0) A->cfg.cell = dv;
+    else A->cfg.vo.radius = dv;
+    return 0;
+}
+
+/* The options with a value, and their setters. */
+static const struct eval_value_opt {
+    const char *name;
+    int (*set)(eval_args *A, const char *opt, const char *v);
+} eval_value_opts[] = {
+    { "--pred-dir", eval_set_path },        { "--gt-dir", eval_set_path },
+    { "--manifest", eval_set_path },        { "--csv", eval_set_path },
+    { "--samples", eval_set_samples },      { "--seed", eval_set_seed },
+    { "--threads", eval_set_threads },      { "--normalize", eval_set_normalize },
+    { "--lsdp-res", eval_set_res },         { "--iou-res", eval_set_res },
+    { "--margin", eval_set_positive },      { "--tau", eval_set_positive },
+    { "--edge-radius", eval_set_positive }, { "--edge-cos", eval_set_positive },
+    { "--lsdp-band", eval_set_positive },   { "--shard", eval_set_shard },
+    { "--voff-res", eval_set_voff_res },    { "--voff-cell", eval_set_voff },
+    { "--voff-radius", eval_set_voff },     { "--voff-curved", eval_set_voff },
+};
+
+static const struct eval_value_opt *eval_value_opt_find(const char *a)
+{
+    for (size_t k = 0; k < sizeof eval_value_opts / sizeof eval_value_opts[0]; k++)
+        if (strcmp(a, eval_value_opts[k].name) == 0) return &eval_value_opts[k];
+    return NULL;
+}
+
 /* Parses the options into *A. Returns -1 to go on, else the exit status (0 after --help, 2 a
  * usage error, already reported). */
 static int parse_eval_args(int argc, char **argv, eval_args *A)
@@ -757,133 +930,18 @@ static int parse_eval_args(int argc, char **argv, eval_args *A)
     A->threads = cli_default_threads();
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
-        long lv;
-        double dv;
-#define NEED_ARG()                                                  \
-    do {                                                            \
-        if (++i >= argc) {                                          \
-            cli_error("%s needs a value (see 'sdc eval --help')", a); \
-            return 2;                                               \
-        }                                                           \
-    } while (0)
+        const struct eval_value_opt *opt;
         if (cli_is_help(a)) {
             eval_usage(stdout);
             return 0;
-        } else if (strcmp(a, "--json") == 0) {
-            A->json = 1;
-        } else if (strcmp(a, "--quiet") == 0 || strcmp(a, "-q") == 0) {
-            A->quiet = 1;
-        } else if (strcmp(a, "--no-si") == 0) {
-            A->o.skip |= SDC_EVAL_SKIP_SI;
-        } else if (strcmp(a, "--no-gt-si") == 0) {
-            A->o.skip |= SDC_EVAL_SKIP_GT_SI;
-        } else if (strcmp(a, "--no-iou") == 0) {
-            A->o.skip |= SDC_EVAL_SKIP_IOU;
-        } else if (strcmp(a, "--no-lsdp") == 0) {
-            A->o.skip |= SDC_EVAL_SKIP_LSDP;
-        } else if (strcmp(a, "--vertex-offsets") == 0) {
-            A->cfg.voff = 1;
-        } else if (strcmp(a, "--voff-res") == 0) {
-            NEED_ARG();
-            if (cli_parse_long(argv[i], 1, 1 << 20, &lv)) {
-                cli_error("--voff-res needs an integer in 1..1048576");
+        } else if (eval_flag(A, a)) {
+            continue;
+        } else if ((opt = eval_value_opt_find(a))) {
+            if (++i >= argc) {
+                cli_error("%s needs a value (see 'sdc eval --help')", a);
                 return 2;
             }
-            A->cfg.cell = 1.0 / (double)lv;
-        } else if (strcmp(a, "--voff-cell") == 0 || strcmp(a, "--voff-radius") == 0 ||
-                   strcmp(a, "--voff-curved") == 0) {
-            NEED_ARG();
-            int curved = strcmp(a, "--voff-curved") == 0;
-            if (cli_parse_double(argv[i], &dv) || !(dv > 0) || !isfinite(dv) ||
-                (curved && !(dv < 90))) {
-                cli_error("%s needs a positive number%s", a, curved ? " below 90" : "");
-                return 2;
-            }
-            if (curved) A->cfg.vo.curved_deg = dv;
-            else if (strcmp(a, "--voff-cell") == 0) A->cfg.cell = dv;
-            else A->cfg.vo.radius = dv;
-        } else if (strcmp(a, "--shard") == 0) {
-            NEED_ARG();
-            const char *slash = strchr(argv[i], '/');
-            char first[32];
-            if (!slash || (size_t)(slash - argv[i]) >= sizeof first) goto bad_shard;
-            memcpy(first, argv[i], (size_t)(slash - argv[i]));
-            first[slash - argv[i]] = 0;
-            if (cli_parse_long(first, 0, 1 << 20, &A->shard_i) ||
-                cli_parse_long(slash + 1, 1, 1 << 20, &A->shard_n) || A->shard_i >= A->shard_n) {
-            bad_shard:
-                cli_error("--shard needs I/N with 0 <= I < N (such as 0/4)");
-                return 2;
-            }
-        } else if (strcmp(a, "--pred-dir") == 0) {
-            NEED_ARG();
-            A->pred_dir = argv[i];
-        } else if (strcmp(a, "--gt-dir") == 0) {
-            NEED_ARG();
-            A->gt_dir = argv[i];
-        } else if (strcmp(a, "--manifest") == 0) {
-            NEED_ARG();
-            A->manifest = argv[i];
-        } else if (strcmp(a, "--csv") == 0) {
-            NEED_ARG();
-            A->csv = argv[i];
-        } else if (strcmp(a, "--samples") == 0) {
-            NEED_ARG();
-            if (cli_parse_long(argv[i], 1, 100000000, &lv)) {
-                cli_error("--samples needs an integer in 1..100000000");
-                return 2;
-            }
-            A->o.samples = (size_t)lv;
-        } else if (strcmp(a, "--seed") == 0) {
-            NEED_ARG();
-            char *end;
-            unsigned long long s = strtoull(argv[i], &end, 10);
-            if (!*argv[i] || *end || !isdigit((unsigned char)argv[i][0])) {
-                cli_error("--seed needs a non-negative integer");
-                return 2;
-            }
-            A->o.seed = s;
-        } else if (strcmp(a, "--threads") == 0) {
-            NEED_ARG();
-            if (cli_parse_long(argv[i], 1, 1024, &A->threads)) {
-                cli_error("--threads needs an integer in 1..1024");
-                return 2;
-            }
-        } else if (strcmp(a, "--normalize") == 0) {
-            NEED_ARG();
-            if (strcmp(argv[i], "none") == 0) A->o.normalize = SDC_EVAL_NORMALIZE_NONE;
-            else if (strcmp(argv[i], "diag") == 0) A->o.normalize = SDC_EVAL_NORMALIZE_GT_DIAG;
-            else if (strcmp(argv[i], "sdf") == 0) A->o.normalize = SDC_EVAL_NORMALIZE_GT_SDF;
-            else {
-                cli_error("--normalize needs none, diag or sdf");
-                return 2;
-            }
-        } else if (strcmp(a, "--lsdp-res") == 0 || strcmp(a, "--iou-res") == 0) {
-            NEED_ARG();
-            if (cli_parse_long(argv[i], 2, 1024, &lv)) {
-                cli_error("%s needs an integer in 2..1024", a);
-                return 2;
-            }
-            if (a[2] == 'l') A->o.lsdp_res = (int)lv;
-            else A->o.iou_res = (int)lv;
-        } else if (strcmp(a, "--margin") == 0 || strcmp(a, "--tau") == 0 ||
-                   strcmp(a, "--edge-radius") == 0 || strcmp(a, "--edge-cos") == 0 ||
-                   strcmp(a, "--lsdp-band") == 0) {
-            NEED_ARG();
-            if (cli_parse_double(argv[i], &dv) || !(dv > 0)) {
-                cli_error("%s needs a positive number", a);
-                return 2;
-            }
-            if (strcmp(a, "--margin") == 0) {
-                if (!(dv < 0.5)) {
-                    cli_error("--margin needs a number in (0, 0.5)");
-                    return 2;
-                }
-                A->o.margin = dv;
-            } else if (strcmp(a, "--tau") == 0) A->o.f1_tau = dv;
-            else if (strcmp(a, "--edge-radius") == 0) A->o.edge_radius = dv;
-            else if (strcmp(a, "--edge-cos") == 0) A->o.edge_cos = dv;
-            else A->o.lsdp_band = dv;
+            if (opt->set(A, a, argv[i])) return 2;
         } else if (a[0] == '-' && a[1]) {
             cli_error("eval: unknown option '%s' (see 'sdc eval --help')", a);
             return 2;
@@ -893,7 +951,6 @@ static int parse_eval_args(int argc, char **argv, eval_args *A)
             cli_error("eval: more than two meshes given ('%s')", a);
             return 2;
         }
-#undef NEED_ARG
     }
     A->o.threads = (int)A->threads;
     A->cfg.o = A->o;
