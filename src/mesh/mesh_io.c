@@ -17,6 +17,13 @@ sdc_status sdc__mesh_read_begin(sdc_mesh *out, const void *data, size_t size, sd
     return SDC_OK;
 }
 
+sdc_status sdc__mesh_read_end(sdc_status st, sdc_mesh *m, sdc_mesh *out)
+{
+    if (st) sdc_mesh_free(m);
+    else *out = *m;
+    return st;
+}
+
 int sdc__poly_reserve(uint32_t **poly, size_t *cap, size_t n)
 {
     if (n <= *cap) return 1;
@@ -45,17 +52,29 @@ void sdc__out_init(sdc__out *o, sdc_sink *sink)
     o->n = 0;
 }
 
-sdc_status sdc__mesh_write_begin(const sdc_mesh *m, const sdc_sink *sink)
+sdc__out *sdc__mesh_write_open(const sdc_mesh *m, sdc_sink *sink, size_t max_nv, size_t max_nt,
+                               sdc_status *st)
 {
-    if (!sink || !sink->write) return SDC_ERR_INVALID;
-    return sdc_mesh_validate(m, NULL);
+    *st = !sink || !sink->write ? SDC_ERR_INVALID : sdc_mesh_validate(m, NULL);
+    if (*st) return NULL;
+    if (m->nv > max_nv || m->nt > max_nt) {
+        *st = SDC_ERR_RANGE;
+        return NULL;
+    }
+    sdc__out *o = malloc(sizeof *o);
+    if (!o) {
+        *st = SDC_ERR_NOMEM;
+        return NULL;
+    }
+    sdc__out_init(o, sink);
+    return o;
 }
 
-sdc__out *sdc__out_new(sdc_sink *sink)
+sdc_status sdc__out_close(sdc__out *o)
 {
-    sdc__out *o = malloc(sizeof *o);
-    if (o) sdc__out_init(o, sink);
-    return o;
+    sdc_status st = sdc__out_finish(o);
+    free(o);
+    return st;
 }
 
 static void out_flush(sdc__out *o)
@@ -146,6 +165,21 @@ void sdc__out_uint3(sdc__out *o, unsigned long long a, unsigned long long b, uns
     sdc__out_u8(o, ' ');
     sdc__out_uint(o, c);
     sdc__out_u8(o, '\n');
+}
+
+void sdc__out_text_records(sdc__out *o, const sdc_mesh *m, const char *vprefix,
+                           const char *fprefix, unsigned base)
+{
+    for (size_t i = 0; i < m->nv && o->st == SDC_OK; i++) {
+        sdc__out_str(o, vprefix);
+        sdc__out_float3(o, m->verts + 3 * i);
+    }
+    for (size_t i = 0; i < m->nt && o->st == SDC_OK; i++) {
+        const uint32_t *f = m->tris + 3 * i;
+        sdc__out_str(o, fprefix);
+        sdc__out_uint3(o, (unsigned long long)f[0] + base, (unsigned long long)f[1] + base,
+                       (unsigned long long)f[2] + base);
+    }
 }
 
 sdc_status sdc__out_finish(sdc__out *o)

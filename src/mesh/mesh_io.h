@@ -53,6 +53,9 @@ sdc_status sdc__text_int(sdc__text *t, const char *what, long long *out, sdc_dia
 /* Shared by the readers' _mem front ends: fails (SDC_ERR_INVALID, diag filled) without a mesh
  * or with size > 0 and no data; otherwise zeroes *out and returns SDC_OK. */
 sdc_status sdc__mesh_read_begin(sdc_mesh *out, const void *data, size_t size, sdc_diag *diag);
+/* The readers' exit: with st == SDC_OK hands the mesh read, *m, over to *out, else frees it (so
+ * *out stays as sdc__mesh_read_begin left it). Returns st. */
+sdc_status sdc__mesh_read_end(sdc_status st, sdc_mesh *m, sdc_mesh *out);
 /* Grows the polygon index buffer *poly (capacity *cap) to hold n indices: when n > *cap it is
  * reallocated to exactly n. Returns 0 when out of memory (*poly and *cap unchanged), else 1. */
 int sdc__poly_reserve(uint32_t **poly, size_t *cap, size_t n);
@@ -69,11 +72,14 @@ typedef struct sdc__out {
 } sdc__out;
 
 void sdc__out_init(sdc__out *o, sdc_sink *sink);
-/* Shared by the writers' _sink front ends: SDC_ERR_INVALID without a sink or its write
- * function, else sdc_mesh_validate(m)'s status (without a diag). */
-sdc_status sdc__mesh_write_begin(const sdc_mesh *m, const sdc_sink *sink);
-/* A malloc'ed, initialised output buffer for sink (it is large); NULL when out of memory. */
-sdc__out *sdc__out_new(sdc_sink *sink);
+/* Shared by the writers' _sink front ends: a malloc'ed, initialised output buffer for sink (it
+ * is large), to be closed by sdc__out_close; or NULL with *st set to SDC_ERR_INVALID without a
+ * sink or its write function, else to sdc_mesh_validate(m)'s status (without a diag), to
+ * SDC_ERR_RANGE beyond the format's max_nv vertices or max_nt triangles, to SDC_ERR_NOMEM. */
+sdc__out *sdc__mesh_write_open(const sdc_mesh *m, sdc_sink *sink, size_t max_nv, size_t max_nt,
+                               sdc_status *st);
+/* sdc__out_finish's status, after which o is freed. */
+sdc_status sdc__out_close(sdc__out *o);
 void sdc__out_bytes(sdc__out *o, const void *p, size_t n);
 void sdc__out_str(sdc__out *o, const char *s);
 void sdc__out_u8(sdc__out *o, unsigned v);
@@ -88,6 +94,10 @@ void sdc__out_uint(sdc__out *o, unsigned long long v);
 /* Text records: "x y z\n" (sdc__out_float each) and "a b c\n" (decimals). */
 void sdc__out_float3(sdc__out *o, const float *p);
 void sdc__out_uint3(sdc__out *o, unsigned long long a, unsigned long long b, unsigned long long c);
+/* The records of the text formats (OBJ, OFF): vprefix "x y z\n" for each vertex, then fprefix
+ * "a b c\n" for each triangle, its indices plus base (OBJ's are 1-based). */
+void sdc__out_text_records(sdc__out *o, const sdc_mesh *m, const char *vprefix,
+                           const char *fprefix, unsigned base);
 sdc_status sdc__out_finish(sdc__out *o);
 
 /* Exact-position vertex welder (weld.c): an open-addressing table of (canonical position,

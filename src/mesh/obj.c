@@ -61,11 +61,11 @@ sdc_status sdc_mesh_read_obj_mem(sdc_mesh *out, const void *data, size_t size, s
             float xyz[3];
             for (int a = 0; a < 3; a++) {
                 st = sdc__text_float(&t, "vertex coordinate", &xyz[a], diag);
-                if (st) goto fail;
+                if (st) goto done;
             }
             if (m.nv >= UINT32_MAX) {
                 st = sdc__text_fail(&t, diag, SDC_ERR_RANGE, "more than 2^32-1 vertices");
-                goto fail;
+                goto done;
             }
             st = sdc_mesh_push_vertex(&m, xyz[0], xyz[1], xyz[2]);
             if (st) goto nomem;
@@ -78,25 +78,25 @@ sdc_status sdc_mesh_read_obj_mem(sdc_mesh *out, const void *data, size_t size, s
                 while (ilen < elen && e[ilen] != '/') ilen++;
                 long long i;
                 st = sdc__parse_int(&t, e, ilen, "face vertex index", &i, diag);
-                if (st) goto fail;
+                if (st) goto done;
                 uint32_t v;
                 if (i == 0) {
                     st = sdc__text_fail(&t, diag, SDC_ERR_FORMAT,
                                         "face vertex index 0 is invalid (OBJ indices start at 1)");
-                    goto fail;
+                    goto done;
                 } else if (i < 0) {
                     if ((unsigned long long)-i > m.nv) {
                         st = sdc__text_fail(&t, diag, SDC_ERR_FORMAT,
                                             "relative face index %lld refers before the first "
                                             "vertex (%zu vertices so far)", i, m.nv);
-                        goto fail;
+                        goto done;
                     }
                     v = (uint32_t)(m.nv - (size_t)-i);
                 } else {
                     if ((unsigned long long)i > UINT32_MAX) {
                         st = sdc__text_fail(&t, diag, SDC_ERR_FORMAT,
                                             "face vertex index %lld is out of range", i);
-                        goto fail;
+                        goto done;
                     }
                     if ((unsigned long long)i > max_index) {
                         max_index = (unsigned long long)i;
@@ -113,52 +113,34 @@ sdc_status sdc_mesh_read_obj_mem(sdc_mesh *out, const void *data, size_t size, s
             if (n < 3) {
                 st = sdc__text_fail(&t, diag, SDC_ERR_FORMAT,
                                     "face with %zu vertices (at least 3 needed)", n);
-                goto fail;
+                goto done;
             }
             if (sdc__mesh_push_fan(&m, poly, n)) goto nomem;
         }
         sdc__text_skip_rest(&t);
     }
-    if (max_index > m.nv) {
+    if (max_index > m.nv)
         st = sdc__fail(diag, SDC_ERR_FORMAT, max_line, max_offset,
                        "line %ld: face vertex index %llu is out of range (%zu vertices)", max_line,
                        max_index, m.nv);
-        goto fail;
-    }
-    free(poly);
-    *out = m;
-    return SDC_OK;
+    goto done; /* st: SDC_OK unless the index check failed */
 nomem:
     st = sdc__text_fail(&t, diag, SDC_ERR_NOMEM, "out of memory");
-fail:
+done:
     free(poly);
-    sdc_mesh_free(&m);
-    return st;
+    return sdc__mesh_read_end(st, &m, out);
 }
 
 sdc_status sdc_mesh_write_obj_sink(const sdc_mesh *m, sdc_sink *sink)
 {
-    sdc_status st = sdc__mesh_write_begin(m, sink);
-    if (st) return st;
-    sdc__out *o = sdc__out_new(sink);
-    if (!o) return SDC_ERR_NOMEM;
+    sdc_status st;
+    sdc__out *o = sdc__mesh_write_open(m, sink, SIZE_MAX, SIZE_MAX, &st);
+    if (!o) return st;
     sdc__out_str(o, "# written by sdc: ");
     sdc__out_uint(o, m->nv);
     sdc__out_str(o, " vertices, ");
     sdc__out_uint(o, m->nt);
     sdc__out_str(o, " triangles\n");
-    for (size_t i = 0; i < m->nv && o->st == SDC_OK; i++) {
-        const float *p = m->verts + 3 * i;
-        sdc__out_str(o, "v ");
-        sdc__out_float3(o, p);
-    }
-    for (size_t i = 0; i < m->nt && o->st == SDC_OK; i++) {
-        const uint32_t *f = m->tris + 3 * i;
-        sdc__out_str(o, "f ");
-        sdc__out_uint3(o, (unsigned long long)f[0] + 1, (unsigned long long)f[1] + 1,
-                       (unsigned long long)f[2] + 1);
-    }
-    st = sdc__out_finish(o);
-    free(o);
-    return st;
+    sdc__out_text_records(o, m, "v ", "f ", 1);
+    return sdc__out_close(o);
 }

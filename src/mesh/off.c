@@ -87,70 +87,56 @@ sdc_status sdc_mesh_read_off_mem(sdc_mesh *out, const void *data, size_t size, s
     for (long long i = 0; i < nv; i++) {
         float xyz[3];
         for (int a = 0; a < 3; a++)
-            if ((st = next_float(&t, "vertex coordinate", &xyz[a], diag))) goto fail;
+            if ((st = next_float(&t, "vertex coordinate", &xyz[a], diag))) goto done;
         sdc__text_skip_rest(&t); /* colours, normals, texture coordinates */
         sdc_mesh_push_vertex(&m, xyz[0], xyz[1], xyz[2]); /* reserved */
     }
     for (long long f = 0; f < nf; f++) {
         long long n;
-        if ((st = next_int(&t, "face vertex count", &n, diag))) goto fail;
+        if ((st = next_int(&t, "face vertex count", &n, diag))) goto done;
         if (n < 3) {
             st = sdc__text_fail(&t, diag, SDC_ERR_FORMAT,
                                 "face with %lld vertices (at least 3 needed)", n);
-            goto fail;
+            goto done;
         }
         if ((unsigned long long)n > (size_t)(t.end - t.p) / 2 + 1) {
             st = sdc__text_fail(&t, diag, SDC_ERR_FORMAT,
                                 "face with %lld vertices: more than the file holds", n);
-            goto fail;
+            goto done;
         }
         if (!sdc__poly_reserve(&poly, &poly_cap, (size_t)n)) goto nomem;
         for (long long k = 0; k < n; k++) {
             long long v;
-            if ((st = next_int(&t, "face vertex index", &v, diag))) goto fail;
+            if ((st = next_int(&t, "face vertex index", &v, diag))) goto done;
             if (v < 0 || v >= nv) {
                 st = sdc__text_fail(&t, diag, SDC_ERR_FORMAT,
                                     "face vertex index %lld is out of range (%lld vertices)", v,
                                     nv);
-                goto fail;
+                goto done;
             }
             poly[k] = (uint32_t)v;
         }
         sdc__text_skip_rest(&t); /* face colour */
         if (sdc__mesh_push_fan(&m, poly, (size_t)n)) goto nomem;
     }
-    free(poly);
-    *out = m;
-    return SDC_OK;
+    goto done; /* st: SDC_OK */
 nomem:
     st = sdc__text_fail(&t, diag, SDC_ERR_NOMEM, "out of memory");
-fail:
+done:
     free(poly);
-    sdc_mesh_free(&m);
-    return st;
+    return sdc__mesh_read_end(st, &m, out);
 }
 
 sdc_status sdc_mesh_write_off_sink(const sdc_mesh *m, sdc_sink *sink)
 {
-    sdc_status st = sdc__mesh_write_begin(m, sink);
-    if (st) return st;
-    sdc__out *o = sdc__out_new(sink);
-    if (!o) return SDC_ERR_NOMEM;
+    sdc_status st;
+    sdc__out *o = sdc__mesh_write_open(m, sink, SIZE_MAX, SIZE_MAX, &st);
+    if (!o) return st;
     sdc__out_str(o, "OFF\n");
     sdc__out_uint(o, m->nv);
     sdc__out_u8(o, ' ');
     sdc__out_uint(o, m->nt);
     sdc__out_str(o, " 0\n");
-    for (size_t i = 0; i < m->nv && o->st == SDC_OK; i++) {
-        const float *p = m->verts + 3 * i;
-        sdc__out_float3(o, p);
-    }
-    for (size_t i = 0; i < m->nt && o->st == SDC_OK; i++) {
-        const uint32_t *f = m->tris + 3 * i;
-        sdc__out_str(o, "3 ");
-        sdc__out_uint3(o, f[0], f[1], f[2]);
-    }
-    st = sdc__out_finish(o);
-    free(o);
-    return st;
+    sdc__out_text_records(o, m, "", "3 ", 0);
+    return sdc__out_close(o);
 }

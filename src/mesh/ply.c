@@ -510,21 +510,15 @@ sdc_status sdc_mesh_read_ply_mem(sdc_mesh *out, const void *data, size_t size, s
 done:
     free(h);
     free(b.poly);
-    if (st) {
-        sdc_mesh_free(&m);
-        return st;
-    }
-    *out = m;
-    return SDC_OK;
+    return sdc__mesh_read_end(st, &m, out);
 }
 
 sdc_status sdc_mesh_write_ply_sink(const sdc_mesh *m, sdc_sink *sink)
 {
-    sdc_status st = sdc__mesh_write_begin(m, sink);
-    if (st) return st;
-    if (m->nv > (size_t)INT32_MAX + 1) return SDC_ERR_RANGE; /* int32 indices */
-    sdc__out *o = sdc__out_new(sink);
-    if (!o) return SDC_ERR_NOMEM;
+    sdc_status st;
+    /* int32 indices: at most 2^31 vertices */
+    sdc__out *o = sdc__mesh_write_open(m, sink, (size_t)INT32_MAX + 1, SIZE_MAX, &st);
+    if (!o) return st;
     sdc__out_str(o, "ply\nformat binary_little_endian 1.0\ncomment written by sdc\nelement vertex ");
     sdc__out_uint(o, m->nv);
     sdc__out_str(o, "\nproperty float x\nproperty float y\nproperty float z\nelement face ");
@@ -541,7 +535,5 @@ sdc_status sdc_mesh_write_ply_sink(const sdc_mesh *m, sdc_sink *sink)
         }
         sdc__out_bytes(o, rec, sizeof rec);
     }
-    st = sdc__out_finish(o);
-    free(o);
-    return st;
+    return sdc__out_close(o);
 }

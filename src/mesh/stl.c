@@ -212,21 +212,15 @@ sdc_status sdc_mesh_read_stl_mem(sdc_mesh *out, const void *data, size_t size, s
     if (size >= 84 && 84 + 50 * (uint64_t)sdc__le32(d + 80) == size) binary = 1;
     else binary = !looks_ascii(d, size);
     st = binary ? read_binary(&m, d, size, diag) : read_ascii(&m, data, size, diag);
-    if (st) {
-        sdc_mesh_free(&m);
-        return st;
-    }
-    *out = m;
-    return SDC_OK;
+    return sdc__mesh_read_end(st, &m, out);
 }
 
 sdc_status sdc_mesh_write_stl_sink(const sdc_mesh *m, sdc_sink *sink)
 {
-    sdc_status st = sdc__mesh_write_begin(m, sink);
-    if (st) return st;
-    if (m->nt > UINT32_MAX) return SDC_ERR_RANGE;
-    sdc__out *o = sdc__out_new(sink);
-    if (!o) return SDC_ERR_NOMEM;
+    sdc_status st;
+    /* a uint32 triangle count */
+    sdc__out *o = sdc__mesh_write_open(m, sink, SIZE_MAX, UINT32_MAX, &st);
+    if (!o) return st;
     /* The header must not start with "solid", or some readers take the file for ascii. */
     unsigned char header[80];
     memset(header, ' ', sizeof header);
@@ -264,7 +258,5 @@ sdc_status sdc_mesh_write_stl_sink(const sdc_mesh *m, sdc_sink *sink)
         rec[48] = rec[49] = 0;
         sdc__out_bytes(o, rec, sizeof rec);
     }
-    st = sdc__out_finish(o);
-    free(o);
-    return st;
+    return sdc__out_close(o);
 }
