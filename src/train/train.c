@@ -156,6 +156,40 @@ static sdc_status model_fresh(session *S, const sdc_nn_config *ncp, sdc_nn_head 
     return SDC_OK;
 }
 
+/* The run's start after the manifest and items: the model (fresh, or the checkpoint's when
+ * resuming, which must have the configured width and head) and its Adam state, the logs (new,
+ * or cut back to the checkpoint's lengths), the ground-truth log (supervised), config.txt and,
+ * for a fresh run, the first checkpoint. */
+static sdc_status session_start(session *S, const char *dir, int resume)
+{
+    const sdc_train_config *cfg = &S->cfg;
+    sdc_diag *diag = S->diag;
+    sdc_status st;
+    sdc_nn_config nc;
+    const sdc_nn_head head = cfg->supervised ? SDC_NN_HEAD_LINEAR
+                             : cfg->residual ? SDC_NN_HEAD_RESIDUAL : SDC_NN_HEAD_SIGMOID;
+    sdc_nn_config_ndc(&nc, cfg->width, head);
+    nc.head_scale = (float)cfg->head_scale;
+    S->K = sdc_nn_config_conv3_count(&nc);
+    sdc_nn_adam_default(&S->adam);
+    if (resume) {
+        uint64_t log_bytes = 0, val_bytes = 0;
+        if ((st = sdc__train_checkpoint_read(S, &log_bytes, &val_bytes))) return st;
+        if (S->model.cfg.channels[1] != cfg->width || S->model.cfg.head != head)
+            return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "checkpoint width or head differs");
+        if ((st = sdc__train_logs_resume(S, log_bytes, val_bytes))) return st;
+    } else {
+        if ((st = model_fresh(S, &nc, head))) return st;
+        sdc__pcg32_seed(&S->rng, sdc__splitmix64(cfg->seed ^ 0x57e9ull), 0x5dc7);
+        if ((st = sdc__train_logs_create(S, dir))) return st;
+    }
+    if (cfg->supervised && (st = sdc__train_gt_log_open(S, resume))) return st;
+    cfg_emit ce = { cfg };
+    if ((st = sdc_write_atomic(S->path_cfg, emit_cfg, &ce, diag))) return st;
+    if (!resume && (st = sdc__train_checkpoint_write(S))) return st;
+    return SDC_OK;
+}
+
 /* The end of an epoch: validation (every val_every epochs), then the next epoch, the plot and
  * a checkpoint. */
 static sdc_status end_of_epoch(session *S)
@@ -382,41 +416,17 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
     if (result) memset(result, 0, sizeof *result);
     if (!session_paths(S, dir)) {
         st = sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory");
-        goto fail;
+        goto done;
     }
     st = sdc_train_manifest_read(&S->man, manifest_path, diag);
-    if (st) goto fail;
+    if (st) goto done;
     st = sdc__train_build_items(S);
-    if (st) goto fail;
+    if (st) goto done;
     if ((st = sdc__train_metric_setup(S))) {
         sdc__fail(diag, st, 0, -1, "out of memory");
-        goto fail;
+        goto done;
     }
-    sdc_nn_config nc;
-    const sdc_nn_head head = cfg->supervised ? SDC_NN_HEAD_LINEAR
-                             : cfg->residual ? SDC_NN_HEAD_RESIDUAL : SDC_NN_HEAD_SIGMOID;
-    sdc_nn_config_ndc(&nc, cfg->width, head);
-    nc.head_scale = (float)cfg->head_scale;
-    S->K = sdc_nn_config_conv3_count(&nc);
-    sdc_nn_adam_default(&S->adam);
-    uint64_t log_bytes = 0, val_bytes = 0;
-    if (resume) {
-        st = sdc__train_checkpoint_read(S, &log_bytes, &val_bytes);
-        if (st) goto fail;
-        if (S->model.cfg.channels[1] != cfg->width || S->model.cfg.head != head) {
-            st = sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "checkpoint width or head differs");
-            goto fail;
-        }
-        if ((st = sdc__train_logs_resume(S, log_bytes, val_bytes))) goto fail;
-    } else {
-        if ((st = model_fresh(S, &nc, head))) goto fail;
-        sdc__pcg32_seed(&S->rng, sdc__splitmix64(cfg->seed ^ 0x57e9ull), 0x5dc7);
-        if ((st = sdc__train_logs_create(S, dir))) goto fail;
-    }
-    if (cfg->supervised && (st = sdc__train_gt_log_open(S, resume))) goto fail;
-    cfg_emit ce = { cfg };
-    if ((st = sdc_write_atomic(S->path_cfg, emit_cfg, &ce, diag))) goto fail;
-    if (!resume && (st = sdc__train_checkpoint_write(S))) goto fail;
+    if ((st = session_start(S, dir, resume))) goto done;
     if (result) result->resumed = resume ? 1 : 0;
     if (cfg->batch > 1 || S->ranks > 1) {
         size_t P = S->model.nparams, B = (size_t)(cfg->batch > 1 ? cfg->batch : 1);
@@ -425,7 +435,7 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
         S->bdraws = malloc(B * sizeof *S->bdraws);
         if (!S->bbuf || !S->bacc || !S->bdraws) {
             st = sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory (a batch of %zu)", B);
-            goto fail;
+            goto done;
         }
     }
 
@@ -450,33 +460,23 @@ sdc_status sdc_train_run(const char *manifest_path, const char *dir,
             break;
         }
         if (S->pos == S->ntrain) {
-            if ((st = end_of_epoch(S))) goto fail;
+            if ((st = end_of_epoch(S))) goto done;
             continue;
         }
         int stop = hooks->stop ? hooks->stop(hooks->ctx, S->step) : SDC_TRAIN_CONTINUE;
-        if ((st = rank0_flag(S, &stop))) goto fail;
+        if ((st = rank0_flag(S, &stop))) goto done;
         if (stop == SDC_TRAIN_ABORT) goto aborted;
         if (stop == SDC_TRAIN_STOP) break;
-        if ((st = one_step(S, total))) goto fail;
+        if ((st = one_step(S, total))) goto done;
     }
-    if ((st = sdc__train_plot_write(S)) || (st = sdc__train_checkpoint_write(S))) goto fail;
-    if (result) {
-        result->steps = S->step;
-        result->epochs_done = S->epoch;
-        result->finished = finished;
-    }
-    session_free(S);
-    free(S);
-    return SDC_OK;
-aborted:
+    if ((st = sdc__train_plot_write(S)) || (st = sdc__train_checkpoint_write(S))) goto done;
+    if (result) result->finished = finished;
+aborted: /* st: SDC_OK; an abort writes neither the plot nor a checkpoint */
     if (result) {
         result->steps = S->step;
         result->epochs_done = S->epoch;
     }
-    session_free(S);
-    free(S);
-    return SDC_OK;
-fail:
+done:
     session_free(S);
     free(S);
     return st;
