@@ -57,6 +57,8 @@ REPLAY_BIN := $(FUZZ_TARGETS:%=$(BUILD)/tests/fuzz/replay_%)
 FAULT_SRC := $(sort $(wildcard tests/fault/test_*.c))
 FAULT_BIN := $(FAULT_SRC:tests/fault/%.c=$(BUILD)/tests/fault/%)
 FAULT_WRAP := -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free,--wrap=posix_memalign
+# the wrappers themselves (tests/fault/alloc_wrap.c), linked into each of them
+FAULT_OBJ := $(BUILD)/tests/fault/alloc_wrap.o
 BENCH_SRC := $(sort $(wildcard bench/*.c))
 BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 
@@ -115,8 +117,9 @@ TEST_MPI := $(if $(HAVE_MPI),$(MPI_PROG),)
 $(BUILD)/tests/%: $(BUILD)/tests/%.o $(TESTLIB_OBJ) $(STATIC)
 	$(CC) -o $@ $< $(TESTLIB_OBJ) $(STATIC) $(LDFLAGS_ALL) $(LIBS)
 
-$(BUILD)/tests/fault/%: $(BUILD)/tests/fault/%.o $(TESTLIB_OBJ) $(STATIC)
-	$(CC) -o $@ $< $(TESTLIB_OBJ) $(STATIC) $(LDFLAGS_ALL) $(FAULT_WRAP) $(LIBS)
+# (a static pattern rule: the $(BUILD)/tests/% rule above must not take these)
+$(FAULT_BIN): $(BUILD)/tests/fault/%: $(BUILD)/tests/fault/%.o $(FAULT_OBJ) $(TESTLIB_OBJ) $(STATIC)
+	$(CC) -o $@ $< $(FAULT_OBJ) $(TESTLIB_OBJ) $(STATIC) $(LDFLAGS_ALL) $(FAULT_WRAP) $(LIBS)
 
 $(BUILD)/tests/fuzz/replay_%: $(BUILD)/tests/fuzz/fuzz_%.o $(BUILD)/tests/fuzz/replay.o $(STATIC)
 	$(CC) -o $@ $^ $(LDFLAGS_ALL) $(LIBS)
@@ -198,5 +201,5 @@ clean:
 	rm -rf build
 
 -include $(LIB_OBJ:.o=.d) $(TOOL_OBJ:.o=.d) $(TEST_BIN:=.d) $(BENCH_BIN:=.d) $(TESTLIB_OBJ:.o=.d)
--include $(FUZZ_SRC:%.c=$(BUILD)/%.d) $(BUILD)/tests/fuzz/replay.d $(FAULT_BIN:=.d)
+-include $(FUZZ_SRC:%.c=$(BUILD)/%.d) $(BUILD)/tests/fuzz/replay.d $(FAULT_BIN:=.d) $(FAULT_OBJ:.o=.d)
 -include $(FUZZ_LIB_OBJ:.o=.d) $(FUZZ_SRC:%.c=$(FUZZ_BUILD)/%.d)

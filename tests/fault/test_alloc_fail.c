@@ -22,7 +22,6 @@
  *        test_alloc_fail --where OP N        the backtrace of OP's N-th allocation, and the
  *                                            status OP then returns */
 #include <dirent.h>
-#include <execinfo.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -36,91 +35,7 @@
 #include "sdc/loss.h"
 #include "../support/check.h"
 #include "../support/fixtures.h"
-
-/* ---- the allocator wrappers ------------------------------------------------------------- */
-
-void *__real_malloc(size_t n);
-void *__real_calloc(size_t n, size_t size);
-void *__real_realloc(void *p, size_t n);
-void __real_free(void *p);
-int __real_posix_memalign(void **p, size_t align, size_t n);
-void *__wrap_malloc(size_t n);
-void *__wrap_calloc(size_t n, size_t size);
-void *__wrap_realloc(void *p, size_t n);
-void __wrap_free(void *p);
-int __wrap_posix_memalign(void **p, size_t align, size_t n);
-
-static long af_calls;    /* allocation calls since af_arm */
-static long af_fail_at;  /* the call to fail (1-based); 0: none */
-static int af_sticky;    /* 1: every call from af_fail_at on fails (the persistent mode) */
-static int af_injected;  /* 1 once the armed call has failed */
-static long af_live;     /* blocks allocated and not yet freed (all of them, always counted) */
-static int af_paused;    /* > 0: this program's own set-up inside an operation, not counted */
-static int af_trace;     /* 1: print a backtrace of the failed call to stderr (--where) */
-
-static void af_arm(long fail_at)
-{
-    af_calls = 0;
-    af_fail_at = fail_at;
-    af_injected = 0;
-}
-
-static void af_disarm(void) { af_fail_at = 0; }
-
-/* 1 if this allocation call is the one to fail. */
-static int af_fail_now(void)
-{
-    if (af_paused) return 0;
-    af_calls++;
-    if (af_fail_at && (af_calls == af_fail_at || (af_sticky && af_calls > af_fail_at))) {
-        af_injected = 1;
-        if (af_trace) { /* addresses for addr2line -f -e PROGRAM */
-            void *bt[32];
-            backtrace_symbols_fd(bt, backtrace(bt, 32), 2);
-        }
-        return 1;
-    }
-    return 0;
-}
-
-void *__wrap_malloc(size_t n)
-{
-    if (af_fail_now()) return NULL;
-    void *p = __real_malloc(n);
-    if (p) af_live++;
-    return p;
-}
-
-void *__wrap_calloc(size_t n, size_t size)
-{
-    if (af_fail_now()) return NULL;
-    void *p = __real_calloc(n, size);
-    if (p) af_live++;
-    return p;
-}
-
-void *__wrap_realloc(void *p, size_t n)
-{
-    if (af_fail_now()) return NULL; /* as a real failure: p stays valid */
-    void *q = __real_realloc(p, n);
-    if (!p && q) af_live++;
-    if (p && !q && n == 0) af_live--; /* realloc(p, 0) freed p */
-    return q;
-}
-
-void __wrap_free(void *p)
-{
-    if (p) af_live--;
-    __real_free(p);
-}
-
-int __wrap_posix_memalign(void **p, size_t align, size_t n)
-{
-    if (af_fail_now()) return 12; /* ENOMEM */
-    int r = __real_posix_memalign(p, align, n);
-    if (r == 0) af_live++;
-    return r;
-}
+#include "alloc_wrap.h"
 
 /* ---- digests of results (FNV-1a, allocation-free) --------------------------------------- */
 

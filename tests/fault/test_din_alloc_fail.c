@@ -14,64 +14,7 @@
 #include "sdc/din.h"
 #include "../support/check.h"
 #include "../support/fixtures.h"
-
-void *__real_malloc(size_t n);
-void *__real_calloc(size_t n, size_t size);
-void *__real_realloc(void *p, size_t n);
-void __real_free(void *p);
-int __real_posix_memalign(void **p, size_t align, size_t n);
-void *__wrap_malloc(size_t n);
-void *__wrap_calloc(size_t n, size_t size);
-void *__wrap_realloc(void *p, size_t n);
-void __wrap_free(void *p);
-int __wrap_posix_memalign(void **p, size_t align, size_t n);
-
-static long af_calls, af_fail_at, af_live;
-static int af_sticky;
-
-static int af_fail_now(void)
-{
-    af_calls++;
-    return af_fail_at > 0 && (af_calls == af_fail_at || (af_sticky && af_calls > af_fail_at));
-}
-
-void *__wrap_malloc(size_t n)
-{
-    if (af_fail_now()) return NULL;
-    void *p = __real_malloc(n);
-    if (p) af_live++;
-    return p;
-}
-
-void *__wrap_calloc(size_t n, size_t size)
-{
-    if (af_fail_now()) return NULL;
-    void *p = __real_calloc(n, size);
-    if (p) af_live++;
-    return p;
-}
-
-void *__wrap_realloc(void *p, size_t n)
-{
-    if (af_fail_now()) return NULL;
-    void *q = __real_realloc(p, n);
-    if (q && !p) af_live++;
-    return q;
-}
-
-void __wrap_free(void *p)
-{
-    if (p) af_live--;
-    __real_free(p);
-}
-
-int __wrap_posix_memalign(void **p, size_t align, size_t n)
-{
-    if (af_fail_now()) return 12; /* ENOMEM */
-    int r = __real_posix_memalign(p, align, n);
-    if (r == 0) af_live++;
-    return r;
-}
+#include "alloc_wrap.h"
 
 /* ---- fixtures, made unarmed ------------------------------------------------------------- */
 
