@@ -115,6 +115,30 @@ static void af_want_zero_grid(af_out *o, const sdc_grid *g)
         af_broken(o, "grid not zeroed on failure");
 }
 
+/* The outcome of an operation that makes a grid: the grid's digest (then the grid is freed), or
+ * on failure the check that it was left zeroed. */
+static void af_grid_result(af_out *o, sdc_status st, sdc_grid *g)
+{
+    if (st == SDC_OK) {
+        af_hash_grid(o, g);
+        sdc_grid_free(g);
+    } else {
+        af_want_zero_grid(o, g);
+    }
+}
+
+/* The same for a model: its parameters' digest, or the check that it was left zeroed. */
+static void af_model_result(af_out *o, sdc_status st, sdc_nn_model *m)
+{
+    static const sdc_nn_model zero;
+    if (st == SDC_OK) {
+        af_hash(o, m->params, m->nparams * sizeof *m->params);
+        sdc_nn_model_free(m);
+    } else if (memcmp(m, &zero, sizeof *m) != 0) {
+        af_broken(o, "model not zeroed on failure");
+    }
+}
+
 /* ---- inputs, made once before the sweeps --------------------------------------------------- */
 
 static char g_dir[256];
@@ -332,9 +356,7 @@ static sdc_status read_grid_with(af_out *o,
     memset(&g, 0x5a, sizeof g); /* the readers need no valid input state */
     sdc_diag d;
     sdc_status st = rd(&g, data, n, &d);
-    if (st == SDC_OK) af_hash_grid(o, &g);
-    else af_want_zero_grid(o, &g);
-    if (st == SDC_OK) sdc_grid_free(&g);
+    af_grid_result(o, st, &g);
     return st;
 }
 
@@ -351,38 +373,26 @@ static sdc_status op_read_sdfgen(af_out *o)
     return read_grid_with(o, sdc_grid_read_sdf_mem, g_sdfgen_text, sizeof g_sdfgen_text - 1);
 }
 
-/* sdc_grid_read on a file (the streamed .npy path). */
-static sdc_status op_read_npy_file(af_out *o)
+/* A file reader on the .npy file of g_sphere. */
+static sdc_status read_npy_file_with(af_out *o,
+                                     sdc_status (*rd)(sdc_grid *, const char *, sdc_diag *))
 {
     char p[512];
     snprintf(p, sizeof p, "%s/sphere.npy", g_dir);
     sdc_grid g;
     memset(&g, 0x5a, sizeof g);
-    sdc_status st = sdc_grid_read(&g, p, NULL);
-    if (st == SDC_OK) {
-        af_hash_grid(o, &g);
-        sdc_grid_free(&g);
-    } else {
-        af_want_zero_grid(o, &g);
-    }
+    sdc_status st = rd(&g, p, NULL);
+    af_grid_result(o, st, &g);
     return st;
 }
+
+/* sdc_grid_read on a file (the streamed .npy path). */
+static sdc_status op_read_npy_file(af_out *o) { return read_npy_file_with(o, sdc_grid_read); }
 
 /* sdc_grid_read_mapped on the same file (the mapped path): the same grid, or zeroed. */
 static sdc_status op_read_npy_mapped(af_out *o)
 {
-    char p[512];
-    snprintf(p, sizeof p, "%s/sphere.npy", g_dir);
-    sdc_grid g;
-    memset(&g, 0x5a, sizeof g);
-    sdc_status st = sdc_grid_read_mapped(&g, p, NULL);
-    if (st == SDC_OK) {
-        af_hash_grid(o, &g);
-        sdc_grid_free(&g);
-    } else {
-        af_want_zero_grid(o, &g);
-    }
-    return st;
+    return read_npy_file_with(o, sdc_grid_read_mapped);
 }
 
 static sdc_status op_grid_stats(af_out *o)
@@ -451,13 +461,7 @@ static sdc_status op_read_model(af_out *o)
     sdc_nn_model m;
     memset(&m, 0x5a, sizeof m);
     sdc_status st = sdc_nn_model_read_mem(&m, g_model_file.data, g_model_file.size, NULL);
-    if (st == SDC_OK) {
-        af_hash(o, m.params, m.nparams * sizeof *m.params);
-        sdc_nn_model_free(&m);
-    } else {
-        static const sdc_nn_model zero;
-        if (memcmp(&m, &zero, sizeof m) != 0) af_broken(o, "model not zeroed on failure");
-    }
+    af_model_result(o, st, &m);
     return st;
 }
 
@@ -466,13 +470,7 @@ static sdc_status op_model_builtin(af_out *o)
     sdc_nn_model m;
     memset(&m, 0x5a, sizeof m);
     sdc_status st = sdc_nn_model_builtin(&m, "sdc-default", NULL);
-    if (st == SDC_OK) {
-        af_hash(o, m.params, m.nparams * sizeof *m.params);
-        sdc_nn_model_free(&m);
-    } else {
-        static const sdc_nn_model zero;
-        if (memcmp(&m, &zero, sizeof m) != 0) af_broken(o, "model not zeroed on failure");
-    }
+    af_model_result(o, st, &m);
     return st;
 }
 
@@ -762,47 +760,36 @@ static sdc_status op_eval(af_out *o)
     return st;
 }
 
-static sdc_status op_sdf_from_mesh(af_out *o)
+/* sdc_sdf_from_mesh of mesh on an NDC domain of res cells: the grid and the stats. */
+static sdc_status sdf_with(af_out *o, const sdc_mesh *mesh, size_t res,
+                           const sdc_sdf_options *opt, sdc_diag *d)
 {
     sdc_sdf_domain dom;
-    CHECK(sdc_sdf_domain_ndc(&dom, 16) == SDC_OK);
-    sdc_sdf_options opt;
-    sdc_sdf_options_default(&opt);
-    opt.threads = 1;
+    CHECK(sdc_sdf_domain_ndc(&dom, res) == SDC_OK);
     sdc_grid g;
     memset(&g, 0x5a, sizeof g);
     sdc_sdf_stats ss;
-    sdc_diag d;
-    sdc_status st = sdc_sdf_from_mesh(&g_ico, NULL, &dom, &opt, &g, &ss, &d);
-    if (st == SDC_OK) {
-        af_hash_grid(o, &g);
-        af_hash_sdf_stats(o, &ss);
-        sdc_grid_free(&g);
-    } else {
-        af_want_zero_grid(o, &g);
-    }
+    sdc_status st = sdc_sdf_from_mesh(mesh, NULL, &dom, opt, &g, &ss, d);
+    af_grid_result(o, st, &g);
+    if (st == SDC_OK) af_hash_sdf_stats(o, &ss);
     return st;
+}
+
+static sdc_status op_sdf_from_mesh(af_out *o)
+{
+    sdc_sdf_options opt;
+    sdc_sdf_options_default(&opt);
+    opt.threads = 1;
+    sdc_diag d;
+    return sdf_with(o, &g_ico, 16, &opt, &d);
 }
 
 static sdc_status op_sdf_winding(af_out *o)
 {
-    sdc_sdf_domain dom;
-    CHECK(sdc_sdf_domain_ndc(&dom, 8) == SDC_OK);
     sdc_sdf_options opt;
     sdc_sdf_options_default(&opt);
     opt.sign = SDC_SDF_SIGN_WINDING;
-    sdc_grid g;
-    memset(&g, 0x5a, sizeof g);
-    sdc_sdf_stats ss;
-    sdc_status st = sdc_sdf_from_mesh(&g_mesh_torus, NULL, &dom, &opt, &g, &ss, NULL);
-    if (st == SDC_OK) {
-        af_hash_grid(o, &g);
-        af_hash_sdf_stats(o, &ss);
-        sdc_grid_free(&g);
-    } else {
-        af_want_zero_grid(o, &g);
-    }
-    return st;
+    return sdf_with(o, &g_mesh_torus, 8, &opt, NULL);
 }
 
 static sdc_status op_si_count(af_out *o)
@@ -853,12 +840,7 @@ static sdc_status op_augment(af_out *o)
     CHECK(sdc_grid_init(&g, 3, 3, 3) == SDC_OK);
     af_paused--;
     sdc_status st = sdc_train_augment(&g, &g_torus, 77, 1);
-    if (st == SDC_OK) {
-        af_hash_grid(o, &g);
-        sdc_grid_free(&g);
-    } else {
-        af_want_zero_grid(o, &g);
-    }
+    af_grid_result(o, st, &g);
     return st;
 }
 
