@@ -22,7 +22,6 @@
  *        test_alloc_fail --where OP N        the backtrace of OP's N-th allocation, and the
  *                                            status OP then returns */
 #include <dirent.h>
-#include <execinfo.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -36,91 +35,7 @@
 #include "sdc/loss.h"
 #include "../support/check.h"
 #include "../support/fixtures.h"
-
-/* ---- the allocator wrappers ------------------------------------------------------------- */
-
-void *__real_malloc(size_t n);
-void *__real_calloc(size_t n, size_t size);
-void *__real_realloc(void *p, size_t n);
-void __real_free(void *p);
-int __real_posix_memalign(void **p, size_t align, size_t n);
-void *__wrap_malloc(size_t n);
-void *__wrap_calloc(size_t n, size_t size);
-void *__wrap_realloc(void *p, size_t n);
-void __wrap_free(void *p);
-int __wrap_posix_memalign(void **p, size_t align, size_t n);
-
-static long af_calls;    /* allocation calls since af_arm */
-static long af_fail_at;  /* the call to fail (1-based); 0: none */
-static int af_sticky;    /* 1: every call from af_fail_at on fails (the persistent mode) */
-static int af_injected;  /* 1 once the armed call has failed */
-static long af_live;     /* blocks allocated and not yet freed (all of them, always counted) */
-static int af_paused;    /* > 0: this program's own set-up inside an operation, not counted */
-static int af_trace;     /* 1: print a backtrace of the failed call to stderr (--where) */
-
-static void af_arm(long fail_at)
-{
-    af_calls = 0;
-    af_fail_at = fail_at;
-    af_injected = 0;
-}
-
-static void af_disarm(void) { af_fail_at = 0; }
-
-/* 1 if this allocation call is the one to fail. */
-static int af_fail_now(void)
-{
-    if (af_paused) return 0;
-    af_calls++;
-    if (af_fail_at && (af_calls == af_fail_at || (af_sticky && af_calls > af_fail_at))) {
-        af_injected = 1;
-        if (af_trace) { /* addresses for addr2line -f -e PROGRAM */
-            void *bt[32];
-            backtrace_symbols_fd(bt, backtrace(bt, 32), 2);
-        }
-        return 1;
-    }
-    return 0;
-}
-
-void *__wrap_malloc(size_t n)
-{
-    if (af_fail_now()) return NULL;
-    void *p = __real_malloc(n);
-    if (p) af_live++;
-    return p;
-}
-
-void *__wrap_calloc(size_t n, size_t size)
-{
-    if (af_fail_now()) return NULL;
-    void *p = __real_calloc(n, size);
-    if (p) af_live++;
-    return p;
-}
-
-void *__wrap_realloc(void *p, size_t n)
-{
-    if (af_fail_now()) return NULL; /* as a real failure: p stays valid */
-    void *q = __real_realloc(p, n);
-    if (!p && q) af_live++;
-    if (p && !q && n == 0) af_live--; /* realloc(p, 0) freed p */
-    return q;
-}
-
-void __wrap_free(void *p)
-{
-    if (p) af_live--;
-    __real_free(p);
-}
-
-int __wrap_posix_memalign(void **p, size_t align, size_t n)
-{
-    if (af_fail_now()) return 12; /* ENOMEM */
-    int r = __real_posix_memalign(p, align, n);
-    if (r == 0) af_live++;
-    return r;
-}
+#include "alloc_wrap.h"
 
 /* ---- digests of results (FNV-1a, allocation-free) --------------------------------------- */
 
@@ -198,6 +113,30 @@ static void af_want_zero_grid(af_out *o, const sdc_grid *g)
     if (g->nx || g->ny || g->nz || g->values || g->has_geometry || g->origin[0] ||
         g->origin[1] || g->origin[2] || g->spacing[0] || g->spacing[1] || g->spacing[2])
         af_broken(o, "grid not zeroed on failure");
+}
+
+/* The outcome of an operation that makes a grid: the grid's digest (then the grid is freed), or
+ * on failure the check that it was left zeroed. */
+static void af_grid_result(af_out *o, sdc_status st, sdc_grid *g)
+{
+    if (st == SDC_OK) {
+        af_hash_grid(o, g);
+        sdc_grid_free(g);
+    } else {
+        af_want_zero_grid(o, g);
+    }
+}
+
+/* The same for a model: its parameters' digest, or the check that it was left zeroed. */
+static void af_model_result(af_out *o, sdc_status st, sdc_nn_model *m)
+{
+    static const sdc_nn_model zero;
+    if (st == SDC_OK) {
+        af_hash(o, m->params, m->nparams * sizeof *m->params);
+        sdc_nn_model_free(m);
+    } else if (memcmp(m, &zero, sizeof *m) != 0) {
+        af_broken(o, "model not zeroed on failure");
+    }
 }
 
 /* ---- inputs, made once before the sweeps --------------------------------------------------- */
@@ -417,9 +356,7 @@ static sdc_status read_grid_with(af_out *o,
     memset(&g, 0x5a, sizeof g); /* the readers need no valid input state */
     sdc_diag d;
     sdc_status st = rd(&g, data, n, &d);
-    if (st == SDC_OK) af_hash_grid(o, &g);
-    else af_want_zero_grid(o, &g);
-    if (st == SDC_OK) sdc_grid_free(&g);
+    af_grid_result(o, st, &g);
     return st;
 }
 
@@ -436,38 +373,26 @@ static sdc_status op_read_sdfgen(af_out *o)
     return read_grid_with(o, sdc_grid_read_sdf_mem, g_sdfgen_text, sizeof g_sdfgen_text - 1);
 }
 
-/* sdc_grid_read on a file (the streamed .npy path). */
-static sdc_status op_read_npy_file(af_out *o)
+/* A file reader on the .npy file of g_sphere. */
+static sdc_status read_npy_file_with(af_out *o,
+                                     sdc_status (*rd)(sdc_grid *, const char *, sdc_diag *))
 {
     char p[512];
     snprintf(p, sizeof p, "%s/sphere.npy", g_dir);
     sdc_grid g;
     memset(&g, 0x5a, sizeof g);
-    sdc_status st = sdc_grid_read(&g, p, NULL);
-    if (st == SDC_OK) {
-        af_hash_grid(o, &g);
-        sdc_grid_free(&g);
-    } else {
-        af_want_zero_grid(o, &g);
-    }
+    sdc_status st = rd(&g, p, NULL);
+    af_grid_result(o, st, &g);
     return st;
 }
+
+/* sdc_grid_read on a file (the streamed .npy path). */
+static sdc_status op_read_npy_file(af_out *o) { return read_npy_file_with(o, sdc_grid_read); }
 
 /* sdc_grid_read_mapped on the same file (the mapped path): the same grid, or zeroed. */
 static sdc_status op_read_npy_mapped(af_out *o)
 {
-    char p[512];
-    snprintf(p, sizeof p, "%s/sphere.npy", g_dir);
-    sdc_grid g;
-    memset(&g, 0x5a, sizeof g);
-    sdc_status st = sdc_grid_read_mapped(&g, p, NULL);
-    if (st == SDC_OK) {
-        af_hash_grid(o, &g);
-        sdc_grid_free(&g);
-    } else {
-        af_want_zero_grid(o, &g);
-    }
-    return st;
+    return read_npy_file_with(o, sdc_grid_read_mapped);
 }
 
 static sdc_status op_grid_stats(af_out *o)
@@ -536,13 +461,7 @@ static sdc_status op_read_model(af_out *o)
     sdc_nn_model m;
     memset(&m, 0x5a, sizeof m);
     sdc_status st = sdc_nn_model_read_mem(&m, g_model_file.data, g_model_file.size, NULL);
-    if (st == SDC_OK) {
-        af_hash(o, m.params, m.nparams * sizeof *m.params);
-        sdc_nn_model_free(&m);
-    } else {
-        static const sdc_nn_model zero;
-        if (memcmp(&m, &zero, sizeof m) != 0) af_broken(o, "model not zeroed on failure");
-    }
+    af_model_result(o, st, &m);
     return st;
 }
 
@@ -551,13 +470,7 @@ static sdc_status op_model_builtin(af_out *o)
     sdc_nn_model m;
     memset(&m, 0x5a, sizeof m);
     sdc_status st = sdc_nn_model_builtin(&m, "sdc-default", NULL);
-    if (st == SDC_OK) {
-        af_hash(o, m.params, m.nparams * sizeof *m.params);
-        sdc_nn_model_free(&m);
-    } else {
-        static const sdc_nn_model zero;
-        if (memcmp(&m, &zero, sizeof m) != 0) af_broken(o, "model not zeroed on failure");
-    }
+    af_model_result(o, st, &m);
     return st;
 }
 
@@ -859,47 +772,36 @@ static sdc_status op_eval(af_out *o)
     return st;
 }
 
-static sdc_status op_sdf_from_mesh(af_out *o)
+/* sdc_sdf_from_mesh of mesh on an NDC domain of res cells: the grid and the stats. */
+static sdc_status sdf_with(af_out *o, const sdc_mesh *mesh, size_t res,
+                           const sdc_sdf_options *opt, sdc_diag *d)
 {
     sdc_sdf_domain dom;
-    CHECK(sdc_sdf_domain_ndc(&dom, 16) == SDC_OK);
-    sdc_sdf_options opt;
-    sdc_sdf_options_default(&opt);
-    opt.threads = 1;
+    CHECK(sdc_sdf_domain_ndc(&dom, res) == SDC_OK);
     sdc_grid g;
     memset(&g, 0x5a, sizeof g);
     sdc_sdf_stats ss;
-    sdc_diag d;
-    sdc_status st = sdc_sdf_from_mesh(&g_ico, NULL, &dom, &opt, &g, &ss, &d);
-    if (st == SDC_OK) {
-        af_hash_grid(o, &g);
-        af_hash_sdf_stats(o, &ss);
-        sdc_grid_free(&g);
-    } else {
-        af_want_zero_grid(o, &g);
-    }
+    sdc_status st = sdc_sdf_from_mesh(mesh, NULL, &dom, opt, &g, &ss, d);
+    af_grid_result(o, st, &g);
+    if (st == SDC_OK) af_hash_sdf_stats(o, &ss);
     return st;
+}
+
+static sdc_status op_sdf_from_mesh(af_out *o)
+{
+    sdc_sdf_options opt;
+    sdc_sdf_options_default(&opt);
+    opt.threads = 1;
+    sdc_diag d;
+    return sdf_with(o, &g_ico, 16, &opt, &d);
 }
 
 static sdc_status op_sdf_winding(af_out *o)
 {
-    sdc_sdf_domain dom;
-    CHECK(sdc_sdf_domain_ndc(&dom, 8) == SDC_OK);
     sdc_sdf_options opt;
     sdc_sdf_options_default(&opt);
     opt.sign = SDC_SDF_SIGN_WINDING;
-    sdc_grid g;
-    memset(&g, 0x5a, sizeof g);
-    sdc_sdf_stats ss;
-    sdc_status st = sdc_sdf_from_mesh(&g_mesh_torus, NULL, &dom, &opt, &g, &ss, NULL);
-    if (st == SDC_OK) {
-        af_hash_grid(o, &g);
-        af_hash_sdf_stats(o, &ss);
-        sdc_grid_free(&g);
-    } else {
-        af_want_zero_grid(o, &g);
-    }
-    return st;
+    return sdf_with(o, &g_mesh_torus, 8, &opt, NULL);
 }
 
 static sdc_status op_si_count(af_out *o)
@@ -950,12 +852,7 @@ static sdc_status op_augment(af_out *o)
     CHECK(sdc_grid_init(&g, 3, 3, 3) == SDC_OK);
     af_paused--;
     sdc_status st = sdc_train_augment(&g, &g_torus, 77, 1);
-    if (st == SDC_OK) {
-        af_hash_grid(o, &g);
-        sdc_grid_free(&g);
-    } else {
-        af_want_zero_grid(o, &g);
-    }
+    af_grid_result(o, st, &g);
     return st;
 }
 
