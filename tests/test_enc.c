@@ -1,6 +1,6 @@
 /* The image encoder's ops (sdc/enc.h): the 2-D convolution against its double reference over
- * random shapes (strides, paddings, kernel sizes, channel counts) and group normalisation against
- * its reference; the references' gradients by finite differences, the accumulate semantics,
+ * random shapes (strides, paddings, kernel sizes, channel counts), group normalisation, max
+ * pooling and the global average against their references; the references' gradients by finite differences, the accumulate semantics,
  * thread determinism and bad arguments. */
 #include <math.h>
 #include <stdlib.h>
@@ -186,11 +186,94 @@ static void test_groupnorm(void)
     CHECK(sdc_enc_groupnorm_forward(v, 1, 2, 2, 6, 3, gm, gm, 1e-5f, out, 1) == SDC_OK && out[5] == 1.0f);
 }
 
+/* max pooling and the global average against their references (forward, the accumulating
+ * backward), the references' gradients by finite differences (distinct values, so the maxima
+ * are isolated), 1 and 2 threads, ties, NaN and bad arguments */
+static void test_pool(void)
+{
+    const int shapes[][7] = { /* N H W C K stride pad */
+        { 2, 9, 8, 3, 3, 2, 1 }, { 1, 7, 7, 2, 2, 2, 0 }, { 3, 5, 6, 4, 3, 1, 1 },
+        { 1, 4, 9, 1, 4, 3, 2 } };
+    for (int s = 0; s < 4; s++) {
+        int N = shapes[s][0], H = shapes[s][1], W = shapes[s][2], C = shapes[s][3];
+        int K = shapes[s][4], S = shapes[s][5], P = shapes[s][6], OH, OW;
+        CHECK(sdc_enc_maxpool_shape(K, S, P, H, W, &OH, &OW) == SDC_OK);
+        size_t n = (size_t)N * H * W * C, no = (size_t)N * OH * OW * C, na = (size_t)N * C;
+        float *x = fr(n), *y = malloc(no * 4), *dy = fr(no), *dx = fr(n), *ya = malloc(na * 4);
+        float *dya = fr(na), *dxa = fr(n);
+        double *xd = td(x, n), *yd = malloc(no * 8), *dyd = td(dy, no), *dxd = td(dx, n);
+        double *yad = malloc(na * 8), *dyad = td(dya, na), *dxad = td(dxa, n);
+        CHECK(sdc_enc_maxpool_forward(x, N, H, W, C, K, S, P, y, 2) == SDC_OK);
+        sdc__enc_ref_maxpool_forward(xd, N, H, W, C, K, S, P, yd);
+        double sc, e = max_err(y, yd, no, &sc);
+        CHECKF(e == 0, "shape %d maxpool forward err %g", s, e);
+        CHECK(sdc_enc_maxpool_backward(x, N, H, W, C, K, S, P, dy, dx, 2) == SDC_OK);
+        sdc__enc_ref_maxpool_backward(xd, N, H, W, C, K, S, P, dyd, dxd);
+        e = max_err(dx, dxd, n, &sc);
+        CHECKF(e <= 1e-6 * sc, "shape %d maxpool dx err %g", s, e);
+        CHECK(sdc_enc_avgpool_forward(x, N, H, W, C, ya, 2) == SDC_OK);
+        sdc__enc_ref_avgpool_forward(xd, N, H, W, C, yad);
+        e = max_err(ya, yad, na, &sc);
+        CHECKF(e <= 1e-6 * sc, "shape %d avgpool forward err %g", s, e);
+        CHECK(sdc_enc_avgpool_backward(N, H, W, C, dya, dxa, 2) == SDC_OK);
+        sdc__enc_ref_avgpool_backward(N, H, W, C, dyad, dxad);
+        e = max_err(dxa, dxad, n, &sc);
+        CHECKF(e <= 1e-6 * sc, "shape %d avgpool dx err %g", s, e);
+        /* the references' gradients of sum(y * R) by central differences */
+        double *R = malloc(no * 8), *Ra = malloc(na * 8), *g = calloc(n, 8), *ga = calloc(n, 8);
+        for (size_t i = 0; i < no; i++) R[i] = u();
+        for (size_t i = 0; i < na; i++) Ra[i] = u();
+        sdc__enc_ref_maxpool_backward(xd, N, H, W, C, K, S, P, R, g);
+        sdc__enc_ref_avgpool_backward(N, H, W, C, Ra, ga);
+        double worst = 0;
+        for (size_t i = 0; i < n; i += (n > 40 ? n / 40 : 1)) {
+            double x0 = xd[i], l[2], la[2];
+            for (int t = 0; t < 2; t++) {
+                xd[i] = x0 + (t ? -1e-7 : 1e-7);
+                sdc__enc_ref_maxpool_forward(xd, N, H, W, C, K, S, P, yd);
+                sdc__enc_ref_avgpool_forward(xd, N, H, W, C, yad);
+                l[t] = la[t] = 0;
+                for (size_t q = 0; q < no; q++) l[t] += yd[q] * R[q];
+                for (size_t q = 0; q < na; q++) la[t] += yad[q] * Ra[q];
+            }
+            xd[i] = x0;
+            worst = fmax(worst, fabs((l[0] - l[1]) / 2e-7 - g[i]));
+            worst = fmax(worst, fabs((la[0] - la[1]) / 2e-7 - ga[i]));
+        }
+        CHECKF(worst < 1e-6, "shape %d finite differences: %g", s, worst);
+        /* 1 and 2 threads: the same bits */
+        float *d1 = calloc(n, 4), *d2 = calloc(n, 4), *y1 = malloc(no * 4);
+        CHECK(sdc_enc_maxpool_backward(x, N, H, W, C, K, S, P, dy, d1, 1) == SDC_OK);
+        CHECK(sdc_enc_maxpool_backward(x, N, H, W, C, K, S, P, dy, d2, 2) == SDC_OK);
+        CHECK(sdc_enc_maxpool_forward(x, N, H, W, C, K, S, P, y1, 1) == SDC_OK);
+        CHECK(memcmp(d1, d2, n * 4) == 0 && memcmp(y1, y, no * 4) == 0);
+        free(x); free(y); free(dy); free(dx); free(ya); free(dya); free(dxa); free(xd); free(yd);
+        free(dyd); free(dxd); free(yad); free(dyad); free(dxad); free(R); free(Ra); free(g);
+        free(ga); free(d1); free(d2); free(y1);
+    }
+    /* a tie goes to the first pixel of the window; NaN wins and propagates */
+    float t[4] = { 1.0f, 1.0f, 0.5f, 1.0f }, o, d[4] = { 0, 0, 0, 0 }, one = 1.0f;
+    CHECK(sdc_enc_maxpool_forward(t, 1, 2, 2, 1, 2, 2, 0, &o, 1) == SDC_OK && o == 1.0f);
+    CHECK(sdc_enc_maxpool_backward(t, 1, 2, 2, 1, 2, 2, 0, &one, d, 1) == SDC_OK);
+    CHECK(d[0] == 1.0f && d[1] == 0.0f && d[3] == 0.0f);
+    t[2] = NAN;
+    CHECK(sdc_enc_maxpool_forward(t, 1, 2, 2, 1, 2, 2, 0, &o, 1) == SDC_OK && isnan(o));
+    /* bad arguments */
+    CHECK(sdc_enc_maxpool_shape(3, 2, 3, 8, 8, NULL, NULL) == SDC_ERR_INVALID); /* pad >= K */
+    CHECK(sdc_enc_maxpool_shape(0, 2, 0, 8, 8, NULL, NULL) == SDC_ERR_INVALID);
+    CHECK(sdc_enc_maxpool_shape(5, 1, 0, 4, 8, NULL, NULL) == SDC_ERR_INVALID); /* too small */
+    CHECK(sdc_enc_maxpool_forward(NULL, 1, 2, 2, 1, 2, 2, 0, &o, 1) == SDC_ERR_INVALID);
+    CHECK(sdc_enc_maxpool_backward(t, 1, 2, 2, 1, 2, 2, 0, NULL, d, 1) == SDC_ERR_INVALID);
+    CHECK(sdc_enc_avgpool_forward(t, 0, 2, 2, 1, &o, 1) == SDC_ERR_INVALID);
+    CHECK(sdc_enc_avgpool_backward(1, 2, 2, 1, &one, NULL, 1) == SDC_ERR_INVALID);
+}
+
 int main(void)
 {
     RUN(test_conv2d_vs_ref);
     RUN(test_conv2d_ref_fd);
     RUN(test_conv2d_threads_and_errors);
     RUN(test_groupnorm);
+    RUN(test_pool);
     return check_report();
 }

@@ -1,6 +1,8 @@
 /* sdc/enc.h - the image encoder's ops (single-view reconstruction, the SDC paper's Sec. 3.3: an
- * image -> latent code network of ResNet-18's structure). Its ops so far: the 2-D convolution
- * and group normalisation; pooling, residual blocks and the encoder itself follow.
+ * image -> latent code network of ResNet-18's structure). Its ops so far: the 2-D convolution,
+ * group normalisation, max pooling and the global average; residual blocks and the encoder
+ * itself follow (ReLU is sdc_nn_leaky_* with slope 0, a linear layer a 1 x 1 convolution of a
+ * 1 x 1 image).
  *
  * Layout: images are NHWC floats, [n][y][x][c] (channels fastest), so one row of a filter
  * window is KW * C contiguous floats. A convolution's weights are [KH][KW][C][OC] (output
@@ -59,6 +61,27 @@ sdc_status sdc_enc_groupnorm_forward(const float *x, int N, int H, int W, int C,
 sdc_status sdc_enc_groupnorm_backward(const float *x, int N, int H, int W, int C, int G,
                                       const float *gamma, float eps, const float *dy, float *dx,
                                       float *dgamma, float *dbeta, int threads);
+
+/* Max pooling over K x K windows at `stride`, the image padded by `pad` pixels that never win
+ * (windows are clipped to the image; pad < K, so each holds a pixel): ResNet's stem uses K 3,
+ * stride 2, pad 1. Output size as the convolution's; *oh, *ow may be NULL. SDC_ERR_INVALID for
+ * K, stride < 1, pad < 0 or >= K, or an image smaller than the padded window. */
+sdc_status sdc_enc_maxpool_shape(int K, int stride, int pad, int H, int W, int *oh, int *ow);
+/* y [N][OH][OW][C] = the maximum of each window of x [N][H][W][C] per channel; NaN wins. */
+sdc_status sdc_enc_maxpool_forward(const float *x, int N, int H, int W, int C, int K, int stride,
+                                   int pad, float *y, int threads);
+/* dx [N][H][W][C] += dy routed to each window's maximum (the first of equal values in window
+ * order, rows then columns: the forward's choice, recomputed from x). Where windows overlap a
+ * pixel sums the gradients of every window it wins, in output order. */
+sdc_status sdc_enc_maxpool_backward(const float *x, int N, int H, int W, int C, int K, int stride,
+                                    int pad, const float *dy, float *dx, int threads);
+
+/* Global average pooling: y [N][C] = the mean of x [N][H][W][C] over H W per image and channel
+ * (summed in double, pixels in order); backward dx [N][H][W][C] += dy [N][C] / (H W). */
+sdc_status sdc_enc_avgpool_forward(const float *x, int N, int H, int W, int C, float *y,
+                                   int threads);
+sdc_status sdc_enc_avgpool_backward(int N, int H, int W, int C, const float *dy, float *dx,
+                                    int threads);
 
 #ifdef __cplusplus
 }

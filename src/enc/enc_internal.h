@@ -19,4 +19,11 @@ void sdc__enc_ref_groupnorm_backward(const double *x, int N, int H, int W, int C
                                      const double *gamma, double eps, const double *dy,
                                      double *dx, double *dgamma, double *dbeta);
 
+void sdc__enc_ref_maxpool_forward(const double *x, int N, int H, int W, int C, int K, int stride,
+                                  int pad, double *y);
+void sdc__enc_ref_maxpool_backward(const double *x, int N, int H, int W, int C, int K,
+                                   int stride, int pad, const double *dy, double *dx);
+void sdc__enc_ref_avgpool_forward(const double *x, int N, int H, int W, int C, double *y);
+void sdc__enc_ref_avgpool_backward(int N, int H, int W, int C, const double *dy, double *dx);
+
 #endif

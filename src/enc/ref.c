@@ -111,3 +111,61 @@ void sdc__enc_ref_groupnorm_backward(const double *x, int N, int H, int W, int C
                 }
         }
 }
+
+/* max pooling, by the definition: each window's first largest value over the pixels it covers */
+static size_t ref_argmax(const double *x, int H, int W, int C, int K, int stride, int pad,
+                         int n, int oy, int ox, int c)
+{
+    size_t best = 0;
+    int found = 0;
+    for (int ky = 0; ky < K; ky++)
+        for (int kx = 0; kx < K; kx++) {
+            int y = oy * stride + ky - pad, xx = ox * stride + kx - pad;
+            if (y < 0 || y >= H || xx < 0 || xx >= W) continue;
+            size_t i = (((size_t)n * H + y) * W + xx) * C + c;
+            if (!found || x[i] > x[best]) best = i, found = 1;
+        }
+    return best;
+}
+
+void sdc__enc_ref_maxpool_forward(const double *x, int N, int H, int W, int C, int K, int stride,
+                                  int pad, double *y)
+{
+    int OH = (H + 2 * pad - K) / stride + 1, OW = (W + 2 * pad - K) / stride + 1;
+    for (int n = 0; n < N; n++)
+        for (int oy = 0; oy < OH; oy++)
+            for (int ox = 0; ox < OW; ox++)
+                for (int c = 0; c < C; c++)
+                    y[(((size_t)n * OH + oy) * OW + ox) * C + c] =
+                        x[ref_argmax(x, H, W, C, K, stride, pad, n, oy, ox, c)];
+}
+
+void sdc__enc_ref_maxpool_backward(const double *x, int N, int H, int W, int C, int K,
+                                   int stride, int pad, const double *dy, double *dx)
+{
+    int OH = (H + 2 * pad - K) / stride + 1, OW = (W + 2 * pad - K) / stride + 1;
+    for (int n = 0; n < N; n++)
+        for (int oy = 0; oy < OH; oy++)
+            for (int ox = 0; ox < OW; ox++)
+                for (int c = 0; c < C; c++)
+                    dx[ref_argmax(x, H, W, C, K, stride, pad, n, oy, ox, c)] +=
+                        dy[(((size_t)n * OH + oy) * OW + ox) * C + c];
+}
+
+void sdc__enc_ref_avgpool_forward(const double *x, int N, int H, int W, int C, double *y)
+{
+    for (int n = 0; n < N; n++)
+        for (int c = 0; c < C; c++) {
+            double s = 0;
+            for (int p = 0; p < H * W; p++) s += x[((size_t)n * H * W + p) * C + c];
+            y[(size_t)n * C + c] = s / (H * W);
+        }
+}
+
+void sdc__enc_ref_avgpool_backward(int N, int H, int W, int C, const double *dy, double *dx)
+{
+    for (int n = 0; n < N; n++)
+        for (int p = 0; p < H * W; p++)
+            for (int c = 0; c < C; c++)
+                dx[((size_t)n * H * W + p) * C + c] += dy[(size_t)n * C + c] / (H * W);
+}
