@@ -1,8 +1,8 @@
 /* sdc/enc.h - the image encoder's ops (single-view reconstruction, the SDC paper's Sec. 3.3: an
  * image -> latent code network of ResNet-18's structure). Its ops so far: the 2-D convolution,
- * group normalisation, max pooling and the global average; residual blocks and the encoder
- * itself follow (ReLU is sdc_nn_leaky_* with slope 0, a linear layer a 1 x 1 convolution of a
- * 1 x 1 image).
+ * group normalisation, max pooling and the global average, and the encoder made of them
+ * (below; ReLU is sdc_nn_leaky_* with slope 0, the linear head a 1 x 1 convolution of a 1 x 1
+ * image).
  *
  * Layout: images are NHWC floats, [n][y][x][c] (channels fastest), so one row of a filter
  * window is KW * C contiguous floats. A convolution's weights are [KH][KW][C][OC] (output
@@ -19,6 +19,7 @@
 #define SDC_ENC_H
 
 #include <stddef.h>
+#include <stdint.h>
 #include "sdc/status.h"
 
 #ifdef __cplusplus
@@ -82,6 +83,86 @@ sdc_status sdc_enc_avgpool_forward(const float *x, int N, int H, int W, int C, f
                                    int threads);
 sdc_status sdc_enc_avgpool_backward(int N, int H, int W, int C, const float *dy, float *dx,
                                     int threads);
+
+/* ---- the encoder: ResNet-18's structure with group normalisation -----------------------
+ *
+ * image [N][H][W][in] -> stem: conv 7x7 stride 2 pad 3 (in -> width), GN, ReLU, max pool 3x3
+ * stride 2 pad 1 -> `stages` stages of `blocks` basic blocks, stage s at width << s, its first
+ * block at stride 2 for s >= 1 -> the global average -> a linear layer to the code [N][code].
+ * A basic block: conv 3x3 (stride), GN, ReLU, conv 3x3, GN, plus the shortcut (the input, or
+ * where stride or width changes a 1x1 conv at the stride and a GN), then ReLU. The convolutions
+ * have no bias (a GN follows each), the linear layer has one. Group normalisation instead of
+ * ResNet's batch normalisation: its statistics are the image's own, so an image is encoded the
+ * same way alone or in a batch, in training and at inference (sdc_enc_groupnorm_*). With
+ * width 64, 4 stages of 2 blocks, 3 input channels and a 1000-long code the parameter count is
+ * torchvision's ResNet-18's, 11,689,512 (tests/test_encoder.c). */
+#define SDC_ENC_MAX_BLOCKS 16
+
+typedef struct sdc_enc_config {
+    int in_channels; /* image channels, 1..4 (1: greyscale, 3: RGB) */
+    int width;       /* the first stage's channels (ResNet-18: 64) */
+    int stages;      /* 1..4 */
+    int blocks;      /* basic blocks per stage, >= 1, stages * blocks <= SDC_ENC_MAX_BLOCKS */
+    int groups;      /* group norm groups; must divide width */
+    int code;        /* latent code length, >= 1 */
+    float gn_eps;    /* group norm's epsilon (1e-5) */
+} sdc_enc_config;
+
+/* ResNet-18's layout: width 64, 4 stages of 2 blocks, 32 groups (Wu and He's default), eps 1e-5. */
+void sdc_enc_config_resnet18(sdc_enc_config *c, int in_channels, int code);
+/* SDC_OK or SDC_ERR_INVALID (a field out of range, groups not dividing width). */
+sdc_status sdc_enc_config_check(const sdc_enc_config *c);
+/* The code size needs an image of at least 32 x 32 pixels for 4 stages (the stem divides by 4,
+ * each later stage by 2); SDC_ERR_INVALID for a smaller one. */
+sdc_status sdc_enc_input_check(const sdc_enc_config *c, int H, int W);
+
+/* One convolution or group norm of the encoder and where its parameters are. */
+typedef struct sdc_enc_conv_at { sdc_enc_conv2d c; size_t w; } sdc_enc_conv_at;
+typedef struct sdc_enc_gn_at { int C; size_t gamma, beta; } sdc_enc_gn_at;
+typedef struct sdc_enc_block {
+    int cin, cout, stride, proj; /* proj: the shortcut is a 1x1 conv + GN */
+    sdc_enc_conv_at c1, c2, cs;
+    sdc_enc_gn_at n1, n2, ns;
+} sdc_enc_block;
+
+typedef struct sdc_encoder {
+    sdc_enc_config cfg;
+    size_t nparams;
+    float *params, *grads; /* nparams each; grads accumulate (sdc_enc_backward) */
+    sdc_enc_conv_at stem;
+    sdc_enc_gn_at stem_gn;
+    int nblocks;
+    sdc_enc_block block[SDC_ENC_MAX_BLOCKS];
+    size_t head_w, head_b;  /* linear [C_last][code], bias [code] */
+} sdc_encoder;
+
+/* Lays out the parameters (zeroed grads) and initialises them from seed: convolutions and the
+ * head's weights He-uniform (bound sqrt(6 / fan_in), fan_in = KH KW C), GN gamma 1, beta 0,
+ * the head's bias 0. SDC_ERR_INVALID, SDC_ERR_NOMEM (then *e is zeroed). */
+sdc_status sdc_encoder_init(sdc_encoder *e, const sdc_enc_config *cfg, uint64_t seed);
+void sdc_encoder_free(sdc_encoder *e);
+
+/* The activations a backward pass needs, kept by sdc_encoder_forward; sized on first use and
+ * reused while N, H, W stay the same. */
+typedef struct sdc_enc_tape {
+    int N, H, W;
+    float *stem_conv, *stem_relu, *stem_pool;
+    float *a[SDC_ENC_MAX_BLOCKS], *a2[SDC_ENC_MAX_BLOCKS], *b[SDC_ENC_MAX_BLOCKS];
+    float *s[SDC_ENC_MAX_BLOCKS], *out[SDC_ENC_MAX_BLOCKS];
+    float *pooled;
+    const float *image; /* the forward's input (not owned; must outlive the backward) */
+} sdc_enc_tape;
+void sdc_enc_tape_free(sdc_enc_tape *t);
+
+/* code [N][cfg.code] of images [N][H][W][in_channels]. tape (zeroed or from a previous call)
+ * keeps the activations for sdc_encoder_backward; the results do not depend on threads.
+ * Errors: SDC_ERR_INVALID (NULL, an image too small), SDC_ERR_RANGE (more than 2^31 values in
+ * a layer), SDC_ERR_NOMEM. */
+sdc_status sdc_encoder_forward(const sdc_encoder *e, const float *images, int N, int H, int W,
+                               sdc_enc_tape *tape, float *code, int threads);
+/* e->grads += d(sum dcode * code)/d(params) for the tape's last forward (same e->params). */
+sdc_status sdc_encoder_backward(sdc_encoder *e, const sdc_enc_tape *tape, const float *dcode,
+                                int threads);
 
 #ifdef __cplusplus
 }
