@@ -206,6 +206,23 @@ def seeds(t):
     put("config", "repeated-key.txt", "width = 8\nwidth = 9\n")
     put("config", "bad-value.txt", "lr = 0x10\nwidth = -1\n")
     put("config", "empty.txt", b"")
+    views_seeds(t)
+
+
+def views_seeds(t):
+    """The single-view reconstruction views (.sdcv): two shapes, two 8 x 8 views each."""
+    p = lambda n: os.path.join(t, n)
+    sdc("gen", "sphere", "--res", "8", "-o", p("s8.npy"))
+    sdc("mesh", p("s8.npy"), "-o", p("ball.obj"), "--method", "mc", "--quiet")
+    sdc("gen", "box", "--res", "8", "-o", p("b8.npy"))
+    sdc("mesh", p("b8.npy"), "-o", p("cube-1.obj"), "--method", "mc", "--quiet")
+    sdc("svr", "views", p("ball.obj"), p("cube-1.obj"), "-o", p("v.sdcv"), "--views", "2",
+        "--size", "8")
+    v = read(p("v.sdcv"))
+    put("views", "two-shapes.sdcv", v)
+    put("views", "bad-crc.sdcv", flip(v, len(v) - 1))
+    put("views", "truncated.sdcv", v[:40])
+    put("views", "empty.sdcv", b"")
 
 
 if __name__ == "__main__":

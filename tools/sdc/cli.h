@@ -17,6 +17,7 @@ int cmd_train(int argc, char **argv);
 int cmd_render(int argc, char **argv);
 int cmd_din(int argc, char **argv);
 int cmd_ssim(int argc, char **argv);
+int cmd_svr(int argc, char **argv);
 
 #define SDC_VERSION_STRING "0.1.0"
 

@@ -23,6 +23,7 @@ static const command commands[] = {
     { "train", cmd_train, "train the SDC vertex network on a dataset manifest (self-supervised)" },
     { "render", cmd_render, "draw meshes as a PNG (shaded, side by side, self-intersections red)" },
     { "ssim", cmd_ssim, "compare two meshes by the SSIM of their renderings from the same views" },
+    { "svr", cmd_svr, "single-view reconstruction: render the input views of shapes (svr views)" },
     { "din", cmd_din, "latent-conditioned SDF network (DeepSDF auto-decoder): sample, train, infer, grid" },
 };
 

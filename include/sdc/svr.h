@@ -1,0 +1,70 @@
+/* sdc/svr.h - single-view reconstruction (the SDC paper's Sec. 3.3): image -> latent code
+ * (sdc/enc.h's encoder) -> SDF decoder (sdc/din.h) -> SDC mesh. This part: the input views,
+ * each shape rendered from seeded random viewpoints, and their file.
+ *
+ * A view is the mesh in the normalised frame of `sdc sdf` ([-0.5, 0.5]^3, y up) drawn by
+ * sdc_render_mesh (sdc/render.h) with a perspective camera of SDC_SVR_FOV degrees fitted to the
+ * box [-SDC_SVR_FIT, SDC_SVR_FIT]^3, whose bounding sphere (radius 0.61) holds every shape the
+ * normalisation leaves within 0.61 of the centre (the cube's corners may leave the frame); the
+ * camera's distance, and so a shape's apparent size, are the same for every shape;
+ * 3 x 3 samples per pixel, flat shading with the renderer's headlight and fill light, light
+ * grey on white, then turned into 8-bit luma, Y = (77 R + 150 G + 29 B + 128) >> 8: greyscale
+ * renderings like DISN's. Viewpoint k of a shape: azimuth U[0, 360), elevation U[10, 40)
+ * degrees, from splitmix64 of (seed, a 64-bit FNV-1a hash of the shape's id, k), so a shape's
+ * views do not depend on which other shapes are rendered or in what order. */
+#ifndef SDC_SVR_H
+#define SDC_SVR_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "sdc/io.h"
+#include "sdc/mesh.h"
+#include "sdc/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define SDC_SVR_FOV 30.0
+#define SDC_SVR_FIT 0.35
+#define SDC_SVR_MAX_ID 255       /* bytes of a shape id (printable ASCII, no tab or newline) */
+#define SDC_SVR_MAX_SIDE 1024    /* image side in pixels, at least 8 */
+#define SDC_SVR_MAX_VIEWS (1u << 24)
+
+/* Viewpoint k of the shape `id` for `seed` (degrees). */
+void sdc_svr_viewpoint(const char *id, uint64_t seed, int k, float *az, float *el);
+
+/* The greyscale view (size x size bytes, top row first) of m, a mesh in the normalised frame,
+ * from (az, el). Errors as sdc_render_mesh's; SDC_ERR_INVALID for a size outside
+ * 8..SDC_SVR_MAX_SIDE. */
+sdc_status sdc_svr_render(const sdc_mesh *m, float az, float el, int size, int threads,
+                          uint8_t *grey);
+
+/* A set of views: count images of size x size, each with its shape's id and viewpoint. */
+typedef struct sdc_svr_views {
+    size_t count;
+    int size;
+    char (*id)[SDC_SVR_MAX_ID + 1]; /* NUL-terminated */
+    float *az, *el;                 /* degrees */
+    uint8_t *pixels;                /* count * size * size */
+} sdc_svr_views;
+
+/* Room for count views (ids empty, pixels zero). SDC_ERR_INVALID, SDC_ERR_NOMEM (v zeroed). */
+sdc_status sdc_svr_views_alloc(sdc_svr_views *v, size_t count, int size);
+void sdc_svr_views_free(sdc_svr_views *v);
+
+/* The .sdcv file (docs/svr.md): little-endian, magic "SDCVIEWS", version 1, flags 0, count,
+ * size, then per view: id length (1..255), id bytes, azimuth, elevation (float32), size^2
+ * pixels; a CRC-32 of every byte before it. Validated field by field before anything is
+ * allocated (sizes against the file's length, ids printable, angles finite), written
+ * atomically. Errors: SDC_ERR_FORMAT / _UNSUPPORTED / _NUMERIC / _IO / _NOMEM with diag. */
+sdc_status sdc_svr_views_write_sink(const sdc_svr_views *v, sdc_sink *sink);
+sdc_status sdc_svr_views_write(const sdc_svr_views *v, const char *path, sdc_diag *diag);
+sdc_status sdc_svr_views_read_mem(sdc_svr_views *out, const void *data, size_t size,
+                                  sdc_diag *diag);
+sdc_status sdc_svr_views_read(sdc_svr_views *out, const char *path, sdc_diag *diag);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
