@@ -934,6 +934,83 @@ static void test_path_api(void)
     CHECK(rmdir(dir) == 0); /* fails if a temporary was left behind */
 }
 
+/* sdc_grid_read_summary: the geometry and summary of sdc_grid_read_mapped + sdc_grid_stats
+ * for a streamed .npy (rows of 70 nodes: several 1 MiB chunks would need more; one chunk here,
+ * the 129^3 grid below several) and an .sdf read whole; a non-finite value refused with the
+ * reader's message, the outputs zeroed. */
+static void test_read_summary(void)
+{
+    char dir[] = "/tmp/sdc-sum-XXXXXX";
+    CHECK(mkdtemp(dir) != NULL);
+    char p32[256], psdf[256], pbad[256];
+    snprintf(p32, sizeof p32, "%s/a.npy", dir);
+    snprintf(psdf, sizeof psdf, "%s/a.sdf", dir);
+    snprintf(pbad, sizeof pbad, "%s/bad.npy", dir);
+    sdc_grid g;
+    CHECK(sdc_grid_init(&g, 9, 7, 70) == SDC_OK);
+    fill_known(&g);
+    for (size_t i = 0; i < 9 * 7 * 70; i += 5) g.values[i] = -g.values[i];
+    sdc_diag d = { { 0 }, 0, 0 };
+    CHECK(sdc_grid_write_npy(&g, p32, &d) == SDC_OK && sdc_grid_write_sdf(&g, psdf, &d) == SDC_OK);
+    const char *paths[2] = { p32, psdf };
+    for (int k = 0; k < 2; k++)
+        for (int l = 0; l < 2; l++) {
+            double level = l ? 0.25 : 0.0;
+            sdc_grid a, b;
+            sdc_grid_summary sa, sb;
+            CHECK(sdc_grid_read_mapped(&a, paths[k], &d) == SDC_OK);
+            CHECK(sdc_grid_stats(&a, level, &sa) == SDC_OK);
+            CHECK(sdc_grid_read_summary(&b, paths[k], level, &sb, &d) == SDC_OK);
+            CHECK(a.nx == b.nx && a.ny == b.ny && a.nz == b.nz && b.values == NULL &&
+                  memcmp(a.origin, b.origin, sizeof a.origin) == 0 &&
+                  memcmp(a.spacing, b.spacing, sizeof a.spacing) == 0 &&
+                  a.has_geometry == b.has_geometry);
+            CHECK(memcmp(&sa, &sb, sizeof sa) == 0 && sb.sign_change_cells > 0);
+            sdc_grid_free(&a);
+            sdc_grid_free(&b);
+        }
+    {
+        /* 129^3 nodes: nine 1 MiB chunks of rows */
+        char pbig[256];
+        snprintf(pbig, sizeof pbig, "%s/big.npy", dir);
+        sdc_grid h;
+        CHECK(sdc_grid_init(&h, 129, 129, 129) == SDC_OK);
+        for (size_t i = 0; i < 129 * 129 * 129; i++)
+            h.values[i] = (float)sin(0.37 * (double)i) - 0.1f;
+        CHECK(sdc_grid_write_npy(&h, pbig, &d) == SDC_OK);
+        sdc_grid_summary sa, sb;
+        sdc_grid b;
+        CHECK(sdc_grid_stats(&h, 0.0, &sa) == SDC_OK);
+        CHECK(sdc_grid_read_summary(&b, pbig, 0.0, &sb, &d) == SDC_OK);
+        CHECK(memcmp(&sa, &sb, sizeof sa) == 0 && b.nx == 129 && b.values == NULL);
+        sdc_grid_free(&b);
+        sdc_grid_free(&h);
+        remove(pbig);
+    }
+    g.values[9 * 7 * 70 - 3] = NAN;
+    /* written by hand: the writers refuse non-finite values */
+    sdc_membuf m = { 0 };
+    build_npy(&m, 1, 0, "{'descr': '<f4', 'fortran_order': False, 'shape': (9, 7, 70), }", 1,
+              g.values, 9 * 7 * 70 * sizeof(float));
+    FILE *f = fopen(pbad, "wb");
+    CHECK(f && fwrite(m.data, 1, m.size, f) == m.size && fclose(f) == 0);
+    sdc_membuf_free(&m);
+    sdc_grid r, r2;
+    sdc_grid_summary s;
+    sdc_diag d2 = { { 0 }, 0, 0 };
+    CHECK(sdc_grid_read_summary(&r, pbad, 0.0, &s, &d) == SDC_ERR_NUMERIC);
+    CHECK(sdc_grid_read_mapped(&r2, pbad, &d2) == SDC_ERR_NUMERIC);
+    CHECKF(strcmp(d.msg, d2.msg) == 0 && has(&d, "(8,6,67)"), "%s | %s", d.msg, d2.msg);
+    CHECK(zeroed(&r) && s.nodes == 0);
+    CHECK(sdc_grid_read_summary(&r, p32, NAN, &s, &d) == SDC_ERR_INVALID);
+    CHECK(sdc_grid_read_summary(&r, pbad, 0.0, NULL, &d) == SDC_ERR_INVALID);
+    remove(p32);
+    remove(psdf);
+    remove(pbad);
+    rmdir(dir);
+    sdc_grid_free(&g);
+}
+
 static void test_writer_invalid(void)
 {
     sdc_membuf m = { 0 };
@@ -1142,6 +1219,7 @@ int main(int argc, char **argv)
     RUN(test_corruption_sweep);
     RUN(test_path_api);
     RUN(test_npy_file_vs_mem);
+    RUN(test_read_summary);
     RUN(test_writer_invalid);
     RUN(test_geometry);
     RUN(test_stats);

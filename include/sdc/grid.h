@@ -135,6 +135,16 @@ typedef struct sdc_grid_summary {
  * SDC_ERR_NOMEM. */
 sdc_status sdc_grid_stats(const sdc_grid *g, double level, sdc_grid_summary *out);
 
+/* The summary of a grid file at `level` (sdc_grid_stats of sdc_grid_read's grid) without
+ * holding the grid: a little-endian float32 C-order .npy (what NumPy writes) is streamed
+ * through a 1 MiB buffer, one pass over its values (other files are read whole). *g receives
+ * the dims and geometry with values NULL (sdc_grid_free is still safe). The checks and
+ * diagnostics are sdc_grid_read's: a non-finite value is refused with the reader's message
+ * naming its node (the file is then read again to find it). On failure *g and *s are zeroed.
+ * `sdc info` uses it. */
+sdc_status sdc_grid_read_summary(sdc_grid *g, const char *path, double level,
+                                 sdc_grid_summary *s, sdc_diag *diag);
+
 /* Noise level of a signed distance grid. An SDF is linear along any line away from its kinks,
  * so the second difference of its values along an axis, in cell units, is near 0 (about the
  * level set's curvature times a cell); independent noise of std s per node adds s * sqrt(6).

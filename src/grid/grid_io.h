@@ -62,6 +62,30 @@ sdc_status sdc__grid_read_npy_fd(sdc_grid *g, int fd, size_t size, sdc_diag *dia
 void sdc__grid_unmap(void *mapping, size_t bytes);
 sdc_status sdc__grid_read_npy_fd_map(sdc_grid *g, int fd, size_t size, int map, sdc_diag *diag);
 
+/* Rows row0 .. row0 + nrows - 1 of a grid (nz values each, C order) in v. */
+typedef void (*sdc__rows_fn)(void *ctx, const float *v, size_t row0, size_t nrows);
+/* A little-endian float32 C-order .npy open at offset 0 (size bytes), its header checked as
+ * the reader checks it, fed to fn a 1 MiB chunk of whole rows at a time through one buffer: the
+ * grid is never held. *g receives the dims and the default geometry, values NULL. Values are
+ * passed on as they are (the caller checks them). SDC_ERR_UNSUPPORTED without a diagnostic for
+ * another layout (or rows over 2^24 values): the caller reads the grid instead. */
+sdc_status sdc__grid_stream_npy_rows(sdc_grid *g, int fd, size_t size, sdc__rows_fn fn,
+                                     void *ctx, sdc_diag *diag);
+
+/* sdc_grid_stats in pieces: begin (the bits, nodes/8 bytes), rows in any grouping but in order
+ * or not (each row's bits and counts are its own), end (the cells, the summary; frees). */
+typedef struct sdc__stats_acc {
+    size_t nx, ny, nz, W;
+    uint64_t *bits;
+    float lf, mn, mx;
+    size_t inside, nonfinite;
+    int avx2, threads;
+} sdc__stats_acc;
+sdc_status sdc__stats_begin(sdc__stats_acc *a, size_t nx, size_t ny, size_t nz, double level,
+                            int threads);
+void sdc__stats_rows(sdc__stats_acc *a, const float *v, size_t row0, size_t nrows);
+void sdc__stats_end(sdc__stats_acc *a, sdc_grid_summary *out);
+
 /* Writes all values as float32 little-endian, x slowest, in fixed-size chunks. */
 sdc_status sdc__grid_write_f32le(const sdc_grid *g, sdc_sink *sink);
 

@@ -15,7 +15,18 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#define GS_HAVE_AVX2_PATH 1
+#endif
 #include "core/diag.h"
+#include "grid/grid_io.h"
+#ifdef _OPENMP
+#include <omp.h>
+static int omp_default_threads(void) { return omp_get_max_threads(); }
+#else
+static int omp_default_threads(void) { return 1; }
+#endif
 
 /* The float level equivalent to a double one: for every float x, x < level == x < lf (the
  * smallest float >= level; level itself when it is a float). */
@@ -74,13 +85,57 @@ static void word_sse2(const float *v, float lf, uint64_t *b_out, uint64_t *fin_o
 }
 #endif
 
-static void row_scan(const float *v, size_t n, float lf, uint64_t *bits, row_acc *acc)
+#ifdef GS_HAVE_AVX2_PATH
+/* 64 values, 8 lanes at a time, when all of them are finite (the common case): their bits of
+ * v < lf and their min / max into *mn / *mx; returns 0, changing nothing, when one is not (the
+ * SSE2 or scalar word then handles the block). The same bits, counts and values as the others
+ * (of a +0 / -0 tie either zero). */
+__attribute__((target("avx2"))) static int word_avx2(const float *v, float lf, uint64_t *b_out,
+                                                      float *mn, float *mx)
+{
+    const __m256i expm = _mm256_set1_epi32(0x7f800000);
+    __m256i bad = _mm256_setzero_si256();
+    for (int t = 0; t < 64; t += 8) {
+        __m256i u = _mm256_loadu_si256((const __m256i *)(const void *)(v + t));
+        bad = _mm256_or_si256(bad, _mm256_cmpeq_epi32(_mm256_and_si256(u, expm), expm));
+    }
+    if (!_mm256_testz_si256(bad, bad)) return 0;
+    const __m256 vlf = _mm256_set1_ps(lf);
+    __m256 vmn = _mm256_set1_ps(*mn), vmx = _mm256_set1_ps(*mx);
+    uint64_t b = 0;
+    for (int t = 0; t < 64; t += 8) {
+        __m256 x = _mm256_loadu_ps(v + t);
+        vmn = _mm256_min_ps(vmn, x);
+        vmx = _mm256_max_ps(vmx, x);
+        b |= (uint64_t)(uint32_t)_mm256_movemask_ps(_mm256_cmp_ps(x, vlf, _CMP_LT_OQ)) << t;
+    }
+    float lo[8], hi[8];
+    _mm256_storeu_ps(lo, vmn);
+    _mm256_storeu_ps(hi, vmx);
+    for (int k = 0; k < 8; k++) {
+        *mn = lo[k] < *mn ? lo[k] : *mn;
+        *mx = hi[k] > *mx ? hi[k] : *mx;
+    }
+    *b_out = b;
+    return 1;
+}
+#endif
+
+static void row_scan(const float *v, size_t n, float lf, int avx2, uint64_t *bits, row_acc *acc)
 {
     float mn = acc->mn, mx = acc->mx;
     size_t inside = 0, nonfinite = 0;
+    (void)avx2;
     for (size_t w = 0, base = 0; base < n; w++, base += 64) {
         size_t m = n - base < 64 ? n - base : 64;
         uint64_t b = 0, fin = 0;
+#ifdef GS_HAVE_AVX2_PATH
+        if (m == 64 && avx2 && word_avx2(v + base, lf, &b, &mn, &mx)) {
+            bits[w] = b;
+            inside += popc(b);
+            continue;
+        }
+#endif
 #if defined(__SSE2__)
         if (m == 64) {
             word_sse2(v + base, lf, &b, &fin, &mn, &mx);
@@ -113,42 +168,67 @@ static void row_scan(const float *v, size_t n, float lf, uint64_t *bits, row_acc
     acc->nonfinite += nonfinite;
 }
 
-sdc_status sdc_grid_stats(const sdc_grid *g, double level, sdc_grid_summary *out)
+sdc_status sdc__stats_begin(sdc__stats_acc *a, size_t nx, size_t ny, size_t nz, double level,
+                            int threads)
 {
-    if (!out) return SDC_ERR_INVALID;
-    memset(out, 0, sizeof *out);
-    if (!g || !g->values || g->nx < 2 || g->ny < 2 || g->nz < 2 || !isfinite(level))
-        return SDC_ERR_INVALID;
-    size_t nx = g->nx, ny = g->ny, nz = g->nz, n, W = (nz + 63) / 64, nw;
+    memset(a, 0, sizeof *a);
+    size_t n, W = (nz + 63) / 64, nw;
+    if (nx < 2 || ny < 2 || nz < 2 || !isfinite(level)) return SDC_ERR_INVALID;
     if (!sdc__mul_ok(nx, ny, &n) || !sdc__mul_ok(n, nz, &n)) return SDC_ERR_INVALID;
     if (!sdc__mul_ok(nx * ny, W, &nw)) return SDC_ERR_INVALID;
     /* bit k of row (i, j): node (i, j, k) inside; 1/32 of the values' size */
-    uint64_t *bits = malloc(nw * sizeof *bits);
-    if (!bits) return SDC_ERR_NOMEM;
-    const float *v = g->values;
-    const float lf = level_f32(level);
-    float mn = INFINITY, mx = -INFINITY;
-    size_t inside = 0, nonfinite = 0, changing = 0;
+    a->bits = malloc(nw * sizeof *a->bits);
+    if (!a->bits) return SDC_ERR_NOMEM;
+    a->nx = nx, a->ny = ny, a->nz = nz, a->W = W;
+    a->lf = level_f32(level);
+    a->mn = INFINITY, a->mx = -INFINITY;
+    a->threads = threads;
+#ifdef GS_HAVE_AVX2_PATH
+    __builtin_cpu_init();
+    a->avx2 = __builtin_cpu_supports("avx2");
+#endif
+    return SDC_OK;
+}
 
-    /* Pass 1, the one pass over the values: per node row its bits and node counts. */
-    long long nr = (long long)(nx * ny);
-#pragma omp parallel for schedule(static) reduction(min : mn) reduction(max : mx) \
-    reduction(+ : inside, nonfinite)
+/* Pass 1, the one pass over the values: per node row its bits and node counts. */
+void sdc__stats_rows(sdc__stats_acc *a, const float *v, size_t row0, size_t nrows)
+{
+    float mn = a->mn, mx = a->mx;
+    size_t inside = 0, nonfinite = 0;
+    const size_t nz = a->nz, W = a->W;
+    const float lf = a->lf;
+    const int avx2 = a->avx2;
+    uint64_t *bits = a->bits + row0 * W;
+    long long nr = (long long)nrows;
+    int nt = a->threads > 0 ? a->threads : 0;
+#pragma omp parallel for schedule(static) num_threads(nt > 0 ? nt : omp_default_threads()) \
+    reduction(min : mn) reduction(max : mx) reduction(+ : inside, nonfinite)
     for (long long r = 0; r < nr; r++) {
-        row_acc a = { INFINITY, -INFINITY, 0, 0 };
-        row_scan(v + (size_t)r * nz, nz, lf, bits + (size_t)r * W, &a);
-        mn = a.mn < mn ? a.mn : mn;
-        mx = a.mx > mx ? a.mx : mx;
-        inside += a.inside;
-        nonfinite += a.nonfinite;
+        row_acc q = { INFINITY, -INFINITY, 0, 0 };
+        row_scan(v + (size_t)r * nz, nz, lf, avx2, bits + (size_t)r * W, &q);
+        mn = q.mn < mn ? q.mn : mn;
+        mx = q.mx > mx ? q.mx : mx;
+        inside += q.inside;
+        nonfinite += q.nonfinite;
     }
+    a->mn = mn, a->mx = mx;
+    a->inside += inside;
+    a->nonfinite += nonfinite;
+}
 
-    /* Pass 2, on the bits: cell (i, j, k) is all inside when the AND of its four corner rows
-     * has bits k and k + 1 set, all outside when their OR has neither; the rest change. */
+/* Pass 2, on the bits: cell (i, j, k) is all inside when the AND of its four corner rows has
+ * bits k and k + 1 set, all outside when their OR has neither; the rest change. */
+void sdc__stats_end(sdc__stats_acc *a, sdc_grid_summary *out)
+{
+    const size_t nx = a->nx, ny = a->ny, nz = a->nz, W = a->W;
+    const uint64_t *bits = a->bits;
+    size_t changing = 0;
     long long nc = (long long)((nx - 1) * (ny - 1));
     const uint64_t last = (nz - 1) % 64 ? ((uint64_t)1 << ((nz - 1) % 64)) - 1 : ~(uint64_t)0;
     const size_t cw = (nz - 1 + 63) / 64; /* words of cells per row */
-#pragma omp parallel for schedule(static) reduction(+ : changing)
+    int nt = a->threads > 0 ? a->threads : 0;
+#pragma omp parallel for schedule(static) num_threads(nt > 0 ? nt : omp_default_threads()) \
+    reduction(+ : changing)
     for (long long c = 0; c < nc; c++) {
         size_t i = (size_t)c / (ny - 1), j = (size_t)c % (ny - 1);
         const uint64_t *r00 = bits + (i * ny + j) * W, *r01 = r00 + W;
@@ -166,14 +246,28 @@ sdc_status sdc_grid_stats(const sdc_grid *g, double level, sdc_grid_summary *out
             changing += popc(ch);
         }
     }
-    free(bits);
-
+    free(a->bits);
+    size_t n = nx * ny * nz;
+    memset(out, 0, sizeof *out);
     out->nodes = n;
     out->cells = (nx - 1) * (ny - 1) * (nz - 1);
-    out->min = nonfinite == n ? 0 : (double)mn;
-    out->max = nonfinite == n ? 0 : (double)mx;
-    out->nonfinite = nonfinite;
-    out->inside = inside;
+    out->min = a->nonfinite == n ? 0 : (double)a->mn;
+    out->max = a->nonfinite == n ? 0 : (double)a->mx;
+    out->nonfinite = a->nonfinite;
+    out->inside = a->inside;
     out->sign_change_cells = changing;
+    memset(a, 0, sizeof *a);
+}
+
+sdc_status sdc_grid_stats(const sdc_grid *g, double level, sdc_grid_summary *out)
+{
+    if (!out) return SDC_ERR_INVALID;
+    memset(out, 0, sizeof *out);
+    if (!g || !g->values || !isfinite(level)) return SDC_ERR_INVALID;
+    sdc__stats_acc a;
+    sdc_status st = sdc__stats_begin(&a, g->nx, g->ny, g->nz, level, 0);
+    if (st) return st;
+    sdc__stats_rows(&a, g->values, 0, g->nx * g->ny);
+    sdc__stats_end(&a, out);
     return SDC_OK;
 }

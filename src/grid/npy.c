@@ -603,9 +603,11 @@ sdc_status sdc__grid_read_npy_fd(sdc_grid *g, int fd, size_t size, sdc_diag *dia
     return sdc__grid_read_npy_fd_map(g, fd, size, 0, diag);
 }
 
-sdc_status sdc__grid_read_npy_fd_map(sdc_grid *g, int fd, size_t size, int map, sdc_diag *diag)
+/* The header of a .npy open at offset 0 (size bytes), checked as the reader checks it. *spill:
+ * whether data bytes were read past it (the caller then seeks to L->off). */
+static sdc_status npy_fd_layout(int fd, size_t size, npy_layout *L, size_t *spill_out,
+                                sdc_diag *diag)
 {
-    memset(g, 0, sizeof *g);
     unsigned char pre[12];
     size_t want = size < sizeof pre ? size : sizeof pre, hstart, hlen;
     int err;
@@ -635,13 +637,27 @@ sdc_status sdc__grid_read_npy_fd_map(sdc_grid *g, int fd, size_t size, int map, 
             return npy_preamble(pre, have + more, &hstart, &hlen, diag);
         }
     }
-    npy_layout L;
-    st = npy_layout_parse(hb, hstart, hlen, size, &L, diag);
+    st = npy_layout_parse(hb, hstart, hlen, size, L, diag);
     free(hb);
+    *spill_out = spill;
+    return st;
+}
+
+static int npy_direct(const npy_layout *L)
+{
+    return L->item == 4 && !L->big && !L->fortran && npy_host_le() && sizeof(float) == 4;
+}
+
+sdc_status sdc__grid_read_npy_fd_map(sdc_grid *g, int fd, size_t size, int map, sdc_diag *diag)
+{
+    memset(g, 0, sizeof *g);
+    npy_layout L;
+    size_t spill;
+    sdc_status st = npy_fd_layout(fd, size, &L, &spill, diag);
     if (st) return st;
     if ((st = npy_grid_alloc(g, &L, diag))) return st;
     /* Put the spilled data bytes back: seek to the data. */
-    int direct = L.item == 4 && !L.big && !L.fortran && npy_host_le() && sizeof(float) == 4;
+    int direct = npy_direct(&L);
     if (map && direct && npy_map_direct(g, fd, &L, &st, diag)) {
         if (st) sdc_grid_free(g);
         return st;
@@ -655,6 +671,46 @@ sdc_status sdc__grid_read_npy_fd_map(sdc_grid *g, int fd, size_t size, int map, 
     }
     if (st) sdc_grid_free(g);
     return st;
+}
+
+sdc_status sdc__grid_stream_npy_rows(sdc_grid *g, int fd, size_t size, sdc__rows_fn fn,
+                                     void *ctx, sdc_diag *diag)
+{
+    memset(g, 0, sizeof *g);
+    npy_layout L;
+    size_t spill;
+    sdc_status st = npy_fd_layout(fd, size, &L, &spill, diag);
+    if (st) return st;
+    size_t nz = L.shape[2], rows = L.shape[0] * L.shape[1];
+    if (!npy_direct(&L) || nz > ((size_t)1 << 24)) return SDC_ERR_UNSUPPORTED;
+    if (lseek(fd, (off_t)L.off, SEEK_SET) == (off_t)-1) return npy_read_fail(diag, errno);
+    /* the dims first: fn may size itself from *g on its first call */
+    g->nx = L.shape[0], g->ny = L.shape[1], g->nz = nz;
+    for (int a = 0; a < 3; a++) {
+        g->origin[a] = -0.5;
+        g->spacing[a] = 1.0 / (double)(L.shape[a] - 1);
+    }
+    size_t per = ((size_t)1 << 18) / nz; /* rows per 1 MiB */
+    if (per < 1) per = 1;
+    float *buf = malloc(per * nz * sizeof *buf);
+    if (!buf) {
+        memset(g, 0, sizeof *g);
+        return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory (a %zu-byte buffer)",
+                         per * nz * sizeof *buf);
+    }
+    for (size_t r = 0; r < rows; r += per) {
+        size_t m = rows - r < per ? rows - r : per;
+        int err;
+        size_t got = sdc__read_full(fd, buf, 4 * m * nz, &err);
+        if (err || got < 4 * m * nz) {
+            free(buf);
+            memset(g, 0, sizeof *g);
+            return err ? npy_read_fail(diag, err) : npy_short(diag, &L, 4 * r * nz + got);
+        }
+        fn(ctx, buf, r, m);
+    }
+    free(buf);
+    return SDC_OK;
 }
 
 /* ---- writer ------------------------------------------------------------------------------ */

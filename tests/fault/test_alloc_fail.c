@@ -395,6 +395,30 @@ static sdc_status op_read_npy_mapped(af_out *o)
     return read_npy_file_with(o, sdc_grid_read_mapped);
 }
 
+/* sdc_grid_read_summary on the same file (the streamed summary): the dims and summary, or
+ * both zeroed. */
+static sdc_status op_read_summary(af_out *o)
+{
+    char p[512];
+    snprintf(p, sizeof p, "%s/sphere.npy", g_dir);
+    sdc_grid g;
+    sdc_grid_summary s;
+    memset(&g, 0x5a, sizeof g);
+    memset(&s, 0x5a, sizeof s);
+    sdc_status st = sdc_grid_read_summary(&g, p, 0.0, &s, NULL);
+    if (st == SDC_OK) {
+        if (g.values) af_broken(o, "the summary kept the values");
+        af_hash(o, &s, sizeof s);
+        af_hash_size(o, g.nx * g.ny * g.nz);
+        sdc_grid_free(&g);
+    } else {
+        static const sdc_grid_summary zs;
+        af_want_zero_grid(o, &g);
+        if (memcmp(&s, &zs, sizeof s) != 0) af_broken(o, "the summary was not zeroed");
+    }
+    return st;
+}
+
 static sdc_status op_grid_stats(af_out *o)
 {
     sdc_grid_summary s;
@@ -1095,6 +1119,7 @@ static const af_op g_ops[] = {
     { "read_sdfgen", op_read_sdfgen, 0, 0 },
     { "read_npy_file", op_read_npy_file, 0, 0 },
     { "read_npy_mapped", op_read_npy_mapped, 0, 0 },
+    { "read_summary", op_read_summary, 0, 0 },
     { "grid_stats", op_grid_stats, 0, 0 },
     { "read_obj", op_read_obj, 0, 0 },
     { "read_obj_poly", op_read_obj_poly, 0, 0 },

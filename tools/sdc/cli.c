@@ -285,6 +285,11 @@ int cli_read_sidecar_transform(const char *path, sdc_sdf_transform *xf)
     return 0;
 }
 
+/* The geometry of a grid just read (sidecar bounds, a bare non-cubic array's cells, --bounds),
+ * checked; prints the error and frees the grid on failure. */
+static int grid_geometry(const char *path, sdc_grid *g, const double *lo, const double *hi,
+                         int *from_sidecar);
+
 int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double *hi,
                   int *from_sidecar)
 {
@@ -296,6 +301,26 @@ int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double 
         cli_error_status(path, st, &d);
         return -1;
     }
+    return grid_geometry(path, g, lo, hi, from_sidecar);
+}
+
+int cli_read_grid_summary(const char *path, sdc_grid *g, double level, sdc_grid_summary *s,
+                          int *from_sidecar)
+{
+    sdc_diag d = { { 0 }, 0, -1 };
+    if (from_sidecar) *from_sidecar = 0;
+    sdc_status st = sdc_grid_read_summary(g, path, level, s, &d);
+    if (st) {
+        cli_error_status(path, st, &d);
+        return -1;
+    }
+    return grid_geometry(path, g, NULL, NULL, from_sidecar);
+}
+
+static int grid_geometry(const char *path, sdc_grid *g, const double *lo, const double *hi,
+                         int *from_sidecar)
+{
+    sdc_diag d = { { 0 }, 0, -1 };
     double slo[3], shi[3];
     if (!(lo && hi) && !g->has_geometry && read_sidecar_bounds(path, slo, shi)) {
         if (sdc_grid_set_bounds(g, slo, shi) != SDC_OK) {

@@ -79,6 +79,10 @@ int cli_parse_bounds(char **argv, int argc, int i, double lo[3], double hi[3]);
 int cli_read_sidecar_transform(const char *path, sdc_sdf_transform *xf);
 int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double *hi,
                   int *from_sidecar);
+/* cli_read_grid without --bounds, with the grid's statistics at `level` computed in the same
+ * pass over the values (sdc_grid_read_summary), for sdc info. */
+int cli_read_grid_summary(const char *path, sdc_grid *g, double level, sdc_grid_summary *s,
+                          int *from_sidecar);
 /* Reads a mesh file (sdc_mesh_read), printing the error on failure: 0, or -1. */
 int cli_read_mesh(const char *path, sdc_mesh *m);
 /* The outputs of 'sdc sdf' and 'sdc field': the grid g to out (.sdf when as_sdf, else .npy),

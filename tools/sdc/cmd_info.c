@@ -39,14 +39,8 @@ static int info_grid(const char *path, double level, int json)
 {
     sdc_grid g;
     int sidecar;
-    if (cli_read_grid(path, &g, NULL, NULL, &sidecar)) return 1;
     sdc_grid_summary s;
-    sdc_status st = sdc_grid_stats(&g, level, &s);
-    if (st) {
-        cli_error("%s: %s", path, sdc_status_str(st));
-        sdc_grid_free(&g);
-        return 1;
-    }
+    if (cli_read_grid_summary(path, &g, level, &s, &sidecar)) return 1;
     double hi[3];
     size_t dims[3] = { g.nx, g.ny, g.nz };
     for (int a = 0; a < 3; a++) hi[a] = g.origin[a] + g.spacing[a] * (double)(dims[a] - 1);
