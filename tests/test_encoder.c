@@ -1,7 +1,8 @@
 /* The image encoder (sdc/enc.h): ResNet-18's parameter count, the parameter gradient of the
  * whole network against central differences of its forward (a small configuration with a
  * projection shortcut in every later stage), the same bits for 1 and 2 threads, a tape reused
- * across calls, an image alone giving its code in a batch (group norm), and bad arguments. */
+ * across calls, an image alone giving its code in a batch (group norm), bad arguments, and the
+ * model file. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -120,10 +121,59 @@ static void test_threads_tape_batch(void)
     sdc_encoder_free(&b);
 }
 
+/* the .sdcenc file: round trip to the same bytes and codes; every truncation and a sweep of
+ * single-byte corruptions refused with the encoder zeroed; a NaN parameter refused */
+static void test_file(void)
+{
+    sdc_enc_config c = { 1, 4, 2, 1, 2, 3, 1e-5f };
+    sdc_encoder e, r;
+    CHECK(sdc_encoder_init(&e, &c, 9) == SDC_OK);
+    sdc_membuf mb = { 0 };
+    sdc_sink sink = sdc_membuf_sink(&mb);
+    CHECK(sdc_encoder_write_sink(&e, &sink) == SDC_OK);
+    sdc_diag d = { { 0 }, 0, -1 };
+    CHECK(sdc_encoder_read_mem(&r, mb.data, mb.size, &d) == SDC_OK);
+    CHECK(r.nparams == e.nparams && memcmp(r.params, e.params, e.nparams * 4) == 0 &&
+          r.nblocks == e.nblocks && r.head_w == e.head_w);
+    float img[16 * 16], c1[3], c2[3];
+    for (int i = 0; i < 256; i++) img[i] = uf();
+    CHECK(sdc_encoder_forward(&e, img, 1, 16, 16, NULL, c1, 1) == SDC_OK);
+    CHECK(sdc_encoder_forward(&r, img, 1, 16, 16, NULL, c2, 1) == SDC_OK);
+    CHECK(memcmp(c1, c2, sizeof c1) == 0);
+    sdc_membuf m2 = { 0 };
+    sdc_sink s2 = sdc_membuf_sink(&m2);
+    CHECK(sdc_encoder_write_sink(&r, &s2) == SDC_OK);
+    CHECK(m2.size == mb.size && memcmp(m2.data, mb.data, mb.size) == 0);
+    sdc_membuf_free(&m2);
+    sdc_encoder_free(&r);
+    int all = 1;
+    for (size_t n = 0; n < mb.size; n++) {
+        all &= sdc_encoder_read_mem(&r, mb.data, n, &d) != SDC_OK && r.params == NULL;
+    }
+    CHECK(all);
+    unsigned char *b = malloc(mb.size);
+    for (size_t i = 0; i < mb.size; i += (i < 64 ? 1 : 97)) {
+        memcpy(b, mb.data, mb.size);
+        b[i] ^= 0x10;
+        all &= sdc_encoder_read_mem(&r, b, mb.size, &d) != SDC_OK && r.params == NULL;
+    }
+    CHECK(all);
+    free(b);
+    e.params[5] = NAN;
+    sdc_membuf m3 = { 0 };
+    sdc_sink s3 = sdc_membuf_sink(&m3);
+    CHECK(sdc_encoder_write_sink(&e, &s3) == SDC_OK);
+    CHECK(sdc_encoder_read_mem(&r, m3.data, m3.size, &d) == SDC_ERR_NUMERIC && r.params == NULL);
+    sdc_membuf_free(&m3);
+    sdc_membuf_free(&mb);
+    sdc_encoder_free(&e);
+}
+
 int main(void)
 {
     RUN(test_resnet18_count);
     RUN(test_gradient_fd);
     RUN(test_threads_tape_batch);
+    RUN(test_file);
     return check_report();
 }

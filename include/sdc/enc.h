@@ -20,6 +20,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include "sdc/io.h"
 #include "sdc/status.h"
 
 #ifdef __cplusplus
@@ -141,6 +142,16 @@ typedef struct sdc_encoder {
  * the head's bias 0. SDC_ERR_INVALID, SDC_ERR_NOMEM (then *e is zeroed). */
 sdc_status sdc_encoder_init(sdc_encoder *e, const sdc_enc_config *cfg, uint64_t seed);
 void sdc_encoder_free(sdc_encoder *e);
+
+/* The model file (.sdcenc, docs/svr.md): little-endian, magic "SDCENCMD", version 1, flags 0,
+ * the configuration (in_channels, width, stages, blocks, groups, code as uint32; gn_eps as
+ * float32), the parameter count (uint64, which must be the configuration's) and the parameters
+ * (float32, finite), then a CRC-32 of every byte before it. Validated before allocation, written
+ * atomically; on failure *e is zeroed and diag says why. */
+sdc_status sdc_encoder_write_sink(const sdc_encoder *e, sdc_sink *sink);
+sdc_status sdc_encoder_write(const sdc_encoder *e, const char *path, sdc_diag *diag);
+sdc_status sdc_encoder_read_mem(sdc_encoder *e, const void *data, size_t size, sdc_diag *diag);
+sdc_status sdc_encoder_read(sdc_encoder *e, const char *path, sdc_diag *diag);
 
 /* The activations a backward pass needs, kept by sdc_encoder_forward; sized on first use and
  * reused while N, H, W stay the same. */

@@ -9,7 +9,11 @@
 #include <string.h>
 #include "sdc/enc.h"
 #include "sdc/nn.h"
+#include "core/checksum.h"
+#include "core/diag.h"
+#include "core/endian.h"
 #include "core/rng.h"
+#include "core/sink_fields.h"
 
 void sdc_enc_config_resnet18(sdc_enc_config *c, int in_channels, int code)
 {
@@ -86,11 +90,10 @@ static void gn_init(float *p, const sdc_enc_gn_at *g)
     for (int k = 0; k < g->C; k++) p[g->gamma + (size_t)k] = 1.0f, p[g->beta + (size_t)k] = 0.0f;
 }
 
-sdc_status sdc_encoder_init(sdc_encoder *e, const sdc_enc_config *cfg, uint64_t seed)
+/* The parameter layout of cfg into e (offsets, nparams), nothing allocated. */
+static void enc_layout(sdc_encoder *e, const sdc_enc_config *cfg)
 {
-    if (!e) return SDC_ERR_INVALID;
     memset(e, 0, sizeof *e);
-    if (sdc_enc_config_check(cfg)) return SDC_ERR_INVALID;
     e->cfg = *cfg;
     size_t off = 0;
     int w = cfg->width;
@@ -119,12 +122,28 @@ sdc_status sdc_encoder_init(sdc_encoder *e, const sdc_enc_config *cfg, uint64_t 
     e->head_b = off;
     off += (size_t)cfg->code;
     e->nparams = off;
-    e->params = malloc(off * sizeof *e->params);
-    e->grads = calloc(off, sizeof *e->grads);
+}
+
+/* params and zeroed grads for e's layout */
+static sdc_status enc_alloc(sdc_encoder *e)
+{
+    e->params = malloc(e->nparams * sizeof *e->params);
+    e->grads = calloc(e->nparams, sizeof *e->grads);
     if (!e->params || !e->grads) {
         sdc_encoder_free(e);
         return SDC_ERR_NOMEM;
     }
+    return SDC_OK;
+}
+
+sdc_status sdc_encoder_init(sdc_encoder *e, const sdc_enc_config *cfg, uint64_t seed)
+{
+    if (!e) return SDC_ERR_INVALID;
+    memset(e, 0, sizeof *e);
+    if (sdc_enc_config_check(cfg)) return SDC_ERR_INVALID;
+    enc_layout(e, cfg);
+    sdc_status st = enc_alloc(e);
+    if (st) return st;
     sdc__pcg32 rng;
     sdc__pcg32_seed(&rng, seed, 0xe9c);
     float *p = e->params;
@@ -141,7 +160,8 @@ sdc_status sdc_encoder_init(sdc_encoder *e, const sdc_enc_config *cfg, uint64_t 
             gn_init(p, &b->ns);
         }
     }
-    he_uniform(p + e->head_w, (size_t)cin * (size_t)cfg->code, (size_t)cin, &rng);
+    size_t cin = (size_t)e->block[e->nblocks - 1].cout;
+    he_uniform(p + e->head_w, cin * (size_t)cfg->code, cin, &rng);
     for (int k = 0; k < cfg->code; k++) p[e->head_b + (size_t)k] = 0.0f;
     return SDC_OK;
 }
@@ -423,5 +443,94 @@ done:
     free(s1);
     free(s2);
     free(dp);
+    return st;
+}
+
+/* ---- the model file (.sdcenc) ---------------------------------------------------------- */
+
+#define ENC_MAGIC "SDCENCMD"
+#define ENC_VERSION 1u
+#define ENC_HEAD 52 /* magic 8, version 4, flags 4, 6 config u32 24, eps 4, nparams 8 */
+
+sdc_status sdc_encoder_write_sink(const sdc_encoder *e, sdc_sink *sink)
+{
+    if (!e || !e->params || !sink || sdc_enc_config_check(&e->cfg)) return SDC_ERR_INVALID;
+    sdc__crc_sink cs = { sink, 0 };
+    sdc_sink k = { sdc__crc_sink_write, &cs };
+    const sdc_enc_config *c = &e->cfg;
+    const uint32_t v[6] = { (uint32_t)c->in_channels, (uint32_t)c->width, (uint32_t)c->stages,
+                            (uint32_t)c->blocks, (uint32_t)c->groups, (uint32_t)c->code };
+    sdc_status st = k.write(k.ctx, ENC_MAGIC, 8);
+    if (!st) st = sdc__sink_put_u32(&k, ENC_VERSION);
+    if (!st) st = sdc__sink_put_u32(&k, 0);
+    for (int i = 0; i < 6 && !st; i++) st = sdc__sink_put_u32(&k, v[i]);
+    if (!st) st = sdc__sink_put_floats(&k, &c->gn_eps, 1);
+    if (!st) st = sdc__sink_put_u64(&k, (uint64_t)e->nparams);
+    if (!st) st = sdc__sink_put_floats(&k, e->params, e->nparams);
+    if (!st) st = sdc__sink_put_u32(sink, cs.crc);
+    return st;
+}
+
+static sdc_status emit_encoder(sdc_sink *sink, const void *ctx)
+{
+    return sdc_encoder_write_sink(ctx, sink);
+}
+
+sdc_status sdc_encoder_write(const sdc_encoder *e, const char *path, sdc_diag *diag)
+{
+    if (!e || !e->params) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no encoder to write");
+    return sdc_write_atomic(path, emit_encoder, e, diag);
+}
+
+sdc_status sdc_encoder_read_mem(sdc_encoder *e, const void *data, size_t size, sdc_diag *diag)
+{
+    if (!e) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no encoder given");
+    memset(e, 0, sizeof *e);
+    if (!data && size) return sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "no data given");
+    const unsigned char *p = data;
+    if (size < ENC_HEAD + 4 || memcmp(p, ENC_MAGIC, 8) != 0)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, 0, "not an sdc encoder file (bad magic or size)");
+    uint32_t ver = sdc__le32(p + 8), flags = sdc__le32(p + 12);
+    if (ver != ENC_VERSION)
+        return sdc__fail(diag, SDC_ERR_UNSUPPORTED, 0, 8, "encoder file version %u (expected %u)",
+                         (unsigned)ver, ENC_VERSION);
+    if (flags) return sdc__fail(diag, SDC_ERR_FORMAT, 0, 12, "unknown encoder flags %u", (unsigned)flags);
+    uint32_t v[6];
+    for (int i = 0; i < 6; i++) {
+        v[i] = sdc__le32(p + 16 + 4 * i);
+        if (v[i] > 65536) v[i] = 0; /* out of every range: refused below */
+    }
+    sdc_enc_config c = { (int)v[0], (int)v[1], (int)v[2], (int)v[3], (int)v[4], (int)v[5], 0.0f };
+    if (!sdc__get_floats(&c.gn_eps, p + 40, 1) || sdc_enc_config_check(&c))
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, 16, "the encoder's configuration is out of range");
+    sdc_encoder lay;
+    enc_layout(&lay, &c);
+    uint64_t np = sdc__le64(p + 44);
+    size_t bytes;
+    if (np != (uint64_t)lay.nparams || !sdc__mul_ok(lay.nparams, 4, &bytes) ||
+        !sdc__add_ok(bytes, ENC_HEAD + 4, &bytes) || bytes != size)
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, 44, "the encoder file has %zu bytes; its "
+                         "configuration needs %zu parameters", size, lay.nparams);
+    if (sdc__crc32(0, p, size - 4) != sdc__le32(p + size - 4))
+        return sdc__fail(diag, SDC_ERR_FORMAT, 0, (long long)(size - 4), "checksum mismatch");
+    *e = lay;
+    if (enc_alloc(e)) return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory for %zu "
+                                       "encoder parameters", lay.nparams);
+    if (!sdc__get_floats(e->params, p + ENC_HEAD, e->nparams)) {
+        sdc_encoder_free(e);
+        return sdc__fail(diag, SDC_ERR_NUMERIC, 0, ENC_HEAD, "a parameter is not finite");
+    }
+    return SDC_OK;
+}
+
+sdc_status sdc_encoder_read(sdc_encoder *e, const char *path, sdc_diag *diag)
+{
+    if (e) memset(e, 0, sizeof *e);
+    unsigned char *data = NULL;
+    size_t size = 0;
+    sdc_status st = sdc_read_file(path, SDC_MAX_FILE_BYTES, &data, &size, diag);
+    if (st) return st;
+    st = sdc_encoder_read_mem(e, data, size, diag);
+    free(data);
     return st;
 }

@@ -207,6 +207,22 @@ def seeds(t):
     put("config", "bad-value.txt", "lr = 0x10\nwidth = -1\n")
     put("config", "empty.txt", b"")
     views_seeds(t)
+    encoder_seeds()
+
+
+def encoder_seeds():
+    """The image encoder's model file (.sdcenc): a 1-stage encoder of width 2 (188 parameters:
+    stem 7x7 1->2 and its group norm, one basic block 2->2, the linear head 2->2), written here
+    by the format's definition (docs/svr.md), plus a bad-CRC and a truncated copy."""
+    cfg = struct.pack("<6If", 1, 2, 1, 1, 1, 2, 1e-5)
+    n = 98 + 4 + 36 + 4 + 36 + 4 + 4 + 2
+    params = struct.pack("<%df" % n, *[((i * 37) % 17 - 8) / 40.0 for i in range(n)])
+    body = b"SDCENCMD" + struct.pack("<II", 1, 0) + cfg + struct.pack("<Q", n) + params
+    e = body + struct.pack("<I", zlib.crc32(body) & 0xffffffff)
+    put("encoder", "width2.sdcenc", e)
+    put("encoder", "bad-crc.sdcenc", flip(e, len(e) - 2))
+    put("encoder", "truncated.sdcenc", e[:60])
+    put("encoder", "empty.sdcenc", b"")
 
 
 def views_seeds(t):
