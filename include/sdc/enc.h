@@ -137,9 +137,11 @@ typedef struct sdc_encoder {
     size_t head_w, head_b;  /* linear [C_last][code], bias [code] */
 } sdc_encoder;
 
-/* Lays out the parameters (zeroed grads) and initialises them from seed: convolutions and the
- * head's weights He-uniform (bound sqrt(6 / fan_in), fan_in = KH KW C), GN gamma 1, beta 0,
- * the head's bias 0. SDC_ERR_INVALID, SDC_ERR_NOMEM (then *e is zeroed). */
+/* Lays out the parameters (zeroed grads) and initialises them from seed: the convolutions
+ * He-uniform (bound sqrt(6 / fan_in), fan_in = KH KW C), GN gamma 1, beta 0, the head's
+ * weights and bias 0 (every image starts at the code 0, the prior mean of an auto-decoder's
+ * codes, where its decoder answers sensibly). SDC_ERR_INVALID, SDC_ERR_NOMEM (then *e is
+ * zeroed). */
 sdc_status sdc_encoder_init(sdc_encoder *e, const sdc_enc_config *cfg, uint64_t seed);
 void sdc_encoder_free(sdc_encoder *e);
 

@@ -64,6 +64,55 @@ sdc_status sdc_svr_views_read_mem(sdc_svr_views *out, const void *data, size_t s
                                   sdc_diag *diag);
 sdc_status sdc_svr_views_read(sdc_svr_views *out, const char *path, sdc_diag *diag);
 
+/* ---- stage 1: the encoder trained through a frozen decoder on L_SDF ---------------------
+ *
+ * A step takes `batch` views (in a seeded permutation of all views, a new one per pass),
+ * encodes them to codes z_b, evaluates the decoder (sdc/din.h, frozen: its own codes are not
+ * used) at `points` of each view's shape's SDF samples (seeded, with replacement), and takes
+ * one Adam step on the encoder's parameters for the mean L_SDF (sdc_din_sdf_loss_forward with
+ * delta and eps) through dL/dz. Images enter as (pixel - 127.5) / 127.5. Everything a step does
+ * is a function of (seed, step number), so the trainer's state is the encoder, its Adam moments
+ * and the step count: a resumed run gives the bytes of an uninterrupted one. Results do not
+ * depend on threads. */
+struct sdc_din_model;
+struct sdc_din_samples;
+struct sdc_encoder;
+
+typedef struct sdc_svr_train_options {
+    int batch;      /* views per step, 1..4096 (8) */
+    int points;     /* samples per view per step, 1..65536 (1024) */
+    float lr;       /* Adam's rate (1e-4); betas 0.9, 0.999, eps 1e-8 */
+    float delta;    /* L_SDF's clamp (0.1, DeepSDF's; <= 0: none) */
+    float eps;      /* CSDF's hard-sample weight (0) */
+    uint64_t seed;  /* (1) */
+    int threads;    /* (1) */
+} sdc_svr_train_options;
+void sdc_svr_train_options_default(sdc_svr_train_options *o);
+
+typedef struct sdc_svr_trainer sdc_svr_trainer;
+/* The trainer over views (greyscale; their size must suit the encoder), with samples[k] the
+ * SDF samples of the shape ids[k] (k < nshapes; every view's id must be among them). enc is
+ * trained in place (greyscale input, code length the decoder's latent); enc, dec, views,
+ * samples and ids are borrowed and must outlive the trainer. Errors (diag says why):
+ * SDC_ERR_INVALID, SDC_ERR_NOMEM. */
+sdc_status sdc_svr_trainer_create(sdc_svr_trainer **t, const sdc_svr_train_options *o,
+                                  struct sdc_encoder *enc, const struct sdc_din_model *dec,
+                                  const sdc_svr_views *views,
+                                  const struct sdc_din_samples *samples, const char *const *ids,
+                                  size_t nshapes, sdc_diag *diag);
+void sdc_svr_trainer_free(sdc_svr_trainer *t);
+/* One step; *loss (may be NULL) = its L_SDF before the update. */
+sdc_status sdc_svr_trainer_step(sdc_svr_trainer *t, double *loss);
+long long sdc_svr_trainer_steps(const sdc_svr_trainer *t);
+/* The state (step count, the options' CRC, the encoder's parameters and Adam moments) in a
+ * CRC-protected file ("SDCSVRCK" version 1), written atomically; resume refuses a file of other
+ * options, another encoder layout or another view count. */
+sdc_status sdc_svr_trainer_save(const sdc_svr_trainer *t, const char *path, sdc_diag *diag);
+sdc_status sdc_svr_trainer_save_sink(const sdc_svr_trainer *t, sdc_sink *sink);
+sdc_status sdc_svr_trainer_resume_mem(sdc_svr_trainer *t, const void *data, size_t size,
+                                      sdc_diag *diag);
+sdc_status sdc_svr_trainer_resume(sdc_svr_trainer *t, const char *path, sdc_diag *diag);
+
 #ifdef __cplusplus
 }
 #endif

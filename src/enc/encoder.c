@@ -160,9 +160,11 @@ sdc_status sdc_encoder_init(sdc_encoder *e, const sdc_enc_config *cfg, uint64_t 
             gn_init(p, &b->ns);
         }
     }
+    /* the head at zero: every image starts at the code 0 (an auto-decoder's prior mean, where
+     * its decoder answers sensibly); its weights get gradients at once, the body from the
+     * second step on */
     size_t cin = (size_t)e->block[e->nblocks - 1].cout;
-    he_uniform(p + e->head_w, cin * (size_t)cfg->code, cin, &rng);
-    for (int k = 0; k < cfg->code; k++) p[e->head_b + (size_t)k] = 0.0f;
+    memset(p + e->head_w, 0, (cin * (size_t)cfg->code + (size_t)cfg->code) * sizeof *p);
     return SDC_OK;
 }
 
