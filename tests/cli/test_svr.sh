@@ -40,5 +40,39 @@ expect 1 "$SDC" svr views "$T/empty.off" -o "$T/x.sdcv"; says "empty"
 cp "$T/v.sdcv" "$T/keep.sdcv"
 expect 1 "$SDC" svr views "$T/missing.obj" -o "$T/keep.sdcv"
 same "$T/v.sdcv" "$T/keep.sdcv"
+
+# svr train: a decoder fitted to the two shapes, the encoder trained through it; a run stopped
+# at step 30 and resumed to 60 gives the bytes of an uninterrupted 60-step run
+expect 0 "$SDC" din sample "$T/ball.obj" -o "$T/ball.sdcs" --count 2000
+expect 0 "$SDC" din sample "$T/part-7.off" -o "$T/part-7.sdcs" --count 2000
+expect 0 "$SDC" din train "$T/ball.sdcs" "$T/part-7.sdcs" -o "$T/dec.sdcdin" --epochs 60 \
+    --latent 8 --width 32 --depth 3 --skip 1 --shapes-per-batch 2 --points 512 --lr-net 3e-3 \
+    --lr-code 3e-3 --quiet
+expect 0 "$SDC" svr views "$T/ball.obj" "$T/part-7.off" -o "$T/v32.sdcv" --views 2 --size 32
+TR="--batch 3 --points 256 --lr 3e-3 --width 4 --stages 2 --blocks 1 --clamp 0.05"
+expect 0 "$SDC" svr train "$T/v32.sdcv" "$T/dec.sdcdin" "$T/ball.sdcs" "$T/part-7.sdcs" \
+    -o "$T/full.sdcenc" --steps 60 $TR --log "$T/full.csv" --threads 1
+says "step 60/60"
+[ -s "$T/full.sdcenc" ] && [ -s "$T/full.sdcenc.ckpt" ] && ok || bad "no encoder or checkpoint"
+[ "$(wc -l < "$T/full.csv")" -eq 7 ] && ok || bad "the log has not 1 + 6 rows"
+expect 0 "$SDC" svr train "$T/v32.sdcv" "$T/dec.sdcdin" "$T/ball.sdcs" "$T/part-7.sdcs" \
+    -o "$T/part.sdcenc" --steps 30 $TR --threads 2
+expect 0 "$SDC" svr train "$T/v32.sdcv" "$T/dec.sdcdin" "$T/ball.sdcs" "$T/part-7.sdcs" \
+    -o "$T/part.sdcenc" --steps 60 $TR --resume --threads 1
+same "$T/full.sdcenc" "$T/part.sdcenc"
+# another run's options are refused on resume; missing samples; usage errors
+expect 1 "$SDC" svr train "$T/v32.sdcv" "$T/dec.sdcdin" "$T/ball.sdcs" "$T/part-7.sdcs" \
+    -o "$T/part.sdcenc" --steps 90 --batch 2 --points 256 --lr 3e-3 --width 4 --stages 2 \
+    --blocks 1 --clamp 0.05 --resume
+says "another run"
+expect 1 "$SDC" svr train "$T/v32.sdcv" "$T/dec.sdcdin" "$T/ball.sdcs" -o "$T/x.sdcenc" $TR
+says "part-7"
+expect 2 "$SDC" svr train "$T/v32.sdcv" "$T/dec.sdcdin" -o "$T/x.sdcenc"; says "needed"
+expect 2 "$SDC" svr train "$T/v32.sdcv" "$T/dec.sdcdin" "$T/ball.sdcs" -o "$T/x.pt"; says ".sdcenc"
+expect 2 "$SDC" svr train "$T/v32.sdcv" "$T/dec.sdcdin" "$T/ball.sdcs" -o "$T/x.sdcenc" --width 3
+expect 2 "$SDC" svr train "$T/v32.sdcv" "$T/dec.sdcdin" "$T/ball.sdcs" -o "$T/x.sdcenc" --lr 0
+expect 1 "$SDC" svr train "$T/v.sdcv" "$T/dec.sdcdin" "$T/ball.sdcs" "$T/part-7.sdcs" \
+    -o "$T/x.sdcenc" --stages 4; says "too small"
+[ -e "$T/x.sdcenc" ] && bad "a failed run left an encoder" || ok
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

@@ -3,6 +3,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include "cli.h"
+#include "sdc/din.h"
+#include "sdc/enc.h"
 #include "sdc/svr.h"
 
 static void svr_usage(FILE *f)
@@ -19,11 +21,265 @@ static void svr_usage(FILE *f)
             "on its id and the seed.\n"
             "  --views K    views per shape, 1..64 [default: 3]\n"
             "  --size S     image side in pixels, 8..%d [default: 64]\n"
-            "  --seed N     viewpoint seed [default: 0]\n",
+            "  --seed N     viewpoint seed [default: 0]\n"
+            "\n"
+            "usage: sdc svr train VIEWS.sdcv DECODER.sdcdin SAMPLES.sdcs... -o ENC.sdcenc\n"
+            "                [--steps N] [--batch B] [--points P] [--lr R] [--clamp D]\n"
+            "                [--width W] [--stages S] [--blocks K] [--seed N] [--threads T]\n"
+            "                [--checkpoint-steps N] [--resume] [--log LOG.csv]\n"
+            "\n"
+            "Stage 1 of single-view reconstruction (docs/svr.md): trains an image encoder\n"
+            "(ResNet-18's structure with group norm, greyscale input) to give the codes with\n"
+            "which the frozen DECODER ('sdc din train') fits each view's shape: L_SDF at the\n"
+            "shape's samples (the SAMPLES file named as the view's id), Adam. Every\n"
+            "--checkpoint-steps steps and at the end the run is saved to ENC.sdcenc.ckpt;\n"
+            "--resume continues it to --steps with the same options (the bytes of an\n"
+            "uninterrupted run). --log appends 'step,l_sdf' (the mean of every 10 steps).\n"
+            "  --steps N    Adam steps in all [default: 1000]\n"
+            "  --batch B    views per step [default: 8]\n"
+            "  --points P   samples per view per step [default: 1024]\n"
+            "  --lr R       Adam's rate [default: 1e-4]\n"
+            "  --clamp D    L_SDF's clamp, grid-frame units (0: none) [default: 0.1]\n"
+            "  --width W    the encoder's first-stage channels (ResNet-18: 64) [default: 32]\n"
+            "  --stages S   1..4 [default: 4];  --blocks K  blocks per stage [default: 2]\n",
             SDC_SVR_MAX_SIDE);
 }
 
 /* the file name without its directory and extension */
+static int stem_of(const char *path, char *id);
+
+typedef struct train_args {
+    const char *views, *decoder, *out, *log;
+    const char **samples;
+    int nsamples, resume;
+    long steps, width, stages, blocks, ck_steps;
+    sdc_svr_train_options o;
+} train_args;
+
+static int parse_train_args(int argc, char **argv, train_args *A)
+{
+    long v;
+    double x;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (cli_is_help(a)) {
+            svr_usage(stdout);
+            return 0;
+        } else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0 || strcmp(a, "--out") == 0) {
+            if (cli_output("svr train", argc, argv, &i, &A->out)) return 2;
+        } else if (strcmp(a, "--steps") == 0 || strcmp(a, "--batch") == 0 ||
+                   strcmp(a, "--points") == 0 || strcmp(a, "--width") == 0 ||
+                   strcmp(a, "--stages") == 0 || strcmp(a, "--blocks") == 0 ||
+                   strcmp(a, "--seed") == 0 || strcmp(a, "--threads") == 0 ||
+                   strcmp(a, "--checkpoint-steps") == 0) {
+            long hi = strcmp(a, "--stages") == 0 ? 4 : strcmp(a, "--blocks") == 0 ? 4
+                      : strcmp(a, "--batch") == 0 ? 4096 : strcmp(a, "--points") == 0 ? 65536
+                      : strcmp(a, "--width") == 0 ? 512 : strcmp(a, "--threads") == 0 ? 1024
+                      : 2147483647L;
+            long lo = strcmp(a, "--seed") == 0 ? 0 : strcmp(a, "--width") == 0 ? 2 : 1;
+            if (++i >= argc || cli_parse_long(argv[i], lo, hi, &v)) {
+                cli_error("%s needs an integer in %ld..%ld", a, lo, hi);
+                return 2;
+            }
+            if (!strcmp(a, "--steps")) A->steps = v;
+            else if (!strcmp(a, "--batch")) A->o.batch = (int)v;
+            else if (!strcmp(a, "--points")) A->o.points = (int)v;
+            else if (!strcmp(a, "--width")) A->width = v;
+            else if (!strcmp(a, "--stages")) A->stages = v;
+            else if (!strcmp(a, "--blocks")) A->blocks = v;
+            else if (!strcmp(a, "--seed")) A->o.seed = (uint64_t)v;
+            else if (!strcmp(a, "--threads")) A->o.threads = (int)v;
+            else A->ck_steps = v;
+        } else if (strcmp(a, "--lr") == 0 || strcmp(a, "--clamp") == 0) {
+            int lr = strcmp(a, "--lr") == 0;
+            if (++i >= argc || cli_parse_double(argv[i], &x) || !(lr ? x > 0 && x <= 1 : x >= 0 && x <= 1)) {
+                cli_error(lr ? "--lr needs a rate in (0, 1]" : "--clamp needs a distance in [0, 1]");
+                return 2;
+            }
+            if (lr) A->o.lr = (float)x;
+            else A->o.delta = (float)x;
+        } else if (strcmp(a, "--resume") == 0) {
+            A->resume = 1;
+        } else if (strcmp(a, "--log") == 0) {
+            if (++i >= argc) {
+                cli_error("--log needs a file");
+                return 2;
+            }
+            A->log = argv[i];
+        } else if (a[0] == '-' && a[1]) {
+            cli_error("svr train: unknown option '%s' (see 'sdc svr --help')", a);
+            return 2;
+        } else if (!A->views) {
+            A->views = a;
+        } else if (!A->decoder) {
+            A->decoder = a;
+        } else {
+            A->samples[A->nsamples++] = a;
+        }
+    }
+    if (!A->views || !A->decoder || !A->nsamples || !A->out) {
+        cli_error("svr train: %s (see 'sdc svr --help')",
+                  !A->out ? "no output given (-o ENC.sdcenc)"
+                          : "VIEWS.sdcv, DECODER.sdcdin and at least one SAMPLES.sdcs are needed");
+        return 2;
+    }
+    size_t n = strlen(A->out);
+    if (n < 7 || strcmp(A->out + n - 7, ".sdcenc") != 0) {
+        cli_error("svr train: the output must end in .sdcenc (got '%s')", A->out);
+        return 2;
+    }
+    if (A->width % 2) {
+        cli_error("--width must be even (group norm uses width / 2 groups, at most 32)");
+        return 2;
+    }
+    return -1;
+}
+
+/* The run once its inputs are read: create (or resume), step, checkpoint, write. */
+static int train_run(const train_args *A, sdc_encoder *enc, const sdc_din_model *dec,
+                     const sdc_svr_views *views, const sdc_din_samples *smp, const char **ids)
+{
+    char ck[4096];
+    if (snprintf(ck, sizeof ck, "%s.ckpt", A->out) >= (int)sizeof ck) {
+        cli_error("svr train: output path too long");
+        return 2;
+    }
+    sdc_diag d = { { 0 }, 0, -1 };
+    sdc_svr_trainer *t = NULL;
+    if (sdc_svr_trainer_create(&t, &A->o, enc, dec, views, smp, ids, (size_t)A->nsamples, &d)) {
+        cli_error("svr train: %s", d.msg);
+        return 1;
+    }
+    int rc = 1;
+    FILE *log = NULL;
+    if (A->resume) {
+        sdc_status st = sdc_svr_trainer_resume(t, ck, &d);
+        if (st) {
+            cli_error_status(ck, st, &d);
+            goto done;
+        }
+    }
+    if (A->log) {
+        log = fopen(A->log, A->resume ? "a" : "w");
+        if (!log) {
+            cli_error("%s: cannot open the log", A->log);
+            goto done;
+        }
+        if (!A->resume) fprintf(log, "step,l_sdf\n");
+    }
+    double acc = 0;
+    int nacc = 0;
+    while (sdc_svr_trainer_steps(t) < A->steps) {
+        double l;
+        sdc_status st = sdc_svr_trainer_step(t, &l);
+        if (st) {
+            cli_error("svr train: step %lld failed: %s", sdc_svr_trainer_steps(t) + 1,
+                      st == SDC_ERR_NUMERIC ? "the loss is not finite" : sdc_status_str(st));
+            goto done;
+        }
+        acc += l;
+        long long k = sdc_svr_trainer_steps(t);
+        if (++nacc == 10 || k == A->steps) {
+            if (log) fprintf(log, "%lld,%.9g\n", k, acc / nacc);
+            fprintf(stderr, "sdc: svr train: step %lld/%ld  L_SDF %.6f\n", k, A->steps, acc / nacc);
+            acc = 0, nacc = 0;
+        }
+        if (k % A->ck_steps == 0 || k == A->steps) {
+            if (log) fflush(log);
+            if ((st = sdc_svr_trainer_save(t, ck, &d))) {
+                cli_error_status(ck, st, &d);
+                goto done;
+            }
+        }
+    }
+    sdc_status st = sdc_encoder_write(enc, A->out, &d);
+    if (st) {
+        cli_error_status(A->out, st, &d);
+        goto done;
+    }
+    rc = 0;
+done:
+    if (log) fclose(log);
+    sdc_svr_trainer_free(t);
+    return rc;
+}
+
+static int svr_train(int argc, char **argv)
+{
+    train_args A;
+    memset(&A, 0, sizeof A);
+    A.steps = 1000;
+    A.width = 32;
+    A.stages = 4;
+    A.blocks = 2;
+    A.ck_steps = 200;
+    sdc_svr_train_options_default(&A.o);
+    A.samples = calloc((size_t)argc, sizeof *A.samples);
+    if (!A.samples) {
+        cli_error("svr train: out of memory");
+        return 1;
+    }
+    int rc = parse_train_args(argc, argv, &A);
+    if (rc >= 0) {
+        free(A.samples);
+        return rc;
+    }
+    rc = 1;
+    sdc_diag d = { { 0 }, 0, -1 };
+    sdc_svr_views views;
+    sdc_din_model dec;
+    sdc_encoder enc;
+    memset(&enc, 0, sizeof enc);
+    memset(&dec, 0, sizeof dec);
+    sdc_din_samples *smp = calloc((size_t)A.nsamples, sizeof *smp);
+    char (*idbuf)[SDC_SVR_MAX_ID + 1] = calloc((size_t)A.nsamples, sizeof *idbuf);
+    const char **ids = calloc((size_t)A.nsamples, sizeof *ids);
+    sdc_status st = sdc_svr_views_read(&views, A.views, &d);
+    if (st) {
+        cli_error_status(A.views, st, &d);
+        goto done;
+    }
+    if (!smp || !idbuf || !ids) {
+        cli_error("svr train: out of memory");
+        goto done;
+    }
+    if ((st = sdc_din_model_read(&dec, A.decoder, &d))) {
+        cli_error_status(A.decoder, st, &d);
+        goto done;
+    }
+    for (int k = 0; k < A.nsamples; k++) {
+        if (stem_of(A.samples[k], idbuf[k])) {
+            cli_error("%s: the file name does not make a shape id", A.samples[k]);
+            goto done;
+        }
+        ids[k] = idbuf[k];
+        if ((st = sdc_din_samples_read(&smp[k], A.samples[k], &d))) {
+            cli_error_status(A.samples[k], st, &d);
+            goto done;
+        }
+    }
+    int groups = A.width / 2 < 32 ? (int)A.width / 2 : 32;
+    sdc_enc_config c = { 1, (int)A.width, (int)A.stages, (int)A.blocks, groups, dec.cfg.latent,
+                         1e-5f };
+    if (sdc_enc_config_check(&c) || sdc_encoder_init(&enc, &c, A.o.seed)) {
+        cli_error("svr train: cannot make an encoder of width %ld, %ld stages of %ld blocks, "
+                  "code %d (group norm of %d groups must divide the width)", A.width, A.stages,
+                  A.blocks, dec.cfg.latent, groups);
+        goto done;
+    }
+    rc = train_run(&A, &enc, &dec, &views, smp, ids);
+done:
+    for (int k = 0; smp && k < A.nsamples; k++) sdc_din_samples_free(&smp[k]);
+    free(smp);
+    free(idbuf);
+    free(ids);
+    sdc_encoder_free(&enc);
+    sdc_din_free(&dec);
+    sdc_svr_views_free(&views);
+    free(A.samples);
+    return rc;
+}
+
 static int stem_of(const char *path, char *id)
 {
     const char *b = strrchr(path, '/');
@@ -155,6 +411,7 @@ int cmd_svr(int argc, char **argv)
         return argc < 2 ? 2 : 0;
     }
     if (strcmp(argv[1], "views") == 0) return svr_views(argc - 1, argv + 1);
-    cli_error("svr: unknown subcommand '%s' (use views; see 'sdc svr --help')", argv[1]);
+    if (strcmp(argv[1], "train") == 0) return svr_train(argc - 1, argv + 1);
+    cli_error("svr: unknown subcommand '%s' (use views or train; see 'sdc svr --help')", argv[1]);
     return 2;
 }
