@@ -74,5 +74,18 @@ expect 2 "$SDC" svr train "$T/v32.sdcv" "$T/dec.sdcdin" "$T/ball.sdcs" -o "$T/x.
 expect 1 "$SDC" svr train "$T/v.sdcv" "$T/dec.sdcdin" "$T/ball.sdcs" "$T/part-7.sdcs" \
     -o "$T/x.sdcenc" --stages 4; says "too small"
 [ -e "$T/x.sdcenc" ] && bad "a failed run left an encoder" || ok
+
+# svr predict: a view's shape as a grid and as a mesh; the same grid for 1 and 2 threads
+expect 0 "$SDC" svr predict "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" --view 1 -o "$T/p1.npy" --res 16 --threads 1
+expect 0 "$SDC" svr predict "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" --view 1 -o "$T/p2.npy" --res 16 --threads 2
+same "$T/p1.npy" "$T/p2.npy"
+expect 0 "$SDC" info "$T/p1.npy"; prints "17 x 17 x 17"
+expect 0 "$SDC" svr predict "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" --view 0 -o "$T/p.obj" --res 16
+[ -s "$T/p.obj" ] && ok || bad "no predicted mesh"
+expect 2 "$SDC" svr predict "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" --view 9 -o "$T/q.obj" --res 16; says "has 4 views"
+expect 2 "$SDC" svr predict "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" -o "$T/q.obj" --res 16; says "needed"
+expect 2 "$SDC" svr predict "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" --view 0 -o "$T/q.txt" --res 16
+expect 1 "$SDC" svr predict "$T/v32.sdcv" "$T/dec.sdcdin" "$T/dec.sdcdin" --view 0 -o "$T/q.obj" --res 16; says "encoder"
+[ -e "$T/q.obj" ] && bad "a failed predict left an output" || ok
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

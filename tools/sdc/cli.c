@@ -438,3 +438,37 @@ int cli_write_sdf_outputs(const sdc_grid *g, const char *out, int as_sdf, sdc_sd
     }
     return 0;
 }
+
+int cli_write_sdc_mesh(const sdc_grid *g, const char *out, const char *cmd, const char *what,
+                       long res, int threads)
+{
+    sdc_nn_model nm = { 0 };
+    sdc_mesh mesh = { 0 };
+    sdc_sdc_options so;
+    sdc_sdc_options_default(&so);
+    so.threads = threads;
+    sdc_sdc_stats ss;
+    sdc_diag d = { { 0 }, 0, -1 };
+    sdc_status st = sdc_nn_model_builtin(&nm, "sdc-default", &d);
+    if (!st) st = sdc_sdc_extract(g, &nm, &so, &mesh, &ss);
+    sdc_untangle_stats us;
+    if (!st && mesh.nt) st = sdc_dual_untangle_mesh(g, 0.0f, 0, threads, &mesh, &us);
+    sdc_nn_model_free(&nm);
+    if (st) {
+        cli_error("%s: meshing the predicted grid: %s", cmd, sdc_status_str(st));
+        sdc_mesh_free(&mesh);
+        return 1;
+    }
+    if (mesh.nt == 0)
+        fprintf(stderr, "sdc: warning: %s: the predicted SDF has no sign change at %ld^3; "
+                        "writing an empty mesh\n", what, res);
+    st = sdc_mesh_write(&mesh, out, &d);
+    size_t nv = mesh.nv, nt = mesh.nt;
+    sdc_mesh_free(&mesh);
+    if (st) {
+        cli_error_status(out, st, &d);
+        return 1;
+    }
+    printf("%s: %zu vertices, %zu triangles (SDC of the %ld^3 predicted grid)\n", out, nv, nt, res);
+    return 0;
+}

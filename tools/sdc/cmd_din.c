@@ -498,40 +498,6 @@ done:
 
 /* din reconstruct's mesh of the predicted grid g, as `sdc mesh` meshes it by default (SDC with
  * the built-in model, the gate, untangled), written to out. Returns the exit status. */
-static int reconstruct_mesh(const sdc_grid *g, const char *out, const char *samples, long res,
-                            int threads)
-{
-    sdc_nn_model nm = { 0 };
-    sdc_mesh mesh = { 0 };
-    sdc_sdc_options so;
-    sdc_sdc_options_default(&so);
-    so.threads = threads;
-    sdc_sdc_stats ss;
-    sdc_diag d = { { 0 }, 0, -1 };
-    sdc_status st = sdc_nn_model_builtin(&nm, "sdc-default", &d);
-    if (!st) st = sdc_sdc_extract(g, &nm, &so, &mesh, &ss);
-    sdc_untangle_stats us;
-    if (!st && mesh.nt) st = sdc_dual_untangle_mesh(g, 0.0f, 0, threads, &mesh, &us);
-    sdc_nn_model_free(&nm);
-    if (st) {
-        cli_error("din reconstruct: meshing the predicted grid: %s", sdc_status_str(st));
-        sdc_mesh_free(&mesh);
-        return 1;
-    }
-    if (mesh.nt == 0)
-        fprintf(stderr, "sdc: warning: %s: the predicted SDF has no sign change at %ld^3; "
-                        "writing an empty mesh\n", samples, res);
-    st = sdc_mesh_write(&mesh, out, &d);
-    size_t nv = mesh.nv, nt = mesh.nt;
-    sdc_mesh_free(&mesh);
-    if (st) {
-        cli_error_status(out, st, &d);
-        return 1;
-    }
-    printf("%s: %zu vertices, %zu triangles (SDC of the %ld^3 predicted grid)\n", out, nv, nt, res);
-    return 0;
-}
-
 /* mode: 0 grid (--shape J), 1 infer (a grid from SAMPLES), 2 reconstruct (a mesh from SAMPLES) */
 static int din_grid(int argc, char **argv, int mode)
 {
@@ -639,7 +605,7 @@ static int din_grid(int argc, char **argv, int mode)
         goto done;
     }
     if (mesh_out) {
-        rc = reconstruct_mesh(&g, out, samples, res, (int)threads);
+        rc = cli_write_sdc_mesh(&g, out, "din reconstruct", samples, res, (int)threads);
         goto done;
     }
     st = cli_write_grid(&g, out, as_sdf, &d);

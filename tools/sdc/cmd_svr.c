@@ -5,6 +5,7 @@
 #include "cli.h"
 #include "sdc/din.h"
 #include "sdc/enc.h"
+#include "sdc/sdf.h"
 #include "sdc/svr.h"
 
 static void svr_usage(FILE *f)
@@ -41,7 +42,14 @@ static void svr_usage(FILE *f)
             "  --lr R       Adam's rate [default: 1e-4]\n"
             "  --clamp D    L_SDF's clamp, grid-frame units (0: none) [default: 0.1]\n"
             "  --width W    the encoder's first-stage channels (ResNet-18: 64) [default: 32]\n"
-            "  --stages S   1..4 [default: 4];  --blocks K  blocks per stage [default: 2]\n",
+            "  --stages S   1..4 [default: 4];  --blocks K  blocks per stage [default: 2]\n"
+            "\n"
+            "usage: sdc svr predict VIEWS.sdcv ENC.sdcenc DECODER.sdcdin --view K -o OUT --res N\n"
+            "                [--threads T]\n"
+            "\n"
+            "The shape seen in view K (0-based) of VIEWS: the encoder's code, the decoder's SDF on\n"
+            "the (N+1)^3 nodes of [-0.5, 0.5]^3, written as a grid (OUT .npy or .sdf) or meshed as\n"
+            "'sdc mesh' does by default (OUT .obj .ply .stl .off).\n",
             SDC_SVR_MAX_SIDE);
 }
 
@@ -404,6 +412,119 @@ done:
     return rc;
 }
 
+static int svr_predict(int argc, char **argv)
+{
+    const char *pos[3] = { NULL, NULL, NULL }, *out = NULL;
+    int npos = 0;
+    long view = -1, res = -1, threads = cli_default_threads();
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (cli_is_help(a)) {
+            svr_usage(stdout);
+            return 0;
+        } else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0 || strcmp(a, "--out") == 0) {
+            if (cli_output("svr predict", argc, argv, &i, &out)) return 2;
+        } else if (strcmp(a, "--view") == 0 || strcmp(a, "--res") == 0 || strcmp(a, "--threads") == 0) {
+            long lo = strcmp(a, "--view") == 0 ? 0 : strcmp(a, "--res") == 0 ? 2 : 1;
+            long hi = strcmp(a, "--view") == 0 ? (long)SDC_SVR_MAX_VIEWS - 1
+                      : strcmp(a, "--res") == 0 ? 1024 : 1024;
+            long v;
+            if (++i >= argc || cli_parse_long(argv[i], lo, hi, &v)) {
+                cli_error("%s needs an integer in %ld..%ld", a, lo, hi);
+                return 2;
+            }
+            if (!strcmp(a, "--view")) view = v;
+            else if (!strcmp(a, "--res")) res = v;
+            else threads = v;
+        } else if (a[0] == '-' && a[1]) {
+            cli_error("svr predict: unknown option '%s' (see 'sdc svr --help')", a);
+            return 2;
+        } else if (npos < 3) {
+            pos[npos++] = a;
+        } else {
+            cli_error("svr predict: more than VIEWS, ENC and DECODER given");
+            return 2;
+        }
+    }
+    if (npos != 3 || !out || view < 0 || res < 0) {
+        cli_error("svr predict: VIEWS.sdcv ENC.sdcenc DECODER.sdcdin, --view, --res and -o are "
+                  "needed (see 'sdc svr --help')");
+        return 2;
+    }
+    int as_sdf = 0, as_mesh = sdc_mesh_format_from_path(out) != SDC_MESH_FORMAT_UNKNOWN;
+    if (!as_mesh && cli_grid_output("svr predict", out, &as_sdf)) return 2;
+    sdc_diag d = { { 0 }, 0, -1 };
+    sdc_svr_views v;
+    sdc_encoder e;
+    sdc_din_model m;
+    sdc_grid g;
+    memset(&e, 0, sizeof e);
+    memset(&m, 0, sizeof m);
+    memset(&g, 0, sizeof g);
+    float *code = NULL, *img = NULL;
+    int rc = 1;
+    sdc_status st = sdc_svr_views_read(&v, pos[0], &d);
+    if (st) {
+        cli_error_status(pos[0], st, &d);
+        goto done;
+    }
+    if ((size_t)view >= v.count) {
+        cli_error("svr predict: --view %ld: %s has %zu views", view, pos[0], v.count);
+        rc = 2;
+        goto done;
+    }
+    if ((st = sdc_encoder_read(&e, pos[1], &d))) {
+        cli_error_status(pos[1], st, &d);
+        goto done;
+    }
+    if ((st = sdc_din_model_read(&m, pos[2], &d))) {
+        cli_error_status(pos[2], st, &d);
+        goto done;
+    }
+    if (e.cfg.in_channels != 1 || e.cfg.code != m.cfg.latent ||
+        sdc_enc_input_check(&e.cfg, v.size, v.size)) {
+        cli_error("svr predict: the encoder (%d channels, code %d) does not fit these %d-pixel "
+                  "greyscale views and this decoder (code %d)", e.cfg.in_channels, e.cfg.code,
+                  v.size, m.cfg.latent);
+        goto done;
+    }
+    size_t px = (size_t)v.size * (size_t)v.size;
+    code = malloc((size_t)e.cfg.code * sizeof *code);
+    img = malloc(px * sizeof *img);
+    if (!code || !img) {
+        cli_error("svr predict: out of memory");
+        goto done;
+    }
+    for (size_t i = 0; i < px; i++) img[i] = ((float)v.pixels[(size_t)view * px + i] - 127.5f) / 127.5f;
+    sdc_sdf_domain dom;
+    st = sdc_encoder_forward(&e, img, 1, v.size, v.size, NULL, code, (int)threads);
+    if (!st) st = sdc_sdf_domain_ndc(&dom, (size_t)res);
+    if (!st) st = sdc_din_predict_grid(&m, code, &dom, (int)threads, &g);
+    if (st) {
+        cli_error("svr predict: %s", st == SDC_ERR_NUMERIC ? "the predicted SDF is not finite"
+                                                            : sdc_status_str(st));
+        goto done;
+    }
+    if (as_mesh) {
+        rc = cli_write_sdc_mesh(&g, out, "svr predict", v.id[view], res, (int)threads);
+        goto done;
+    }
+    if ((st = cli_write_grid(&g, out, as_sdf, &d))) {
+        cli_error_status(out, st, &d);
+        goto done;
+    }
+    printf("%s: %zu^3 nodes (view %ld, shape %s)\n", out, g.nx, view, v.id[view]);
+    rc = 0;
+done:
+    free(code);
+    free(img);
+    sdc_grid_free(&g);
+    sdc_din_free(&m);
+    sdc_encoder_free(&e);
+    sdc_svr_views_free(&v);
+    return rc;
+}
+
 int cmd_svr(int argc, char **argv)
 {
     if (argc < 2 || cli_is_help(argv[1])) {
@@ -412,6 +533,8 @@ int cmd_svr(int argc, char **argv)
     }
     if (strcmp(argv[1], "views") == 0) return svr_views(argc - 1, argv + 1);
     if (strcmp(argv[1], "train") == 0) return svr_train(argc - 1, argv + 1);
-    cli_error("svr: unknown subcommand '%s' (use views or train; see 'sdc svr --help')", argv[1]);
+    if (strcmp(argv[1], "predict") == 0) return svr_predict(argc - 1, argv + 1);
+    cli_error("svr: unknown subcommand '%s' (use views, train or predict; see 'sdc svr --help')",
+              argv[1]);
     return 2;
 }
