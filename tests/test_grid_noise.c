@@ -68,9 +68,46 @@ static void test_bad(void)
     sdc_grid_free(&g);
 }
 
+/* sdc_grid_gradient_scale: 1 on exact SDFs (a sphere, a box with its kinks, a CSG shape), the
+ * scale of a scaled one, the same for 1 and 2 threads, no samples without a sign change or
+ * interior, NaN and bad arguments refused */
+static void test_gradient_scale(void)
+{
+    const sdc_shape shapes[3] = { SDC_SHAPE_SPHERE, SDC_SHAPE_BOX, SDC_SHAPE_CSG };
+    for (int s = 0; s < 3; s++) {
+        sdc_grid g;
+        CHECK(sdc_grid_init(&g, 41, 37, 45) == SDC_OK);
+        fixture_cubic_bounds(&g);
+        double c[3] = { 0.013, -0.007, 0.004 };
+        CHECK(sdc_grid_fill_shape(&g, shapes[s], c) == SDC_OK);
+        sdc_grid_gradient a, b;
+        CHECK(sdc_grid_gradient_scale(&g, 0.0, 1, &a) == SDC_OK);
+        CHECK(sdc_grid_gradient_scale(&g, 0.0, 2, &b) == SDC_OK);
+        CHECK(memcmp(&a, &b, sizeof a) == 0 && a.samples > 100);
+        CHECKF(a.median > 0.98 && a.median < 1.15, "shape %d: %g", s, a.median);
+        for (size_t i = 0; i < 41 * 37 * 45; i++) g.values[i] *= 0.25f;
+        CHECK(sdc_grid_gradient_scale(&g, 0.0, 2, &b) == SDC_OK);
+        CHECKF(fabs(b.median - 0.25 * a.median) < 0.01, "scaled: %g vs %g", b.median, a.median);
+        sdc_grid_free(&g);
+    }
+    sdc_grid g;
+    CHECK(sdc_grid_init(&g, 9, 9, 9) == SDC_OK);
+    for (size_t i = 0; i < 729; i++) g.values[i] = 1.0f;
+    sdc_grid_gradient o;
+    CHECK(sdc_grid_gradient_scale(&g, 0.0, 1, &o) == SDC_OK && o.samples == 0 && o.median == 0);
+    g.values[4 * 81 + 4 * 9 + 4] = -1.0f;
+    CHECK(sdc_grid_gradient_scale(&g, 0.0, 1, &o) == SDC_OK && o.samples == 7);
+    g.values[4 * 81 + 4 * 9 + 5] = NAN;
+    CHECK(sdc_grid_gradient_scale(&g, 0.0, 1, &o) == SDC_ERR_NUMERIC);
+    CHECK(sdc_grid_gradient_scale(&g, NAN, 1, &o) == SDC_ERR_INVALID);
+    CHECK(sdc_grid_gradient_scale(NULL, 0.0, 1, &o) == SDC_ERR_INVALID);
+    sdc_grid_free(&g);
+}
+
 int main(void)
 {
     RUN(test_estimate);
     RUN(test_bad);
+    RUN(test_gradient_scale);
     return check_report();
 }

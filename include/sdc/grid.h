@@ -166,6 +166,24 @@ typedef struct sdc_grid_noise {
 sdc_status sdc_grid_noise_estimate(const sdc_grid *g, double level, int threads,
                                    sdc_grid_noise *out);
 
+/* How steep the field is at its level set: the median |grad f| (per axis the steeper of the
+ * two one-sided differences, value units per world unit) over the interior nodes with a
+ * neighbour on the other side of the level, to 1/256 (up to 16). A signed distance field reads
+ * about 1 (0.998-1.12 over the dataset's 563 exact grids at 32^3, 64^3 and 128^3, thin walls
+ * included; 1.6 with 1/3-cell noise). A decoder's prediction trained with a clamped loss (0.25-
+ * 0.69 measured), a density or a field in other units read otherwise, and the learned meshers,
+ * which read value / spacing as a distance in cells, misplace their vertices on them (`sdc
+ * mesh` warns below 0.75 or above 2.5 and points to --field density, which meshes
+ * sdc_grid_distance_estimate's distance). Errors: SDC_ERR_INVALID (NULL, bad spacing,
+ * non-finite level), SDC_ERR_NUMERIC (a non-finite value next to the level set), SDC_ERR_NOMEM.
+ * Thread-count independent. */
+typedef struct sdc_grid_gradient {
+    double median;   /* 0 when samples = 0 */
+    size_t samples;  /* nodes in the median */
+} sdc_grid_gradient;
+sdc_status sdc_grid_gradient_scale(const sdc_grid *g, double level, int threads,
+                                   sdc_grid_gradient *out);
+
 /* ---- Fields that are not distances -------------------------------------------------------
  * A density, an occupancy probability or any smooth monotone function of the distance has the
  * right zero set but not the values the learned meshers were trained on (an SDF in world units:

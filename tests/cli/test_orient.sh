@@ -36,16 +36,31 @@ done
 # positive-inside SDF with --inside positive is the SDF's mesh.
 awk 'NR <= 3 { print; next } { print -$1 }' "$T/occ.sdf" >"$T/neg.sdf"
 for m in sdc ndc mc dc; do
-    expect 0 "$SDC" mesh "$T/neg.sdf" -o "$T/neg.obj" --level -0.5 --method $m; lacks "warning"
-    says "triangles"
+    # (a 0/1 grid is no distance field: the learned methods are told so, and to use mc)
+    expect 0 "$SDC" mesh "$T/neg.sdf" -o "$T/neg.obj" --level -0.5 --method $m
+    lacks "inside out"; lacks "occupancy or density"; says "triangles"
     expect 0 "$SDC" mesh "$T/occ.sdf" -o "$T/occp.obj" --inside positive --level 0.5 --method $m
-    lacks "warning"; same "$T/neg.obj" "$T/occp.obj"
+    lacks "inside out"; lacks "occupancy or density"; same "$T/neg.obj" "$T/occp.obj"
+    case $m in
+        sdc|ndc) says "steeper than a distance field"; says "use --method mc" ;;
+        *) lacks "warning" ;;
+    esac
     expect 0 "$SDC" mesh "$T/sdf.sdf" -o "$T/a.obj" --method $m
     expect 0 "$SDC" mesh "$T/pos.sdf" -o "$T/b.obj" --inside positive --method $m; lacks "warning"
     same "$T/a.obj" "$T/b.obj"
     expect 0 "$SDC" mesh "$T/sdf.sdf" -o "$T/c.obj" --inside negative --method $m
     same "$T/a.obj" "$T/c.obj"
 done
+# a field flatter than a distance (a decoder's clamped prediction) warns with the learned
+# methods only, and not with --field density or --quiet
+awk 'NR <= 3 { print; next } { print $1 / 4 }' "$T/sdf.sdf" >"$T/flat.sdf"
+for m in sdc ndc; do
+    expect 0 "$SDC" mesh "$T/flat.sdf" -o "$T/f.obj" --method $m
+    says "change by 0.2"; says "flatter than a distance field"; says "use --field density"
+    expect 0 "$SDC" mesh "$T/flat.sdf" -o "$T/f.obj" --method $m --field density; lacks "warning"
+    expect 0 "$SDC" mesh "$T/flat.sdf" -o "$T/f.obj" --method $m --quiet; lacks "warning"
+done
+expect 0 "$SDC" mesh "$T/flat.sdf" -o "$T/f.obj" --method mc; lacks "warning"
 # --field density: the distance estimate (v - level) / |grad v| first, every method; on an SDF
 # it is the SDF itself near the surface, so DC's mesh barely moves
 for m in sdc ndc mc dc; do

@@ -162,6 +162,31 @@ static void orientation_warning(const char *in, const sdc_grid *g, double level)
                 100.0 * (double)o.boundary_inside / (double)o.boundary, level);
 }
 
+/* The learned methods read value / spacing as a distance in cells: on a field whose gradient is
+ * far from 1 at the surface (a decoder's clamped prediction, a density) they misplace their
+ * vertices. Say so (sdc_grid_gradient_scale). */
+static void scale_warning(const char *in, const sdc_grid *g, double level, int threads)
+{
+    sdc_grid_gradient gs;
+    if (sdc_grid_gradient_scale(g, level, threads, &gs) != SDC_OK || gs.samples < 64) return;
+    if (gs.median >= 0.75 && gs.median <= 2.5) return;
+    int steep = gs.median > 2.5;
+    fprintf(stderr, "sdc: warning: %s: the values change by %.3g per unit length at the surface "
+                    "(median over %zu nodes), a signed distance field's by 1: %s, and the "
+                    "learned methods, which read values as distances, misplace their vertices "
+                    "on it; %s\n",
+            in, gs.median, gs.samples,
+            steep ? "this is steeper than a distance field in the grid's units (an occupancy "
+                    "grid, or distances in other units)"
+                  : "this is flatter than a distance field in the grid's units (a decoder's "
+                    "prediction trained with a clamped loss, a density, or distances in other "
+                    "units)",
+            steep ? "use --method mc for a 0/1 occupancy grid, --field density for a smooth "
+                    "field"
+                  : "use --field density (meshes the distance estimate (v - level) / |grad v|) "
+                    "or --method mc");
+}
+
 /* The command line; is_* are the method's flags (sdc includes ndc, dc includes dmc). */
 typedef struct mesh_args {
     const char *in, *out, *method, *model_path;
@@ -444,6 +469,7 @@ static int load_grid(mesh_args *A, sdc_grid *g, sdc_sdf_transform *src_xf)
         return 1;
     }
     if (!A->quiet && !A->inside_positive) orientation_warning(in, g, A->level);
+    if (!A->quiet && A->is_sdc && !A->density) scale_warning(in, g, A->level, (int)A->threads);
     return 0;
 }
 
