@@ -166,7 +166,8 @@ def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), met
     return_stats: also return the library's statistics as a dict (time_s is the library
         call's wall time).
     warn: issue MeshWarning where `sdc mesh` prints a warning (False also skips the
-        orientation check, a pass over the grid's boundary faces).
+        orientation check, a pass over the grid's boundary faces, and for sdc/ndc the gradient
+        check: stats["gradient_scale"], the field's steepness at its surface, 1 for an SDF).
 
     Returns (verts, faces): float32 (V, 3) in the frame above and int32 (F, 3) (int64 beyond
     2^31 - 1 vertices), counter-clockwise seen from outside; with return_stats, (verts, faces,
@@ -222,6 +223,17 @@ def _mesh_warnings(stats, level, shape, method):
                       "inside: pass inside='positive' (and level=0.5 for an occupancy or "
                       "density grid)", MeshWarning,
                       stacklevel=3)
+    gs = stats.get("gradient_scale", float("nan"))
+    if gs == gs and not 0.75 <= gs <= 2.5:
+        warnings.warn("the values change by %.3g per unit length at the surface, a signed distance "
+                      "field's by 1: %s, and the learned methods, which read values as distances, "
+                      "misplace their vertices on it; %s"
+                      % (gs, "this is steeper than a distance field in the grid's units (an "
+                         "occupancy grid?)" if gs > 2.5 else "this is flatter than a distance field "
+                         "in the grid's units (a decoder's prediction trained with a clamped loss, a "
+                         "density?)", "use method='mc' for a 0/1 occupancy grid" if gs > 2.5 else
+                         "pass field='density' (meshes the distance estimate (v - level) / |grad v|) "
+                         "or method='mc'"), MeshWarning, stacklevel=3)
     if stats["refine_skipped"]:
         warnings.warn("the grid looks noisy (noise estimate %.3f cell >= 0.1): refinement would "
                       "fit the noise; not refining (refine_noisy=True refines anyway)"

@@ -616,6 +616,7 @@ static int mesh_model(mesh_args *A, sdc_nn_model *model)
 typedef struct mesh_checks {
     int inside_out, occupancy, refine_skipped;
     double sigma; /* the noise estimate in cells; -1: not estimated */
+    double gscale; /* sdc_grid_gradient_scale for the learned methods; -1: not measured */
 } mesh_checks;
 
 static void mesh_grid_checks(mesh_args *A, const sdc_grid *g, mesh_checks *c)
@@ -623,7 +624,14 @@ static void mesh_grid_checks(mesh_args *A, const sdc_grid *g, mesh_checks *c)
     sdc_grid_orient o;
     c->inside_out = c->occupancy = 0;
     c->sigma = -1.0;
+    c->gscale = -1.0;
     Py_BEGIN_ALLOW_THREADS
+    if (A->orient && A->is_sdc && !A->density) {
+        /* the learned methods read values as distances (`sdc mesh`'s scale warning) */
+        sdc_grid_gradient gs;
+        if (sdc_grid_gradient_scale(g, A->level, A->threads, &gs) == SDC_OK && gs.samples >= 64)
+            c->gscale = gs.median;
+    }
     if (A->orient && sdc_grid_orientation(g, A->level, &o) == SDC_OK) {
         c->inside_out = o.inside_out;
         c->occupancy = o.occupancy;
@@ -780,6 +788,7 @@ static PyObject *mesh_result(const mesh_args *A, const sdc_grid *g, mesh_run *R,
         SET_I(stats, "inside_out", c->inside_out) || SET_I(stats, "occupancy", c->occupancy) ||
         SET_I(stats, "refine_skipped", c->refine_skipped) ||
         SET_F(stats, "noise_sigma", c->sigma < 0 ? NAN : c->sigma) ||
+        SET_F(stats, "gradient_scale", c->gscale < 0 ? NAN : c->gscale) ||
         dict_set(stats, "origin", vec3(g->origin)) ||
         dict_set(stats, "spacing", vec3(g->spacing)))
         return NULL;

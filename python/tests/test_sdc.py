@@ -435,6 +435,19 @@ def test_warnings():
         warnings.simplefilter("error")
         sdc.mesh(GOOD)
         sdc.mesh(np.ones((5, 5, 5), np.float32), warn=False)
+    # a field flatter than a distance (a decoder's clamped prediction): the learned methods warn,
+    # with the measured steepness in stats; not with field='density', mc or warn=False
+    flat = (GOOD * 0.25).astype(np.float32)
+    with pytest.warns(sdc.MeshWarning, match="flatter than a distance field"):
+        v, f, st = sdc.mesh(flat, return_stats=True)
+    assert 0.2 < st["gradient_scale"] < 0.35
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sdc.mesh(flat, field="density")
+        sdc.mesh(flat, method="mc")
+        sdc.mesh(flat, warn=False)
+        v, f, st = sdc.mesh(GOOD, return_stats=True)
+        assert 0.95 < st["gradient_scale"] < 1.2
 
 
 # ---- files ------------------------------------------------------------------------------------
