@@ -79,7 +79,7 @@ typedef struct sdc__stats_acc {
     uint64_t *bits;
     float lf, mn, mx;
     size_t inside, nonfinite;
-    int avx2, threads;
+    int threads;
 } sdc__stats_acc;
 sdc_status sdc__stats_begin(sdc__stats_acc *a, size_t nx, size_t ny, size_t nz, double level,
                             int threads);

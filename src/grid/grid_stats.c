@@ -15,10 +15,6 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
-#if defined(__x86_64__) && defined(__GNUC__)
-#include <immintrin.h>
-#define GS_HAVE_AVX2_PATH 1
-#endif
 #include "core/diag.h"
 #include "grid/grid_io.h"
 #ifdef _OPENMP
@@ -85,57 +81,13 @@ static void word_sse2(const float *v, float lf, uint64_t *b_out, uint64_t *fin_o
 }
 #endif
 
-#ifdef GS_HAVE_AVX2_PATH
-/* 64 values, 8 lanes at a time, when all of them are finite (the common case): their bits of
- * v < lf and their min / max into *mn / *mx; returns 0, changing nothing, when one is not (the
- * SSE2 or scalar word then handles the block). The same bits, counts and values as the others
- * (of a +0 / -0 tie either zero). */
-__attribute__((target("avx2"))) static int word_avx2(const float *v, float lf, uint64_t *b_out,
-                                                      float *mn, float *mx)
-{
-    const __m256i expm = _mm256_set1_epi32(0x7f800000);
-    __m256i bad = _mm256_setzero_si256();
-    for (int t = 0; t < 64; t += 8) {
-        __m256i u = _mm256_loadu_si256((const __m256i *)(const void *)(v + t));
-        bad = _mm256_or_si256(bad, _mm256_cmpeq_epi32(_mm256_and_si256(u, expm), expm));
-    }
-    if (!_mm256_testz_si256(bad, bad)) return 0;
-    const __m256 vlf = _mm256_set1_ps(lf);
-    __m256 vmn = _mm256_set1_ps(*mn), vmx = _mm256_set1_ps(*mx);
-    uint64_t b = 0;
-    for (int t = 0; t < 64; t += 8) {
-        __m256 x = _mm256_loadu_ps(v + t);
-        vmn = _mm256_min_ps(vmn, x);
-        vmx = _mm256_max_ps(vmx, x);
-        b |= (uint64_t)(uint32_t)_mm256_movemask_ps(_mm256_cmp_ps(x, vlf, _CMP_LT_OQ)) << t;
-    }
-    float lo[8], hi[8];
-    _mm256_storeu_ps(lo, vmn);
-    _mm256_storeu_ps(hi, vmx);
-    for (int k = 0; k < 8; k++) {
-        *mn = lo[k] < *mn ? lo[k] : *mn;
-        *mx = hi[k] > *mx ? hi[k] : *mx;
-    }
-    *b_out = b;
-    return 1;
-}
-#endif
-
-static void row_scan(const float *v, size_t n, float lf, int avx2, uint64_t *bits, row_acc *acc)
+static void row_scan(const float *v, size_t n, float lf, uint64_t *bits, row_acc *acc)
 {
     float mn = acc->mn, mx = acc->mx;
     size_t inside = 0, nonfinite = 0;
-    (void)avx2;
     for (size_t w = 0, base = 0; base < n; w++, base += 64) {
         size_t m = n - base < 64 ? n - base : 64;
         uint64_t b = 0, fin = 0;
-#ifdef GS_HAVE_AVX2_PATH
-        if (m == 64 && avx2 && word_avx2(v + base, lf, &b, &mn, &mx)) {
-            bits[w] = b;
-            inside += popc(b);
-            continue;
-        }
-#endif
 #if defined(__SSE2__)
         if (m == 64) {
             word_sse2(v + base, lf, &b, &fin, &mn, &mx);
@@ -183,10 +135,6 @@ sdc_status sdc__stats_begin(sdc__stats_acc *a, size_t nx, size_t ny, size_t nz, 
     a->lf = level_f32(level);
     a->mn = INFINITY, a->mx = -INFINITY;
     a->threads = threads;
-#ifdef GS_HAVE_AVX2_PATH
-    __builtin_cpu_init();
-    a->avx2 = __builtin_cpu_supports("avx2");
-#endif
     return SDC_OK;
 }
 
@@ -197,7 +145,6 @@ void sdc__stats_rows(sdc__stats_acc *a, const float *v, size_t row0, size_t nrow
     size_t inside = 0, nonfinite = 0;
     const size_t nz = a->nz, W = a->W;
     const float lf = a->lf;
-    const int avx2 = a->avx2;
     uint64_t *bits = a->bits + row0 * W;
     long long nr = (long long)nrows;
     int nt = a->threads > 0 ? a->threads : 0;
@@ -205,7 +152,7 @@ void sdc__stats_rows(sdc__stats_acc *a, const float *v, size_t row0, size_t nrow
     reduction(min : mn) reduction(max : mx) reduction(+ : inside, nonfinite)
     for (long long r = 0; r < nr; r++) {
         row_acc q = { INFINITY, -INFINITY, 0, 0 };
-        row_scan(v + (size_t)r * nz, nz, lf, avx2, bits + (size_t)r * W, &q);
+        row_scan(v + (size_t)r * nz, nz, lf, bits + (size_t)r * W, &q);
         mn = q.mn < mn ? q.mn : mn;
         mx = q.mx > mx ? q.mx : mx;
         inside += q.inside;
