@@ -90,6 +90,20 @@ static void test_gradient_scale(void)
         CHECKF(fabs(b.median - 0.25 * a.median) < 0.01, "scaled: %g vs %g", b.median, a.median);
         sdc_grid_free(&g);
     }
+    {
+        /* over 2^22 nodes: every 3rd x-slab of a 205^3 grid, still 1 */
+        sdc_grid b;
+        CHECK(sdc_grid_init(&b, 205, 205, 205) == SDC_OK);
+        double c[3] = { 0.013, -0.007, 0.004 };
+        CHECK(sdc_grid_fill_shape(&b, SDC_SHAPE_SPHERE, c) == SDC_OK);
+        sdc_grid_gradient a;
+        CHECK(sdc_grid_gradient_scale(&b, 0.0, 2, &a) == SDC_OK);
+        CHECKF(a.median > 0.98 && a.median < 1.05 && a.samples > 10000, "%g %zu", a.median,
+               a.samples);
+        /* a third of the surface nodes: a sphere of radius 0.3 at h = 1/204 has about 6.5e4 */
+        CHECKF(a.samples < 40000, "%zu samples: not subsampled", a.samples);
+        sdc_grid_free(&b);
+    }
     sdc_grid g;
     CHECK(sdc_grid_init(&g, 9, 9, 9) == SDC_OK);
     for (size_t i = 0; i < 729; i++) g.values[i] = 1.0f;

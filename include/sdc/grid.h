@@ -168,9 +168,11 @@ sdc_status sdc_grid_noise_estimate(const sdc_grid *g, double level, int threads,
 
 /* How steep the field is at its level set: the median |grad f| (per axis the steeper of the
  * two one-sided differences, value units per world unit) over the interior nodes with a
- * neighbour on the other side of the level, to 1/256 (up to 16). A signed distance field reads
- * about 1 (0.998-1.12 over the dataset's 563 exact grids at 32^3, 64^3 and 128^3, thin walls
- * included; 1.6 with 1/3-cell noise). A decoder's prediction trained with a clamped loss (0.25-
+ * neighbour on the other side of the level (on a grid of more than 2^22 nodes, those of every
+ * k-th x-slab, k = nodes / 2^22 + 1: one pass costs as much as meshing), to 1/256 (up to 16).
+ * A signed distance field reads
+ * about 1 (0.998-1.12 over the dataset's exact grids, 559 at 32^3, 562 at 64^3, 61 at 128^3,
+ * thin walls included; 1.6 with 1/3-cell noise; bench/grid_scale). A decoder's prediction trained with a clamped loss (0.25-
  * 0.69 measured), a density or a field in other units read otherwise, and the learned meshers,
  * which read value / spacing as a distance in cells, misplace their vertices on them (`sdc
  * mesh` warns below 0.75 or above 2.5 and points to --field density, which meshes

@@ -1,7 +1,7 @@
 /* The gradient length of a grid at its level set (sdc/grid.h, sdc_grid_gradient_scale): the
  * median |grad f| by the steeper one-sided difference per axis over the interior nodes next to
- * a sign change, read
- * from a fixed-bin histogram (integer counts, one histogram per thread: the same result for any
+ * a sign change (of every x-slab, or every stride-th one of a grid over 2^22 nodes), read from
+ * a fixed-bin histogram (integer counts, one histogram per thread: the same result for any
  * thread count). For a signed distance field it is 1; a decoder's clamped prediction, a density
  * or a field in other units reads otherwise. */
 #include <math.h>
@@ -35,9 +35,13 @@ sdc_status sdc_grid_gradient_scale(const sdc_grid *g, double level, int threads,
     const float *v = g->values;
     const size_t step[3] = { ny * nz, nz, 1 };
     const double invh[3] = { 1.0 / g->spacing[0], 1.0 / g->spacing[1], 1.0 / g->spacing[2] };
+    /* at most about 2^22 nodes: every stride-th x-slab of a large grid (a warning's median
+     * needs no more; at 513^3 the full pass cost 1.4 s, half of `sdc mesh`) */
+    const size_t stride = (nx * ny * nz >> 22) + 1, slabs = (nx - 2 + stride - 1) / stride;
     int bad = 0;
 #pragma omp parallel for num_threads(nt) schedule(static) reduction(| : bad)
-    for (size_t i = 1; i < nx - 1; i++) {
+    for (size_t t = 0; t < slabs; t++) {
+        const size_t i = 1 + t * stride;
         uint64_t *hs = hist + (size_t)(GS_BINS + 1) * (size_t)omp_get_thread_num();
         for (size_t j = 1; j < ny - 1; j++)
             for (size_t k = 1; k < nz - 1; k++) {
