@@ -186,6 +186,41 @@ typedef struct sdc_grid_gradient {
 sdc_status sdc_grid_gradient_scale(const sdc_grid *g, double level, int threads,
                                    sdc_grid_gradient *out);
 
+/* ---- Thin features -----------------------------------------------------------------------
+ * A sheet or wire thinner than a cell that lies between the nodes changes no edge's sign, so
+ * every contouring method (MC, DC, SDC) drops it: on the dataset's CAD parts at 64^3, package
+ * leads, tabs and thin blades, the largest errors of every method (docs/thin.md). A distance
+ * field still shows it at the nodes around it, which sdc_grid_thin_close reads:
+ *   node n closes when, with f = value - level and h the smallest spacing,
+ *   - 0 < f(n) < radius * h,
+ *   - none of its axis neighbours (those inside the grid) has f <= 0 (a node within h/sqrt(3)
+ *     of the flat surface of a solid thicker than a cell always has one), and
+ *   - along some axis the field rises on both sides: both neighbours are higher by more than
+ *     flat = SDC_THIN_FLAT * h, or (a sheet near the midpoint between two nodes) the node and
+ *     one neighbour are within flat of each other, both outer neighbours higher by more than
+ *     flat, and it is the lower of the two (the upper one on a tie). A value constant along an
+ *     axis (beside a convex edge, to rounding) is no valley;
+ *   a closed node's value becomes level - depth * h, so the feature gets a sign change on each
+ *   side of it and a surface at about that node (within half a cell of the true sheet).
+ * Every decision reads the original values; the result is the same for any thread count.
+ * Meant for distance fields with little noise: noise makes such valleys (on 1/3-cell noise it
+ * raised SDC's CD by 9 %), so `sdc mesh` applies it only when sdc_grid_noise_estimate is below
+ * SDC_THIN_NOISE_MAX cells. Errors: SDC_ERR_INVALID (NULL, bad spacing, non-finite level,
+ * radius or depth outside (0, 1]), SDC_ERR_NUMERIC (a non-finite value; g unchanged),
+ * SDC_ERR_RANGE (level - depth * h rounds to level), SDC_ERR_NOMEM (g unchanged). *closed
+ * (may be NULL) gets the number of nodes changed. Working memory: 9 bytes per node of a slab
+ * (ny * nz). */
+#define SDC_THIN_RADIUS 0.5     /* cells: a zero-thickness sheet midway between nodes */
+#define SDC_THIN_DEPTH 0.05     /* cells */
+#define SDC_THIN_FLAT 0.01      /* cells */
+#define SDC_THIN_NOISE_MAX 0.1  /* cells (exact SDFs of meshes read 0.0003-0.03) */
+sdc_status sdc_grid_thin_close(sdc_grid *g, double level, double radius, double depth,
+                               int threads, size_t *closed);
+/* The nodes sdc_grid_thin_close would change, counted without changing g (to decide whether a
+ * copy is needed); the same errors. */
+sdc_status sdc_grid_thin_count(const sdc_grid *g, double level, double radius, double depth,
+                               int threads, size_t *closed);
+
 /* ---- Fields that are not distances -------------------------------------------------------
  * A density, an occupancy probability or any smooth monotone function of the distance has the
  * right zero set but not the values the learned meshers were trained on (an SDF in world units:

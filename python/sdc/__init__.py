@@ -125,7 +125,7 @@ def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), met
          threads=0, model=None, refine=0, *, bounds=None, refine_lr=0.0, refine_noisy=False,
          clamp=False, weld=True, gate=None, gate_noise=None, inside="negative",
          return_stats=False, warn=True,
-         manifold=False, no_self_intersections=None, field="sdf"):
+         manifold=False, no_self_intersections=None, field="sdf", thin=None):
     """Meshes the level set of a signed distance grid (negative inside).
 
     volume: 3-D array (nx, ny, nz), any real dtype, C or Fortran order (converted to float32
@@ -150,6 +150,12 @@ def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), met
         docs/untangle.md); stats gain si_before, si_after and moved. None (the default): on for
         an SDC model (method "sdc", as `sdc mesh`), off for the baselines (ndc, dc, dmc);
         False keeps the mesher's own vertices (`--self-intersections`).
+    thin: close thin features first: a node just outside a sheet or wire thinner than a cell
+        (no sign change around it) is moved just inside, so the feature is meshed (`--thin`,
+        docs/thin.md; the volume passed in is not changed). None (the default): on for an SDC
+        model (method "sdc") of a distance field unless the grid's noise estimate is >= 0.1
+        cell, off for the other methods; True: always; False: never (`--no-thin`). stats gain
+        thin (applied) and thin_closed (nodes moved).
     field: "sdf" (the values are signed distances, default) or "density" (any smooth monotone
         field, meshed from its distance estimate (v - level) / |grad v|: `--field density`).
     threads: OpenMP threads, 0 = every processor; the output is identical for any count.
@@ -204,7 +210,8 @@ def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), met
                                      bool(warn) and inside == "negative", bool(manifold),
                                      -1 if no_self_intersections is None
                                      else int(bool(no_self_intersections)), field == "density",
-                                     gnoise_lo, gnoise_hi)
+                                     gnoise_lo, gnoise_hi,
+                                     -1 if thin is None else int(bool(thin)))
     if warn:
         _mesh_warnings(stats, level, vol.shape, method)
     if return_stats:

@@ -457,20 +457,21 @@ static int load_model(PyObject *model_o, const char *builtin, sdc_nn_model *mode
 PyDoc_STRVAR(mesh_doc,
 "_mesh(volume, level, origin, spacing, method, threads, model, refine, refine_lr,\n"
 "      refine_noisy, clamp, weld, bounds, gate_lo, gate_hi, orient, manifold, no_si,\n"
-"      density, gnoise_lo, gnoise_hi) -> (verts, faces, stats)\n\n"
+"      density, gnoise_lo, gnoise_hi, thin) -> (verts, faces, stats)\n\n"
 "volume: 3-D C-contiguous float32; bounds: None or ((lo), (hi)), which then replaces\n"
 "origin/spacing exactly as sdc_grid_set_bounds (the CLI's --bounds); gate_lo < 0: the\n"
 "library's default gate, else the gate in degrees (0, 0: off); orient: run the orientation\n"
 "check (stats inside_out, occupancy); no_si: 1, 0, or -1 for the method's default (1 for\n"
 "an SDC model, else 0); gnoise_lo < 0: the gate's default noise fade, else the fade in cells\n"
-"(0, 0: off). Use sdc.mesh.");
+"(0, 0: off); thin: 1 (close thin features), 0, or -1 for the method's default (on for an\n"
+"SDC model of a distance field unless the grid looks noisy). Use sdc.mesh.");
 
 /* _mesh's arguments in mesh_doc's order, and what the checks derive from them. */
 typedef struct mesh_args {
     PyObject *vol, *origin_o, *spacing_o, *bounds_o, *model_o;
     double level, refine_lr, gate_lo, gate_hi, gnoise_lo, gnoise_hi;
     const char *method;
-    int threads, refine, refine_noisy, clamp, weld, orient, manifold, no_si, density;
+    int threads, refine, refine_noisy, clamp, weld, orient, manifold, no_si, density, thin;
     int gate_set, gnoise_set;                 /* a gate or a noise fade given: SDC only */
     int is_mc, is_dc, is_dmc, is_sdc, is_ndc; /* dmc is also a dc method, ndc also an sdc one */
 } mesh_args;
@@ -479,11 +480,11 @@ typedef struct mesh_args {
 static int mesh_parse_args(PyObject *args, mesh_args *A)
 {
     memset(A, 0, sizeof *A);
-    if (!PyArg_ParseTuple(args, "OdOOsiOidpppOddppipdd", &A->vol, &A->level, &A->origin_o,
+    if (!PyArg_ParseTuple(args, "OdOOsiOidpppOddppipddi", &A->vol, &A->level, &A->origin_o,
                           &A->spacing_o, &A->method, &A->threads, &A->model_o, &A->refine,
                           &A->refine_lr, &A->refine_noisy, &A->clamp, &A->weld, &A->bounds_o,
                           &A->gate_lo, &A->gate_hi, &A->orient, &A->manifold, &A->no_si,
-                          &A->density, &A->gnoise_lo, &A->gnoise_hi))
+                          &A->density, &A->gnoise_lo, &A->gnoise_hi, &A->thin))
         return -1;
     A->gnoise_set = A->gnoise_lo >= 0.0;
     if (A->gnoise_set && !(A->gnoise_lo == 0.0 && A->gnoise_hi == 0.0) &&
@@ -593,6 +594,7 @@ static int mesh_model(mesh_args *A, sdc_nn_model *model)
             return -1;
         }
         if (A->no_si < 0) A->no_si = 0;
+        if (A->thin < 0) A->thin = 0;
         return 0;
     }
     const char *builtin = A->is_ndc ? "ndc-default" : "sdc-default";
@@ -605,6 +607,8 @@ static int mesh_model(mesh_args *A, sdc_nn_model *model)
         PyErr_SetString(PyExc_ValueError, "gate applies to SDC models (method 'sdc') only");
     } else {
         if (A->no_si < 0) A->no_si = !linear; /* SDC models: self-intersection-free by default */
+        /* and their thin features closed (2: unless the grid looks noisy), as `sdc mesh` */
+        if (A->thin < 0) A->thin = !linear && !A->density ? 2 : 0;
         return 0;
     }
     sdc_nn_model_free(model);
@@ -636,14 +640,51 @@ static void mesh_grid_checks(mesh_args *A, const sdc_grid *g, mesh_checks *c)
         c->inside_out = o.inside_out;
         c->occupancy = o.occupancy;
     }
-    if (A->refine && !A->refine_noisy) {
+    if ((A->refine && !A->refine_noisy) || A->thin == 2) {
         sdc_grid_noise ne;
         if (sdc_grid_noise_estimate(g, A->level, A->threads, &ne) == SDC_OK && ne.samples)
             c->sigma = ne.sigma;
     }
     Py_END_ALLOW_THREADS
-    c->refine_skipped = c->sigma >= SDC_REFINE_NOISY_SIGMA;
+    c->refine_skipped = A->refine && !A->refine_noisy && c->sigma >= SDC_REFINE_NOISY_SIGMA;
     if (c->refine_skipped) A->refine = 0;
+}
+
+/* Thin features (sdc_grid_thin_close) closed before the mesher, as `sdc mesh`; A->thin = 2 only
+ * below SDC_THIN_NOISE_MAX. The caller's volume is never written: the closed values go to
+ * *owned (allocated here, or the density estimate's buffer, own = 1) and g points at them.
+ * stats: thin (applied), thin_closed. */
+static int mesh_thin(const mesh_args *A, sdc_grid *g, const mesh_checks *c, float **owned,
+                     int own, PyObject *stats)
+{
+    int apply = A->thin == 1 || (A->thin == 2 && c->sigma >= 0.0 && c->sigma < SDC_THIN_NOISE_MAX);
+    size_t closed = 0;
+    sdc_status st = SDC_OK;
+    if (apply) {
+        Py_BEGIN_ALLOW_THREADS
+        st = sdc_grid_thin_count(g, A->level, SDC_THIN_RADIUS, SDC_THIN_DEPTH, A->threads, &closed);
+        if (!st && closed) {
+            size_t nn = g->nx * g->ny * g->nz;
+            if (!own) {
+                *owned = malloc(nn * sizeof(float));
+                if (*owned) memcpy(*owned, g->values, nn * sizeof(float));
+            }
+            if (!*owned) st = SDC_ERR_NOMEM;
+            else {
+                g->values = *owned;
+                st = sdc_grid_thin_close(g, A->level, SDC_THIN_RADIUS, SDC_THIN_DEPTH,
+                                         A->threads, &closed);
+            }
+        }
+        Py_END_ALLOW_THREADS
+    }
+    if (st) {
+        if (st != SDC_ERR_NUMERIC || !check_finite(g, "volume", A->threads))
+            raise_status(st, NULL, "closing thin features", NULL);
+        return -1;
+    }
+    if (SET_I(stats, "thin", apply) || SET_SIZE(stats, "thin_closed", closed)) return -1;
+    return 0;
 }
 
 /* One mesher run: its mesh, status, the library call's wall time [t0, t1] and active cells. */
@@ -810,12 +851,15 @@ static PyObject *py_mesh(PyObject *self, PyObject *args)
     if (mesh_values(&A, &g, &dg)) return NULL;
     PyObject *r = NULL, *stats = PyDict_New();
     sdc_nn_model model = { 0 };
+    float *thinned = NULL; /* the values with thin features closed, when the volume is the caller's */
     mesh_run R;
     memset(&R, 0, sizeof R);
     if (stats && !mesh_model(&A, &model)) {
         mesh_checks c;
         mesh_grid_checks(&A, &g, &c);
-        int err = A.is_sdc  ? mesh_run_sdc(&A, &g, &model, &R, stats)
+        int err = mesh_thin(&A, &g, &c, A.density ? &dg.values : &thinned, A.density, stats);
+        if (!err)
+            err = A.is_sdc  ? mesh_run_sdc(&A, &g, &model, &R, stats)
                   : A.is_dc ? mesh_run_dc(&A, &g, &R, stats)
                             : mesh_run_mc(&A, &g, &R, stats);
         sdc_nn_model_free(&model);
@@ -825,6 +869,7 @@ static PyObject *py_mesh(PyObject *self, PyObject *args)
     sdc_mesh_free(&R.m);
     Py_XDECREF(stats);
     free(dg.values);
+    free(thinned);
     return r;
 }
 

@@ -163,6 +163,65 @@ def test_manifold_and_untangle_equal_cli(tmp_path, args, kw):
         assert st["si_before"] > 0 and st["si_after"] == 0, st
 
 
+def plate(n=17, z0=0.3, t=0.15):
+    """The exact distance to a sheet t cells thick, z0 cells above node plane n // 2 (unit
+    spacing): no node inside, so no sign change."""
+    z = np.arange(n, dtype=np.float64) - n // 2
+    v = np.abs(z - z0) - 0.5 * t
+    return np.broadcast_to(v, (n, n, n)).astype(np.float32).copy()
+
+
+@needs_cli
+@pytest.mark.parametrize("args,kw", [
+    ([], {}),
+    (["--no-thin"], {"thin": False}),
+    (["--method", "mc", "--thin"], {"method": "mc", "thin": True}),
+    (["--method", "dc", "--thin"], {"method": "dc", "thin": True}),
+])
+def test_thin_equals_cli(tmp_path, args, kw):
+    shape, spacing, origin = (17, 17, 17), (1.0, 1.0, 1.0), (0.0, 0.0, 0.0)
+    vol = plate()
+    before = vol.copy()
+    np.save(tmp_path / "g.npy", vol)
+    cli("mesh", tmp_path / "g.npy", "-o", tmp_path / "cli.ply", "--quiet", *args,
+        *bounds_args(shape, spacing, origin))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the empty mesh of thin=False
+        v, f, st = sdc.mesh(vol, return_stats=True, **kw)
+    assert_same_mesh((v, f), sdc.read_mesh(tmp_path / "cli.ply"))
+    assert np.array_equal(vol, before)  # the caller's volume is never written
+    closes = kw.get("thin", True)
+    assert st["thin"] == int(closes)
+    assert st["thin_closed"] == (17 * 17 if closes else 0)
+    assert (len(f) > 0) == closes
+    if kw.get("method") in ("mc", "dc"):
+        assert abs(v[:, 2] - (8 + 0.3)).max() < 0.5  # within half a cell of the sheet
+
+
+def test_thin_defaults():
+    vol = plate()
+    # the classical methods leave it open unless asked; a noisy grid is left open by SDC
+    for m in ("mc", "dc", "ndc"):
+        with pytest.warns(sdc.MeshWarning):
+            v, f, st = sdc.mesh(vol, method=m, return_stats=True)
+        assert len(f) == 0 and st["thin"] == 0
+    noisy = vol + 0.33 * np.random.default_rng(0).standard_normal(vol.shape).astype(np.float32)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        st = sdc.mesh(noisy, return_stats=True)[2]
+        assert st["thin"] == 0 and st["noise_sigma"] > 0.1
+        st = sdc.mesh(noisy, thin=True, return_stats=True)[2]
+        assert st["thin"] == 1 and st["thin_closed"] > 0
+        # field="density": off by default (a distance estimate, not a distance)
+        st = sdc.mesh(vol, field="density", return_stats=True)[2]
+        assert st["thin"] == 0
+    # a thick solid: nothing to close, the same mesh either way
+    t = torus((20, 20, 20), (1, 1, 1), (0, 0, 0))
+    a = sdc.mesh(t, return_stats=True)
+    assert a[2]["thin"] == 1 and a[2]["thin_closed"] == 0
+    assert_same_mesh(a[:2], sdc.mesh(t, thin=False))
+
+
 @needs_cli
 def test_gate_noise_equals_cli(tmp_path):
     """The gate's noise fade: default, off and explicit, byte for byte as `--gate-noise`."""

@@ -35,7 +35,7 @@ static void mesh_usage(FILE *f)
             "usage: sdc mesh IN -o OUT [--method sdc|ndc|mc|dc] [--model FILE] [--level L] [--clamp] [--refine [N]]\n"
             "                [--inside negative|positive] [--field sdf|density] [--to-source]\n"
             "                [--gate LO:HI|off] [--gate-noise LO:HI|off] [--[no-]self-intersections]\n"
-            "                [--manifold]\n"
+            "                [--[no-]thin] [--manifold]\n"
             "                [--bounds XMIN YMIN ZMIN XMAX YMAX ZMAX | --spacing X Y Z --origin X Y Z]\n"
             "                [--threads N] [--quiet]\n"
             "\n"
@@ -82,6 +82,12 @@ static void mesh_usage(FILE *f)
             "                  triangles toward their cell centres until none is left\n"
             "                  (docs/untangle.md); the default for an SDC model\n"
             "  --self-intersections  sdc: keep the network's vertices where triangles cross\n"
+            "  --thin          close thin features before meshing: a node just outside a sheet or\n"
+            "                  wire thinner than a cell (no sign change around it) is moved just\n"
+            "                  inside, so the feature is meshed (docs/thin.md); the default for\n"
+            "                  an SDC model unless the grid looks noisy (noise estimate >= 0.1\n"
+            "                  cell) or --field density\n"
+            "  --no-thin       leave them open (every classical mesher's behaviour)\n"
             "  --manifold      sdc/ndc/dc: one vertex per surface patch of a cell (its contour\n"
             "                  loop) instead of one per cell, so a closed surface gives a closed,\n"
             "                  oriented 2-manifold with no non-manifold edge or vertex; the same\n"
@@ -195,7 +201,7 @@ typedef struct mesh_args {
     double spacing[3], origin[3];
     long threads, refine, tile;
     double refine_lr, gate_lo, gate_hi, gnoise_lo, gnoise_hi;
-    int gate_set, no_si, inside_positive, to_source, density, refine_noisy, manifold;
+    int gate_set, no_si, inside_positive, to_source, density, refine_noisy, manifold, thin;
     int is_dmc, is_dc, is_ndc, is_sdc;
 } mesh_args;
 
@@ -314,6 +320,7 @@ static int parse_mesh_args(int argc, char **argv, mesh_args *A)
     A->gnoise_lo = SDC_SDC_GATE_NOISE_LO;
     A->gnoise_hi = SDC_SDC_GATE_NOISE_HI;
     A->no_si = -1; /* the method's default: SDC models untangled (docs/untangle.md) */
+    A->thin = -1;  /* the method's default: SDC models close thin features (docs/thin.md) */
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (cli_is_help(a)) {
@@ -389,6 +396,10 @@ static int parse_mesh_args(int argc, char **argv, mesh_args *A)
             A->no_si = 1;
         } else if (strcmp(a, "--self-intersections") == 0) {
             A->no_si = 0;
+        } else if (strcmp(a, "--thin") == 0) {
+            A->thin = 1;
+        } else if (strcmp(a, "--no-thin") == 0) {
+            A->thin = 0;
         } else if (strcmp(a, "--manifold") == 0) {
             A->manifold = 1;
         } else if (strcmp(a, "--no-weld") == 0) {
@@ -473,16 +484,26 @@ static int load_grid(mesh_args *A, sdc_grid *g, sdc_sdf_transform *src_xf)
     return 0;
 }
 
+/* The grid's noise estimate in cells (computed once, the first time it is asked for; -1 when
+ * it cannot be told). */
+static double grid_noise(mesh_args *A, const sdc_grid *g, double *cache)
+{
+    if (*cache == -2.0) {
+        sdc_grid_noise ne;
+        *cache = sdc_grid_noise_estimate(g, A->level, (int)A->threads, &ne) == SDC_OK &&
+                         ne.samples
+                     ? ne.sigma
+                     : -1.0;
+    }
+    return *cache;
+}
+
 /* Refinement takes the grid as the truth: on a noisy grid it fits the noise (on 1/3-cell noise
  * it raised SDC's CD from 4.90 to 6.44, docs/refine.md), so it is skipped there (A->refine = 0)
  * unless asked for by --refine-noisy. */
-static void skip_noisy_refine(mesh_args *A, const sdc_grid *g)
+static void skip_noisy_refine(mesh_args *A, const sdc_grid *g, double *noise)
 {
-    sdc_grid_noise ne;
-    double sigma = -1.0;
-    if (!A->refine_noisy && sdc_grid_noise_estimate(g, A->level, (int)A->threads, &ne) == SDC_OK &&
-        ne.samples)
-        sigma = ne.sigma;
+    double sigma = A->refine_noisy ? -1.0 : grid_noise(A, g, noise);
     if (sigma >= SDC_REFINE_NOISY_SIGMA) {
         if (!A->quiet)
             fprintf(stderr, "sdc: warning: %s: the grid looks noisy (noise estimate %.3f cell "
@@ -491,6 +512,29 @@ static void skip_noisy_refine(mesh_args *A, const sdc_grid *g)
                     A->in, sigma, SDC_REFINE_NOISY_SIGMA);
         A->refine = 0;
     }
+}
+
+/* Thin features (sdc_grid_thin_close) closed in g, in place, before any mesher sees it;
+ * A->thin = 2: only when the grid's noise estimate is below SDC_THIN_NOISE_MAX. msg (n bytes)
+ * gets the summary. 0, or 1 (reported). */
+static int close_thin(mesh_args *A, sdc_grid *g, double *noise, char *msg, size_t n)
+{
+    if (A->thin == 2) {
+        double sigma = grid_noise(A, g, noise);
+        if (sigma >= SDC_THIN_NOISE_MAX) {
+            snprintf(msg, n, "; thin features left open: noise estimate %.3f cell", sigma);
+            return 0;
+        }
+    }
+    size_t closed = 0;
+    sdc_status st = sdc_grid_thin_close(g, A->level, SDC_THIN_RADIUS, SDC_THIN_DEPTH,
+                                        (int)A->threads, &closed);
+    if (st) {
+        cli_error("%s: closing thin features: %s", A->in, sdc_status_str(st));
+        return 1;
+    }
+    snprintf(msg, n, "; %zu thin-feature nodes closed", closed);
+    return 0;
 }
 
 /* The learned methods' model (--model, or the built-in one of the method), and the gate's
@@ -525,6 +569,9 @@ static int load_model(mesh_args *A, sdc_nn_model *model)
     /* An SDC model's mesh is made free of self-intersections by default (docs/untangle.md); the
      * baselines (NDC, DC) keep their vertices unless asked. */
     if (A->no_si < 0) A->no_si = A->is_sdc && model->cfg.head != SDC_NN_HEAD_LINEAR;
+    /* Likewise thin features are closed for an SDC model of a distance field (2: unless the
+     * grid looks noisy); --thin closes them for any method and grid. */
+    if (A->thin < 0) A->thin = A->is_sdc && model->cfg.head != SDC_NN_HEAD_LINEAR && !A->density ? 2 : 0;
     return -1;
 }
 
@@ -634,10 +681,17 @@ int cmd_mesh(int argc, char **argv)
     sdc_sdf_transform src_xf = { 1.0, { 0.0, 0.0, 0.0 } };
     if (load_grid(&A, &g, &src_xf)) return 1;
     sdc_nn_model model = { 0 };
-    if (A.refine && A.is_sdc) skip_noisy_refine(&A, &g);
+    double noise = -2.0; /* not computed yet */
+    if (A.refine && A.is_sdc) skip_noisy_refine(&A, &g, &noise);
     if ((rc = load_model(&A, &model)) >= 0) {
         sdc_grid_free(&g);
         return rc;
+    }
+    char thinned[96] = "";
+    if (A.thin && close_thin(&A, &g, &noise, thinned, sizeof thinned)) {
+        sdc_grid_free(&g);
+        sdc_nn_model_free(&model);
+        return 1;
     }
     sdc_mesh m = { 0 };
     char stats[256] = "";
@@ -674,8 +728,8 @@ int cmd_mesh(int argc, char **argv)
         return 1;
     }
     if (!A.quiet) {
-        fprintf(stderr, "sdc: %s -> %s: %zu vertices, %zu triangles in %.1f ms (%s%s)\n", in,
-                out, m.nv, m.nt, 1e3 * (t1 - t0), stats, untangled);
+        fprintf(stderr, "sdc: %s -> %s: %zu vertices, %zu triangles in %.1f ms (%s%s%s)\n", in,
+                out, m.nv, m.nt, 1e3 * (t1 - t0), stats, thinned, untangled);
         mesh_check(&m, (int)A.threads, A.no_si ? &us : NULL);
     }
     sdc_mesh_free(&m);
