@@ -869,6 +869,42 @@ static sdc_status op_noise(af_out *o)
     return st;
 }
 
+/* sdc_grid_thin_close on a copy of the torus grid with a sub-cell sheet written into its
+ * corner: the closed values, or on failure the grid unchanged. */
+static sdc_status op_thin(af_out *o)
+{
+    sdc_grid g = g_torus;
+    const size_t nn = g.nx * g.ny * g.nz, ns = g.ny * g.nz;
+    af_paused++;
+    g.values = malloc(nn * sizeof(float));
+    float *orig = malloc(nn * sizeof(float));
+    af_paused--;
+    if (!g.values || !orig) {
+        free(g.values);
+        free(orig);
+        af_broken(o, "no memory for the copies");
+        return SDC_ERR_NOMEM;
+    }
+    memcpy(g.values, g_torus.values, nn * sizeof(float));
+    for (size_t i = 0; i < 3 * ns; i++) g.values[i] = (float)(0.3 * g.spacing[0]); /* x = 0..2 */
+    g.values[ns + 5] = (float)(0.1 * g.spacing[0]); /* a valley at x = 1 */
+    memcpy(orig, g.values, nn * sizeof(float));
+    size_t closed = 99;
+    sdc_status st = sdc_grid_thin_close(&g, 0.0, SDC_THIN_RADIUS, SDC_THIN_DEPTH, 1, &closed);
+    if (st == SDC_OK) {
+        if (closed == 0) af_broken(o, "nothing closed");
+        af_hash_size(o, closed);
+        af_hash(o, g.values, nn * sizeof(float));
+    } else if (memcmp(orig, g.values, nn * sizeof(float)) != 0 || closed != 0) {
+        af_broken(o, "the grid changed on failure");
+    }
+    af_paused++;
+    free(g.values);
+    free(orig);
+    af_paused--;
+    return st;
+}
+
 static sdc_status op_augment(af_out *o)
 {
     sdc_grid g; /* a valid grid with contents, to be replaced */
@@ -1157,6 +1193,7 @@ static const af_op g_ops[] = {
     { "topology", op_topology, 0, 0 },
     { "weld_grid", op_weld_grid, 0, 0 },
     { "noise", op_noise, 0, 0 },
+    { "thin", op_thin, 0, 0 },
     { "augment", op_augment, 0, 0 },
     { "vertex_offsets", op_vertex_offsets, 0, 0 },
     { "field_fit", op_field_fit, 0, 0 },
