@@ -179,6 +179,8 @@ sdc_status sdc_grid_noise_estimate(const sdc_grid *g, double level, int threads,
  * sdc_grid_distance_estimate's distance). Errors: SDC_ERR_INVALID (NULL, bad spacing,
  * non-finite level), SDC_ERR_NUMERIC (a non-finite value next to the level set), SDC_ERR_NOMEM.
  * Thread-count independent. */
+#define SDC_GRID_SDF_SCALE_LO 0.75 /* a gradient scale within these reads as a distance */
+#define SDC_GRID_SDF_SCALE_HI 2.5
 typedef struct sdc_grid_gradient {
     double median;   /* 0 when samples = 0 */
     size_t samples;  /* nodes in the median */
@@ -205,7 +207,9 @@ sdc_status sdc_grid_gradient_scale(const sdc_grid *g, double level, int threads,
  * Every decision reads the original values; the result is the same for any thread count.
  * Meant for distance fields with little noise: noise makes such valleys (on 1/3-cell noise it
  * raised SDC's CD by 9 %), so `sdc mesh` applies it only when sdc_grid_noise_estimate is below
- * SDC_THIN_NOISE_MAX cells. Errors: SDC_ERR_INVALID (NULL, bad spacing, non-finite level,
+ * SDC_THIN_NOISE_MAX cells and its sdc_grid_gradient_scale, where it can be measured, is
+ * within SDC_GRID_SDF_SCALE_LO..HI (a decoder's flatter prediction, 0.25-0.69, would close
+ * nodes up to two cells from its surface). Errors: SDC_ERR_INVALID (NULL, bad spacing, non-finite level,
  * radius or depth outside (0, 1]), SDC_ERR_NUMERIC (a non-finite value; g unchanged),
  * SDC_ERR_RANGE (level - depth * h rounds to level), SDC_ERR_NOMEM (g unchanged). *closed
  * (may be NULL) gets the number of nodes changed. Working memory: 9 bytes per node of a slab

@@ -153,8 +153,8 @@ def mesh(volume, level=0.0, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), met
     thin: close thin features first: a node just outside a sheet or wire thinner than a cell
         (no sign change around it) is moved just inside, so the feature is meshed (`--thin`,
         docs/thin.md; the volume passed in is not changed). None (the default): on for an SDC
-        model (method "sdc") of a distance field unless the grid's noise estimate is >= 0.1
-        cell, off for the other methods; True: always; False: never (`--no-thin`). stats gain
+        model (method "sdc") of a grid that reads as a distance field (noise estimate < 0.1
+        cell, gradient scale 0.75-2.5, field "sdf"), off for the other methods; True: always; False: never (`--no-thin`). stats gain
         thin (applied) and thin_closed (nodes moved).
     field: "sdf" (the values are signed distances, default) or "density" (any smooth monotone
         field, meshed from its distance estimate (v - level) / |grad v|: `--field density`).

@@ -630,7 +630,7 @@ static void mesh_grid_checks(mesh_args *A, const sdc_grid *g, mesh_checks *c)
     c->sigma = -1.0;
     c->gscale = -1.0;
     Py_BEGIN_ALLOW_THREADS
-    if (A->orient && A->is_sdc && !A->density) {
+    if ((A->orient || A->thin == 2) && A->is_sdc && !A->density) {
         /* the learned methods read values as distances (`sdc mesh`'s scale warning) */
         sdc_grid_gradient gs;
         if (sdc_grid_gradient_scale(g, A->level, A->threads, &gs) == SDC_OK && gs.samples >= 64)
@@ -651,13 +651,16 @@ static void mesh_grid_checks(mesh_args *A, const sdc_grid *g, mesh_checks *c)
 }
 
 /* Thin features (sdc_grid_thin_close) closed before the mesher, as `sdc mesh`; A->thin = 2 only
- * below SDC_THIN_NOISE_MAX. The caller's volume is never written: the closed values go to
+ * on a grid that reads as a distance field (noise estimate below SDC_THIN_NOISE_MAX, gradient
+ * scale within SDC_GRID_SDF_SCALE_LO..HI where there is enough surface to measure it). The caller's volume is never written: the closed values go to
  * *owned (allocated here, or the density estimate's buffer, own = 1) and g points at them.
  * stats: thin (applied), thin_closed. */
 static int mesh_thin(const mesh_args *A, sdc_grid *g, const mesh_checks *c, float **owned,
                      int own, PyObject *stats)
 {
-    int apply = A->thin == 1 || (A->thin == 2 && c->sigma >= 0.0 && c->sigma < SDC_THIN_NOISE_MAX);
+    int apply = A->thin == 1 || (A->thin == 2 && c->sigma >= 0.0 && c->sigma < SDC_THIN_NOISE_MAX &&
+                                 (c->gscale < 0.0 || (c->gscale >= SDC_GRID_SDF_SCALE_LO &&
+                                                      c->gscale <= SDC_GRID_SDF_SCALE_HI)));
     size_t closed = 0;
     sdc_status st = SDC_OK;
     if (apply) {

@@ -215,6 +215,17 @@ def test_thin_defaults():
         # field="density": off by default (a distance estimate, not a distance)
         st = sdc.mesh(vol, field="density", return_stats=True)[2]
         assert st["thin"] == 0
+    # beside a thick slab (a surface to measure the gradient on): closed; 4x flatter than a
+    # distance (as a decoder's prediction): left open unless asked
+    z = np.arange(17, dtype=np.float64)
+    slab = np.broadcast_to(np.abs(z - 3.0) - 1.5, (17, 17, 17))
+    both = np.minimum(vol, slab).astype(np.float32)
+    assert sdc.mesh(both, return_stats=True)[2]["thin_closed"] == 17 * 17
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        st = sdc.mesh(both * 0.25, return_stats=True)[2]
+        assert st["thin"] == 0 and st["gradient_scale"] < 0.3
+        assert sdc.mesh(both * 0.25, thin=True, return_stats=True)[2]["thin"] == 1
     # a thick solid: nothing to close, the same mesh either way
     t = torus((20, 20, 20), (1, 1, 1), (0, 0, 0))
     a = sdc.mesh(t, return_stats=True)

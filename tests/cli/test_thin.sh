@@ -59,6 +59,21 @@ done
 expect 0 "$SDC" noise "$T/p.npy" --std 0.3333333 --seed 0 -o "$T/n.npy"
 expect 0 "$SDC" mesh "$T/n.npy" -o "$T/n.ply"; says "thin features left open: noise estimate"
 expect 0 "$SDC" mesh "$T/n.npy" -o "$T/n2.ply" --thin; says "thin-feature nodes closed"
+# the plate beside a thick box (z in [-0.4, -0.2]): a surface to measure the gradient on; read
+# with 4x the spacing the field is 4x flatter than a distance (a decoder's prediction is
+# 1.5-4x flatter): left open, as its radius would reach 2 cells
+awk 'NR == 2 { print "16 24 0"; next } NR >= 3 && NR <= 10 { print; v[NR] = $0; next }
+     NR > 10 { f[NR] = $0 }
+     END { for (i = 3; i <= 10; i++) { split(v[i], c, " "); print c[1] / 2, c[2] / 2, (c[3] > 0.01 ? -0.2 : -0.4) }
+           for (i = 11; i <= 22; i++) print f[i]
+           for (i = 11; i <= 22; i++) { split(f[i], c, " "); print 3, c[2] + 8, c[3] + 8, c[4] + 8 } }
+     NR == 1 { print }' "$T/plate.off" >"$T/two.off"
+expect 0 "$SDC" sdf "$T/two.off" -o "$T/two.npy" --res 32 --no-normalize --quiet
+expect 0 "$SDC" mesh "$T/two.npy" -o "$T/two.ply"; says "thin-feature nodes closed"
+expect 0 "$SDC" mesh "$T/two.npy" -o "$T/flat.ply" --spacing 0.125 0.125 0.125 --origin -2 -2 -2
+says "thin features left open: gradient scale 0.25"
+expect 0 "$SDC" mesh "$T/two.npy" -o "$T/flat2.ply" --spacing 0.125 0.125 0.125 --origin -2 -2 -2 --thin
+says "thin-feature nodes closed"
 # a thick solid: nothing closes, the same bytes with and without
 expect 0 "$SDC" gen sphere --res 32 --center 0.013 0.007 0.003 -o "$T/s.npy"
 expect 0 "$SDC" mesh "$T/s.npy" -o "$T/a.ply"; says "0 thin-feature nodes closed"

@@ -85,8 +85,9 @@ static void mesh_usage(FILE *f)
             "  --thin          close thin features before meshing: a node just outside a sheet or\n"
             "                  wire thinner than a cell (no sign change around it) is moved just\n"
             "                  inside, so the feature is meshed (docs/thin.md); the default for\n"
-            "                  an SDC model unless the grid looks noisy (noise estimate >= 0.1\n"
-            "                  cell) or --field density\n"
+            "                  an SDC model of a grid that reads as a distance field: not noisy\n"
+            "                  (noise estimate < 0.1 cell), gradient scale 0.75-2.5, no --field\n"
+            "                  density\n"
             "  --no-thin       leave them open (every classical mesher's behaviour)\n"
             "  --manifold      sdc/ndc/dc: one vertex per surface patch of a cell (its contour\n"
             "                  loop) instead of one per cell, so a closed surface gives a closed,\n"
@@ -171,17 +172,31 @@ static void orientation_warning(const char *in, const sdc_grid *g, double level)
 /* The learned methods read value / spacing as a distance in cells: on a field whose gradient is
  * far from 1 at the surface (a decoder's clamped prediction, a density) they misplace their
  * vertices. Say so (sdc_grid_gradient_scale). */
-static void scale_warning(const char *in, const sdc_grid *g, double level, int threads)
+static double grid_scale(const sdc_grid *g, double level, int threads, double *cache)
+{
+    if (*cache == -2.0) {
+        sdc_grid_gradient gs;
+        *cache = sdc_grid_gradient_scale(g, level, threads, &gs) == SDC_OK && gs.samples >= 64
+                     ? gs.median
+                     : -1.0;
+    }
+    return *cache;
+}
+
+static void scale_warning(const char *in, const sdc_grid *g, double level, int threads,
+                          double *cache)
 {
     sdc_grid_gradient gs;
-    if (sdc_grid_gradient_scale(g, level, threads, &gs) != SDC_OK || gs.samples < 64) return;
-    if (gs.median >= 0.75 && gs.median <= 2.5) return;
-    int steep = gs.median > 2.5;
+    gs.median = grid_scale(g, level, threads, cache);
+    gs.samples = 0;
+    if (gs.median < 0.0) return;
+    if (gs.median >= SDC_GRID_SDF_SCALE_LO && gs.median <= SDC_GRID_SDF_SCALE_HI) return;
+    int steep = gs.median > SDC_GRID_SDF_SCALE_HI;
     fprintf(stderr, "sdc: warning: %s: the values change by %.3g per unit length at the surface "
-                    "(median over %zu nodes), a signed distance field's by 1: %s, and the "
+                    "(median over its nodes at the surface), a signed distance field's by 1: %s, and the "
                     "learned methods, which read values as distances, misplace their vertices "
                     "on it; %s\n",
-            in, gs.median, gs.samples,
+            in, gs.median,
             steep ? "this is steeper than a distance field in the grid's units (an occupancy "
                     "grid, or distances in other units)"
                   : "this is flatter than a distance field in the grid's units (a decoder's "
@@ -203,6 +218,7 @@ typedef struct mesh_args {
     double refine_lr, gate_lo, gate_hi, gnoise_lo, gnoise_hi;
     int gate_set, no_si, inside_positive, to_source, density, refine_noisy, manifold, thin;
     int is_dmc, is_dc, is_ndc, is_sdc;
+    double gscale; /* the grid's gradient scale once measured (-2: not yet; -1: unknown) */
 } mesh_args;
 
 /* The options against each other and the method (sets the is_* flags; dmc implies
@@ -321,6 +337,7 @@ static int parse_mesh_args(int argc, char **argv, mesh_args *A)
     A->gnoise_hi = SDC_SDC_GATE_NOISE_HI;
     A->no_si = -1; /* the method's default: SDC models untangled (docs/untangle.md) */
     A->thin = -1;  /* the method's default: SDC models close thin features (docs/thin.md) */
+    A->gscale = -2.0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (cli_is_help(a)) {
@@ -480,7 +497,8 @@ static int load_grid(mesh_args *A, sdc_grid *g, sdc_sdf_transform *src_xf)
         return 1;
     }
     if (!A->quiet && !A->inside_positive) orientation_warning(in, g, A->level);
-    if (!A->quiet && A->is_sdc && !A->density) scale_warning(in, g, A->level, (int)A->threads);
+    if (!A->quiet && A->is_sdc && !A->density)
+        scale_warning(in, g, A->level, (int)A->threads, &A->gscale);
     return 0;
 }
 
@@ -515,14 +533,22 @@ static void skip_noisy_refine(mesh_args *A, const sdc_grid *g, double *noise)
 }
 
 /* Thin features (sdc_grid_thin_close) closed in g, in place, before any mesher sees it;
- * A->thin = 2: only when the grid's noise estimate is below SDC_THIN_NOISE_MAX. msg (n bytes)
- * gets the summary. 0, or 1 (reported). */
+ * A->thin = 2: only on a grid that reads as a distance field with little noise (its noise
+ * estimate below SDC_THIN_NOISE_MAX, its gradient scale within SDC_GRID_SDF_SCALE_LO..HI where
+ * there is enough surface to measure it).
+ * msg (n bytes) gets the summary. 0, or 1 (reported). */
 static int close_thin(mesh_args *A, sdc_grid *g, double *noise, char *msg, size_t n)
 {
     if (A->thin == 2) {
         double sigma = grid_noise(A, g, noise);
-        if (sigma >= SDC_THIN_NOISE_MAX) {
+        double gs = grid_scale(g, A->level, (int)A->threads, &A->gscale);
+        if (sigma < 0.0 || sigma >= SDC_THIN_NOISE_MAX) {
             snprintf(msg, n, "; thin features left open: noise estimate %.3f cell", sigma);
+            return 0;
+        }
+        if (gs >= 0.0 && (gs < SDC_GRID_SDF_SCALE_LO || gs > SDC_GRID_SDF_SCALE_HI)) {
+            snprintf(msg, n, "; thin features left open: gradient scale %.3g, not a distance",
+                     gs);
             return 0;
         }
     }
