@@ -38,8 +38,8 @@ extern "C" {
 
 /* The smooth-region gate's default thresholds in degrees (sdc_sdc_smooth_blend), chosen on
  * validation shapes (docs/gate.md). */
-#define SDC_SDC_GATE_LO 8.0
-#define SDC_SDC_GATE_HI 20.0
+#define SDC_SDC_GATE_LO 20.0
+#define SDC_SDC_GATE_HI 45.0
 /* ... and of the gradient-defect test (| |grad f| - 1 |, dimensionless). */
 #define SDC_SDC_GATE_DEFECT_LO 0.1
 #define SDC_SDC_GATE_DEFECT_HI 0.3

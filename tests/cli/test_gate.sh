@@ -8,9 +8,9 @@ set -u
 
 expect 0 "$SDC" gen sphere --res 32 --center 0.013 0.007 0.003 -o "$T/s.npy"
 expect 0 "$SDC" mesh "$T/s.npy" -o "$T/a.ply"; says "gated"
-expect 0 "$SDC" mesh "$T/s.npy" -o "$T/b.ply" --gate 8:20 --threads 1
-if cmp -s "$T/a.ply" "$T/b.ply"; then ok; else bad "the default is not --gate 8:20"; fi
-expect 0 "$SDC" mesh "$T/s.npy" -o "$T/c.ply" --gate 8:20 --threads 2
+expect 0 "$SDC" mesh "$T/s.npy" -o "$T/b.ply" --gate 20:45 --threads 1
+if cmp -s "$T/a.ply" "$T/b.ply"; then ok; else bad "the default is not --gate 20:45"; fi
+expect 0 "$SDC" mesh "$T/s.npy" -o "$T/c.ply" --gate 20:45 --threads 2
 if cmp -s "$T/b.ply" "$T/c.ply"; then ok; else bad "gated mesh differs between 1 and 2 threads"; fi
 expect 0 "$SDC" mesh "$T/s.npy" -o "$T/d.ply" --gate off
 if grep -q "gated" "$T/err"; then bad "--gate off still gates"; else ok; fi

@@ -65,7 +65,7 @@ static void mesh_usage(FILE *f)
             "  --gate LO:HI    sdc: where the Hermite normals of a cell spread by less than HI\n"
             "                  degrees (and its SDF gradients have length 1), blend the network's\n"
             "                  vertex toward the cell's clamped QEF point (fully below LO); 'off'\n"
-            "                  keeps the network everywhere [default: 8:20] (docs/gate.md)\n"
+            "                  keeps the network everywhere [default: 20:45] (docs/gate.md)\n"
             "  --gate-noise LO:HI  sdc: fade the gate out on noisy grids: in full where the\n"
             "                  grid's noise estimate is <= LO cells, not at all from HI; 'off'\n"
             "                  gates whatever the noise [default: 0.1:0.2]\n"
