@@ -2,9 +2,7 @@
  * decoder, and its checkpoint.
  *
  * Legend: V views, B the batch, P points per view, L the code length, S the image side; view
- * v's shape is shape[v] (an index into the samples). Step k uses the views at positions kB ..
- * kB + B - 1 of the endless sequence of passes, pass e a Fisher-Yates permutation of the views
- * from (seed, e); point p of slot b takes sample splitmix64(seed, k, b, p) mod n. */
+ * v's shape is shape[v] (an index into the samples). The batches: svr_internal.h. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -17,6 +15,7 @@
 #include "core/endian.h"
 #include "core/rng.h"
 #include "core/sink_fields.h"
+#include "svr/svr_internal.h"
 
 struct sdc_svr_trainer {
     sdc_svr_train_options o;
@@ -30,8 +29,8 @@ struct sdc_svr_trainer {
     /* per-step buffers */
     float *img, *codes, *dcodes, *pts, *target, *pred, *dpred;
     uint32_t *slot;          /* [B P]: the code row of each point */
-    uint32_t *perm;          /* [V]: the permutation of pass perm_pass */
-    long long perm_pass;
+    uint32_t *perm;          /* [V]: the sequence's permutation */
+    sdc__svr_seq seq;
     sdc_din_ws *ws;
     sdc_enc_tape tape;
 };
@@ -118,7 +117,6 @@ sdc_status sdc_svr_trainer_create(sdc_svr_trainer **out, const sdc_svr_train_opt
     t->dec = dec;
     t->views = views;
     t->samples = samples;
-    t->perm_pass = -1;
     size_t V = views->count, B = (size_t)o->batch, BP = B * (size_t)o->points;
     size_t L = (size_t)dec->cfg.latent, px = (size_t)views->size * (size_t)views->size;
     t->shape = malloc(V * sizeof *t->shape);
@@ -139,65 +137,26 @@ sdc_status sdc_svr_trainer_create(sdc_svr_trainer **out, const sdc_svr_train_opt
         sdc_svr_trainer_free(t);
         return sdc__fail(diag, SDC_ERR_NOMEM, 0, -1, "out of memory for the training buffers");
     }
-    for (size_t v = 0; v < V; v++) {
-        size_t k = 0;
-        while (k < nshapes && strcmp(ids[k], views->id[v]) != 0) k++;
-        if (k == nshapes) {
-            sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "view %zu is of shape '%s', which has no "
-                      "samples", v, views->id[v]);
-            sdc_svr_trainer_free(t);
-            return SDC_ERR_INVALID;
-        }
-        t->shape[v] = (uint32_t)k;
+    size_t bad = 0;
+    if (sdc__svr_match_shapes(views, ids, nshapes, t->shape, &bad)) {
+        sdc__fail(diag, SDC_ERR_INVALID, 0, -1, "view %zu is of shape '%s', which has no "
+                  "samples", bad, views->id[bad]);
+        sdc_svr_trainer_free(t);
+        return SDC_ERR_INVALID;
     }
+    t->seq = (sdc__svr_seq){ views, samples, t->shape, o->seed, t->perm, -1 };
     *out = t;
     return SDC_OK;
 }
 
 long long sdc_svr_trainer_steps(const sdc_svr_trainer *t) { return t ? t->step : 0; }
 
-static uint64_t mix(uint64_t a, uint64_t b) { return sdc__splitmix64(a ^ sdc__splitmix64(b)); }
-
-/* the view at position q of the sequence of passes */
-static size_t view_at(sdc_svr_trainer *t, long long q)
-{
-    size_t V = t->views->count;
-    long long pass = q / (long long)V;
-    if (pass != t->perm_pass) {
-        for (size_t i = 0; i < V; i++) t->perm[i] = (uint32_t)i;
-        uint64_t r = mix(t->o.seed, 0x5e5e0000ull + (uint64_t)pass);
-        for (size_t i = V; i > 1; i--) {
-            r = sdc__splitmix64(r);
-            size_t j = (size_t)(r % i);
-            uint32_t x = t->perm[i - 1];
-            t->perm[i - 1] = t->perm[j];
-            t->perm[j] = x;
-        }
-        t->perm_pass = pass;
-    }
-    return t->perm[q % (long long)V];
-}
-
 sdc_status sdc_svr_trainer_step(sdc_svr_trainer *t, double *loss)
 {
     if (!t) return SDC_ERR_INVALID;
     const int B = t->o.batch, P = t->o.points, S = t->views->size, nt = t->o.threads;
-    const size_t px = (size_t)S * (size_t)S, L = (size_t)t->dec->cfg.latent;
-    uint64_t key = mix(t->o.seed, (uint64_t)t->step);
-    for (int b = 0; b < B; b++) {
-        size_t v = view_at(t, t->step * B + b);
-        const uint8_t *pix = t->views->pixels + v * px;
-        for (size_t i = 0; i < px; i++)
-            t->img[(size_t)b * px + i] = ((float)pix[i] - 127.5f) / 127.5f;
-        const sdc_din_samples *s = &t->samples[t->shape[v]];
-        for (int p = 0; p < P; p++) {
-            size_t q = (size_t)b * (size_t)P + (size_t)p;
-            size_t i = (size_t)(mix(key, ((uint64_t)b << 32) | (uint64_t)p) % s->n);
-            memcpy(t->pts + 3 * q, s->pts + 3 * i, 3 * sizeof *t->pts);
-            t->target[q] = s->sdf[i];
-            t->slot[q] = (uint32_t)b;
-        }
-    }
+    const size_t L = (size_t)t->dec->cfg.latent;
+    sdc__svr_batch(&t->seq, t->step, B, P, t->img, t->pts, t->target, t->slot, NULL);
     size_t n = (size_t)B * (size_t)P;
     sdc_status st = sdc_encoder_forward(t->enc, t->img, B, S, S, &t->tape, t->codes, nt);
     if (!st) st = sdc_din_forward(t->dec, t->ws, t->codes, t->slot, t->pts, n, t->pred, nt);
