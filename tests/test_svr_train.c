@@ -12,79 +12,13 @@
 #include "sdc/enc.h"
 #include "support/check.h"
 #include "support/fixtures.h"
+#include "support/svr_world.h"
 
 #ifndef STEPS
 #define STEPS 60
 #endif
 
-typedef struct world {
-    sdc_din_model dec;
-    sdc_svr_views views;
-    sdc_din_samples samples[2];
-    const char *ids[2];
-} world;
-
-static void world_make(world *w)
-{
-    memset(w, 0, sizeof *w);
-    sdc_mesh m[2] = { { 0 }, { 0 } };
-    double c[3] = { 0.02, -0.01, 0.0 }, lo[3] = { -0.3, -0.2, -0.25 }, hi[3] = { 0.3, 0.2, 0.25 };
-    fixture_icosphere_mesh(&m[0], 3, 0.35, c);
-    fixture_box_mesh(&m[1], lo, hi);
-    w->ids[0] = "ball";
-    w->ids[1] = "brick";
-    CHECK(sdc_svr_views_alloc(&w->views, 4, 32) == SDC_OK);
-    sdc_din_sample_options so;
-    sdc_din_sample_options_default(&so);
-    so.count = 2000;
-    for (int s = 0; s < 2; s++) {
-        sdc_diag d;
-        CHECK(sdc_din_sample_mesh(&m[s], NULL, &so, &w->samples[s], &d) == SDC_OK);
-        for (int k = 0; k < 2; k++) {
-            size_t i = (size_t)(2 * s + k);
-            strcpy(w->views.id[i], w->ids[s]);
-            sdc_svr_viewpoint(w->ids[s], 0, k, &w->views.az[i], &w->views.el[i]);
-            CHECK(sdc_svr_render(&m[s], w->views.az[i], w->views.el[i], 32, 1,
-                                 w->views.pixels + i * 32 * 32) == SDC_OK);
-        }
-        sdc_mesh_free(&m[s]);
-    }
-    /* the decoder: an auto-decoder fitted to the two shapes, so that the code matters */
-    sdc_din_train_options to;
-    sdc_din_train_options_default(&to);
-    to.cfg.latent = 8;
-    to.cfg.width = 32;
-    to.cfg.depth = 3;
-    to.cfg.skip = 1;
-    to.epochs = 150;
-    to.shapes_per_batch = 2;
-    to.points_per_shape = 512;
-    to.lr_net = 3e-3f;
-    to.lr_code = 3e-3f;
-    sdc_din_trainer *dt = NULL;
-    sdc_diag d;
-    CHECKF(sdc_din_trainer_create(&dt, &to, w->samples, 2, &d) == SDC_OK, "%s", d.msg);
-    for (int e = 0; e < to.epochs; e++) CHECK(sdc_din_trainer_epoch(dt, NULL) == SDC_OK);
-    const sdc_din_model *fit = sdc_din_trainer_model(dt);
-    CHECK(sdc_din_init(&w->dec, &fit->cfg, 0) == SDC_OK);
-    memcpy(w->dec.params, fit->params, fit->nparams * sizeof *fit->params);
-    sdc_din_trainer_free(dt);
-}
-
-static void world_free(world *w)
-{
-    sdc_din_free(&w->dec);
-    sdc_svr_views_free(&w->views);
-    for (int s = 0; s < 2; s++) sdc_din_samples_free(&w->samples[s]);
-}
-
-static void enc_make(sdc_encoder *e)
-{
-    sdc_enc_config c = { 1, 4, 2, 1, 2, 8, 1e-5f };
-    CHECK(sdc_encoder_init(e, &c, 3) == SDC_OK);
-}
-
-static sdc_svr_trainer *trainer(world *w, sdc_encoder *e, int threads)
+static sdc_svr_trainer *trainer(svr_world *w, sdc_encoder *e, int threads)
 {
     sdc_svr_train_options o;
     sdc_svr_train_options_default(&o);
@@ -103,12 +37,12 @@ static sdc_svr_trainer *trainer(world *w, sdc_encoder *e, int threads)
 
 static void test_learns_threads_resume(void)
 {
-    world w;
-    world_make(&w);
+    svr_world w;
+    svr_world_make(&w);
     sdc_encoder a, b, c;
-    enc_make(&a);
-    enc_make(&b);
-    enc_make(&c);
+    svr_enc_make(&a);
+    svr_enc_make(&b);
+    svr_enc_make(&c);
     sdc_svr_trainer *ta = trainer(&w, &a, 1), *tb = trainer(&w, &b, 2), *tc = trainer(&w, &c, 1);
     double first = 0, last = 0, l;
     for (int s = 0; s < STEPS; s++) {
@@ -128,7 +62,7 @@ static void test_learns_threads_resume(void)
     CHECK(sdc_svr_trainer_save_sink(tc, &sink) == SDC_OK);
     sdc_svr_trainer_free(tc);
     sdc_encoder_free(&c);
-    enc_make(&c);
+    svr_enc_make(&c);
     tc = trainer(&w, &c, 2);
     sdc_diag d;
     CHECKF(sdc_svr_trainer_resume_mem(tc, mb.data, mb.size, &d) == SDC_OK, "%s", d.msg);
@@ -163,15 +97,15 @@ static void test_learns_threads_resume(void)
     sdc_encoder_free(&a);
     sdc_encoder_free(&b);
     sdc_encoder_free(&c);
-    world_free(&w);
+    svr_world_free(&w);
 }
 
 static void test_bad_args(void)
 {
-    world w;
-    world_make(&w);
+    svr_world w;
+    svr_world_make(&w);
     sdc_encoder e;
-    enc_make(&e);
+    svr_enc_make(&e);
     sdc_svr_train_options o;
     sdc_svr_train_options_default(&o);
     sdc_svr_trainer *t = NULL;
@@ -191,7 +125,7 @@ static void test_bad_args(void)
           SDC_ERR_INVALID);
     sdc_encoder_free(&big);
     sdc_encoder_free(&e);
-    world_free(&w);
+    svr_world_free(&w);
 }
 
 int main(void)

@@ -113,6 +113,81 @@ sdc_status sdc_svr_trainer_resume_mem(sdc_svr_trainer *t, const void *data, size
                                       sdc_diag *diag);
 sdc_status sdc_svr_trainer_resume(sdc_svr_trainer *t, const char *path, sdc_diag *diag);
 
+/* ---- stage 3: the joint fine-tuning with L_SVR (the paper's eq. 8) -----------------------
+ *
+ * Encoder, decoder and SDC network trained together on
+ *   L_SVR = L_SDF + alpha_sdr L_SDR + alpha_d L_D:
+ * a step takes the batch of stage 1 (the same views, points and L_SDF, whose gradient now also
+ * reaches the decoder's parameters), and for the first reg_views views of the batch predicts
+ * the shape's grid, f_b = decoder(z_b) at the (res + 1)^3 nodes of sdc_sdf_domain_ndc(res), and
+ *   L_SDR(f_b) (sdc/sdr.h: the mesh near-surface nodes, the network frozen for this term):
+ *     its gradient with respect to the values, direct and through the SDC mesh, goes back
+ *     through the decoder at those nodes into the decoder's parameters and z_b, so into the
+ *     encoder;
+ *   L_D(f_b) (the same distance loss at the nodes with |f_b| < band cells, target = input: the
+ *     SDC network's own training loss, eq. 3): its gradient goes into the SDC network's
+ *     parameters only (f_b held fixed);
+ * each averaged over the reg_views views. No L_N: the paper found it unstable on predicted
+ * SDFs. L_SDR and L_D are in cells^2 (the paper's world-unit terms divided by h^2, h = 1/res):
+ * the paper's alpha_3 = alpha_4 = 0.01 in world units is 0.01 h^2 here (1e-5 at res 32). Each
+ * network has its own Adam (betas 0.9, 0.999, eps 1e-8) and rate. Every step is a function of
+ * (seed, step number); the state is the three networks, their Adam moments and the step count,
+ * so a resumed run gives the bytes of an uninterrupted one. Results do not depend on threads. */
+struct sdc_nn_model;
+
+typedef struct sdc_svr_joint_options {
+    int batch;        /* views per step, 1..4096 (8) */
+    int points;       /* L_SDF samples per view per step, 1..65536 (1024) */
+    int reg_views;    /* views of each step whose grid is meshed, 0..batch (1) */
+    int res;          /* cells per axis of those grids, 4..128 (32) */
+    float lr_enc, lr_dec, lr_sdc; /* Adam rates (1e-5 each: a fine-tuning) */
+    float delta, eps; /* L_SDF's clamp and hard-sample weight, as stage 1 (0.1, 0) */
+    float alpha_sdr;  /* weight of L_SDR in cells^2 (1e-3, `sdc din`'s regulariser weight) */
+    float alpha_d;    /* weight of L_D in cells^2 (1e-3); with Adam only its sign matters,
+                       * since L_D alone reaches the SDC network */
+    double band;      /* L_SDR's and L_D's band in cells (1.5) */
+    uint64_t seed;    /* (1) */
+    int threads;      /* (1) */
+} sdc_svr_joint_options;
+void sdc_svr_joint_options_default(sdc_svr_joint_options *o);
+
+/* One step's terms (before the update). */
+typedef struct sdc_svr_joint_terms {
+    double sdf;       /* mean L_SDF */
+    double sdr, d;    /* L_SDR and L_D, means over the meshed views (cells^2) */
+    double total;     /* sdf + alpha_sdr sdr + alpha_d d */
+    size_t verts;     /* vertices of the meshed views' SDC meshes, summed */
+} sdc_svr_joint_terms;
+
+typedef struct sdc_svr_joint sdc_svr_joint;
+/* The trainer: enc, dec and sdc (an SDC model: a sigmoid or residual head) are
+ * trained in place (sdc's Adam buffers allocated here if missing, and zeroed; the decoder's own codes are
+ * not used); views, samples and ids as stage 1; all borrowed. Errors (diag says why):
+ * SDC_ERR_INVALID, SDC_ERR_NOMEM. */
+sdc_status sdc_svr_joint_create(sdc_svr_joint **t, const sdc_svr_joint_options *o,
+                                struct sdc_encoder *enc, struct sdc_din_model *dec,
+                                struct sdc_nn_model *sdc, const sdc_svr_views *views,
+                                const struct sdc_din_samples *samples, const char *const *ids,
+                                size_t nshapes, sdc_diag *diag);
+void sdc_svr_joint_free(sdc_svr_joint *t);
+/* One step; terms (may be NULL) gets its losses before the update. */
+sdc_status sdc_svr_joint_step(sdc_svr_joint *t, sdc_svr_joint_terms *terms);
+/* The losses and gradients of step `step` without updating anything: the three networks'
+ * gradients (their layouts: enc->nparams, dec->nparams, sdc->nparams floats, each may be NULL)
+ * are overwritten with d(total)/d(parameters) (the SDC network's: alpha_d dL_D/dparams). For
+ * tests and diagnostics. */
+sdc_status sdc_svr_joint_eval(sdc_svr_joint *t, long long step, sdc_svr_joint_terms *terms,
+                              float *genc, float *gdec, float *gsdc);
+long long sdc_svr_joint_steps(const sdc_svr_joint *t);
+/* The state (step count, the options' CRC, the three networks' parameters and Adam moments) in
+ * a CRC-protected file ("SDCSVRJT" version 1), written atomically; resume refuses a file of
+ * other options, other network layouts or another view count. */
+sdc_status sdc_svr_joint_save(const sdc_svr_joint *t, const char *path, sdc_diag *diag);
+sdc_status sdc_svr_joint_save_sink(const sdc_svr_joint *t, sdc_sink *sink);
+sdc_status sdc_svr_joint_resume_mem(sdc_svr_joint *t, const void *data, size_t size,
+                                    sdc_diag *diag);
+sdc_status sdc_svr_joint_resume(sdc_svr_joint *t, const char *path, sdc_diag *diag);
+
 #ifdef __cplusplus
 }
 #endif

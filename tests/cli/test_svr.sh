@@ -87,5 +87,36 @@ expect 2 "$SDC" svr predict "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" -o "$
 expect 2 "$SDC" svr predict "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" --view 0 -o "$T/q.txt" --res 16
 expect 1 "$SDC" svr predict "$T/v32.sdcv" "$T/dec.sdcdin" "$T/dec.sdcdin" --view 0 -o "$T/q.obj" --res 16; says "encoder"
 [ -e "$T/q.obj" ] && bad "a failed predict left an output" || ok
+
+# svr finetune (stage 3): encoder, decoder and SDC network trained together; 4 steps, or 2
+# then resumed to 4, give the same three files; the fine-tuned model meshes a prediction
+FT="--batch 2 --points 256 --reg-views 1 --res 16 --lr 1e-3 --clamp 0.05"
+expect 0 "$SDC" svr finetune "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" "$T/ball.sdcs" \
+    "$T/part-7.sdcs" -o "$T/j" --steps 4 $FT --log "$T/j.csv" --threads 1
+says "step 4/4"
+for x in sdcenc sdcdin sdcnn ckpt; do [ -s "$T/j.$x" ] && ok || bad "no j.$x"; done
+head -1 "$T/j.csv" | grep -q "step,l_sdf,l_sdr,l_d,total" && ok || bad "the log's header"
+cmp -s "$T/j.sdcdin" "$T/dec.sdcdin" && bad "the decoder did not move" || ok
+expect 0 "$SDC" svr finetune "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" "$T/ball.sdcs" \
+    "$T/part-7.sdcs" -o "$T/k" --steps 2 $FT --threads 2
+expect 0 "$SDC" svr finetune "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" "$T/ball.sdcs" \
+    "$T/part-7.sdcs" -o "$T/k" --steps 4 $FT --resume --threads 1
+for x in sdcenc sdcdin sdcnn; do same "$T/j.$x" "$T/k.$x"; done
+expect 0 "$SDC" svr predict "$T/v32.sdcv" "$T/j.sdcenc" "$T/j.sdcdin" --view 0 -o "$T/jp.obj" \
+    --res 16 --model "$T/j.sdcnn"
+[ -s "$T/jp.obj" ] && ok || bad "no mesh from the fine-tuned networks"
+expect 2 "$SDC" svr predict "$T/v32.sdcv" "$T/j.sdcenc" "$T/j.sdcdin" --view 0 -o "$T/jp.npy" \
+    --res 16 --model "$T/j.sdcnn"; says "mesh output"
+expect 1 "$SDC" svr finetune "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" "$T/ball.sdcs" \
+    "$T/part-7.sdcs" -o "$T/k" --steps 6 --batch 3 --points 256 --res 16 --resume
+says "another run"
+expect 1 "$SDC" svr finetune "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" "$T/ball.sdcs" \
+    "$T/part-7.sdcs" -o "$T/m" --steps 2 $FT --mesher "$T/dec.sdcdin"; says "dec.sdcdin"
+[ -e "$T/m.sdcnn" ] && bad "a failed finetune left an output" || ok
+expect 2 "$SDC" svr finetune "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" -o "$T/m"; says "needed"
+expect 2 "$SDC" svr finetune "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" "$T/ball.sdcs" \
+    -o "$T/m" --batch 2 --reg-views 3; says "reg-views"
+expect 2 "$SDC" svr finetune "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" "$T/ball.sdcs" \
+    -o "$T/m" --res 2; says "res"
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

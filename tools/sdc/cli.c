@@ -440,7 +440,7 @@ int cli_write_sdf_outputs(const sdc_grid *g, const char *out, int as_sdf, sdc_sd
 }
 
 int cli_write_sdc_mesh(const sdc_grid *g, const char *out, const char *cmd, const char *what,
-                       long res, int threads)
+                       long res, int threads, const char *model)
 {
     sdc_nn_model nm = { 0 };
     sdc_mesh mesh = { 0 };
@@ -449,7 +449,17 @@ int cli_write_sdc_mesh(const sdc_grid *g, const char *out, const char *cmd, cons
     so.threads = threads;
     sdc_sdc_stats ss;
     sdc_diag d = { { 0 }, 0, -1 };
-    sdc_status st = sdc_nn_model_builtin(&nm, "sdc-default", &d);
+    sdc_status st = model ? sdc_nn_model_read(&nm, model, &d)
+                          : sdc_nn_model_builtin(&nm, "sdc-default", &d);
+    if (st && model) {
+        cli_error_status(model, st, &d);
+        return 1;
+    }
+    if (!st && nm.cfg.head == SDC_NN_HEAD_LINEAR) {
+        cli_error("%s: %s is an NDC model (linear head); an SDC model is needed", cmd, model);
+        sdc_nn_model_free(&nm);
+        return 1;
+    }
     if (!st) st = sdc_sdc_extract(g, &nm, &so, &mesh, &ss);
     sdc_untangle_stats us;
     if (!st && mesh.nt) st = sdc_dual_untangle_mesh(g, 0.0f, 0, threads, &mesh, &us);

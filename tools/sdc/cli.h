@@ -83,11 +83,11 @@ int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double 
  * pass over the values (sdc_grid_read_summary), for sdc info. */
 int cli_read_grid_summary(const char *path, sdc_grid *g, double level, sdc_grid_summary *s,
                           int *from_sidecar);
-/* A predicted SDF grid meshed as 'sdc mesh' does by default (SDC with the built-in model, the
- * gate, no self-intersections) and written to out; what names the input in the empty-mesh
+/* A predicted SDF grid meshed as 'sdc mesh' does by default (SDC with the built-in model, or
+ * the SDC model file `model` when not NULL; the gate, no self-intersections) and written to out; what names the input in the empty-mesh
  * warning, cmd the command in errors. Prints what it wrote; 0, or 1 (reported). */
 int cli_write_sdc_mesh(const sdc_grid *g, const char *out, const char *cmd, const char *what,
-                       long res, int threads);
+                       long res, int threads, const char *model);
 /* Reads a mesh file (sdc_mesh_read), printing the error on failure: 0, or -1. */
 int cli_read_mesh(const char *path, sdc_mesh *m);
 /* The outputs of 'sdc sdf' and 'sdc field': the grid g to out (.sdf when as_sdf, else .npy),

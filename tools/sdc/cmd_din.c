@@ -605,7 +605,7 @@ static int din_grid(int argc, char **argv, int mode)
         goto done;
     }
     if (mesh_out) {
-        rc = cli_write_sdc_mesh(&g, out, "din reconstruct", samples, res, (int)threads);
+        rc = cli_write_sdc_mesh(&g, out, "din reconstruct", samples, res, (int)threads, NULL);
         goto done;
     }
     st = cli_write_grid(&g, out, as_sdf, &d);

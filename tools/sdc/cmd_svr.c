@@ -7,6 +7,7 @@
 #include "sdc/enc.h"
 #include "sdc/sdf.h"
 #include "sdc/svr.h"
+#include "cmd_svr.h"
 
 static void svr_usage(FILE *f)
 {
@@ -45,16 +46,15 @@ static void svr_usage(FILE *f)
             "  --stages S   1..4 [default: 4];  --blocks K  blocks per stage [default: 2]\n"
             "\n"
             "usage: sdc svr predict VIEWS.sdcv ENC.sdcenc DECODER.sdcdin --view K -o OUT --res N\n"
-            "                [--threads T]\n"
+            "                [--model SDC.sdcnn] [--threads T]\n"
             "\n"
             "The shape seen in view K (0-based) of VIEWS: the encoder's code, the decoder's SDF on\n"
-            "the (N+1)^3 nodes of [-0.5, 0.5]^3, written as a grid (OUT .npy or .sdf) or meshed as\n"
-            "'sdc mesh' does by default (OUT .obj .ply .stl .off).\n",
-            SDC_SVR_MAX_SIDE);
+            "the (N+1)^3 nodes of [-0.5, 0.5]^3, written as a grid (OUT .npy or .sdf) or meshed by\n"
+            "SDC (OUT .obj .ply .stl .off) with the built-in model or --model (a fine-tuned one).\n"
+            "\n%s",
+            SDC_SVR_MAX_SIDE, svr_finetune_usage);
 }
 
-/* the file name without its directory and extension */
-static int stem_of(const char *path, char *id);
 
 typedef struct train_args {
     const char *views, *decoder, *out, *log;
@@ -255,17 +255,7 @@ static int svr_train(int argc, char **argv)
         cli_error_status(A.decoder, st, &d);
         goto done;
     }
-    for (int k = 0; k < A.nsamples; k++) {
-        if (stem_of(A.samples[k], idbuf[k])) {
-            cli_error("%s: the file name does not make a shape id", A.samples[k]);
-            goto done;
-        }
-        ids[k] = idbuf[k];
-        if ((st = sdc_din_samples_read(&smp[k], A.samples[k], &d))) {
-            cli_error_status(A.samples[k], st, &d);
-            goto done;
-        }
-    }
+    if (svr_read_samples(A.samples, A.nsamples, smp, idbuf, ids)) goto done;
     int groups = A.width / 2 < 32 ? (int)A.width / 2 : 32;
     sdc_enc_config c = { 1, (int)A.width, (int)A.stages, (int)A.blocks, groups, dec.cfg.latent,
                          1e-5f };
@@ -288,7 +278,26 @@ done:
     return rc;
 }
 
-static int stem_of(const char *path, char *id)
+int svr_read_samples(const char *const *paths, int n, sdc_din_samples *smp,
+                     char (*idbuf)[SDC_SVR_MAX_ID + 1], const char **ids)
+{
+    sdc_diag d = { { 0 }, 0, -1 };
+    for (int k = 0; k < n; k++) {
+        if (svr_stem_of(paths[k], idbuf[k])) {
+            cli_error("%s: the file name does not make a shape id", paths[k]);
+            return 1;
+        }
+        ids[k] = idbuf[k];
+        sdc_status st = sdc_din_samples_read(&smp[k], paths[k], &d);
+        if (st) {
+            cli_error_status(paths[k], st, &d);
+            return 1;
+        }
+    }
+    return 0;
+}
+
+int svr_stem_of(const char *path, char *id)
 {
     const char *b = strrchr(path, '/');
     b = b ? b + 1 : path;
@@ -369,7 +378,7 @@ static int svr_views(int argc, char **argv)
     size_t px = (size_t)S * (size_t)S;
     for (int s = 0; s < nm; s++) {
         char id[SDC_SVR_MAX_ID + 1];
-        if (stem_of(meshes[s], id)) {
+        if (svr_stem_of(meshes[s], id)) {
             cli_error("%s: the file name does not make a shape id (1..%d printable characters)",
                       meshes[s], SDC_SVR_MAX_ID);
             goto fail;
@@ -414,7 +423,7 @@ done:
 
 static int svr_predict(int argc, char **argv)
 {
-    const char *pos[3] = { NULL, NULL, NULL }, *out = NULL;
+    const char *pos[3] = { NULL, NULL, NULL }, *out = NULL, *model = NULL;
     int npos = 0;
     long view = -1, res = -1, threads = cli_default_threads();
     for (int i = 1; i < argc; i++) {
@@ -424,6 +433,12 @@ static int svr_predict(int argc, char **argv)
             return 0;
         } else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0 || strcmp(a, "--out") == 0) {
             if (cli_output("svr predict", argc, argv, &i, &out)) return 2;
+        } else if (strcmp(a, "--model") == 0) {
+            if (++i >= argc) {
+                cli_error("--model needs an SDC model file (.sdcnn)");
+                return 2;
+            }
+            model = argv[i];
         } else if (strcmp(a, "--view") == 0 || strcmp(a, "--res") == 0 || strcmp(a, "--threads") == 0) {
             long lo = strcmp(a, "--view") == 0 ? 0 : strcmp(a, "--res") == 0 ? 2 : 1;
             long hi = strcmp(a, "--view") == 0 ? (long)SDC_SVR_MAX_VIEWS - 1
@@ -453,6 +468,10 @@ static int svr_predict(int argc, char **argv)
     }
     int as_sdf = 0, as_mesh = sdc_mesh_format_from_path(out) != SDC_MESH_FORMAT_UNKNOWN;
     if (!as_mesh && cli_grid_output("svr predict", out, &as_sdf)) return 2;
+    if (model && !as_mesh) {
+        cli_error("svr predict: --model meshes the grid: give a mesh output (.obj .ply .stl .off)");
+        return 2;
+    }
     sdc_diag d = { { 0 }, 0, -1 };
     sdc_svr_views v;
     sdc_encoder e;
@@ -506,7 +525,7 @@ static int svr_predict(int argc, char **argv)
         goto done;
     }
     if (as_mesh) {
-        rc = cli_write_sdc_mesh(&g, out, "svr predict", v.id[view], res, (int)threads);
+        rc = cli_write_sdc_mesh(&g, out, "svr predict", v.id[view], res, (int)threads, model);
         goto done;
     }
     if ((st = cli_write_grid(&g, out, as_sdf, &d))) {
@@ -534,7 +553,9 @@ int cmd_svr(int argc, char **argv)
     if (strcmp(argv[1], "views") == 0) return svr_views(argc - 1, argv + 1);
     if (strcmp(argv[1], "train") == 0) return svr_train(argc - 1, argv + 1);
     if (strcmp(argv[1], "predict") == 0) return svr_predict(argc - 1, argv + 1);
-    cli_error("svr: unknown subcommand '%s' (use views, train or predict; see 'sdc svr --help')",
+    if (strcmp(argv[1], "finetune") == 0) return svr_finetune(argc - 1, argv + 1);
+    cli_error("svr: unknown subcommand '%s' (use views, train, finetune or predict; see 'sdc svr "
+              "--help')",
               argv[1]);
     return 2;
 }
