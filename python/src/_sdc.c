@@ -628,13 +628,15 @@ static void mesh_grid_checks(mesh_args *A, const sdc_grid *g, mesh_checks *c)
     sdc_grid_orient o;
     c->inside_out = c->occupancy = 0;
     c->sigma = -1.0;
-    c->gscale = -1.0;
+    c->gscale = -2.0; /* not measured (-1: too little surface to measure) */
     Py_BEGIN_ALLOW_THREADS
-    if ((A->orient || A->thin == 2) && A->is_sdc && !A->density) {
+    if (A->orient && A->is_sdc && !A->density) {
         /* the learned methods read values as distances (`sdc mesh`'s scale warning) */
         sdc_grid_gradient gs;
-        if (sdc_grid_gradient_scale(g, A->level, A->threads, &gs) == SDC_OK && gs.samples >= 64)
-            c->gscale = gs.median;
+        c->gscale = sdc_grid_gradient_scale(g, A->level, A->threads, &gs) == SDC_OK &&
+                            gs.samples >= 64
+                        ? gs.median
+                        : -1.0;
     }
     if (A->orient && sdc_grid_orientation(g, A->level, &o) == SDC_OK) {
         c->inside_out = o.inside_out;
@@ -655,32 +657,42 @@ static void mesh_grid_checks(mesh_args *A, const sdc_grid *g, mesh_checks *c)
  * scale within SDC_GRID_SDF_SCALE_LO..HI where there is enough surface to measure it). The caller's volume is never written: the closed values go to
  * *owned (allocated here, or the density estimate's buffer, own = 1) and g points at them.
  * stats: thin (applied), thin_closed. */
-static int mesh_thin(const mesh_args *A, sdc_grid *g, const mesh_checks *c, float **owned,
+static int mesh_thin(const mesh_args *A, sdc_grid *g, mesh_checks *c, float **owned,
                      int own, PyObject *stats)
 {
-    int apply = A->thin == 1 || (A->thin == 2 && c->sigma >= 0.0 && c->sigma < SDC_THIN_NOISE_MAX &&
-                                 (c->gscale < 0.0 || (c->gscale >= SDC_GRID_SDF_SCALE_LO &&
-                                                      c->gscale <= SDC_GRID_SDF_SCALE_HI)));
     size_t closed = 0;
     sdc_status st = SDC_OK;
-    if (apply) {
-        Py_BEGIN_ALLOW_THREADS
+    int apply = A->thin != 0;
+    Py_BEGIN_ALLOW_THREADS
+    if (apply)
         st = sdc_grid_thin_count(g, A->level, SDC_THIN_RADIUS, SDC_THIN_DEPTH, A->threads, &closed);
-        if (!st && closed) {
-            size_t nn = g->nx * g->ny * g->nz;
-            if (!own) {
-                *owned = malloc(nn * sizeof(float));
-                if (*owned) memcpy(*owned, g->values, nn * sizeof(float));
-            }
-            if (!*owned) st = SDC_ERR_NOMEM;
-            else {
-                g->values = *owned;
-                st = sdc_grid_thin_close(g, A->level, SDC_THIN_RADIUS, SDC_THIN_DEPTH,
-                                         A->threads, &closed);
-            }
-        }
-        Py_END_ALLOW_THREADS
+    if (!st && closed && A->thin == 2) {
+        /* the distance-field checks only when there is something to close */
+        sdc_grid_gradient gs;
+        if (c->gscale == -2.0)
+            c->gscale = sdc_grid_gradient_scale(g, A->level, A->threads, &gs) == SDC_OK &&
+                                gs.samples >= 64
+                            ? gs.median
+                            : -1.0;
+        apply = c->sigma >= 0.0 && c->sigma < SDC_THIN_NOISE_MAX &&
+                (c->gscale < 0.0 ||
+                 (c->gscale >= SDC_GRID_SDF_SCALE_LO && c->gscale <= SDC_GRID_SDF_SCALE_HI));
     }
+    if (!st && closed && apply) {
+        size_t nn = g->nx * g->ny * g->nz;
+        if (!own) {
+            *owned = malloc(nn * sizeof(float));
+            if (*owned) memcpy(*owned, g->values, nn * sizeof(float));
+        }
+        if (!*owned) st = SDC_ERR_NOMEM;
+        else {
+            g->values = *owned;
+            st = sdc_grid_thin_close(g, A->level, SDC_THIN_RADIUS, SDC_THIN_DEPTH, A->threads,
+                                     &closed);
+        }
+    }
+    if (!apply) closed = 0;
+    Py_END_ALLOW_THREADS
     if (st) {
         if (st != SDC_ERR_NUMERIC || !check_finite(g, "volume", A->threads))
             raise_status(st, NULL, "closing thin features", NULL);

@@ -539,7 +539,17 @@ static void skip_noisy_refine(mesh_args *A, const sdc_grid *g, double *noise)
  * msg (n bytes) gets the summary. 0, or 1 (reported). */
 static int close_thin(mesh_args *A, sdc_grid *g, double *noise, char *msg, size_t n)
 {
+    size_t closed = 0;
+    sdc_status st;
     if (A->thin == 2) {
+        /* the checks cost more than the pass (the gradient scale ~2.5 ms at 64^3): only when
+         * there is something to close */
+        st = sdc_grid_thin_count(g, A->level, SDC_THIN_RADIUS, SDC_THIN_DEPTH, (int)A->threads,
+                                 &closed);
+        if (!st && closed == 0) {
+            snprintf(msg, n, "; 0 thin-feature nodes closed");
+            return 0;
+        }
         double sigma = grid_noise(A, g, noise);
         double gs = grid_scale(g, A->level, (int)A->threads, &A->gscale);
         if (sigma < 0.0 || sigma >= SDC_THIN_NOISE_MAX) {
@@ -552,9 +562,8 @@ static int close_thin(mesh_args *A, sdc_grid *g, double *noise, char *msg, size_
             return 0;
         }
     }
-    size_t closed = 0;
-    sdc_status st = sdc_grid_thin_close(g, A->level, SDC_THIN_RADIUS, SDC_THIN_DEPTH,
-                                        (int)A->threads, &closed);
+    st = sdc_grid_thin_close(g, A->level, SDC_THIN_RADIUS, SDC_THIN_DEPTH, (int)A->threads,
+                             &closed);
     if (st) {
         cli_error("%s: closing thin features: %s", A->in, sdc_status_str(st));
         return 1;
