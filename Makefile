@@ -96,8 +96,17 @@ $(SHARED): $(LIB_OBJ)
 	ln -sf libsdc.so.$(VERSION) $(BUILD)/libsdc.so.0
 	ln -sf libsdc.so.$(VERSION) $(BUILD)/libsdc.so
 
+# PNG pictures for `sdc svr predict IMAGE.png` (Debian's libpng-dev). Optional: the library
+# never needs it, and a program built without it says so when given a PNG.
+HAVE_LIBPNG := $(shell printf '\043include <png.h>\nint main(void){return !png_access_version_number();}\n' | $(CC) -x c - -lpng -o /dev/null >/dev/null 2>&1 && echo 1)
+PNG_CFLAGS := $(if $(HAVE_LIBPNG),-DSDC_WITH_LIBPNG,)
+PNG_LIBS := $(if $(HAVE_LIBPNG),-lpng,)
+$(BUILD)/tools/sdc/png_read.o: tools/sdc/png_read.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) $(PNG_CFLAGS) -MMD -MP -c $< -o $@
+
 $(PROG): $(TOOL_OBJ) $(STATIC)
-	$(CC) -o $@ $(TOOL_OBJ) $(STATIC) $(LDFLAGS_ALL) $(LIBS)
+	$(CC) -o $@ $(TOOL_OBJ) $(STATIC) $(LDFLAGS_ALL) $(LIBS) $(PNG_LIBS)
 
 # sdc-mpi: the same program with data-parallel `sdc train` over MPI (Open MPI from Debian:
 # libopenmpi-dev, openmpi-bin; docs/training.md). Optional: the library never needs MPI.
@@ -106,9 +115,9 @@ MPI_PROG := $(BUILD)/sdc-mpi
 MPI_OBJ := $(TOOL_SRC:%.c=$(BUILD)/mpi/%.o)
 $(BUILD)/mpi/%.o: %.c
 	@mkdir -p $(dir $@)
-	$(MPICC) $(CFLAGS_ALL) -DSDC_WITH_MPI -MMD -MP -c $< -o $@
+	$(MPICC) $(CFLAGS_ALL) $(PNG_CFLAGS) -DSDC_WITH_MPI -MMD -MP -c $< -o $@
 $(MPI_PROG): $(MPI_OBJ) $(STATIC)
-	$(MPICC) -o $@ $(MPI_OBJ) $(STATIC) $(LDFLAGS_ALL) $(LIBS)
+	$(MPICC) -o $@ $(MPI_OBJ) $(STATIC) $(LDFLAGS_ALL) $(LIBS) $(PNG_LIBS)
 mpi: $(MPI_PROG)
 # `make test` builds and tests sdc-mpi where an MPI compiler with its headers is installed
 HAVE_MPI := $(shell printf '\043include <mpi.h>\nint main(void){return 0;}\n' | $(MPICC) -x c - -o /dev/null >/dev/null 2>&1 && echo 1)

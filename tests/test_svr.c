@@ -119,10 +119,54 @@ static void test_file(void)
     sdc_svr_views_free(&v);
 }
 
+/* A picture made into a view: unchanged at the views' size, white padding to a square, exact
+ * area means when shrinking, constant pictures constant; the luma formula; bad arguments. */
+static void test_image_fit(void)
+{
+    uint8_t a[32 * 32], b[32 * 32], c[16 * 16];
+    for (int i = 0; i < 32 * 32; i++) a[i] = (uint8_t)(i * 7 % 251);
+    CHECK(sdc_svr_image_fit(a, 32, 32, 32, b) == SDC_OK && memcmp(a, b, sizeof a) == 0);
+    /* 2 x 2 blocks of (0, 255 / 255, 0) -> 127.5 -> 128 */
+    for (int y = 0; y < 32; y++)
+        for (int x = 0; x < 32; x++) a[y * 32 + x] = (uint8_t)(((x + y) & 1) ? 255 : 0);
+    CHECK(sdc_svr_image_fit(a, 32, 32, 16, c) == SDC_OK);
+    int all = 1;
+    for (int i = 0; i < 256; i++) all &= c[i] == 128;
+    CHECK(all);
+    /* a black 32 x 16 picture: padded with 8 white rows above and below */
+    memset(a, 0, sizeof a);
+    CHECK(sdc_svr_image_fit(a, 32, 16, 16, c) == SDC_OK);
+    all = 1;
+    for (int y = 0; y < 16; y++)
+        for (int x = 0; x < 16; x++) all &= c[y * 16 + x] == ((y < 4 || y >= 12) ? 255 : 0);
+    CHECK(all);
+    /* 24 -> 16 (1.5 pixels per output pixel): a constant stays constant */
+    memset(a, 77, sizeof a);
+    CHECK(sdc_svr_image_fit(a, 24, 24, 16, c) == SDC_OK);
+    all = 1;
+    for (int i = 0; i < 256; i++) all &= c[i] == 77;
+    CHECK(all);
+    /* growing 9 -> 18: each pixel repeated 2 x 2 */
+    for (int i = 0; i < 81; i++) a[i] = (uint8_t)(i * 3);
+    CHECK(sdc_svr_image_fit(a, 9, 9, 18, b) == SDC_OK);
+    all = 1;
+    for (int y = 0; y < 18; y++)
+        for (int x = 0; x < 18; x++) all &= b[y * 18 + x] == a[(y / 2) * 9 + x / 2];
+    CHECK(all);
+    uint8_t rgb[6] = { 255, 0, 0, 10, 200, 30 }, g[2];
+    sdc_svr_luma(rgb, 2, g);
+    CHECK(g[0] == (77 * 255 + 128) >> 8 && g[1] == (77 * 10 + 150 * 200 + 29 * 30 + 128) >> 8);
+    CHECK(sdc_svr_image_fit(NULL, 8, 8, 8, c) == SDC_ERR_INVALID);
+    CHECK(sdc_svr_image_fit(a, 0, 8, 8, c) == SDC_ERR_INVALID);
+    CHECK(sdc_svr_image_fit(a, 8, 8, 7, c) == SDC_ERR_INVALID);
+    CHECK(sdc_svr_image_fit(a, 20000, 8, 8, c) == SDC_ERR_INVALID);
+}
+
 int main(void)
 {
     RUN(test_viewpoints);
     RUN(test_render);
     RUN(test_file);
+    RUN(test_image_fit);
     return check_report();
 }

@@ -40,6 +40,18 @@ void sdc_svr_viewpoint(const char *id, uint64_t seed, int k, float *az, float *e
 sdc_status sdc_svr_render(const sdc_mesh *m, float az, float el, int size, int threads,
                           uint8_t *grey);
 
+/* The views' luma of n 8-bit RGB pixels: Y = (77 R + 150 G + 29 B + 128) >> 8. */
+void sdc_svr_luma(const uint8_t *rgb, size_t n, uint8_t *grey);
+
+/* A picture (w x h greyscale bytes, top row first) made into a size x size view: padded to a
+ * square with white (255, the views' background) centred on the picture, then resampled by
+ * area averaging (each output pixel the exact mean of the square's pixels it covers; rounded),
+ * so a picture of the views' size passes unchanged. The picture should show the object as the
+ * views do (centred, on white, about as large in the frame). Errors: SDC_ERR_INVALID (NULL, w
+ * or h outside 1..16384, size outside 8..SDC_SVR_MAX_SIDE), SDC_ERR_NOMEM (working memory:
+ * max(w, h) * size doubles). */
+sdc_status sdc_svr_image_fit(const uint8_t *grey, int w, int h, int size, uint8_t *out);
+
 /* A set of views: count images of size x size, each with its shape's id and viewpoint. */
 typedef struct sdc_svr_views {
     size_t count;

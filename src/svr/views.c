@@ -52,10 +52,7 @@ sdc_status sdc_svr_render(const sdc_mesh *m, float az, float el, int size, int t
     uint8_t *rgb = malloc(3 * n);
     if (!rgb) return SDC_ERR_NOMEM;
     sdc_status st = sdc_render_mesh(m, NULL, &o, threads, rgb);
-    if (!st)
-        for (size_t i = 0; i < n; i++)
-            grey[i] = (uint8_t)((77u * rgb[3 * i] + 150u * rgb[3 * i + 1] + 29u * rgb[3 * i + 2] +
-                                 128u) >> 8);
+    if (!st) sdc_svr_luma(rgb, n, grey);
     free(rgb);
     return st;
 }

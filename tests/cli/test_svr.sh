@@ -88,6 +88,24 @@ expect 2 "$SDC" svr predict "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" --vie
 expect 1 "$SDC" svr predict "$T/v32.sdcv" "$T/dec.sdcdin" "$T/dec.sdcdin" --view 0 -o "$T/q.obj" --res 16; says "encoder"
 [ -e "$T/q.obj" ] && bad "a failed predict left an output" || ok
 
+# svr predict IMAGE.png: a picture of one's own (here a rendering), greyscale, fitted to the
+# views' size; damaged files and --view refused (skipped where sdc was built without libpng)
+expect 0 "$SDC" render "$T/ball.obj" -o "$T/ball.png" --size 96x80
+expect 0 "$SDC" svr predict "$T/ball.png" "$T/full.sdcenc" "$T/dec.sdcdin" -o "$T/pic.npy" --res 16 --size 32
+if grep -q "without libpng" "$T/err"; then
+    echo "test_svr: sdc built without libpng: picture input not tested" >&2
+else
+    ok
+    expect 0 "$SDC" info "$T/pic.npy"; prints "17 x 17 x 17"
+    expect 0 "$SDC" svr predict "$T/ball.png" "$T/full.sdcenc" "$T/dec.sdcdin" -o "$T/pic.obj" --res 16 --size 32
+    [ -e "$T/pic.obj" ] && ok || bad "no mesh from a picture"
+    printf '\211PNG\r\n\032\nnot really' > "$T/bad.png"
+    expect 1 "$SDC" svr predict "$T/bad.png" "$T/full.sdcenc" "$T/dec.sdcdin" -o "$T/bad.obj" --res 16; says "PNG"
+    [ -e "$T/bad.obj" ] && bad "a damaged picture left an output" || ok
+    expect 2 "$SDC" svr predict "$T/ball.png" "$T/full.sdcenc" "$T/dec.sdcdin" -o "$T/x.obj" --res 16 --view 0; says "picture"
+    expect 1 "$SDC" svr predict "$T/nothere.png" "$T/full.sdcenc" "$T/dec.sdcdin" -o "$T/x.obj" --res 16; says "nothere.png"
+fi
+
 # svr finetune (stage 3): encoder, decoder and SDC network trained together; 4 steps, or 2
 # then resumed to 4, give the same three files; the fine-tuned model meshes a prediction
 FT="--batch 2 --points 256 --reg-views 1 --res 16 --lr 1e-3 --clamp 0.05"

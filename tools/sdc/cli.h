@@ -83,6 +83,10 @@ int cli_read_grid(const char *path, sdc_grid *g, const double *lo, const double 
  * pass over the values (sdc_grid_read_summary), for sdc info. */
 int cli_read_grid_summary(const char *path, sdc_grid *g, double level, sdc_grid_summary *s,
                           int *from_sidecar);
+/* A PNG picture (any colour type; transparency composited onto white) as 8-bit greyscale with
+ * the views' luma (sdc_svr_luma): *grey (w * h bytes, top row first; free it) and its size. 0,
+ * or 1 (reported, e.g. a build without libpng, a damaged file, more than 16384 pixels a side). */
+int cli_read_png_grey(const char *path, uint8_t **grey, int *w, int *h);
 /* A predicted SDF grid meshed as 'sdc mesh' does by default (SDC with the built-in model, or
  * the SDC model file `model` when not NULL; the gate, no self-intersections) and written to out; what names the input in the empty-mesh
  * warning, cmd the command in errors. Prints what it wrote; 0, or 1 (reported). */

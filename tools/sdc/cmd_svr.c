@@ -47,10 +47,16 @@ static void svr_usage(FILE *f)
             "\n"
             "usage: sdc svr predict VIEWS.sdcv ENC.sdcenc DECODER.sdcdin --view K -o OUT --res N\n"
             "                [--model SDC.sdcnn] [--threads T]\n"
+            "       sdc svr predict IMAGE.png ENC.sdcenc DECODER.sdcdin -o OUT --res N [--size S]\n"
+            "                [--model SDC.sdcnn] [--threads T]\n"
             "\n"
-            "The shape seen in view K (0-based) of VIEWS: the encoder's code, the decoder's SDF on\n"
-            "the (N+1)^3 nodes of [-0.5, 0.5]^3, written as a grid (OUT .npy or .sdf) or meshed by\n"
-            "SDC (OUT .obj .ply .stl .off) with the built-in model or --model (a fine-tuned one).\n"
+            "The shape seen in view K (0-based) of VIEWS, or in a picture of one's own: the\n"
+            "encoder's code, the decoder's SDF on the (N+1)^3 nodes of [-0.5, 0.5]^3, written as a\n"
+            "grid (OUT .npy or .sdf) or meshed by SDC (OUT .obj .ply .stl .off) with the built-in\n"
+            "model or --model (a fine-tuned one). A picture (PNG, any colour type) is made into a\n"
+            "view as the training views were: greyscale luma, transparency on white, padded to a\n"
+            "square with white and resampled to S x S pixels, S the views' size [default: 64]. It\n"
+            "should show the object as they do: centred on a white background, lit from the front.\n"
             "\n%s",
             SDC_SVR_MAX_SIDE, svr_finetune_usage);
 }
@@ -421,11 +427,31 @@ done:
     return rc;
 }
 
+/* A user's picture as a one-view set: read (PNG), greyscale, fitted to size x size
+ * (sdc_svr_image_fit); its id is the file name. SDC_OK, or an error already reported. */
+static sdc_status picture_view(const char *path, int size, sdc_svr_views *v)
+{
+    uint8_t *grey = NULL;
+    int w, h;
+    memset(v, 0, sizeof *v);
+    if (cli_read_png_grey(path, &grey, &w, &h)) return SDC_ERR_FORMAT;
+    sdc_status st = sdc_svr_views_alloc(v, 1, size);
+    if (!st) st = sdc_svr_image_fit(grey, w, h, size, v->pixels);
+    free(grey);
+    if (st) {
+        cli_error("%s: %s", path, sdc_status_str(st));
+        sdc_svr_views_free(v);
+        return st;
+    }
+    if (svr_stem_of(path, v->id[0])) strcpy(v->id[0], "picture");
+    return SDC_OK;
+}
+
 static int svr_predict(int argc, char **argv)
 {
     const char *pos[3] = { NULL, NULL, NULL }, *out = NULL, *model = NULL;
     int npos = 0;
-    long view = -1, res = -1, threads = cli_default_threads();
+    long view = -1, res = -1, size = 64, threads = cli_default_threads();
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (cli_is_help(a)) {
@@ -439,10 +465,12 @@ static int svr_predict(int argc, char **argv)
                 return 2;
             }
             model = argv[i];
-        } else if (strcmp(a, "--view") == 0 || strcmp(a, "--res") == 0 || strcmp(a, "--threads") == 0) {
-            long lo = strcmp(a, "--view") == 0 ? 0 : strcmp(a, "--res") == 0 ? 2 : 1;
+        } else if (strcmp(a, "--view") == 0 || strcmp(a, "--res") == 0 ||
+                   strcmp(a, "--threads") == 0 || strcmp(a, "--size") == 0) {
+            long lo = strcmp(a, "--view") == 0 ? 0 : strcmp(a, "--res") == 0 ? 2
+                      : strcmp(a, "--size") == 0 ? 8 : 1;
             long hi = strcmp(a, "--view") == 0 ? (long)SDC_SVR_MAX_VIEWS - 1
-                      : strcmp(a, "--res") == 0 ? 1024 : 1024;
+                      : strcmp(a, "--size") == 0 ? SDC_SVR_MAX_SIDE : 1024;
             long v;
             if (++i >= argc || cli_parse_long(argv[i], lo, hi, &v)) {
                 cli_error("%s needs an integer in %ld..%ld", a, lo, hi);
@@ -450,6 +478,7 @@ static int svr_predict(int argc, char **argv)
             }
             if (!strcmp(a, "--view")) view = v;
             else if (!strcmp(a, "--res")) res = v;
+            else if (!strcmp(a, "--size")) size = v;
             else threads = v;
         } else if (a[0] == '-' && a[1]) {
             cli_error("svr predict: unknown option '%s' (see 'sdc svr --help')", a);
@@ -461,9 +490,16 @@ static int svr_predict(int argc, char **argv)
             return 2;
         }
     }
-    if (npos != 3 || !out || view < 0 || res < 0) {
-        cli_error("svr predict: VIEWS.sdcv ENC.sdcenc DECODER.sdcdin, --view, --res and -o are "
-                  "needed (see 'sdc svr --help')");
+    size_t n0 = npos ? strlen(pos[0]) : 0;
+    const int picture = n0 >= 4 && (strcmp(pos[0] + n0 - 4, ".png") == 0 ||
+                                    strcmp(pos[0] + n0 - 4, ".PNG") == 0);
+    if (npos != 3 || !out || (view < 0 && !picture) || res < 0) {
+        cli_error("svr predict: VIEWS.sdcv (or IMAGE.png) ENC.sdcenc DECODER.sdcdin, --view (with "
+                  "views), --res and -o are needed (see 'sdc svr --help')");
+        return 2;
+    }
+    if (picture && view >= 0) {
+        cli_error("svr predict: --view picks a view of a .sdcv file, not of a picture");
         return 2;
     }
     int as_sdf = 0, as_mesh = sdc_mesh_format_from_path(out) != SDC_MESH_FORMAT_UNKNOWN;
@@ -482,7 +518,9 @@ static int svr_predict(int argc, char **argv)
     memset(&g, 0, sizeof g);
     float *code = NULL, *img = NULL;
     int rc = 1;
-    sdc_status st = sdc_svr_views_read(&v, pos[0], &d);
+    sdc_status st = picture ? picture_view(pos[0], (int)size, &v) : sdc_svr_views_read(&v, pos[0], &d);
+    if (picture && st) goto done; /* reported */
+    if (picture) view = 0;
     if (st) {
         cli_error_status(pos[0], st, &d);
         goto done;
