@@ -55,6 +55,7 @@ expect 0 "$SDC" svr train "$T/v32.sdcv" "$T/dec.sdcdin" "$T/ball.sdcs" "$T/part-
 says "step 60/60"
 [ -s "$T/full.sdcenc" ] && [ -s "$T/full.sdcenc.ckpt" ] && ok || bad "no encoder or checkpoint"
 [ "$(wc -l < "$T/full.csv")" -eq 7 ] && ok || bad "the log has not 1 + 6 rows"
+[ -s "$T/full.png" ] && ok || bad "no loss plot beside the log"
 expect 0 "$SDC" svr train "$T/v32.sdcv" "$T/dec.sdcdin" "$T/ball.sdcs" "$T/part-7.sdcs" \
     -o "$T/part.sdcenc" --steps 30 $TR --threads 2
 expect 0 "$SDC" svr train "$T/v32.sdcv" "$T/dec.sdcdin" "$T/ball.sdcs" "$T/part-7.sdcs" \
@@ -114,6 +115,7 @@ expect 0 "$SDC" svr finetune "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" "$T/
 says "step 4/4"
 for x in sdcenc sdcdin sdcnn ckpt; do [ -s "$T/j.$x" ] && ok || bad "no j.$x"; done
 head -1 "$T/j.csv" | grep -q "step,l_sdf,l_sdr,l_d,total" && ok || bad "the log's header"
+[ -s "$T/j.png" ] && ok || bad "no loss plot beside the log"
 cmp -s "$T/j.sdcdin" "$T/dec.sdcdin" && bad "the decoder did not move" || ok
 expect 0 "$SDC" svr finetune "$T/v32.sdcv" "$T/full.sdcenc" "$T/dec.sdcdin" "$T/ball.sdcs" \
     "$T/part-7.sdcs" -o "$T/k" --steps 2 $FT --threads 2

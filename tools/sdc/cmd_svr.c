@@ -36,7 +36,8 @@ static void svr_usage(FILE *f)
             "shape's samples (the SAMPLES file named as the view's id), Adam. Every\n"
             "--checkpoint-steps steps and at the end the run is saved to ENC.sdcenc.ckpt;\n"
             "--resume continues it to --steps with the same options (the bytes of an\n"
-            "uninterrupted run). --log appends 'step,l_sdf' (the mean of every 10 steps).\n"
+            "uninterrupted run). --log appends 'step,l_sdf' (the mean of every 10 steps)\n"
+            "and plots it beside the log (LOG.png, log scale).\n"
             "  --steps N    Adam steps in all [default: 1000]\n"
             "  --batch B    views per step [default: 8]\n"
             "  --points P   samples per view per step [default: 1024]\n"
@@ -214,6 +215,11 @@ static int train_run(const train_args *A, sdc_encoder *enc, const sdc_din_model 
     rc = 0;
 done:
     if (log) fclose(log);
+    if (A->log) {
+        static const char *const labels[1] = { "sample loss" };
+        if (svr_plot_log(A->log, 1, labels))
+            fprintf(stderr, "sdc: warning: svr train: could not plot %s\n", A->log);
+    }
     sdc_svr_trainer_free(t);
     return rc;
 }

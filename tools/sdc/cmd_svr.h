@@ -13,6 +13,10 @@ int svr_stem_of(const char *path, char *id);
 int svr_read_samples(const char *const *paths, int n, sdc_din_samples *smp,
                      char (*idbuf)[SDC_SVR_MAX_ID + 1], const char **ids);
 int svr_finetune(int argc, char **argv);
+/* The loss curves of a --log CSV ('step,v1,..,vN' rows; the header and damaged rows skipped)
+ * as LOG.png (the log's name with .png for its extension): ncols <= 4 series on a log axis.
+ * 0, or 1 (nothing written). */
+int svr_plot_log(const char *log, int ncols, const char *const *labels);
 extern const char svr_finetune_usage[];
 
 #endif

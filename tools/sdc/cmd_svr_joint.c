@@ -1,5 +1,6 @@
 /* sdc svr finetune: stage 3 of single-view reconstruction, the joint fine-tuning of encoder,
  * decoder and SDC network with L_SVR (sdc/svr.h, docs/svr.md). */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -9,6 +10,7 @@
 #include "sdc/enc.h"
 #include "sdc/nn.h"
 #include "sdc/svr.h"
+#include "sdc/train.h"
 
 const char svr_finetune_usage[] =
     "usage: sdc svr finetune VIEWS.sdcv ENC.sdcenc DECODER.sdcdin SAMPLES.sdcs... -o PREFIX\n"
@@ -25,7 +27,8 @@ const char svr_finetune_usage[] =
     "SDC network. Writes PREFIX.sdcenc, PREFIX.sdcdin and PREFIX.sdcnn; every\n"
     "--checkpoint-steps steps and at the end the run is saved to PREFIX.ckpt, which --resume\n"
     "continues to --steps (the bytes of an uninterrupted run). --log appends\n"
-    "'step,l_sdf,l_sdr,l_d,total' (means of every 10 steps).\n"
+    "'step,l_sdf,l_sdr,l_d,total' (means of every 10 steps) and plots the three terms\n"
+    "(log scale: 'sample loss', 'mesh reg', 'sdc distance') beside it, LOG.png.\n"
     "  --steps N      Adam steps in all [default: 500]\n"
     "  --batch B      views per step [default: 8];  --points P  samples per view [default: 1024]\n"
     "  --reg-views R  views of a step meshed, 0..B [default: 1]\n"
@@ -34,6 +37,66 @@ const char svr_finetune_usage[] =
     "                 --lr-sdc set one each\n"
     "  --alpha-sdr A  L_SDR's weight, cells^2 [default: 1e-3];  --alpha-d A  L_D's [1e-3]\n"
     "  --clamp D      L_SDF's clamp, grid-frame units [default: 0.1]\n";
+
+int svr_plot_log(const char *log, int ncols, const char *const *labels)
+{
+    char png[4096];
+    size_t n = strlen(log);
+    const char *dot = strrchr(log, '.');
+    size_t stem = dot && !strchr(dot, '/') ? (size_t)(dot - log) : n;
+    if (stem + 5 > sizeof png) return 1;
+    memcpy(png, log, stem);
+    memcpy(png + stem, ".png", 5);
+    FILE *f = fopen(log, "r");
+    if (!f) return 1;
+    size_t cap = 0, rows = 0;
+    double *x = NULL, *y = NULL; /* y: ncols values per row */
+    char line[1024];
+    int bad = 0;
+    while (fgets(line, sizeof line, f)) {
+        double v[5] = { 0, 0, 0, 0, 0 };
+        char *p = line, *e;
+        int k = 0;
+        for (; k <= ncols && k < 5; k++) {
+            v[k] = strtod(p, &e);
+            if (e == p || !isfinite(v[k])) break;
+            p = *e == ',' ? e + 1 : e;
+        }
+        if (k <= ncols) continue; /* the header, or a damaged row */
+        if (rows == cap) {
+            cap = cap ? 2 * cap : 256;
+            double *nx = realloc(x, cap * sizeof *x), *ny = realloc(y, cap * (size_t)ncols * sizeof *y);
+            if (nx) x = nx;
+            if (ny) y = ny;
+            if (!nx || !ny) {
+                bad = 1;
+                break;
+            }
+        }
+        x[rows] = v[0];
+        for (int c = 0; c < ncols; c++) y[rows * (size_t)ncols + (size_t)c] = v[c + 1];
+        rows++;
+    }
+    fclose(f);
+    sdc_train_plot_series sr[4];
+    double *col = bad || !rows ? NULL : malloc(rows * (size_t)ncols * sizeof *col);
+    static const unsigned char rgb[4][3] = { { 30, 90, 200 }, { 200, 60, 40 }, { 40, 150, 60 },
+                                             { 120, 60, 160 } };
+    int rc = 1;
+    if (col && ncols <= 4) {
+        for (int c = 0; c < ncols; c++) {
+            for (size_t r = 0; r < rows; r++) col[(size_t)c * rows + r] = y[r * (size_t)ncols + (size_t)c];
+            sr[c] = (sdc_train_plot_series){ x, col + (size_t)c * rows, rows,
+                                            { rgb[c][0], rgb[c][1], rgb[c][2] }, labels[c], 0 };
+        }
+        sdc_diag d = { { 0 }, 0, -1 };
+        rc = sdc_train_plot_png(png, sr, ncols, 800, 400, &d) != SDC_OK;
+    }
+    free(col);
+    free(x);
+    free(y);
+    return rc;
+}
 
 typedef struct ft_args {
     const char *views, *enc, *dec, *mesher, *prefix, *log;
@@ -213,6 +276,11 @@ static int ft_run(const ft_args *A, sdc_svr_joint *t, const sdc_encoder *e,
     rc = ft_write(A, e, dec, m);
 done:
     if (log) fclose(log);
+    if (A->log) {
+        static const char *const labels[3] = { "sample loss", "mesh reg", "sdc distance" };
+        if (svr_plot_log(A->log, 3, labels))
+            fprintf(stderr, "sdc: warning: svr finetune: could not plot %s\n", A->log);
+    }
     return rc;
 }
 
