@@ -9,30 +9,7 @@ set -u
 . "$(dirname "$0")/lib/harness.sh"
 
 # the plate [-0.4, 0.4]^2 x [0.0078, 0.0125] (nodes at z = 0 and 1/32 = 0.03125)
-cat >"$T/plate.off" <<'F'
-OFF
-8 12 0
--0.4 -0.4 0.0078
--0.4 -0.4 0.0125
--0.4 0.4 0.0078
--0.4 0.4 0.0125
-0.4 -0.4 0.0078
-0.4 -0.4 0.0125
-0.4 0.4 0.0078
-0.4 0.4 0.0125
-3 0 1 3
-3 0 3 2
-3 4 6 7
-3 4 7 5
-3 0 4 5
-3 0 5 1
-3 2 3 7
-3 2 7 6
-3 0 2 6
-3 0 6 4
-3 1 5 7
-3 1 7 3
-F
+cuboid -0.4 0.4 -0.4 0.4 0.0078 0.0125 "$T/plate.off"
 expect 0 "$SDC" sdf "$T/plate.off" -o "$T/p.npy" --res 32 --no-normalize --quiet
 cp "$T/p.npy" "$T/p0.npy"
 expect 0 "$SDC" info "$T/p.npy"; prints "inside nodes      0 of"

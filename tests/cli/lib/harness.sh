@@ -21,11 +21,12 @@ prints() { if grep -q -- "$1" "$T/out"; then ok; else bad "stdout lacks '$1'"; c
 # same A B: the two files have the same bytes
 same() { if cmp -s "$1" "$2"; then ok; else bad "$1 and $2 differ"; fi; }
 # box S FILE: the box [-S, S]^3 as an OFF file of 12 outward triangles
-box() {
-    s=$1
-    printf 'OFF\n8 12 0\n' >"$2"
-    for x in -$s $s; do for y in -$s $s; do for z in -$s $s; do echo "$x $y $z" >>"$2"; done; done; done
-    cat >>"$2" <<'F'
+box() { cuboid "-$1" "$1" "-$1" "$1" "-$1" "$1" "$2"; }
+# cuboid X0 X1 Y0 Y1 Z0 Z1 FILE: the box [X0, X1] x [Y0, Y1] x [Z0, Z1] the same way
+cuboid() {
+    printf 'OFF\n8 12 0\n' >"$7"
+    for x in "$1" "$2"; do for y in "$3" "$4"; do for z in "$5" "$6"; do echo "$x $y $z" >>"$7"; done; done; done
+    cat >>"$7" <<'F'
 3 0 1 3
 3 0 3 2
 3 4 6 7
