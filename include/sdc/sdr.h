@@ -102,7 +102,9 @@ typedef struct sdc_sdr_mesh {
 sdc_status sdc_sdr_mesh_build(sdc_sdr_mesh *sm, const sdc_grid *g, sdc_nn_model *mesher,
                               int threads, sdc_diag *diag);
 /* dvalues (nx*ny*nz, overwritten) = (dL/dverts)(dverts/dvalues) through the network, for
- * dverts (nverts*3, cell units). The mesher's gradient buffers are scratch. */
+ * dverts (nverts*3, cell units); the mesher's gradient buffers are overwritten with
+ * (dL/dverts)(dverts/dparams), the same backward's parameter gradient (stage 3 of single-view
+ * reconstruction trains the mesher with it, sdc/svr.h). */
 sdc_status sdc_sdr_mesh_backward(sdc_sdr_mesh *sm, const sdc_grid *g, sdc_nn_model *mesher,
                                  const float *dverts, float *dvalues, int threads);
 void sdc_sdr_mesh_free(sdc_sdr_mesh *sm);

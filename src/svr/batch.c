@@ -25,13 +25,12 @@ size_t sdc__svr_view_at(sdc__svr_seq *seq, long long q)
 }
 
 void sdc__svr_batch(sdc__svr_seq *seq, long long step, int B, int P, float *img, float *pts,
-                    float *target, uint32_t *slot, size_t *view)
+                    float *target, uint32_t *slot)
 {
     const size_t px = (size_t)seq->views->size * (size_t)seq->views->size;
     uint64_t key = sdc__svr_mix(seq->seed, (uint64_t)step);
     for (int b = 0; b < B; b++) {
         size_t v = sdc__svr_view_at(seq, step * B + b);
-        if (view) view[b] = v;
         const uint8_t *pix = seq->views->pixels + v * px;
         for (size_t i = 0; i < px; i++)
             img[(size_t)b * px + i] = ((float)pix[i] - 127.5f) / 127.5f;

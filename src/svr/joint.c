@@ -251,8 +251,8 @@ static sdc_status nodes_backward(sdc_svr_joint *t, const sdc_grid *g, int b, flo
     return st;
 }
 
-/* L_SDR and L_D of view b's predicted grid: gdec, dcodes[b] and gsdc accumulate w_sdr times
- * L_SDR's gradient and w_d times L_D's. */
+/* L_SDR and L_D of view b's predicted grid, from one SDC mesh of it: gdec, dcodes[b] and gsdc
+ * accumulate w_sdr times L_SDR's gradient and w_d times L_D's. */
 static sdc_status mesh_terms(sdc_svr_joint *t, int b, float w_sdr, float w_d, double *sdr,
                              double *d, size_t *verts)
 {
@@ -264,30 +264,42 @@ static sdc_status mesh_terms(sdc_svr_joint *t, int b, float w_sdr, float w_d, do
     sdc_grid g;
     st = sdc_din_predict_grid(t->dec, L ? t->codes + (size_t)b * L : NULL, &dom, nt, &g);
     if (st) return st;
+    sdc_sdr_mesh sm;
+    st = sdc_sdr_mesh_build(&sm, &g, t->sdc, nt, NULL);
+    float *gv = NULL;
+    if (st || sm.nverts == 0) goto done; /* no surface: both terms 0 */
+    gv = malloc(sm.nverts * 3 * sizeof *gv);
+    if (!gv) {
+        st = SDC_ERR_NOMEM;
+        goto done;
+    }
     sdc_sdr_options so;
     sdc_sdr_options_default(&so);
     so.band = t->o.band;
     so.threads = nt;
     sdc_sdr_terms tr;
-    /* L_SDR at the mesh's near-surface nodes: the values' gradient */
+    /* L_SDR at the mesh's near-surface nodes: the values' gradient, direct (dv) and through the
+     * frozen network (scratch), then into the decoder */
     so.nodes = SDC_SDR_NODES_MESH;
-    st = sdc_sdr_eval(&g, t->sdc, &so, &tr, t->dv, NULL);
-    if (!st) {
-        *sdr = tr.loss;
-        *verts = tr.verts;
-        st = nodes_backward(t, &g, b, w_sdr);
-    }
-    /* L_D at |f| < band: the SDC network's parameter gradient (left in sdc->grads) */
-    if (!st) {
-        so.nodes = SDC_SDR_NODES_VALUE;
-        st = sdc_sdr_eval(&g, t->sdc, &so, &tr, t->scratch, NULL);
-    }
-    if (!st) {
-        *d = tr.loss;
-        if (tr.verts)
-            for (size_t k = 0; k < t->sdc->nparams; k++)
-                t->gsdc[k] = (float)((double)t->gsdc[k] + (double)w_d * t->sdc->grads[k]);
-    }
+    st = sdc_sdr_eval_verts(&g, sm.verts, sm.nverts, &so, &tr, gv, t->dv, NULL);
+    if (!st) st = sdc_sdr_mesh_backward(&sm, &g, t->sdc, gv, t->scratch, nt);
+    if (st) goto done;
+    for (size_t i = 0; i < t->nodes; i++) t->dv[i] = (float)((double)t->dv[i] + t->scratch[i]);
+    *sdr = tr.loss;
+    *verts = sm.nverts;
+    if ((st = nodes_backward(t, &g, b, w_sdr))) goto done;
+    /* L_D at |f| < band: the SDC network's parameter gradient (the backward leaves it in
+     * sdc->grads; its value gradient is not used: f is held fixed) */
+    so.nodes = SDC_SDR_NODES_VALUE;
+    st = sdc_sdr_eval_verts(&g, sm.verts, sm.nverts, &so, &tr, gv, NULL, NULL);
+    if (!st) st = sdc_sdr_mesh_backward(&sm, &g, t->sdc, gv, t->scratch, nt);
+    if (st) goto done;
+    *d = tr.loss;
+    for (size_t k = 0; k < t->sdc->nparams; k++)
+        t->gsdc[k] = (float)((double)t->gsdc[k] + (double)w_d * t->sdc->grads[k]);
+done:
+    free(gv);
+    sdc_sdr_mesh_free(&sm);
     sdc_grid_free(&g);
     return st;
 }
@@ -303,7 +315,7 @@ static sdc_status forward_backward(sdc_svr_joint *t, long long step, sdc_svr_joi
     memset(t->enc->grads, 0, t->enc->nparams * sizeof *t->enc->grads);
     memset(t->gdec, 0, t->dec->nparams * sizeof *t->gdec);
     memset(t->gsdc, 0, t->sdc->nparams * sizeof *t->gsdc);
-    sdc__svr_batch(&t->seq, step, B, P, t->img, t->pts, t->target, t->slot, NULL);
+    sdc__svr_batch(&t->seq, step, B, P, t->img, t->pts, t->target, t->slot);
     size_t n = (size_t)B * (size_t)P;
     sdc_status st = sdc_encoder_forward(t->enc, t->img, B, S, S, &t->tape, t->codes, nt);
     if (!st) st = sdc_din_forward(t->dec, t->ws, t->codes, t->slot, t->pts, n, t->pred, nt);

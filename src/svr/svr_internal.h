@@ -23,9 +23,9 @@ uint64_t sdc__svr_mix(uint64_t a, uint64_t b);
 /* The view at position q of the sequence (advances seq's permutation as needed). */
 size_t sdc__svr_view_at(sdc__svr_seq *seq, long long q);
 /* Step `step`'s batch: img [B][S*S] ((pixel - 127.5) / 127.5), pts [B*P][3], target [B*P],
- * slot [B*P] (b of each point), view [B] (may be NULL). */
+ * slot [B*P] (b of each point). */
 void sdc__svr_batch(sdc__svr_seq *seq, long long step, int B, int P, float *img, float *pts,
-                    float *target, uint32_t *slot, size_t *view);
+                    float *target, uint32_t *slot);
 /* Each view's shape among ids[0..nshapes) by id: 0, or 1 with *bad the first view without. */
 int sdc__svr_match_shapes(const sdc_svr_views *views, const char *const *ids, size_t nshapes,
                           uint32_t *shape, size_t *bad);

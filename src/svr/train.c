@@ -156,7 +156,7 @@ sdc_status sdc_svr_trainer_step(sdc_svr_trainer *t, double *loss)
     if (!t) return SDC_ERR_INVALID;
     const int B = t->o.batch, P = t->o.points, S = t->views->size, nt = t->o.threads;
     const size_t L = (size_t)t->dec->cfg.latent;
-    sdc__svr_batch(&t->seq, t->step, B, P, t->img, t->pts, t->target, t->slot, NULL);
+    sdc__svr_batch(&t->seq, t->step, B, P, t->img, t->pts, t->target, t->slot);
     size_t n = (size_t)B * (size_t)P;
     sdc_status st = sdc_encoder_forward(t->enc, t->img, B, S, S, &t->tape, t->codes, nt);
     if (!st) st = sdc_din_forward(t->dec, t->ws, t->codes, t->slot, t->pts, n, t->pred, nt);
